@@ -1,0 +1,1 @@
+"""The hardware side: Stewart hexapod kinematics and envelope, the sustained-force seat."""

@@ -1,0 +1,78 @@
+"""Motion at the pilot's head: the common currency of every part of the toolkit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cueing import validation
+
+#: Standard gravity [m/s^2] (ISO 80000-3).
+STANDARD_GRAVITY = 9.80665
+
+
+@dataclass(frozen=True, eq=False)
+class HeadMotion:
+    """Specific force and angular motion at the pilot's head, in head axes, over a uniform time base.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing and uniform.
+    specific_force : array_like, shape (T, 3)
+        Specific force f = a - g [m/s^2] in head axes (x forward, y right, z down). Sitting still
+        upright, f = (0, 0, -9.80665).
+    angular_velocity : array_like, shape (T, 3)
+        Head angular velocity [rad/s] about the head axes (roll p, pitch q, yaw r rates).
+    angular_acceleration : array_like, shape (T, 3), optional
+        Angular acceleration [rad/s^2]; derived from ``angular_velocity`` by second-order central
+        differences (``numpy.gradient``) when not given.
+
+    Attributes
+    ----------
+    dt : float
+        Sample time [s].
+
+    Raises
+    ------
+    InputError
+        Wrong shapes, NaN or inf samples, time not strictly increasing or not uniform.
+    """
+
+    t: np.ndarray
+    specific_force: np.ndarray
+    angular_velocity: np.ndarray
+    angular_acceleration: np.ndarray | None = None
+    dt: float = field(init=False)
+
+    def __post_init__(self):
+        t, dt = validation.time_base(self.t, "t")
+        n = t.size
+        f = validation.signal(self.specific_force, n, 3, "specific_force")
+        w = validation.signal(self.angular_velocity, n, 3, "angular_velocity")
+        if self.angular_acceleration is None:
+            alpha = np.gradient(w, dt, axis=0)
+        else:
+            alpha = validation.signal(self.angular_acceleration, n, 3, "angular_acceleration")
+        for name, value in (("t", t), ("specific_force", f), ("angular_velocity", w),
+                            ("angular_acceleration", alpha), ("dt", dt)):
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @classmethod
+    def at_rest(cls, t) -> "HeadMotion":
+        """Sitting still upright for the samples ``t``: f = (0, 0, -g), no rotation."""
+        t = np.asarray(t, dtype=float)
+        f = np.zeros((t.size, 3))
+        f[:, 2] = -STANDARD_GRAVITY
+        return cls(t, f, np.zeros((t.size, 3)), np.zeros((t.size, 3)))

@@ -1,0 +1,252 @@
+"""The whole pilot in six degrees of freedom: the four seed sensors on every axis they sense."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import control
+import numpy as np
+from scipy.linalg import block_diag
+
+from cueing import validation
+from cueing.errors import InputError
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.perception import presets
+from cueing.perception.blocks import Threshold, velocity_input
+from cueing.perception.canal import CanalParams, SemicircularCanal
+from cueing.perception.neck import NeckMuscleSpindle, NeckParams
+from cueing.perception.otolith import Otolith, OtolithParams
+from cueing.perception.seat_pressure import SeatPressure, SeatPressureParams
+
+#: Perceived channels, in the column order of :class:`Perception` and of ``Pilot.linear_system()``.
+CHANNELS = ("canal_roll", "canal_pitch", "canal_yaw", "otolith_x", "otolith_y", "otolith_z",
+            "neck", "seat_left", "seat_right")
+#: Unit of each channel.
+UNITS = dict(zip(CHANNELS, ("rad/s",) * 3 + ("m/s^2",) * 3 + ("rad", "Pa", "Pa")))
+#: Inputs of ``Pilot.linear_system()``: the head's specific force and angular velocity.
+MOTION_INPUTS = ("specific_force_x", "specific_force_y", "specific_force_z",
+                 "angular_velocity_x", "angular_velocity_y", "angular_velocity_z")
+
+_ROTATION_AXES = ("roll", "pitch", "yaw")
+_TRANSLATION_AXES = ("x", "y", "z")
+
+
+def _field(factory):
+    return field(default_factory=factory)
+
+
+@dataclass(frozen=True)
+class PilotParams:
+    """Parameters of every sensor of the pilot.
+
+    Parameters
+    ----------
+    canal_roll, canal_pitch, canal_yaw : CanalParams
+        The canals sensing rotation about head x, y, z.
+    otolith_x, otolith_y, otolith_z : OtolithParams
+        The otolith along head x, y, z.
+    neck : NeckParams
+        The lateral head/neck servo (head roll relative to the torso).
+    seat : SeatPressureParams
+        Each tuberosity's body/buttocks/seat model (left and right alike).
+    seat_lateral_transfer : float
+        Load moved from the right to the left tuberosity per m/s^2 of lateral specific force
+        [N/(m/s^2), i.e. kg]. Moment balance of the seated mass 2 M_b with its centre of mass
+        h = 0.20 m above the seat over tuberosities s = 0.12 m apart: 2 M_b h / s = 93 kg [U]
+        (Gum 1973: "a lateral force shifts the body mass from side to side").
+    """
+
+    canal_roll: CanalParams = _field(CanalParams)
+    canal_pitch: CanalParams = _field(CanalParams)
+    canal_yaw: CanalParams = _field(CanalParams)
+    otolith_x: OtolithParams = _field(OtolithParams)
+    otolith_y: OtolithParams = _field(OtolithParams)
+    otolith_z: OtolithParams = _field(OtolithParams)
+    neck: NeckParams = _field(NeckParams)
+    seat: SeatPressureParams = _field(SeatPressureParams)
+    seat_lateral_transfer: float = 2 * 28.0 * 0.20 / 0.12
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            expected = {"canal": CanalParams, "otolith": OtolithParams, "neck": NeckParams,
+                        "seat": SeatPressureParams}.get(f.name.split("_")[0])
+            if expected is not None and f.name != "seat_lateral_transfer" and not isinstance(value, expected):
+                raise InputError(f"{f.name}: expected {expected.__name__}, got {type(value).__name__}")
+        validation.positive(self.seat_lateral_transfer, "seat_lateral_transfer", allow_zero=True)
+
+    @classmethod
+    def preset(cls, name: str = presets.GUM1973) -> "PilotParams":
+        """``"gum1973"`` (the seed's values on every axis) or ``"reid-nahon"`` (literature set for
+        canals and otoliths; the seed's neck and seat, which that set lacks)."""
+        presets.check(name)
+        return cls(**{f"canal_{a}": CanalParams.preset(name, a) for a in _ROTATION_AXES},
+                   **{f"otolith_{a}": OtolithParams.preset(name, a) for a in _TRANSLATION_AXES},
+                   neck=NeckParams.preset(name), seat=SeatPressureParams.preset(name))
+
+
+@dataclass(frozen=True, eq=False)
+class Perception:
+    """What the pilot perceives of a motion, channel by channel.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Time [s].
+    perceived : ndarray, shape (T, 9)
+        Perceived channels after delay and threshold, columns in ``CHANNELS`` order, units in
+        ``UNITS``.
+    linear : ndarray, shape (T, 9)
+        The linear parts alone (no delay, no threshold): what ``Pilot.linear_system()`` gives.
+    thresholds : dict
+        ``{channel: (positive, negative)}`` threshold magnitudes, in channel units.
+
+    ``perception["canal_yaw"]`` is the perceived column of that channel.
+    """
+
+    t: np.ndarray
+    perceived: np.ndarray
+    linear: np.ndarray
+    thresholds: dict
+    names: tuple = CHANNELS
+    units: dict = field(default_factory=lambda: dict(UNITS))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.perceived[:, self.index(name)]
+
+    def index(self, name: str) -> int:
+        if name not in self.names:
+            raise InputError(f"channel: expected one of {list(self.names)}, got {name!r}")
+        return self.names.index(name)
+
+
+class Pilot:
+    """The human in 6 DOF: three canals, a three-axis otolith, the neck, left and right seat pressure.
+
+    Parameters
+    ----------
+    preset : str or PilotParams
+        ``"gum1973"`` (default), ``"reid-nahon"``, or explicit parameters.
+
+    Notes
+    -----
+    Inputs come from a :class:`~cueing.motion.HeadMotion` (head axes):
+
+    - canals: the angular acceleration about x, y, z;
+    - otoliths: the specific force along x, y, z (same dynamics on each axis, see
+      :class:`~cueing.perception.otolith.Otolith`);
+    - neck: the disturbance acceleration ``c f_y - alpha_x`` with c = -M_h r / I_h (the lateral
+      inertial force on the head's centre of mass, and the torso's roll acceleration that the
+      head lags), no voluntary command;
+    - seat: the change of load on each tuberosity, ``-M_b (f_z + g) +- seat_lateral_transfer f_y``
+      (left +, right -), plus an optional extra pressure (e.g. a sustained-force seat).
+
+    Every linear part starts in the steady state of the first sample.
+    """
+
+    def __init__(self, preset: str | PilotParams = presets.GUM1973):
+        params = preset if isinstance(preset, PilotParams) else PilotParams.preset(preset)
+        self.params = params
+        self.canals = {a: SemicircularCanal(getattr(params, f"canal_{a}")) for a in _ROTATION_AXES}
+        self.otoliths = {a: Otolith(getattr(params, f"otolith_{a}")) for a in _TRANSLATION_AXES}
+        self.neck = NeckMuscleSpindle(params.neck)
+        self.seat = SeatPressure(params.seat)
+        self._neck_threshold = Threshold(self.neck.threshold)
+        self.thresholds = {
+            **{f"canal_{a}": (c.threshold, c.threshold) for a, c in self.canals.items()},
+            **{f"otolith_{a}": (o.threshold, o.threshold) for a, o in self.otoliths.items()},
+            "neck": (self.neck.threshold, self.neck.threshold),
+            "seat_left": self.seat.threshold, "seat_right": self.seat.threshold,
+        }
+
+    def seat_forces(self, specific_force: np.ndarray) -> np.ndarray:
+        """Change of load on the (left, right) tuberosity [N], shape (T, 2), from specific force (T, 3)."""
+        vertical = -self.params.seat.body_mass * (specific_force[:, 2] + STANDARD_GRAVITY)
+        lateral = self.params.seat_lateral_transfer * specific_force[:, 1]
+        return np.column_stack([vertical + lateral, vertical - lateral])
+
+    def neck_disturbance(self, specific_force: np.ndarray, angular_acceleration: np.ndarray) -> np.ndarray:
+        """Head disturbance acceleration [rad/s^2], shape (T,)."""
+        return (self.params.neck.lateral_force_to_disturbance * specific_force[:, 1]
+                - angular_acceleration[:, 0])
+
+    def perceive(self, motion: HeadMotion, seat_pressure=None) -> Perception:
+        """Run every sensor on ``motion``.
+
+        Parameters
+        ----------
+        motion : HeadMotion
+        seat_pressure : array_like, shape (T, 2), optional
+            Extra pressure change on the (left, right) tuberosity [Pa] applied by the seat itself
+            (a sustained-force seat), added to the pressure the body model computes.
+
+        Returns
+        -------
+        Perception
+        """
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        dt, n = motion.dt, len(motion)
+        f, alpha = motion.specific_force, motion.angular_acceleration
+        linear = np.empty((n, len(CHANNELS)))
+        perceived = np.empty_like(linear)
+        for i, (axis, canal) in enumerate(self.canals.items()):
+            linear[:, i], perceived[:, i] = canal.perceive(alpha[:, i], dt)
+        for i, (axis, otolith) in enumerate(self.otoliths.items()):
+            linear[:, 3 + i], perceived[:, 3 + i] = otolith.perceive(f[:, i], dt)
+        linear[:, 6] = self.neck.perceive(self.neck_disturbance(f, alpha), dt)
+        perceived[:, 6] = self._neck_threshold.apply(linear[:, 6])
+        forces = self.seat_forces(f)
+        extra = None
+        if seat_pressure is not None:
+            extra = validation.signal(seat_pressure, n, 2, "seat_pressure")
+            # An applied pressure acts like the force it takes on the contact area.
+            forces = forces + extra * self.params.seat.contact_area
+        for k in range(2):
+            linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(forces[:, k], dt)
+        return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds))
+
+    def linear_system(self) -> control.StateSpace:
+        """One continuous state space from the six motion inputs to the nine linear perceived channels.
+
+        Inputs ``MOTION_INPUTS`` (specific force [m/s^2] and angular velocity [rad/s] in head
+        axes, as deviations from rest: the seat's -g offset drops out), outputs ``CHANNELS`` (the
+        ``linear`` columns of :meth:`perceive`; no delays, no thresholds). The canals and the neck's
+        roll-acceleration path take the angular velocity through
+        :func:`~cueing.perception.blocks.velocity_input`, so nothing is differentiated.
+        """
+        parts = []  # (A, B over the 6 inputs, C row, D row)
+
+        def add(system, output, mix):
+            A, B, C, D = (np.asarray(x, dtype=float) for x in (system.A, system.B, system.C, system.D))
+            i = list(system.output_labels).index(output)
+            parts.append((A, B @ mix, C[i:i + 1], D[i:i + 1] @ mix))
+
+        def unit(k, scale=1.0):
+            row = np.zeros((1, 6))
+            row[0, k] = scale
+            return row
+
+        for i, canal in enumerate(self.canals.values()):
+            add(velocity_input(canal.linear_system(), ["angular_acceleration"]),
+                "perceived_angular_velocity", unit(3 + i))
+        for i, otolith in enumerate(self.otoliths.values()):
+            add(otolith.linear_system(), "perceived_specific_force", unit(i))
+        neck = self.neck.linear_system()
+        # Disturbance = c f_y - alpha_x: the f_y part as is, the alpha_x part in rate form.
+        c = self.params.neck.lateral_force_to_disturbance
+        neck_rate = velocity_input(neck, ["disturbance_acceleration"])
+        A, B, C, D = (np.asarray(x, dtype=float) for x in (neck.A, neck.B, neck.C, neck.D))
+        Br, Dr = np.asarray(neck_rate.B), np.asarray(neck_rate.D)
+        b6 = c * B[:, [1]] @ unit(1) - Br[:, [1]] @ unit(3)
+        d6 = c * D[[1], 1:2] @ unit(1) - Dr[[1], 1:2] @ unit(3)
+        parts.append((A, b6, C[1:2], d6))
+        seat = self.seat.linear_system()
+        mb, transfer = self.params.seat.body_mass, self.params.seat_lateral_transfer
+        for sign in (1.0, -1.0):
+            add(seat, "perceived_pressure", unit(2, -mb) + unit(1, sign * transfer))
+        A = block_diag(*[p[0] for p in parts])
+        B = np.vstack([p[1] for p in parts])
+        C = block_diag(*[p[2] for p in parts])
+        D = np.vstack([p[3] for p in parts])
+        return control.StateSpace(A, B, C, D, inputs=list(MOTION_INPUTS), outputs=list(CHANNELS), name="pilot")

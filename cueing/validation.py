@@ -1,0 +1,87 @@
+"""Checks of user input shared by every public constructor and ``simulate``.
+
+Each raises :class:`~cueing.errors.InputError` with the argument's name, what was expected and
+what came, so that a message reads ``"t: expected strictly increasing samples, got t[4] <= t[3]"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cueing.errors import InputError
+
+#: Relative tolerance on the spacing of a uniform time base (float round-off of t = k * dt).
+UNIFORM_TIME_RTOL = 1e-6
+
+
+def time_base(t, name: str = "t") -> tuple[np.ndarray, float]:
+    """Validate a uniform, strictly increasing time vector.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], at least two samples.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    t : ndarray, shape (T,)
+        As float64.
+    dt : float
+        Sample time [s].
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1:
+        raise InputError(f"{name}: expected shape (T,), got {t.shape}")
+    if t.size < 2:
+        raise InputError(f"{name}: expected at least 2 samples, got {t.size}")
+    bad = ~np.isfinite(t)
+    if bad.any():
+        raise InputError(f"{name}: expected finite times, got {t[bad][0]} at index {int(np.argmax(bad))}")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        k = int(np.argmax(steps <= 0)) + 1
+        raise InputError(f"{name}: expected strictly increasing samples, got {name}[{k}] = {t[k]!r} "
+                         f"<= {name}[{k - 1}] = {t[k - 1]!r}")
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    off = np.abs(steps - dt) > UNIFORM_TIME_RTOL * dt + 1e-12
+    if off.any():
+        k = int(np.argmax(off))
+        raise InputError(f"{name}: expected uniform sampling (dt = {dt:.6g} s), got a step of "
+                         f"{steps[k]:.6g} s between samples {k} and {k + 1}; resample explicitly")
+    return t, dt
+
+
+def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
+    """Validate a time-major signal of ``n_samples`` rows and ``width`` columns (None: 1-D).
+
+    Returns the signal as float64; NaN or inf raise with the first bad sample's index.
+    """
+    x = np.asarray(x, dtype=float)
+    expected = (n_samples,) if width is None else (n_samples, width)
+    if x.shape != expected:
+        shape = "(T,)" if width is None else f"(T, {width})"
+        raise InputError(f"{name}: expected shape {shape} with T = {n_samples}, got {x.shape}")
+    bad = ~np.isfinite(x)
+    if bad.any():
+        k = int(np.argmax(bad.reshape(n_samples, -1).any(axis=1)))
+        raise InputError(f"{name}: expected finite values, got {x[k]!r} at sample {k}")
+    return x
+
+
+def positive(value, name: str, allow_zero: bool = False) -> float:
+    """A finite positive (or non-negative) scalar parameter, else InputError."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        expected = "a finite value >= 0" if allow_zero else "a finite value > 0"
+        raise InputError(f"{name}: expected {expected}, got {value!r}")
+    return v
+
+
+def sample_time(dt, name: str = "dt") -> float:
+    """A positive finite sample time [s]."""
+    return positive(dt, name)

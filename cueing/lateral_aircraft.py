@@ -39,7 +39,8 @@ class LateralAircraft:
         Distance of the pilot's head ahead of the centre of gravity [m]. Default 4.9 (F-100:
         15 m fuselage, cockpit about a third of the length ahead of the c.g.) [U].
     steady_sideslip_rad : float
-        Sideslip the rudder step settles to [rad]. Default 0.035 (2 deg).
+        Sideslip the rudder step settles to [rad]. Default 0.087 (5 deg): yaw rates up to about
+        10 deg/s, well above the canal threshold, as the seed's Figure 39 shows.
 
     Notes
     -----
@@ -62,7 +63,7 @@ class LateralAircraft:
     speed_m_s: float = 200.0
     side_force_derivative: float = -0.12
     pilot_station_m: float = 4.9
-    steady_sideslip_rad: float = 0.035
+    steady_sideslip_rad: float = float(np.radians(5.0))
 
     def __post_init__(self):
         validation.positive(self.natural_frequency_rad_s, "natural_frequency_rad_s")

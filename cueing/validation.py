@@ -38,7 +38,7 @@ def time_base(t, name: str = "t") -> tuple[np.ndarray, float]:
         raise InputError(f"{name}: expected at least 2 samples, got {t.size}")
     bad = ~np.isfinite(t)
     if bad.any():
-        raise InputError(f"{name}: expected finite times, got {t[bad][0]} at index {int(np.argmax(bad))}")
+        raise InputError(f"{name}: expected finite times, got {t[bad][0].item()} at index {int(np.argmax(bad))}")
     steps = np.diff(t)
     if (steps <= 0).any():
         k = int(np.argmax(steps <= 0)) + 1
@@ -66,7 +66,7 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
     bad = ~np.isfinite(x)
     if bad.any():
         k = int(np.argmax(bad.reshape(n_samples, -1).any(axis=1)))
-        raise InputError(f"{name}: expected finite values, got {x[k]!r} at sample {k}")
+        raise InputError(f"{name}: expected finite values, got {x[k].tolist()} at sample {k}")
     return x
 
 

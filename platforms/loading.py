@@ -1,0 +1,227 @@
+"""Platform definition files (TOML): built-in presets and a user's own files.
+
+File format (version 1; SI units)::
+
+    format = 1                                  # optional, must be 1
+    name = "my-hexapod"
+    description = "where the numbers come from" # optional
+    axes = "x-forward-y-right-z-down"           # optional, this is the default (project axes)
+
+    [geometry]
+    base_joints = [[x, y, z], ...]              # (6, 3) [m], base frame
+    platform_joints = [[x, y, z], ...]          # (6, 3) [m], platform frame
+    neutral_position = [x, y, z]                # (3,) [m], platform origin at neutral, base frame
+
+    [limits]
+    leg_min = 1.045                             # [m]
+    leg_max = 1.375                             # [m]
+    leg_speed_max = 0.5                         # [m/s]
+    leg_accel_max = 6.9                         # [m/s^2]
+
+``axes`` may also be ``"x-forward-y-left-z-up"`` (the frame of much published hexapod code, z up
+from the base joint plane): the vectors are then converted to project axes by a rotation of 180 deg
+about x, ``(x, y, z) -> (x, -y, -z)``, in one place, :func:`_to_project_axes`. The built-in files
+store their source tables verbatim in that frame. :func:`platform_to_toml` always writes project
+axes.
+"""
+
+from __future__ import annotations
+
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from platforms.errors import InputError
+from platforms.stewart import StewartPlatform
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["load_platform", "platform_names", "platform_from_dict", "platform_to_dict",
+           "platform_to_toml", "save_platform", "AXES"]
+
+#: Frames a file may use for its vectors.
+PROJECT_AXES = "x-forward-y-right-z-down"
+SOURCE_Z_UP = "x-forward-y-left-z-up"
+AXES = (PROJECT_AXES, SOURCE_Z_UP)
+
+_FORMAT = 1
+_TOP_KEYS = {"format", "name", "description", "axes", "geometry", "limits"}
+_GEOMETRY = {"base_joints": (6, 3), "platform_joints": (6, 3), "neutral_position": (3,)}
+_LIMITS = ("leg_min", "leg_max", "leg_speed_max", "leg_accel_max")
+
+
+def _data_dir():
+    return resources.files("platforms") / "data"
+
+
+def platform_names() -> tuple[str, ...]:
+    """Names of the built-in platform definitions (``platforms/data/*.toml``), sorted."""
+    return tuple(sorted(p.name[:-len(".toml")] for p in _data_dir().iterdir() if p.name.endswith(".toml")))
+
+
+def _to_project_axes(vectors: np.ndarray, axes: str) -> np.ndarray:
+    """Vectors (..., 3) written in ``axes`` converted to project axes (x forward, y right, z down).
+
+    The only place a frame conversion happens. ``"x-forward-y-left-z-up"`` -> project axes is a
+    rotation of 180 deg about x: ``(x, y, z) -> (x, -y, -z)``. Applied alike to base joints,
+    platform joints and the neutral position, it keeps the platform frame parallel to the base frame
+    at neutral, so poses need no conversion.
+    """
+    if axes == PROJECT_AXES:
+        return vectors
+    if axes == SOURCE_Z_UP:
+        return vectors * np.array([1.0, -1.0, -1.0])
+    raise AssertionError(axes)  # unreachable: axes validated by the caller
+
+
+def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartPlatform:
+    """A :class:`~platforms.stewart.StewartPlatform` from the parsed contents of a platform file.
+
+    Parameters
+    ----------
+    data : dict
+        The file's contents (see the module docstring for the layout).
+    source : str
+        What to call the data in error messages (the file's path).
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the key: a missing or unknown key, a wrong shape, a non-numeric or
+        out-of-range value.
+    """
+    def fail(key: str, msg: str):
+        raise InputError(f"{source}: {key}: {msg}")
+
+    if not isinstance(data, dict):
+        fail("<top>", f"expected a table, got {type(data).__name__}")
+    unknown = set(data) - _TOP_KEYS
+    if unknown:
+        fail(sorted(unknown)[0], f"unknown key (expected keys among {sorted(_TOP_KEYS)})")
+    fmt = data.get("format", _FORMAT)
+    if fmt != _FORMAT:
+        fail("format", f"expected {_FORMAT}, got {fmt!r}")
+    if "name" not in data:
+        fail("name", "missing key")
+    if not isinstance(data["name"], str) or not data["name"]:
+        fail("name", f"expected a non-empty string, got {data['name']!r}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        fail("description", f"expected a string, got {description!r}")
+    axes = data.get("axes", PROJECT_AXES)
+    if axes not in AXES:
+        fail("axes", f"expected one of {list(AXES)}, got {axes!r}")
+
+    kwargs: dict[str, Any] = {"name": data["name"], "description": description}
+    for section, keys in (("geometry", tuple(_GEOMETRY)), ("limits", _LIMITS)):
+        table = data.get(section)
+        if table is None:
+            fail(section, "missing table")
+        if not isinstance(table, dict):
+            fail(section, f"expected a table, got {type(table).__name__}")
+        unknown = set(table) - set(keys)
+        if unknown:
+            fail(f"{section}.{sorted(unknown)[0]}", f"unknown key (expected keys among {list(keys)})")
+        for key in keys:
+            if key not in table:
+                fail(f"{section}.{key}", "missing key")
+            value = table[key]
+            if section == "geometry":
+                shape = _GEOMETRY[key]
+                try:
+                    a = np.array(value, dtype=float)
+                except (TypeError, ValueError):
+                    fail(f"{section}.{key}", f"expected numbers in shape {shape}, got {value!r}")
+                if a.shape != shape:
+                    fail(f"{section}.{key}", f"expected shape {shape}, got {a.shape}")
+                kwargs[key] = _to_project_axes(a, axes)
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    fail(f"{section}.{key}", f"expected a number, got {value!r}")
+                kwargs[key] = float(value)
+    try:
+        return StewartPlatform(**kwargs)
+    except InputError as exc:
+        # The platform names the argument; the argument is the key's last component.
+        raise InputError(f"{source}: {exc}") from exc
+
+
+def _read(path: Path | Any, source: str) -> StewartPlatform:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read the file ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: expected UTF-8 text ({exc})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML ({exc})") from exc
+    return platform_from_dict(data, source)
+
+
+def load_platform(name_or_path: str | Path) -> StewartPlatform:
+    """Load a platform definition: a built-in name or the path of a TOML file.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        A name from :func:`platform_names` (e.g. ``"hexapod-1.2m"``), or a path. A ``Path``, or a
+        string containing a path separator or ending in ``.toml``, is taken as a path.
+
+    Returns
+    -------
+    StewartPlatform
+        In project axes (x forward, y right, z down).
+
+    Raises
+    ------
+    InputError
+        An unknown name (listing the known ones), an unreadable or malformed file (naming the file
+        and the key).
+    """
+    if isinstance(name_or_path, Path):
+        return _read(name_or_path, str(name_or_path))
+    if not isinstance(name_or_path, str):
+        raise InputError(f"name_or_path: expected a platform name or a file path, got {type(name_or_path).__name__}")
+    s = name_or_path
+    if s.endswith(".toml") or "/" in s or "\\" in s:
+        return _read(Path(s), s)
+    names = platform_names()
+    if s not in names:
+        raise InputError(f"name_or_path: expected a built-in platform {list(names)} or a .toml path, got {s!r}")
+    return _read(_data_dir() / f"{s}.toml", f"{s} (platforms/data/{s}.toml)")
+
+
+def platform_to_dict(platform: StewartPlatform) -> dict[str, Any]:
+    """The file contents (a dict, project axes) of ``platform``; inverse of :func:`platform_from_dict`."""
+    if not isinstance(platform, StewartPlatform):
+        raise InputError(f"platform: expected a StewartPlatform, got {type(platform).__name__}")
+    return {
+        "format": _FORMAT,
+        "name": platform.name,
+        "description": platform.description,
+        "axes": PROJECT_AXES,
+        "geometry": {key: np.asarray(getattr(platform, key)).tolist() for key in _GEOMETRY},
+        "limits": {key: float(getattr(platform, key)) for key in _LIMITS},
+    }
+
+
+def platform_to_toml(platform: StewartPlatform) -> str:
+    """TOML text of ``platform`` (project axes; floats written exactly, so it round-trips)."""
+    import tomli_w
+
+    return tomli_w.dumps(platform_to_dict(platform))
+
+
+def save_platform(platform: StewartPlatform, path: str | Path) -> Path:
+    """Write ``platform`` to ``path`` as TOML; returns the path."""
+    path = Path(path)
+    path.write_text(platform_to_toml(platform), encoding="utf-8")
+    return path

@@ -1,0 +1,204 @@
+"""Invariants and analytic checks of the four sensor models and the pilot."""
+
+import control
+import numpy as np
+import pytest
+
+from cueing import STANDARD_GRAVITY, HeadMotion, InputError, Pilot
+from cueing.perception import (CHANNELS, MOTION_INPUTS, CanalParams, NeckMuscleSpindle, NeckParams, Otolith,
+                               OtolithParams, PilotParams, SeatPressure, SeatPressureParams, SemicircularCanal)
+
+
+def test_canal_transfer_function_is_the_seed_form():
+    canal = SemicircularCanal()
+    p = canal.params
+    w = np.logspace(-3, 2, 25)
+    s = 1j * w
+    expected = p.effective_gain * p.adaptation_time_constant * s / (
+        (s + p.a) * (s + p.b) * (p.adaptation_time_constant * s + 1))
+    got = canal.linear_system().frequency_response(w).complex[1, 0]
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+    assert control.dcgain(canal.linear_system())[1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_otolith_transfer_function_and_unit_dc_gain():
+    otolith = Otolith()
+    w = np.logspace(-3, 2, 25)
+    s = 1j * w
+    expected = 0.19 * 1.5 * (13.2 * s + 1) / ((s + 0.19) * (s + 1.5))
+    np.testing.assert_allclose(otolith.linear_system().frequency_response(w).complex[1, 0], expected, rtol=1e-9)
+    assert control.dcgain(otolith.linear_system())[1] == pytest.approx(1.0)
+
+
+def test_reid_nahon_otolith_bode_point():
+    # literature.md [D]: 0.815 / -27.1 deg at 1 rad/s.
+    h = Otolith(preset="reid-nahon").linear_system().frequency_response([1.0]).complex[1, 0, 0]
+    assert abs(h) == pytest.approx(0.815, abs=0.002)
+    assert np.degrees(np.angle(h)) == pytest.approx(-27.1, abs=0.2)
+
+
+@pytest.mark.parametrize("axis, gain, phase", [("roll", 0.981, 5.5), ("yaw", 0.990, 1.8)])
+def test_reid_nahon_canal_bode_points(axis, gain, phase):
+    # literature.md [D]: velocity form at 1 rad/s.
+    sys = SemicircularCanal(CanalParams.preset("reid-nahon", axis)).linear_system()
+    h = 1j * sys.frequency_response([1.0]).complex[1, 0, 0]
+    assert abs(h) == pytest.approx(gain, abs=0.002)
+    assert np.degrees(np.angle(h)) == pytest.approx(phase, abs=0.2)
+
+
+def test_neck_passive_head_and_muscle_path_from_the_seed():
+    p = NeckParams()
+    # omega_n, zeta of the tissue: I s^2 + B s + K.
+    poles = np.roots([p.head_inertia, p.passive_damping, p.passive_stiffness])
+    assert abs(poles[0]) == pytest.approx(7.81, rel=1e-9)
+    assert -poles[0].real / abs(poles[0]) == pytest.approx(0.64, rel=1e-9)
+    # 1640 / (s + 12.5): the muscle path's DC gain times 1 / T_m.
+    assert p.muscle_gain / p.muscle_time_constant == pytest.approx(1640.0)
+    # Spindle 5 (s + 4) / (s + 20).
+    k, t1, alpha = p.spindle_gain, p.spindle_lead_time_constant, p.spindle_ratio
+    assert k * t1 / (alpha * t1) == pytest.approx(5.0) and 1 / t1 == pytest.approx(4.0)
+    assert 1 / (alpha * t1) == pytest.approx(20.0)
+    # Closed loop stable and the servo's DC gain near one.
+    sys = NeckMuscleSpindle().linear_system()
+    assert (control.poles(sys).real < 0).all()
+    assert control.dcgain(sys)[0, 0] == pytest.approx(1.0, abs=0.03)
+
+
+def test_neck_limits_hold_in_the_nonlinear_simulation():
+    neck = NeckMuscleSpindle()
+    t = np.arange(0, 6, 0.01)
+    big = np.where((t > 1) & (t < 3), 400.0, 0.0)
+    r = neck.simulate(t, disturbance_acceleration=big, saturate_muscles=True, head_limit=True)
+    assert np.abs(r.head_angle).max() <= neck.params.head_angle_limit + 1e-12
+    assert np.abs(r.muscle_acceleration).max() <= neck.params.max_muscle_acceleration + 1e-9
+    assert r.saturated.any()
+    # Small inputs: the nonlinear integration agrees with the linear one.
+    small = np.where((t > 1) & (t < 3), 2.0, 0.0)
+    lin = neck.simulate(t, disturbance_acceleration=small)
+    nl = neck.simulate(t, disturbance_acceleration=small, saturate_muscles=True, head_limit=True)
+    assert np.abs(lin.head_angle - nl.head_angle).max() < 0.01 * np.abs(lin.head_angle).max()
+
+
+def test_seat_pressure_statics():
+    seat = SeatPressure()
+    dc = control.dcgain(seat.linear_system()).ravel()
+    p = seat.params
+    # Static force F: X_s = F / K_s, compression = F / K_b, pressure = F / area, adapted pressure 0.
+    assert dc[1] == pytest.approx(1 / p.cushion_stiffness)
+    assert dc[2] == pytest.approx(1 / p.flesh_stiffness)
+    assert dc[0] == pytest.approx(1 / p.cushion_stiffness + 1 / p.flesh_stiffness)
+    assert dc[3] == pytest.approx(1 / p.contact_area)
+    assert dc[4] == pytest.approx(0.0, abs=1e-9)
+    assert seat.threshold == pytest.approx((0.034 * 13.7e3, 0.065 * 13.7e3))
+
+
+def test_seat_threshold_favours_stressing():
+    seat = SeatPressure()
+    t = np.arange(0, 10, 0.01)
+    # A load change just above the stressing threshold and the same size of destressing.
+    force = 0.05 * seat.params.seated_pressure * seat.params.contact_area
+    up = seat.simulate(t, np.where(t > 1, force, 0.0)).perceived_pressure
+    down = seat.simulate(t, np.where(t > 1, -force, 0.0)).perceived_pressure
+    assert up.max() > 0          # 5 % stressing is felt
+    assert down.min() == 0.0     # 5 % destressing is not
+
+
+def _motion(t, rng):
+    """Smooth random motion with analytic angular acceleration."""
+    f = np.zeros((t.size, 3))
+    w = np.zeros((t.size, 3))
+    alpha = np.zeros((t.size, 3))
+    for j in range(3):
+        for _ in range(4):
+            amp, freq, phase = rng.normal(), rng.uniform(0.2, 6.0), rng.uniform(0, 2 * np.pi)
+            f[:, j] += amp * np.sin(freq * t + phase)
+            amp_w = 0.2 * rng.normal()
+            w[:, j] += amp_w * (np.sin(freq * t + phase) - np.sin(phase))
+            alpha[:, j] += amp_w * freq * np.cos(freq * t + phase)
+    f[:, 2] -= STANDARD_GRAVITY
+    # Start at rest with zero input so a zero-state reference applies.
+    ramp = np.clip(t / 2.0, 0, 1) ** 3
+    dramp = np.where(t < 2.0, 3 * np.clip(t / 2.0, 0, 1) ** 2 / 2.0, 0.0)
+    return HeadMotion(t, (f + [0, 0, STANDARD_GRAVITY]) * ramp[:, None] - [0, 0, STANDARD_GRAVITY],
+                      w * ramp[:, None], alpha * ramp[:, None] + w * dramp[:, None])
+
+
+@pytest.mark.parametrize("preset", ["gum1973", "reid-nahon"])
+def test_pilot_linear_system_reproduces_perceive_linear(preset):
+    pilot = Pilot(preset)
+    t = np.arange(0, 30, 0.01)
+    motion = _motion(t, np.random.default_rng(7))
+    perception = pilot.perceive(motion)
+    sys = pilot.linear_system()
+    assert list(sys.input_labels) == list(MOTION_INPUTS)
+    assert list(sys.output_labels) == list(CHANNELS)
+    u = np.column_stack([motion.specific_force + [0, 0, STANDARD_GRAVITY], motion.angular_velocity])
+    reference = np.asarray(control.forced_response(sys, t, u.T).outputs).T
+    linear = perception.linear - perception.linear[0]   # deviation form: drop the 1-g offset
+    scale = np.abs(reference).max(axis=0)
+    # Tustin on 100-Hz samples against the exact solution: within 1 % of each channel's range.
+    assert (np.asarray(np.abs(linear - reference).max(axis=0)) < 1e-2 * np.asarray(scale)).all()
+
+
+def test_pilot_at_rest_perceives_nothing():
+    pilot = Pilot()
+    perception = pilot.perceive(HeadMotion.at_rest(np.arange(0, 20, 0.01)))
+    assert np.abs(perception.perceived).max() < 1e-9 or np.allclose(
+        np.delete(perception.perceived, 5, axis=1), 0.0)
+    # The vertical otolith reads the 1 g it sits in, less its threshold.
+    np.testing.assert_allclose(perception["otolith_z"], -STANDARD_GRAVITY + pilot.thresholds["otolith_z"][0])
+
+
+def test_pilot_seat_sides_and_extra_pressure():
+    pilot = Pilot()
+    t = np.arange(0, 5, 0.01)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -STANDARD_GRAVITY
+    f[t > 1, 1] = 2.0  # accelerating to the right: the body leans left
+    p = pilot.perceive(HeadMotion(t, f, np.zeros_like(f)))
+    assert p["seat_left"].max() > 0 and p["seat_right"].min() < 0
+    assert p["neck"].min() < 0  # the head lags to the left (negative roll)
+    extra = np.zeros((t.size, 2))
+    extra[t > 1, :] = 2000.0
+    p2 = pilot.perceive(HeadMotion.at_rest(t), seat_pressure=extra)
+    assert p2["seat_left"].max() > 1000.0
+    with pytest.raises(InputError, match=r"seat_pressure: expected shape \(T, 2\)"):
+        pilot.perceive(HeadMotion.at_rest(t), seat_pressure=np.zeros((t.size, 3)))
+
+
+def test_perception_channel_lookup():
+    p = Pilot().perceive(HeadMotion.at_rest(np.arange(10) * 0.01))
+    assert p.units["seat_left"] == "Pa" and p.units["canal_yaw"] == "rad/s"
+    with pytest.raises(InputError, match="channel: expected one of"):
+        p["vision"]
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: CanalParams(a=10.0, b=0.0625), r"a: expected a < b"),
+    (lambda: CanalParams(adaptation_time_constant=-1.0), r"adaptation_time_constant: expected a finite value >= 0"),
+    (lambda: CanalParams(delay=np.nan), r"delay: expected a finite value >= 0, got nan"),
+    (lambda: OtolithParams(a=2.0), r"a: expected a < b"),
+    (lambda: OtolithParams(threshold=-0.1), r"threshold"),
+    (lambda: NeckParams(muscle_time_constant=0.0), r"muscle_time_constant: expected a finite value > 0, got 0.0"),
+    (lambda: NeckParams(spindle_ratio=1.5), r"spindle_ratio: expected 0 < alpha < 1"),
+    (lambda: SeatPressureParams(body_mass=-28.0), r"body_mass"),
+    (lambda: SeatPressureParams(stress_threshold=3.4), r"stress_threshold: expected a fraction"),
+    (lambda: Pilot("gum1972"), r"preset: expected one of \['gum1973', 'reid-nahon'\], got 'gum1972'"),
+    (lambda: SemicircularCanal(preset="young"), r"preset: expected one of"),
+    (lambda: PilotParams(neck=CanalParams()), r"neck: expected NeckParams, got CanalParams"),
+    (lambda: Pilot().perceive(np.zeros((10, 6))), r"motion: expected HeadMotion"),
+])
+def test_bad_parameters_name_the_argument(build, message):
+    with pytest.raises(InputError, match=message):
+        build()
+
+
+@pytest.mark.parametrize("model, args, message", [
+    (SemicircularCanal(), (np.arange(10) * 0.1, np.zeros(9)), r"u: expected shape \(T,\) with T = 10, got \(9,\)"),
+    (Otolith(), (np.array([0.0, 0.1, 0.1, 0.2]), np.zeros(4)), r"t: expected strictly increasing"),
+    (SeatPressure(), (np.arange(10) * 0.1, np.r_[np.zeros(9), np.inf]), r"u: expected finite values, got inf at sample 9"),
+    (Otolith(), (np.arange(10) * -0.1, np.zeros(10)), r"t: expected strictly increasing"),
+])
+def test_bad_signals_name_the_argument(model, args, message):
+    with pytest.raises(InputError, match=message):
+        model.simulate(*args)

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except ToolkitError as error:
+    except ToolkitError as error:  # every error raised on purpose
         print(f"cueing: error: {error}", file=sys.stderr)
         return 2
 

@@ -143,10 +143,26 @@ def test_pilot_linear_system_reproduces_perceive_linear(preset):
 def test_pilot_at_rest_perceives_nothing():
     pilot = Pilot()
     perception = pilot.perceive(HeadMotion.at_rest(np.arange(0, 20, 0.01)))
-    assert np.abs(perception.perceived).max() < 1e-9 or np.allclose(
-        np.delete(perception.perceived, 5, axis=1), 0.0)
-    # The vertical otolith reads the 1 g it sits in, less its threshold.
-    np.testing.assert_allclose(perception["otolith_z"], -STANDARD_GRAVITY + pilot.thresholds["otolith_z"][0])
+    np.testing.assert_allclose(np.delete(perception.perceived, 5, axis=1), 0.0, atol=1e-12)
+    # The vertical otolith reads the 1 g it sits in; its threshold acts on changes from it.
+    np.testing.assert_allclose(perception["otolith_z"], -STANDARD_GRAVITY, rtol=1e-12)
+    assert perception.rest["otolith_z"] == -STANDARD_GRAVITY
+
+
+def test_vertical_threshold_acts_on_the_change_from_one_g():
+    pilot = Pilot()
+    t = np.arange(0, 10, 0.01)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -STANDARD_GRAVITY
+    small = f.copy()
+    small[t > 1, 2] -= 0.5 * pilot.thresholds["otolith_z"][0] / 2.5   # below threshold even with the lead
+    big = f.copy()
+    big[t > 1, 2] -= 0.2 * STANDARD_GRAVITY
+    zero = np.zeros_like(f)
+    p_small = pilot.perceive(HeadMotion(t, small, zero))["otolith_z"]
+    p_big = pilot.perceive(HeadMotion(t, big, zero))["otolith_z"]
+    np.testing.assert_allclose(p_small, -STANDARD_GRAVITY, rtol=1e-12)
+    assert p_big.min() < -1.1 * STANDARD_GRAVITY
 
 
 def test_pilot_seat_sides_and_extra_pressure():

@@ -27,6 +27,10 @@ UNITS = dict(zip(CHANNELS, ("rad/s",) * 3 + ("m/s^2",) * 3 + ("rad", "Pa", "Pa")
 MOTION_INPUTS = ("specific_force_x", "specific_force_y", "specific_force_z",
                  "angular_velocity_x", "angular_velocity_y", "angular_velocity_z")
 
+#: What each channel perceives sitting still upright (1 g, no rotation): only the vertical otolith
+#: is not zero, it reads the 1 g it sits in (DC gain 1).
+REST = dict(zip(CHANNELS, (0.0,) * 5 + (-STANDARD_GRAVITY,) + (0.0,) * 3))
+
 _ROTATION_AXES = ("roll", "pitch", "yaw")
 _TRANSLATION_AXES = ("x", "y", "z")
 
@@ -99,7 +103,9 @@ class Perception:
     linear : ndarray, shape (T, 9)
         The linear parts alone (no delay, no threshold): what ``Pilot.linear_system()`` gives.
     thresholds : dict
-        ``{channel: (positive, negative)}`` threshold magnitudes, in channel units.
+        ``{channel: (positive, negative)}`` threshold magnitudes, in channel units, around ``rest``.
+    rest : dict
+        ``{channel: value}`` perceived sitting still upright (``REST``).
 
     ``perception["canal_yaw"]`` is the perceived column of that channel.
     """
@@ -108,6 +114,7 @@ class Perception:
     perceived: np.ndarray
     linear: np.ndarray
     thresholds: dict
+    rest: dict = field(default_factory=lambda: dict(REST))
     names: tuple = CHANNELS
     units: dict = field(default_factory=lambda: dict(UNITS))
 
@@ -141,7 +148,9 @@ class Pilot:
     - seat: the change of load on each tuberosity, ``-M_b (f_z + g) +- seat_lateral_transfer f_y``
       (left +, right -), plus an optional extra pressure (e.g. a sustained-force seat).
 
-    Every linear part starts in the steady state of the first sample.
+    Every linear part starts in the steady state of the first sample. Thresholds act on the change
+    from sitting still upright (``REST``): the vertical otolith's dead zone is around -g, not 0, so
+    that a change of load factor is judged like a change of lateral force.
     """
 
     def __init__(self, preset: str | PilotParams = presets.GUM1973):
@@ -193,7 +202,10 @@ class Pilot:
         for i, (axis, canal) in enumerate(self.canals.items()):
             linear[:, i], perceived[:, i] = canal.perceive(alpha[:, i], dt)
         for i, (axis, otolith) in enumerate(self.otoliths.items()):
-            linear[:, 3 + i], perceived[:, 3 + i] = otolith.perceive(f[:, i], dt)
+            rest = REST[f"otolith_{axis}"]
+            # Linear, so the change from rest goes through the model on its own.
+            lin, per = otolith.perceive(f[:, i] - rest, dt)
+            linear[:, 3 + i], perceived[:, 3 + i] = lin + rest, per + rest
         linear[:, 6] = self.neck.perceive(self.neck_disturbance(f, alpha), dt)
         perceived[:, 6] = self._neck_threshold.apply(linear[:, 6])
         forces = self.seat_forces(f)

@@ -1,0 +1,186 @@
+"""Felt motion: what a pilot rigidly seated on a motion platform feels at the head.
+
+:func:`felt_motion` turns a platform :class:`~platforms.trajectory.PoseTrajectory` into the
+:class:`~cueing.motion.HeadMotion` at the pilot's head (specific force, angular velocity and angular
+acceleration in head axes), by exact rigid-body kinematics: no small-angle approximation.
+:func:`euler_rates` is the inverse of the angular-velocity map (body rates back to ZYX Euler-angle
+rates).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cueing.errors import InputError
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from platforms.stewart import rotation_matrix
+from platforms.trajectory import PoseTrajectory
+
+__all__ = ["felt_motion", "euler_rates"]
+
+#: Gravity vector in the base frame (z down, so gravity points along +z) [m/s^2].
+GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
+
+#: Smallest |cos(pitch)| for which :func:`euler_rates` inverts the Euler-rate map (gimbal lock).
+GIMBAL_LOCK_COS = 1e-9
+
+
+def felt_motion(trajectory: PoseTrajectory, head_position) -> HeadMotion:
+    """Specific force and angular motion at the pilot's head, in head axes.
+
+    The head is rigidly fixed to the cockpit, so head axes are platform axes (x forward, y right,
+    z down), and the head sits at a fixed point of the platform frame.
+
+    Parameters
+    ----------
+    trajectory : PoseTrajectory
+        Platform pose ``[x, y, z, roll, pitch, yaw]`` relative to the neutral pose in the base
+        frame, with its first and second time derivatives (``velocity``, ``acceleration``; these
+        are Euler-angle rates and accelerations, not body rates). Analytic derivatives give exact
+        results; derivatives the trajectory derived by ``numpy.gradient`` carry its O(dt^2) error.
+    head_position : array_like, shape (3,)
+        Position of the pilot's head in the platform frame [m], e.g. ``(0, 0, -1.0)`` for a head
+        1 m above the platform frame origin (z down). Required: it depends on the cockpit and
+        the platform definition, and a wrong default would silently drop the rotation-induced
+        (tangential and centripetal) terms that an offset head feels.
+
+    Returns
+    -------
+    HeadMotion
+        On the trajectory's time base: ``specific_force`` (T, 3) [m/s^2], ``angular_velocity``
+        (T, 3) [rad/s] and ``angular_acceleration`` (T, 3) [rad/s^2], all in head axes.
+
+    Raises
+    ------
+    InputError
+        ``trajectory`` not a PoseTrajectory; ``head_position`` not a finite 3-vector.
+
+    Notes
+    -----
+    With roll φ, pitch θ, yaw ψ (ZYX, ``R = Rz(ψ) Ry(θ) Rx(φ)``, platform -> base), the body
+    angular velocity ω = (p, q, r) is
+
+    .. math::
+
+        p &= \\dot φ - \\dot ψ \\sin θ \\\\
+        q &= \\dot θ \\cos φ + \\dot ψ \\sin φ \\cos θ \\\\
+        r &= -\\dot θ \\sin φ + \\dot ψ \\cos φ \\cos θ
+
+    and the angular acceleration α = dω/dt is its exact time derivative (product rule, using the
+    Euler-angle accelerations; no finite differences). The head, at ``r_h`` in the platform frame,
+    is at ``p + R r_h`` in the base frame, so its inertial acceleration is
+
+    .. math:: a = \\ddot p + R (α × r_h + ω × (ω × r_h))
+
+    and the specific force in head axes is ``f = R^T (a - g)`` with ``g = (0, 0, +g0)`` in the
+    z-down base frame, g0 = 9.80665 m/s^2. Upright at rest, f = (0, 0, -g0); statically tilted,
+    f = g0 (sin θ, -sin φ cos θ, -cos φ cos θ): nose up (θ > 0) gives a forward f_x, the tilt
+    coordination cue of a sustained forward acceleration.
+
+    The base frame is taken as inertial and level (its z axis along gravity), and at the neutral
+    pose the platform axes coincide with the base axes.
+    """
+    if not isinstance(trajectory, PoseTrajectory):
+        raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
+    r_h = _head_position(head_position)
+
+    angles = trajectory.pose[:, 3:]
+    rates = trajectory.velocity[:, 3:]
+    accels = trajectory.acceleration[:, 3:]
+    omega, alpha = _body_rates(angles, rates, accels)
+
+    R = rotation_matrix(angles)                                   # (T, 3, 3) platform -> base
+    # Acceleration of the head relative to the platform origin, in platform axes.
+    rel = np.cross(alpha, r_h) + np.cross(omega, np.cross(omega, r_h))
+    # f = R^T (p'' - g) + rel: the rotation-induced terms are already in head axes.
+    f = np.einsum("tji,tj->ti", R, trajectory.acceleration[:, :3] - GRAVITY_BASE) + rel
+    return HeadMotion(trajectory.t, f, omega, alpha)
+
+
+def euler_rates(angles, angular_velocity) -> np.ndarray:
+    """ZYX Euler-angle rates from body angular velocity: the inverse of the map in :func:`felt_motion`.
+
+    Parameters
+    ----------
+    angles : array_like, shape (T, 3)
+        ``[roll, pitch, yaw]`` [rad].
+    angular_velocity : array_like, shape (T, 3)
+        Body rates ``(p, q, r)`` [rad/s] about the platform (head) axes.
+
+    Returns
+    -------
+    ndarray, shape (T, 3)
+        ``[roll', pitch', yaw']`` [rad/s].
+
+    Raises
+    ------
+    InputError
+        Wrong shapes, non-finite values, or pitch at ±90 deg (gimbal lock: |cos θ| < 1e-9).
+
+    Notes
+    -----
+    .. math::
+
+        \\dot φ &= p + (q \\sin φ + r \\cos φ) \\tan θ \\\\
+        \\dot θ &= q \\cos φ - r \\sin φ \\\\
+        \\dot ψ &= (q \\sin φ + r \\cos φ) / \\cos θ
+    """
+    a = _matrix(angles, "angles")
+    w = _matrix(angular_velocity, "angular_velocity", a.shape[0])
+    phi, theta = a[:, 0], a[:, 1]
+    ct = np.cos(theta)
+    bad = np.abs(ct) < GIMBAL_LOCK_COS
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InputError(f"angles: expected pitch away from +-90 deg (gimbal lock), got pitch = "
+                         f"{theta[k]!r} rad at sample {k}")
+    sf, cf = np.sin(phi), np.cos(phi)
+    p, q, r = w.T
+    qr = q * sf + r * cf
+    return np.column_stack([p + qr * np.sin(theta) / ct, q * cf - r * sf, qr / ct])
+
+
+def _body_rates(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body angular velocity and its exact time derivative from ZYX Euler angles, rates, accelerations."""
+    phi, theta = angles[:, 0], angles[:, 1]
+    dphi, dtheta, dpsi = rates.T
+    ddphi, ddtheta, ddpsi = accels.T
+    sf, cf = np.sin(phi), np.cos(phi)
+    st, ct = np.sin(theta), np.cos(theta)
+    omega = np.column_stack([
+        dphi - dpsi * st,
+        dtheta * cf + dpsi * sf * ct,
+        -dtheta * sf + dpsi * cf * ct,
+    ])
+    alpha = np.column_stack([
+        ddphi - ddpsi * st - dpsi * dtheta * ct,
+        ddtheta * cf - dtheta * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dtheta * sf * st),
+        -ddtheta * sf - dtheta * dphi * cf + ddpsi * cf * ct - dpsi * (dphi * sf * ct + dtheta * cf * st),
+    ])
+    return omega, alpha
+
+
+def _head_position(value) -> np.ndarray:
+    try:
+        r = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"head_position: expected a 3-vector [m], got {value!r}") from None
+    if r.shape != (3,):
+        raise InputError(f"head_position: expected shape (3,), got {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise InputError(f"head_position: expected finite values, got {r.tolist()}")
+    return r
+
+
+def _matrix(value, name: str, rows: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a numeric array of shape (T, 3), got {type(value).__name__}") from None
+    if a.ndim != 2 or a.shape[1] != 3 or (rows is not None and a.shape[0] != rows):
+        expected = "(T, 3)" if rows is None else f"({rows}, 3)"
+        raise InputError(f"{name}: expected shape {expected}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        k = int(np.argwhere(~np.isfinite(a))[0, 0])
+        raise InputError(f"{name}: expected finite values, got a non-finite value at sample {k}")
+    return a

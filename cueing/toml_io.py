@@ -1,0 +1,87 @@
+"""Frozen parameter dataclasses to and from TOML, with errors that name the file and the key.
+
+Every parameter set of the toolkit (washout channels, cost weights, MPC weights) is a frozen
+dataclass of floats and nested dataclasses; this module is the one place that maps them to TOML
+tables and back. Unknown keys are errors (a typo must not silently fall back to a default).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import get_type_hints
+
+import tomli_w
+
+from cueing.errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def to_dict(params) -> dict:
+    """Nested dict of a (nested) parameter dataclass; floats stay floats."""
+    out = {}
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        out[f.name] = to_dict(value) if dataclasses.is_dataclass(value) else value
+    return out
+
+
+def from_dict(cls, data, where: str = ""):
+    """Build ``cls`` from a nested dict, filling absent keys with the defaults.
+
+    Parameters
+    ----------
+    cls : type
+        A (frozen) dataclass whose fields are numbers, strings, bools or nested dataclasses.
+    data : dict
+    where : str
+        Prefix for error messages (file name and enclosing table).
+    """
+    if not isinstance(data, dict):
+        raise InputError(f"{where or cls.__name__}: expected a table, got {type(data).__name__}")
+    hints = get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise InputError(f"{where}{unknown[0]}: unknown key; expected one of {sorted(names)}")
+    kwargs = {}
+    for name, value in data.items():
+        kind = hints.get(name)
+        if dataclasses.is_dataclass(kind):
+            kwargs[name] = from_dict(kind, value, f"{where}{name}.")
+        elif isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            if kind is bool and isinstance(value, bool):
+                kwargs[name] = value
+            else:
+                raise InputError(f"{where}{name}: expected a number, got {value!r}")
+        else:
+            kwargs[name] = float(value) if isinstance(value, int) and kind in (float, "float") else value
+    try:
+        return cls(**kwargs)
+    except InputError as error:
+        raise InputError(f"{where}{error}") from None
+
+
+def write(path, params) -> Path:
+    """Write ``params`` as TOML to ``path``; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(tomli_w.dumps(to_dict(params)))
+    return path
+
+
+def read(cls, path):
+    """Read a ``cls`` from the TOML file ``path``; errors name the file and the key."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such parameter file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML ({error})") from None
+    return from_dict(cls, data, f"{path}: ")

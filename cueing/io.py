@@ -1,0 +1,197 @@
+"""Motion CSV logs: the file form of :class:`~cueing.motion.HeadMotion`.
+
+Layout
+------
+A plain comma-separated text file, one sample per line, SI units named in the header::
+
+    # cueing motion log: head axes x forward, y right, z down; specific force f = a - g
+    time_s,specific_force_x_m_s2,specific_force_y_m_s2,specific_force_z_m_s2,angular_velocity_x_rad_s,angular_velocity_y_rad_s,angular_velocity_z_rad_s,angular_acceleration_x_rad_s2,angular_acceleration_y_rad_s2,angular_acceleration_z_rad_s2
+    0.0,0.0,0.0,-9.80665,0.0,0.0,0.0,0.0,0.0,0.0
+    0.01,0.0,0.0,-9.80665,0.0,0.0,0.0,0.0,0.0,0.0
+
+- Lines starting with ``#`` and blank lines are comments, anywhere in the file.
+- The first other line is the header. It names every column; columns may come in any order.
+  Required: ``time_s`` [s], ``specific_force_{x,y,z}_m_s2`` [m/s^2] (sitting still upright,
+  f = (0, 0, -9.80665)), ``angular_velocity_{x,y,z}_rad_s`` [rad/s] (roll, pitch, yaw rates about
+  head x, y, z). Optional, all three or none: ``angular_acceleration_{x,y,z}_rad_s2`` [rad/s^2];
+  when absent, :class:`HeadMotion` derives it from the angular velocity. Any other column name is
+  an error (a column in g or deg/s would otherwise be read as SI).
+- Every following line is one sample: one finite decimal number per column. Time is strictly
+  increasing and uniform (the spacing of ``HeadMotion``'s check,
+  :data:`cueing.validation.UNIFORM_TIME_RTOL`); at least two samples.
+
+:func:`write_motion` prints every number with ``repr`` (the shortest decimal that reads back to
+the same float), so ``read_motion(write_motion(path, m))`` gives back ``m``'s arrays bit for bit.
+
+Errors
+------
+A malformed file raises :class:`~cueing.errors.InputError` naming the file, the line (1-based,
+counting comment lines) and the column (1-based, with its name), what was expected and what came,
+e.g. ``"run.csv, line 7, column 4 (specific_force_z_m_s2): expected a finite number, got 'nan'"``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from cueing import validation
+from cueing.errors import InputError
+from cueing.motion import HeadMotion
+
+#: Time column [s].
+TIME_COLUMN = "time_s"
+#: Specific force columns [m/s^2].
+SPECIFIC_FORCE_COLUMNS = tuple(f"specific_force_{a}_m_s2" for a in "xyz")
+#: Angular velocity columns [rad/s].
+ANGULAR_VELOCITY_COLUMNS = tuple(f"angular_velocity_{a}_rad_s" for a in "xyz")
+#: Optional angular acceleration columns [rad/s^2].
+ANGULAR_ACCELERATION_COLUMNS = tuple(f"angular_acceleration_{a}_rad_s2" for a in "xyz")
+#: Columns every file has.
+REQUIRED_COLUMNS = (TIME_COLUMN,) + SPECIFIC_FORCE_COLUMNS + ANGULAR_VELOCITY_COLUMNS
+#: Every column :func:`write_motion` writes, in its order.
+ALL_COLUMNS = REQUIRED_COLUMNS + ANGULAR_ACCELERATION_COLUMNS
+#: First line written by :func:`write_motion`.
+COMMENT = "# cueing motion log: head axes x forward, y right, z down; specific force f = a - g"
+
+
+def write_motion(path, motion: HeadMotion, angular_acceleration: bool = True) -> Path:
+    """Write ``motion`` to ``path`` in the layout of this module.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        File to create or overwrite.
+    motion : HeadMotion
+    angular_acceleration : bool
+        Also write the angular acceleration columns (default). Without them, reading the file
+        back derives the angular acceleration by central differences.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    if not isinstance(motion, HeadMotion):
+        raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+    path = Path(os.fspath(path))
+    blocks = [motion.t[:, None], motion.specific_force, motion.angular_velocity]
+    columns = REQUIRED_COLUMNS
+    if angular_acceleration:
+        blocks.append(motion.angular_acceleration)
+        columns = ALL_COLUMNS
+    data = np.hstack(blocks)
+    lines = [COMMENT, ",".join(columns)]
+    lines.extend(",".join(map(repr, row)) for row in data.tolist())
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def read_motion(path) -> HeadMotion:
+    """Read a motion CSV log (layout in the module docstring).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    HeadMotion
+
+    Raises
+    ------
+    InputError
+        The file is missing or malformed: the message names the file, the line and the column.
+    """
+    path = Path(os.fspath(path))
+    name = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{name}: expected a motion CSV file, got no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{name}: expected a readable UTF-8 motion CSV file, got {exc}") from None
+
+    header = None
+    header_line = 0
+    rows: list[list[float]] = []
+    line_numbers: list[int] = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        cells = [c.strip() for c in line.split(",")]
+        if header is None:
+            header, header_line = _header(name, number, cells), number
+            continue
+        if len(cells) != len(header):
+            raise InputError(f"{name}, line {number}: expected {len(header)} cells (as the header on line "
+                             f"{header_line}), got {len(cells)}")
+        row = []
+        for column, (cell, label) in enumerate(zip(cells, header), start=1):
+            try:
+                value = float(cell)
+            except ValueError:
+                value = None
+            if value is None or not np.isfinite(value):
+                raise InputError(f"{name}, line {number}, column {column} ({label}): expected a finite "
+                                 f"number, got {cell!r}")
+            row.append(value)
+        rows.append(row)
+        line_numbers.append(number)
+
+    if header is None:
+        raise InputError(f"{name}: expected a header line naming the columns {', '.join(REQUIRED_COLUMNS)}, "
+                         f"got an empty file")
+    if len(rows) < 2:
+        raise InputError(f"{name}: expected at least 2 samples after the header, got {len(rows)}")
+    data = np.array(rows)
+    index = {label: k for k, label in enumerate(header)}
+    t = data[:, index[TIME_COLUMN]]
+    _check_time(name, t, line_numbers, index[TIME_COLUMN] + 1)
+    f = data[:, [index[c] for c in SPECIFIC_FORCE_COLUMNS]]
+    w = data[:, [index[c] for c in ANGULAR_VELOCITY_COLUMNS]]
+    alpha = None
+    if ANGULAR_ACCELERATION_COLUMNS[0] in index:
+        alpha = data[:, [index[c] for c in ANGULAR_ACCELERATION_COLUMNS]]
+    return HeadMotion(t, f, w, alpha)
+
+
+def _header(name: str, number: int, cells: list[str]) -> list[str]:
+    known = set(ALL_COLUMNS)
+    for column, label in enumerate(cells, start=1):
+        if label not in known:
+            raise InputError(f"{name}, line {number}, column {column}: expected a column name out of "
+                             f"{', '.join(ALL_COLUMNS)}, got {label!r}")
+        if cells.index(label) != column - 1:
+            raise InputError(f"{name}, line {number}, column {column}: expected each column once, got "
+                             f"{label!r} again (first in column {cells.index(label) + 1})")
+    missing = [c for c in REQUIRED_COLUMNS if c not in cells]
+    if missing:
+        raise InputError(f"{name}, line {number}: expected the column(s) {', '.join(missing)}, got only "
+                         f"{', '.join(cells)}")
+    present = [c for c in ANGULAR_ACCELERATION_COLUMNS if c in cells]
+    if present and len(present) != 3:
+        absent = [c for c in ANGULAR_ACCELERATION_COLUMNS if c not in cells]
+        raise InputError(f"{name}, line {number}: expected all three angular acceleration columns or none, "
+                         f"got {', '.join(present)} without {', '.join(absent)}")
+    return cells
+
+
+def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int) -> None:
+    """Strictly increasing, uniform time, with the same tolerance as ``HeadMotion``."""
+    label = f"column {column} ({TIME_COLUMN})"
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        k = int(np.argmax(steps <= 0)) + 1
+        raise InputError(f"{name}, line {line_numbers[k]}, {label}: expected a time after {float(t[k - 1])!r} s "
+                         f"(line {line_numbers[k - 1]}), got {float(t[k])!r} s")
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    off = np.abs(steps - dt) > validation.UNIFORM_TIME_RTOL * dt + 1e-12
+    if off.any():
+        k = int(np.argmax(off)) + 1
+        raise InputError(f"{name}, line {line_numbers[k]}, {label}: expected uniform sampling "
+                         f"(dt = {dt:.6g} s), got a step of {steps[k - 1]:.6g} s from line "
+                         f"{line_numbers[k - 1]}; resample explicitly")

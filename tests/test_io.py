@@ -1,0 +1,135 @@
+import re
+
+import numpy as np
+import pytest
+
+from cueing import HeadMotion, InputError, maneuvers
+from cueing.io import ALL_COLUMNS, REQUIRED_COLUMNS, read_motion, write_motion
+
+
+def _motion(n=50, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 0.01
+    return HeadMotion(t, rng.normal(size=(n, 3)) * [1, 1, 0.1] - [0, 0, 9.80665],
+                      rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+
+
+def test_round_trip_is_bit_exact(tmp_path):
+    m = _motion()
+    path = write_motion(tmp_path / "m.csv", m)
+    back = read_motion(path)
+    for name in ("t", "specific_force", "angular_velocity", "angular_acceleration"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(m, name))
+    assert back.dt == m.dt
+
+
+def test_header_names_the_units(tmp_path):
+    lines = write_motion(tmp_path / "m.csv", _motion()).read_text().splitlines()
+    assert lines[0].startswith("#")
+    assert lines[1].split(",") == list(ALL_COLUMNS)
+    assert "specific_force_z_m_s2" in lines[1] and "angular_velocity_x_rad_s" in lines[1]
+
+
+def test_without_angular_acceleration_it_is_derived(tmp_path):
+    m = _motion()
+    path = write_motion(tmp_path / "m.csv", m, angular_acceleration=False)
+    assert path.read_text().splitlines()[1].split(",") == list(REQUIRED_COLUMNS)
+    back = read_motion(path)
+    np.testing.assert_array_equal(back.angular_velocity, m.angular_velocity)
+    np.testing.assert_allclose(back.angular_acceleration, np.gradient(m.angular_velocity, m.dt, axis=0))
+
+
+def test_columns_in_any_order_and_comments(tmp_path):
+    m = _motion(5)
+    order = list(REQUIRED_COLUMNS)[::-1]
+    data = {c: v for c, v in zip(REQUIRED_COLUMNS, np.hstack([m.t[:, None], m.specific_force, m.angular_velocity]).T)}
+    lines = ["# a note", ",".join(order)] + [",".join(repr(float(data[c][k])) for c in order) for k in range(5)]
+    lines.insert(4, "   ")
+    (tmp_path / "r.csv").write_text("\n".join(lines))
+    back = read_motion(tmp_path / "r.csv")
+    np.testing.assert_array_equal(back.specific_force, m.specific_force)
+    np.testing.assert_array_equal(back.t, m.t)
+
+
+def test_seed_maneuver_round_trips_through_load(tmp_path):
+    m = maneuvers.load("seed-lateral-aircraft")
+    path = write_motion(tmp_path / "lat.csv", m)
+    back = maneuvers.load(str(path))
+    np.testing.assert_array_equal(back.specific_force, m.specific_force)
+    np.testing.assert_array_equal(back.angular_acceleration, m.angular_acceleration)
+
+
+def _good_lines(n=6):
+    m = _motion(n)
+    return [write_motion_line(row) for row in np.hstack([m.t[:, None], m.specific_force, m.angular_velocity])]
+
+
+def write_motion_line(row):
+    return ",".join(repr(float(v)) for v in row)
+
+
+HEADER = ",".join(REQUIRED_COLUMNS)
+
+
+def _write(tmp_path, lines):
+    path = tmp_path / "bad.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _replace_cell(line, column, value):
+    cells = line.split(",")
+    cells[column - 1] = value
+    return ",".join(cells)
+
+
+@pytest.mark.parametrize("mutate, message", [
+    # missing column: line 2 is the header (after the comment line)
+    (lambda h, rows: (h.replace(",specific_force_y_m_s2", ""), [",".join(r.split(",")[:2] + r.split(",")[3:]) for r in rows]),
+     r"bad\.csv, line 2: expected the column\(s\) specific_force_y_m_s2"),
+    (lambda h, rows: (h.replace("specific_force_z_m_s2", "specific_force_z_g"), rows),
+     r"bad\.csv, line 2, column 4: expected a column name .* got 'specific_force_z_g'"),
+    (lambda h, rows: (h + ",angular_acceleration_x_rad_s2", [r + ",0.0" for r in rows]),
+     r"bad\.csv, line 2: expected all three angular acceleration columns or none"),
+    (lambda h, rows: (h, rows[:2] + [_replace_cell(rows[2], 5, "abc")] + rows[3:]),
+     r"bad\.csv, line 5, column 5 \(angular_velocity_x_rad_s\): expected a finite number, got 'abc'"),
+    (lambda h, rows: (h, rows[:3] + [_replace_cell(rows[3], 4, "nan")] + rows[4:]),
+     r"bad\.csv, line 6, column 4 \(specific_force_z_m_s2\): expected a finite number, got 'nan'"),
+    (lambda h, rows: (h, rows[:1] + [_replace_cell(rows[1], 7, "")] + rows[2:]),
+     r"bad\.csv, line 4, column 7 \(angular_velocity_z_rad_s\): expected a finite number, got ''"),
+    (lambda h, rows: (h, rows[:4] + [rows[4] + ",1.0"] + rows[5:]),
+     r"bad\.csv, line 7: expected 7 cells \(as the header on line 2\), got 8"),
+    (lambda h, rows: (h, rows[:4] + [",".join(rows[4].split(",")[:6])] + rows[5:]),
+     r"bad\.csv, line 7: expected 7 cells \(as the header on line 2\), got 6"),
+    (lambda h, rows: (h, rows[:3] + [_replace_cell(rows[3], 1, "0.01")] + rows[4:]),
+     r"bad\.csv, line 6, column 1 \(time_s\): expected a time after 0\.02 s \(line 5\), got 0\.01 s"),
+    (lambda h, rows: (h, rows[:3] + [_replace_cell(rows[3], 1, "0.035")] + rows[4:]),
+     r"bad\.csv, line 6, column 1 \(time_s\): expected uniform sampling"),
+    (lambda h, rows: (h, rows[:1]),
+     r"bad\.csv: expected at least 2 samples after the header, got 1"),
+    (lambda h, rows: (h.replace("time_s,", "time_s,time_s,"), rows),
+     r"bad\.csv, line 2, column 2: expected each column once, got 'time_s' again"),
+])
+def test_malformed_file_names_file_line_and_column(tmp_path, mutate, message):
+    header, rows = mutate(HEADER, _good_lines())
+    path = _write(tmp_path, ["# comment"] + [header] + rows)
+    with pytest.raises(InputError, match=message):
+        read_motion(path)
+
+
+def test_missing_and_empty_files(tmp_path):
+    with pytest.raises(InputError, match=re.escape(str(tmp_path / "none.csv")) + ": expected a motion CSV file"):
+        read_motion(tmp_path / "none.csv")
+    with pytest.raises(InputError, match=r"empty\.csv: expected a header line"):
+        read_motion(_write_named(tmp_path, "empty.csv", "# only a comment\n"))
+
+
+def _write_named(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_write_rejects_non_motion(tmp_path):
+    with pytest.raises(InputError, match="motion: expected HeadMotion, got ndarray"):
+        write_motion(tmp_path / "x.csv", np.zeros((3, 7)))

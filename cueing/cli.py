@@ -17,6 +17,27 @@ def _figures(args) -> int:
     return 0
 
 
+def _maneuvers_list(args) -> int:
+    from cueing import maneuvers
+
+    entries = [maneuvers.describe(name) for name in maneuvers.names()]
+    width = max(len(e.name) for e in entries)
+    print(f"{'name':<{width}}  {'duration':>8}  description")
+    for e in entries:
+        print(f"{e.name:<{width}}  {e.duration_s:7.1f}s  {e.description}")
+    return 0
+
+
+def _maneuvers_export(args) -> int:
+    from cueing import maneuvers
+    from cueing.io import write_motion
+
+    motion = maneuvers.load(args.name)
+    path = write_motion(args.file, motion)
+    print(f"wrote {args.name} ({len(motion)} samples, {motion.duration:.1f} s at {1 / motion.dt:g} Hz) to {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cueing", description="Motion cueing for simulator motion platforms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -24,6 +45,14 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("which", choices=["seed"], help="seed: Gum 1973, Figures 25-40")
     figures.add_argument("--out", default="seed-figures", help="output directory (default: seed-figures)")
     figures.set_defaults(run=_figures)
+
+    man = sub.add_parser("maneuvers", help="the built-in maneuver library")
+    man_sub = man.add_subparsers(dest="action", required=True)
+    man_sub.add_parser("list", help="list the built-in maneuvers").set_defaults(run=_maneuvers_list)
+    export = man_sub.add_parser("export", help="write a maneuver as a motion CSV log")
+    export.add_argument("name", help="maneuver name (see 'cueing maneuvers list')")
+    export.add_argument("file", help="output CSV path")
+    export.set_defaults(run=_maneuvers_export)
     return parser
 
 

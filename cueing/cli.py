@@ -38,6 +38,43 @@ def _maneuvers_export(args) -> int:
     return 0
 
 
+def _head(text: str):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z in metres, got {text!r}")
+    return tuple(values)
+
+
+def _run(args) -> int:
+    from pathlib import Path
+
+    from cueing import io, plots
+    from cueing.evaluation import evaluate
+    from cueing.washout import ClassicalParams, ClassicalWashout
+    from platforms import load_platform
+
+    platform = load_platform(args.platform)
+    params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
+    washout = ClassicalWashout(params, platform)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
+    io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
+    io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
+    plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: classical washout on {platform.name}")
+    plots.legs_figure(ev, platform, out / "legs.png")
+    plots.seat_figure(ev, out / "seat.png")
+    print(f"{args.maneuver} through the classical washout on {platform.name}")
+    print(ev.cost.table())
+    print()
+    print(ev.envelope.summary())
+    print(f"\nwrote trajectory.csv, legs.csv, perception.png, legs.png, seat.png to {out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cueing", description="Motion cueing for simulator motion platforms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -45,6 +82,16 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("which", choices=["seed"], help="seed: Gum 1973, Figures 25-40")
     figures.add_argument("--out", default="seed-figures", help="output directory (default: seed-figures)")
     figures.set_defaults(run=_figures)
+
+    run = sub.add_parser("run", help="one maneuver through a washout: trajectory, legs, perception, cost")
+    run.add_argument("--maneuver", required=True, help="built-in maneuver name or motion CSV file")
+    run.add_argument("--filter", choices=["classical"], default="classical", help="washout filter")
+    run.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
+    run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
+    run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
+                     help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
+    run.add_argument("--out", default="cueing-run", help="output directory (default: cueing-run)")
+    run.set_defaults(run=_run)
 
     man = sub.add_parser("maneuvers", help="the built-in maneuver library")
     man_sub = man.add_subparsers(dest="action", required=True)

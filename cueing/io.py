@@ -23,6 +23,13 @@ A plain comma-separated text file, one sample per line, SI units named in the he
 :func:`write_motion` prints every number with ``repr`` (the shortest decimal that reads back to
 the same float), so ``read_motion(write_motion(path, m))`` gives back ``m``'s arrays bit for bit.
 
+Platform logs
+-------------
+:func:`write_trajectory` writes a platform pose log (``time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad``:
+the pose of the platform relative to neutral in the base frame, ZYX Euler angles) and
+:func:`write_legs` a leg-length log (``time_s,leg1_m,...,leg6_m``), with the same comment,
+header and number conventions.
+
 Errors
 ------
 A malformed file raises :class:`~cueing.errors.InputError` naming the file, the line (1-based,
@@ -53,6 +60,10 @@ ANGULAR_ACCELERATION_COLUMNS = tuple(f"angular_acceleration_{a}_rad_s2" for a in
 REQUIRED_COLUMNS = (TIME_COLUMN,) + SPECIFIC_FORCE_COLUMNS + ANGULAR_VELOCITY_COLUMNS
 #: Every column :func:`write_motion` writes, in its order.
 ALL_COLUMNS = REQUIRED_COLUMNS + ANGULAR_ACCELERATION_COLUMNS
+#: Columns of a platform pose log.
+POSE_COLUMNS = ("time_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad")
+#: Columns of a leg-length log.
+LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: First line written by :func:`write_motion`.
 COMMENT = "# cueing motion log: head axes x forward, y right, z down; specific force f = a - g"
 
@@ -82,11 +93,31 @@ def write_motion(path, motion: HeadMotion, angular_acceleration: bool = True) ->
     if angular_acceleration:
         blocks.append(motion.angular_acceleration)
         columns = ALL_COLUMNS
-    data = np.hstack(blocks)
-    lines = [COMMENT, ",".join(columns)]
+    return _write_table(path, COMMENT, columns, np.hstack(blocks))
+
+
+def _write_table(path, comment: str, columns, data: np.ndarray) -> Path:
+    path = Path(os.fspath(path))
+    lines = [comment, ",".join(columns)]
     lines.extend(",".join(map(repr, row)) for row in data.tolist())
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+def write_trajectory(path, t, pose) -> Path:
+    """Write a platform pose log: ``t`` (T,) [s] and ``pose`` (T, 6) [m, rad] (layout above)."""
+    t = np.asarray(t, dtype=float)
+    pose = validation.signal(pose, t.size, 6, "pose")
+    return _write_table(path, "# cueing platform pose log: pose relative to neutral, base frame x forward, "
+                        "y right, z down; ZYX Euler angles", POSE_COLUMNS, np.column_stack([t, pose]))
+
+
+def write_legs(path, t, legs) -> Path:
+    """Write a leg-length log: ``t`` (T,) [s] and ``legs`` (T, 6) [m] (layout above)."""
+    t = np.asarray(t, dtype=float)
+    legs = validation.signal(legs, t.size, 6, "legs")
+    return _write_table(path, "# cueing leg-length log: actuator lengths joint to joint [m]", LEG_COLUMNS,
+                        np.column_stack([t, legs]))
 
 
 def read_motion(path) -> HeadMotion:

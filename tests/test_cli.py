@@ -23,3 +23,38 @@ def test_unknown_command_is_a_usage_error(capsys):
     except SystemExit as stop:
         assert stop.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_run_writes_trajectory_legs_and_plots(tmp_path):
+    import numpy as np
+
+    from platforms import load_platform
+
+    out = tmp_path / "run"
+    params = tmp_path / "p.toml"
+    params.write_text("[surge]\ngain = 0.4\n")
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "run", "--maneuver", "seed-otolith-impulse",
+                             "--filter", "classical", "--params", str(params), "--platform", "hexapod-1.2m",
+                             "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "total" in result.stdout and "envelope ok" in result.stdout
+    for name in ("trajectory.csv", "legs.csv", "perception.png", "legs.png", "seat.png"):
+        assert (out / name).stat().st_size > 0
+    pose_lines = (out / "trajectory.csv").read_text().splitlines()
+    assert pose_lines[1] == "time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad"
+    pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)
+    legs = np.loadtxt(out / "legs.csv", delimiter=",", comments="#", skiprows=2)
+    platform = load_platform("hexapod-1.2m")
+    assert pose[0, 0] == 0.0 and np.allclose(np.diff(pose[:, 0]), 0.01)
+    np.testing.assert_allclose(legs[:, 1:], platform.leg_lengths(pose[:, 1:]), atol=1e-12)
+    assert legs[:, 1:].max() < platform.leg_max and legs[:, 1:].min() > platform.leg_min
+
+
+def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
+    params = tmp_path / "p.toml"
+    params.write_text("[surge]\nwobble = 0.4\n")
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "run", "--maneuver", "seed-otolith-impulse",
+                             "--params", str(params), "--out", str(tmp_path / "o")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2
+    assert "surge.wobble: unknown key" in result.stderr and "Traceback" not in result.stderr

@@ -218,3 +218,17 @@ def test_bad_parameters_name_the_argument(build, message):
 def test_bad_signals_name_the_argument(model, args, message):
     with pytest.raises(InputError, match=message):
         model.simulate(*args)
+
+
+def test_rotation_below_threshold_from_the_first_sample_is_not_felt():
+    # A tilt ramping at 1.5 deg/s from t = 0 (the angular acceleration jumps at the first sample):
+    # the canal must not read that jump as a steady acceleration of the past.
+    t = np.arange(0, 30, 0.01)
+    w = np.zeros((t.size, 3))
+    w[:, 1] = np.radians(1.5)
+    alpha = np.zeros_like(w)
+    alpha[0, 1] = np.radians(1.5) / 0.01
+    f = np.zeros_like(w)
+    f[:, 2] = -STANDARD_GRAVITY
+    perception = Pilot().perceive(HeadMotion(t, f, w, alpha))
+    assert np.abs(perception["canal_pitch"]).max() == 0.0

@@ -94,7 +94,8 @@ class LinearPart:
         """``{(output index, input index): (sos, zi)}`` of the nonzero paths at sample time ``dt``."""
         return _path_sos(*self._key, float(dt))
 
-    def simulate(self, u: np.ndarray, dt: float, outputs=None, steady_start: bool = True) -> np.ndarray:
+    def simulate(self, u: np.ndarray, dt: float, outputs=None, steady_start: bool = True,
+                 initial=None) -> np.ndarray:
         """Outputs for the inputs ``u``.
 
         Parameters
@@ -106,7 +107,10 @@ class LinearPart:
         outputs : sequence of str, optional
             Output names to compute (default all), in the order wanted.
         steady_start : bool
-            Start every path at the steady state of ``u[0]`` (default) or at rest (zero state).
+            Start every path at the steady state of ``initial`` (default) or at rest (zero state).
+        initial : array_like, shape (m,), optional
+            The constant input of the steady past; default ``u[0]``. An acceleration input's
+            steady past is 0 (constant velocity), whatever its first sample.
 
         Returns
         -------
@@ -115,6 +119,7 @@ class LinearPart:
         names = self.output_names if outputs is None else list(outputs)
         index = [self.output_names.index(name) for name in names]
         paths = self.paths(dt)
+        past = u[0] if initial is None else np.asarray(initial, dtype=float)
         y = np.zeros((u.shape[0], len(index)))
         for col, i in enumerate(index):
             for j in range(u.shape[1]):
@@ -127,7 +132,7 @@ class LinearPart:
                         continue
                     sos, zi = entry
                     # sosfilt wants writable buffers; the cached sections are never modified.
-                    y[:, col] += sps.sosfilt(sos, uj, zi=zi * uj[0])[0]
+                    y[:, col] += sps.sosfilt(sos, uj, zi=zi * past[j])[0]
                 else:
                     y[:, col] += sps.sosfilt(entry[0], uj)
         return y

@@ -177,14 +177,19 @@ class SemicircularCanal:
                                   outputs=list(self.output_names), name="semicircular_canal")
 
     def simulate(self, t, u) -> CanalResponse:
-        """Response to the angular acceleration ``u`` (shape (T,)) [rad/s^2] on the times ``t`` [s]."""
+        """Response to the angular acceleration ``u`` (shape (T,)) [rad/s^2] on the times ``t`` [s].
+
+        Starts adapted to steady rotation (zero acceleration before ``t[0]``).
+        """
         t, dt = validation.time_base(t)
         u = validation.signal(u, t.size, None, "u")
-        y = self._linear.simulate(u[:, None], dt)
+        y = self._linear.simulate(u[:, None], dt, initial=[0.0])
         perceived = self._threshold.apply(self._delay.apply(y[:, 1], dt))
         return CanalResponse(t=t, cupula=y[:, 0], perceived_angular_velocity=perceived)
 
     def perceive(self, angular_acceleration: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(linear, perceived) angular velocity [rad/s] for validated input; used by the pilot."""
-        linear = self._linear.simulate(angular_acceleration[:, None], dt, outputs=["perceived_angular_velocity"])[:, 0]
+        # The steady past of an acceleration is zero: rotating steadily, the canal has adapted.
+        linear = self._linear.simulate(angular_acceleration[:, None], dt, outputs=["perceived_angular_velocity"],
+                                       initial=[0.0])[:, 0]
         return linear, self._threshold.apply(self._delay.apply(linear, dt))

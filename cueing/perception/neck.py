@@ -291,7 +291,11 @@ class NeckMuscleSpindle:
         return NeckResponse(t=t, head_angle=states[:, 0], spindle_feedback=states @ cf,
                             muscle_acceleration=states[:, 2], saturated=saturated)
 
-    def perceive(self, disturbance_acceleration: np.ndarray, dt: float) -> np.ndarray:
-        """Spindle feedback [rad] for a validated disturbance, no voluntary command; used by the pilot."""
+    def perceive(self, disturbance_acceleration: np.ndarray, dt: float, steady_disturbance: float = 0.0) -> np.ndarray:
+        """Spindle feedback [rad] for a validated disturbance, no voluntary command; used by the pilot.
+
+        ``steady_disturbance`` is the disturbance of the steady past (the lateral force part; the
+        torso's angular acceleration is zero in a steady state).
+        """
         u = np.column_stack([np.zeros_like(disturbance_acceleration), disturbance_acceleration])
-        return self._linear.simulate(u, dt, outputs=["spindle_feedback"])[:, 0]
+        return self._linear.simulate(u, dt, outputs=["spindle_feedback"], initial=[0.0, steady_disturbance])[:, 0]

@@ -148,7 +148,8 @@ class Pilot:
     - seat: the change of load on each tuberosity, ``-M_b (f_z + g) +- seat_lateral_transfer f_y``
       (left +, right -), plus an optional extra pressure (e.g. a sustained-force seat).
 
-    Every linear part starts in the steady state of the first sample. Thresholds act on the change
+    Every linear part starts in the steady state of the first sample's specific force and angular
+    velocity, with zero angular acceleration (a steady state has none). Thresholds act on the change
     from sitting still upright (``REST``): the vertical otolith's dead zone is around -g, not 0, so
     that a change of load factor is judged like a change of lateral force.
     """
@@ -206,7 +207,8 @@ class Pilot:
             # Linear, so the change from rest goes through the model on its own.
             lin, per = otolith.perceive(f[:, i] - rest, dt)
             linear[:, 3 + i], perceived[:, 3 + i] = lin + rest, per + rest
-        linear[:, 6] = self.neck.perceive(self.neck_disturbance(f, alpha), dt)
+        steady = self.params.neck.lateral_force_to_disturbance * f[0, 1]
+        linear[:, 6] = self.neck.perceive(self.neck_disturbance(f, alpha), dt, steady)
         perceived[:, 6] = self._neck_threshold.apply(linear[:, 6])
         forces = self.seat_forces(f)
         extra = None

@@ -1,0 +1,123 @@
+"""The whole pipeline on one maneuver: washout -> platform -> felt motion -> pilot -> perception error."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cueing import validation
+from cueing.cost import CostReport, CostWeights, PerceptionError
+from cueing.errors import InputError
+from cueing.felt_motion import felt_motion
+from cueing.motion import HeadMotion
+from cueing.perception import Perception, Pilot
+from cueing.washout.discrete import DiscreteFilter
+from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+
+#: Pilot's head in the platform frame [m]: 1 m above the upper joint plane (z down), centred. A
+#: seated pilot's eye height over a cockpit floor mounted on the joint plane [U]; pass your own.
+DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Everything one run of the pipeline produced.
+
+    Attributes
+    ----------
+    cost : CostReport
+        ``total`` and the per-channel figures.
+    envelope : EnvelopeReport
+        The platform's report on the trajectory (``ok`` when no limit was exceeded).
+    trajectory : PoseTrajectory
+        The platform command.
+    felt : HeadMotion
+        The motion at the pilot's head in the simulator.
+    vehicle, simulator : Perception
+        What the pilot perceives in the vehicle and in the simulator.
+    seat_pressure : ndarray (T, 2) or None
+        Pressure change the sustained-force seat applies on the left and right tuberosity [Pa].
+    """
+
+    cost: CostReport
+    envelope: EnvelopeReport
+    trajectory: PoseTrajectory
+    felt: HeadMotion
+    vehicle: Perception
+    simulator: Perception
+    seat_pressure: np.ndarray | None
+
+
+def seat_pressure_change(seat: SustainedForceSeat, t: np.ndarray, load_g: np.ndarray,
+                         lateral_g: np.ndarray) -> np.ndarray:
+    """Pressure change on the (left, right) tuberosity [Pa], shape (T, 2), for a seat command.
+
+    The static allocation of the command, less the 1-g allocation, through the seat's small-signal
+    first-order lag (:attr:`SustainedForceSeat.time_constant`, about 79 ms): fast enough for whole
+    maneuvers, and within the seat's own pneumatics for commands the washout's low-pass has smoothed.
+    """
+    alloc = seat.allocate(load_g, lateral_g)
+    rest = seat.allocate(1.0, 0.0)
+    area = seat.params.tuberosity_area / 2.0
+    change = (alloc.block_forces - rest.block_forces) / area
+    dt = float(t[1] - t[0])
+    tau = seat.time_constant
+    lag = DiscreteFilter([1.0], [tau, 1.0], dt)
+    return np.column_stack([lag.run(change[:, k]) for k in range(2)])
+
+
+def _maneuver(maneuver) -> HeadMotion:
+    if isinstance(maneuver, HeadMotion):
+        return maneuver
+    if isinstance(maneuver, str):
+        from cueing import maneuvers
+
+        return maneuvers.load(maneuver)
+    raise InputError(f"maneuver: expected a HeadMotion or a maneuver name, got {type(maneuver).__name__}")
+
+
+def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weights: CostWeights | None = None,
+             head_position=DEFAULT_HEAD_POSITION, vehicle: Perception | None = None) -> Evaluation:
+    """Run ``washout`` on ``maneuver`` and score what the pilot feels.
+
+    Parameters
+    ----------
+    washout
+        Anything with the washout protocol: ``run(motion) -> PoseTrajectory`` (and optionally
+        ``run_with_seat(motion) -> (PoseTrajectory, SeatCommand)`` and a ``seat`` attribute).
+    maneuver : HeadMotion or str
+        The vehicle motion at the pilot's head, or a built-in maneuver name.
+    platform : StewartPlatform or str, optional
+        Default: the washout's own ``platform``, else ``"hexapod-1.2m"``.
+    pilot : Pilot, optional
+        Default ``Pilot()`` (gum1973).
+    weights : CostWeights, optional
+    head_position : array_like, shape (3,)
+        Pilot's head in the platform frame [m].
+    vehicle : Perception, optional
+        The vehicle's perception if already computed (tuning scores many filters on one maneuver).
+    """
+    motion = _maneuver(maneuver)
+    if platform is None:
+        platform = getattr(washout, "platform", None) or "hexapod-1.2m"
+    if not isinstance(platform, StewartPlatform):
+        platform = load_platform(platform)
+    pilot = Pilot() if pilot is None else pilot
+    if hasattr(washout, "run_with_seat"):
+        trajectory, seat_command = washout.run_with_seat(motion)
+    else:
+        trajectory, seat_command = washout.run(motion), None
+    if not isinstance(trajectory, PoseTrajectory):
+        raise InputError(f"washout: expected run() to return a PoseTrajectory, got {type(trajectory).__name__}")
+    envelope = platform.check(trajectory)
+    felt = felt_motion(trajectory, validation.signal(head_position, 3, None, "head_position"))
+    seat = getattr(washout, "seat", None)
+    extra = None
+    if seat_command is not None and seat is not None:
+        extra = seat_pressure_change(seat, motion.t, seat_command.load_g, seat_command.lateral_g)
+    vehicle = pilot.perceive(motion) if vehicle is None else vehicle
+    simulator = pilot.perceive(felt, seat_pressure=extra)
+    cost = PerceptionError(pilot, weights)(vehicle, simulator)
+    return Evaluation(cost=cost, envelope=envelope, trajectory=trajectory, felt=felt, vehicle=vehicle,
+                      simulator=simulator, seat_pressure=extra)

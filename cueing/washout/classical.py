@@ -1,0 +1,411 @@
+"""Classical washout (Reid & Nahon structure) in six degrees of freedom, with the sustained-force seat.
+
+::
+
+    f - f_rest --gain, limit--> high-pass (2nd order, 1st order) --1/s^2--> x, y, z
+               --tilt gain--> low-pass (2nd order) --asin(f/g)--> angle limit, rate limit --+
+    omega      --gain, limit--> high-pass (2nd order, 1st order) --1/s-----------> angles <-+
+    sustained f (what the platform cannot hold)  -----------------------> seat load, lateral [g]
+    pose ----------------------------------------------------------------> safety limiter --> platform
+
+The channels work in the platform's base frame with head axes taken as base axes (the
+Reid & Nahon transformations L_IS and T_s are the identity at the platform's small angles);
+the felt motion (:func:`cueing.felt_motion.felt_motion`) is exact, so the perception error shows
+what that approximation costs.
+
+References
+----------
+Reid, L. D. & Nahon, M. A. (1985). Flight simulation motion-base drive algorithms: part 1.
+UTIAS Report 296. literature.md section 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from cueing import toml_io, validation
+from cueing.errors import InputError
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.washout.discrete import DiscreteFilter, high_pass_2, low_pass_2, series
+from cueing.washout.limiter import SafetyLimiter
+from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+
+
+def _check_channel(channel, name, fields_positive, fields_nonnegative):
+    for f in fields_positive:
+        validation.positive(getattr(channel, f), f"{name}.{f}")
+    for f in fields_nonnegative:
+        validation.positive(getattr(channel, f), f"{name}.{f}", allow_zero=True)
+
+
+@dataclass(frozen=True)
+class TranslationalChannel:
+    """One translational channel (surge, sway or heave).
+
+    Parameters
+    ----------
+    gain : float
+        Scale on the specific-force deviation from rest [-].
+    limit : float
+        Limit on the scaled specific force [m/s^2].
+    hp_omega : float
+        Break frequency of the 2nd-order high-pass [rad/s].
+    hp_zeta : float
+        Damping of the 2nd-order high-pass [-].
+    hp_omega_b : float
+        Break frequency of the extra 1st-order high-pass [rad/s]; 0 = none (then a sustained
+        acceleration leaves a constant offset of f / hp_omega^2).
+    """
+
+    gain: float = 0.5
+    limit: float = 10.0
+    hp_omega: float = 2.0
+    hp_zeta: float = 1.0
+    hp_omega_b: float = 0.5
+
+    def check(self, name: str) -> None:
+        _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
+
+    def position_filter(self):
+        """(num, den) from scaled specific force [m/s^2] to position [m]: high-passes then 1/s^2."""
+        hp2 = ([1.0], [1.0, 2.0 * self.hp_zeta * self.hp_omega, self.hp_omega**2])  # s^2 cancelled
+        if self.hp_omega_b > 0:
+            return series(hp2, ([1.0, 0.0], [1.0, self.hp_omega_b]))
+        return hp2
+
+
+@dataclass(frozen=True)
+class RotationalChannel:
+    """One rotational channel (roll, pitch or yaw).
+
+    Parameters
+    ----------
+    gain : float
+        Scale on the angular rate [-].
+    limit : float
+        Limit on the scaled rate [rad/s].
+    hp_omega, hp_zeta : float
+        2nd-order high-pass on the rate [rad/s], [-].
+    hp_omega_b : float
+        Extra 1st-order high-pass [rad/s]; 0 = none.
+    """
+
+    gain: float = 0.5
+    limit: float = 1.0
+    hp_omega: float = 1.0
+    hp_zeta: float = 1.0
+    hp_omega_b: float = 0.0
+
+    def check(self, name: str) -> None:
+        _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
+
+    def angle_filter(self):
+        """(num, den) from scaled rate [rad/s] to angle [rad]: high-passes then 1/s."""
+        hp2 = ([1.0, 0.0], [1.0, 2.0 * self.hp_zeta * self.hp_omega, self.hp_omega**2])  # one s cancelled
+        if self.hp_omega_b > 0:
+            return series(hp2, ([1.0, 0.0], [1.0, self.hp_omega_b]))
+        return hp2
+
+
+@dataclass(frozen=True)
+class TiltChannel:
+    """Tilt coordination: the sustained surge and sway specific force through gravity.
+
+    Parameters
+    ----------
+    gain : float
+        Scale on the longitudinal / lateral specific-force deviation [-].
+    lp_omega, lp_zeta : float
+        2nd-order low-pass [rad/s], [-].
+    rate_limit : float
+        Tilt rate limit [rad/s]; kept near the rotation threshold so the tilt is not felt as rotation.
+    angle_limit : float
+        Tilt angle limit [rad].
+    """
+
+    gain: float = 0.5
+    lp_omega: float = 1.5
+    lp_zeta: float = 1.0
+    rate_limit: float = math.radians(3.0)
+    angle_limit: float = math.radians(15.0)
+
+    def check(self, name: str) -> None:
+        _check_channel(self, name, ("lp_omega", "lp_zeta", "rate_limit", "angle_limit"), ("gain",))
+        if self.angle_limit >= math.pi / 2:
+            raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
+
+
+def _rotational(**kw):
+    return field(default_factory=lambda: RotationalChannel(**kw))
+
+
+@dataclass(frozen=True)
+class ClassicalParams:
+    """All parameters of the classical washout; defaults are the issue's starting point for hexapod-1.2m.
+
+    Translational gain 0.5, hp_omega 2.0 rad/s, hp_zeta 1.0, hp_omega_b 0.5 rad/s; rotational gain
+    0.5, hp_omega 1.0 rad/s, hp_zeta 1.0, hp_omega_b 0; tilt gain 0.5, lp_omega 1.5 rad/s,
+    lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg. Input limits: 10 m/s^2 and 1 rad/s (a
+    choice: they clip only the violent, which the safety limiter catches anyway).
+    """
+
+    surge: TranslationalChannel = field(default_factory=TranslationalChannel)
+    sway: TranslationalChannel = field(default_factory=TranslationalChannel)
+    heave: TranslationalChannel = field(default_factory=TranslationalChannel)
+    roll: RotationalChannel = field(default_factory=RotationalChannel)
+    pitch: RotationalChannel = field(default_factory=RotationalChannel)
+    yaw: RotationalChannel = field(default_factory=RotationalChannel)
+    tilt: TiltChannel = field(default_factory=TiltChannel)
+
+    def __post_init__(self):
+        kinds = {"surge": TranslationalChannel, "sway": TranslationalChannel, "heave": TranslationalChannel,
+                 "roll": RotationalChannel, "pitch": RotationalChannel, "yaw": RotationalChannel,
+                 "tilt": TiltChannel}
+        for name, kind in kinds.items():
+            channel = getattr(self, name)
+            if not isinstance(channel, kind):
+                raise InputError(f"{name}: expected {kind.__name__}, got {type(channel).__name__}")
+            channel.check(name)
+
+    def to_toml(self, path):
+        """Write to a TOML file (one table per channel)."""
+        return toml_io.write(path, self)
+
+    @classmethod
+    def from_toml(cls, path) -> "ClassicalParams":
+        """Read from a TOML file; absent keys keep their defaults, unknown keys are errors."""
+        return toml_io.read(cls, path)
+
+    def to_dict(self) -> dict:
+        return toml_io.to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ClassicalParams":
+        return toml_io.from_dict(cls, data)
+
+
+class WashoutCommand(NamedTuple):
+    """One real-time command (a named tuple: cheap to make 1000 times a second).
+
+    Attributes
+    ----------
+    t : float
+        Sample time [s].
+    pose : ndarray, shape (6,)
+        Platform pose [x, y, z, roll, pitch, yaw] [m, rad], inside the envelope.
+    seat_load_g, seat_lateral_g : float
+        Sustained-force seat command [g] (1 g = sitting still), NaN without a seat.
+    limited : bool
+        The safety limiter changed the pose.
+    valid_input : bool
+        False when the sample was missing or not finite and was taken as no motion.
+    """
+
+    t: float
+    pose: np.ndarray
+    seat_load_g: float
+    seat_lateral_g: float
+    limited: bool
+    valid_input: bool
+
+
+@dataclass(frozen=True, eq=False)
+class SeatCommand:
+    """Sustained-force seat command over a maneuver: ``t`` [s], ``load_g`` and ``lateral_g`` [g], (T,)."""
+
+    t: np.ndarray
+    load_g: np.ndarray
+    lateral_g: np.ndarray
+
+
+_TRANSLATIONS = ("surge", "sway", "heave")
+_ROTATIONS = ("roll", "pitch", "yaw")
+
+
+class ClassicalWashout:
+    """Classical washout filter with tilt coordination, a sustained-force seat and a safety limiter.
+
+    Parameters
+    ----------
+    params : ClassicalParams
+    platform : StewartPlatform or str
+        Platform (or its name / file); default ``"hexapod-1.2m"``.
+    dt : float
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``.
+    seat : SustainedForceSeat or None
+        The seat to drive (default one with the seed's parameters); None: no seat.
+
+    Notes
+    -----
+    ``step`` and ``run`` give the same commands (to round-off): the linear channels share their
+    Tustin coefficients, the tilt rate limit and the safety limiter run the same per-sample code.
+    The filter starts at rest: the vehicle at 1 g without rotation, the platform at neutral.
+    A missing or non-finite sample is taken as no motion (rest), so the platform washes out.
+    """
+
+    def __init__(self, params: ClassicalParams | None = None, platform="hexapod-1.2m", dt: float = 0.01,
+                 seat: SustainedForceSeat | None = SustainedForceSeat()):
+        params = ClassicalParams() if params is None else params
+        if not isinstance(params, ClassicalParams):
+            raise InputError(f"params: expected ClassicalParams, got {type(params).__name__}")
+        if not isinstance(platform, StewartPlatform):
+            platform = load_platform(platform)
+        self.params = params
+        self.platform = platform
+        self.dt = validation.sample_time(dt)
+        self.seat = seat
+        p = params
+        self._translational = [DiscreteFilter(*getattr(p, n).position_filter(), self.dt) for n in _TRANSLATIONS]
+        self._rotational = [DiscreteFilter(*getattr(p, n).angle_filter(), self.dt) for n in _ROTATIONS]
+        self._tilt_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt) for _ in range(2)]
+        # The sustained part of the vehicle's force: what the heave and tilt channels pass to the seat.
+        self._sustained_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt),
+                              DiscreteFilter(*low_pass_2(p.heave.hp_omega, p.heave.hp_zeta), self.dt)]
+        self._gains_t = [getattr(p, n).gain for n in _TRANSLATIONS]
+        self._limits_t = [getattr(p, n).limit for n in _TRANSLATIONS]
+        self._gains_r = [getattr(p, n).gain for n in _ROTATIONS]
+        self._limits_r = [getattr(p, n).limit for n in _ROTATIONS]
+        if seat is not None:
+            span = seat.operating_range()
+            self._seat_range = (span.min_load_g, span.max_load_g)
+        self.limiter = SafetyLimiter(platform, self.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest at neutral."""
+        for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp):
+            f.reset()
+        self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
+        self.limiter.reset()
+        self.invalid_samples = 0
+
+    def with_params(self, params: ClassicalParams) -> "ClassicalWashout":
+        """A fresh filter with other parameters on the same platform, seat and dt."""
+        return ClassicalWashout(params, self.platform, self.dt, self.seat)
+
+    # -- the per-sample nonlinear parts, shared by step and run ------------------------------
+    def _tilt_track(self, axis: int, targets: list) -> list:
+        """Tilt angles [rad] following ``targets`` [rad] within the angle and rate limits.
+
+        A plain-float loop shared by ``step`` (one target) and ``run`` (all of them), so both give
+        the same numbers to the last bit.
+        """
+        tilt = self.params.tilt
+        limit, max_step = tilt.angle_limit, tilt.rate_limit * self.dt
+        angle = self._tilt[axis]
+        out = []
+        for target in targets:
+            target = min(max(target, -limit), limit)
+            angle += min(max(target - angle, -max_step), max_step)
+            out.append(angle)
+        self._tilt[axis] = angle
+        return out
+
+    @staticmethod
+    def _tilt_targets(lp_sway: list, lp_surge: list) -> tuple[list, list]:
+        """Tilt angles whose gravity component gives the low-passed specific force.
+
+        Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi).
+        """
+        g = STANDARD_GRAVITY
+        roll = [-math.asin(min(max(v / g, -1.0), 1.0)) for v in lp_sway]
+        pitch = [math.asin(min(max(v / g, -1.0), 1.0)) for v in lp_surge]
+        return roll, pitch
+
+    def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
+        if self.seat is None:
+            return math.nan, math.nan
+        g = STANDARD_GRAVITY
+        load = min(max(1.0 - sustained_z / g, self._seat_range[0]), self._seat_range[1])
+        delivered_y = -g * math.sin(roll_tilt)
+        return load, (sustained_y - delivered_y) / g
+
+    # -- real time ---------------------------------------------------------------------------
+    def step(self, t: float, specific_force, angular_velocity, angular_acceleration=None) -> WashoutCommand:
+        """One sample of the real-time loop.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s] (reported back; the filter advances by ``dt`` per call).
+        specific_force : array_like, shape (3,)
+            Vehicle specific force at the pilot's head [m/s^2], head axes.
+        angular_velocity : array_like, shape (3,)
+            Vehicle angular velocity [rad/s], head axes.
+        angular_acceleration : ignored
+            Accepted for the washout protocol; the classical washout uses rates only.
+        """
+        try:
+            fx, fy, fz = specific_force
+            wx, wy, wz = angular_velocity
+            fx, fy, fz, wx, wy, wz = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
+            # NaN and inf propagate through the sum (and so does a sum that overflows: garbage too).
+            valid = math.isfinite(fx + fy + fz + wx + wy + wz)
+        except (TypeError, ValueError):
+            valid = False
+        if not valid:
+            self.invalid_samples += 1
+            fx, fy, fz, wx, wy, wz = 0.0, 0.0, -STANDARD_GRAVITY, 0.0, 0.0, 0.0
+        dev = (fx, fy, fz + STANDARD_GRAVITY)
+        pose = [0.0] * 6
+        for i in range(3):
+            u = min(max(self._gains_t[i] * dev[i], -self._limits_t[i]), self._limits_t[i])
+            pose[i] = self._translational[i].step(u)
+        for i, w in enumerate((wx, wy, wz)):
+            u = min(max(self._gains_r[i] * w, -self._limits_r[i]), self._limits_r[i])
+            pose[3 + i] = self._rotational[i].step(u)
+        gain = self.params.tilt.gain
+        lp_sway = self._tilt_lp[0].step(gain * dev[1])
+        lp_surge = self._tilt_lp[1].step(gain * dev[0])
+        roll_target, pitch_target = self._tilt_targets((lp_sway,), (lp_surge,))
+        roll_tilt = self._tilt_track(0, roll_target)[0]
+        pitch_tilt = self._tilt_track(1, pitch_target)[0]
+        pose[3] += roll_tilt
+        pose[4] += pitch_tilt
+        sustained_y = self._sustained_lp[0].step(dev[1])
+        sustained_z = self._sustained_lp[1].step(dev[2])
+        load, lateral = self._seat_command(sustained_y, sustained_z, roll_tilt)
+        safe = self.limiter.step(np.array(pose))
+        return WashoutCommand(t=float(t), pose=safe, seat_load_g=load, seat_lateral_g=lateral,
+                              limited=bool(self.limiter.last_limited), valid_input=valid)
+
+    # -- whole maneuvers ---------------------------------------------------------------------
+    def run_with_seat(self, motion: HeadMotion) -> tuple[PoseTrajectory, SeatCommand | None]:
+        """The platform trajectory and the seat command for a whole maneuver (from rest; resets first)."""
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
+        self.reset()
+        n = len(motion)
+        dev = motion.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
+        poses = np.zeros((n, 6))
+        for i in range(3):
+            u = np.clip(self._gains_t[i] * dev[:, i], -self._limits_t[i], self._limits_t[i])
+            poses[:, i] = self._translational[i].run(u)
+            w = np.clip(self._gains_r[i] * motion.angular_velocity[:, i], -self._limits_r[i], self._limits_r[i])
+            poses[:, 3 + i] = self._rotational[i].run(w)
+        gain = self.params.tilt.gain
+        lp_sway = self._tilt_lp[0].run(gain * dev[:, 1])
+        lp_surge = self._tilt_lp[1].run(gain * dev[:, 0])
+        roll_target, pitch_target = self._tilt_targets(lp_sway.tolist(), lp_surge.tolist())
+        tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
+        poses[:, 3:5] += tilt
+        safe = self.limiter.run(poses)
+        trajectory = PoseTrajectory(motion.t, safe)
+        if self.seat is None:
+            return trajectory, None
+        sustained_y = self._sustained_lp[0].run(dev[:, 1])
+        sustained_z = self._sustained_lp[1].run(dev[:, 2])
+        g = STANDARD_GRAVITY
+        load = np.clip(1.0 - sustained_z / g, *self._seat_range)
+        lateral = (sustained_y + g * np.sin(tilt[:, 0])) / g
+        return trajectory, SeatCommand(motion.t, load, lateral)
+
+    def run(self, motion: HeadMotion) -> PoseTrajectory:
+        """The platform trajectory for a whole maneuver (from rest; resets first)."""
+        return self.run_with_seat(motion)[0]

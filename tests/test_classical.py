@@ -1,0 +1,162 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cueing import STANDARD_GRAVITY, HeadMotion, InputError
+from cueing.felt_motion import felt_motion
+from cueing.washout import ClassicalParams, ClassicalWashout, TranslationalChannel
+from cueing.washout.classical import TiltChannel
+from platforms import PoseTrajectory, load_platform
+
+G = STANDARD_GRAVITY
+PLATFORM = load_platform("hexapod-1.2m")
+
+
+def _motion(t, fx=0.0, fy=0.0, dfz=0.0, wx=0.0, wy=0.0, wz=0.0):
+    n = t.size
+    f = np.column_stack([np.broadcast_to(fx, n), np.broadcast_to(fy, n), -G + np.broadcast_to(dfz, n)])
+    w = np.column_stack([np.broadcast_to(wx, n), np.broadcast_to(wy, n), np.broadcast_to(wz, n)])
+    return HeadMotion(t, f.astype(float), w.astype(float))
+
+
+@pytest.fixture(scope="module")
+def washout():
+    return ClassicalWashout(platform=PLATFORM)
+
+
+def test_defaults_are_the_issue_starting_point():
+    p = ClassicalParams()
+    assert (p.surge.gain, p.surge.hp_omega, p.surge.hp_zeta, p.surge.hp_omega_b) == (0.5, 2.0, 1.0, 0.5)
+    assert (p.yaw.gain, p.yaw.hp_omega, p.yaw.hp_zeta, p.yaw.hp_omega_b) == (0.5, 1.0, 1.0, 0.0)
+    assert (p.tilt.gain, p.tilt.lp_omega, p.tilt.lp_zeta) == (0.5, 1.5, 1.0)
+    assert p.tilt.rate_limit == pytest.approx(math.radians(3)) and p.tilt.angle_limit == pytest.approx(math.radians(15))
+
+
+def test_position_channel_matches_its_transfer_function():
+    channel = TranslationalChannel(gain=1.0, hp_omega=2.0, hp_zeta=0.7, hp_omega_b=0.5)
+    washout = ClassicalWashout(ClassicalParams(surge=channel, tilt=TiltChannel(gain=0.0)), PLATFORM, seat=None)
+    t = np.arange(0, 60, 0.01)
+    w = 1.3
+    surge = 0.5 * np.sin(w * t)
+    x = washout.run(_motion(t, fx=surge)).pose[:, 0]
+    s = 1j * w
+    h = s / ((s**2 + 2 * 0.7 * 2.0 * s + 4.0) * (s + 0.5))  # high-passes over s^2
+    expected = 0.5 * np.abs(h) * np.sin(w * t + np.angle(h))
+    late = t > 30
+    assert np.abs(x[late] - expected[late]).max() < 2e-3 * 0.5 * np.abs(h)
+
+
+def test_sustained_acceleration_washes_out_and_tilts(washout):
+    t = np.arange(0, 60, 0.01)
+    motion = _motion(t, fx=np.where(t > 1, 1.0, 0.0))
+    trajectory = washout.run(motion)
+    pose = trajectory.pose
+    # Position returns to neutral (zero DC gain with hp_omega_b > 0).
+    assert abs(pose[-1, 0]) < 1e-4
+    assert np.abs(pose[:, 0]).max() > 0.01
+    # Tilt settles to asin(gain f / g) and never rotates faster than the rate limit.
+    assert pose[-1, 4] == pytest.approx(math.asin(0.5 * 1.0 / G), rel=1e-3)
+    assert np.abs(np.diff(pose[:, 4]) / 0.01).max() <= math.radians(3.0) * (1 + 1e-9)
+    # The pilot feels the tilt as the sustained forward specific force.
+    felt = felt_motion(trajectory, (0.0, 0.0, -1.0))
+    assert felt.specific_force[-1, 0] == pytest.approx(0.5, rel=2e-3)
+
+
+def test_rotation_washes_out(washout):
+    t = np.arange(0, 40, 0.01)
+    pose = washout.run(_motion(t, wz=np.where(t > 1, 0.2, 0.0))).pose
+    assert abs(pose[-1, 5]) < 1e-4 and np.abs(pose[:, 5]).max() > 0.02
+
+
+def test_sustained_load_goes_to_the_seat(washout):
+    t = np.arange(0, 20, 0.01)
+    trajectory, seat = washout.run_with_seat(_motion(t, dfz=np.where(t > 1, -G, 0.0)))   # 2 g
+    assert seat.load_g[-1] == pytest.approx(2.0, rel=1e-3)
+    assert seat.load_g[0] == pytest.approx(1.0)
+    span = washout.seat.operating_range()
+    trajectory, seat = washout.run_with_seat(_motion(t, dfz=np.where(t > 1, -5 * G, 0.0)))  # 6 g
+    assert seat.load_g.max() == pytest.approx(span.max_load_g)  # held within the seat's range
+
+
+def test_step_and_run_agree(washout):
+    t = np.arange(0, 20, 0.01)
+    rng = np.random.default_rng(3)
+    f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.05
+    f[:, 2] -= G
+    w = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.005
+    motion = HeadMotion(t, f, w)
+    trajectory, seat = washout.run_with_seat(motion)
+    washout.reset()
+    commands = [washout.step(t[k], f[k], w[k]) for k in range(t.size)]
+    np.testing.assert_array_equal(np.array([c.pose for c in commands]), trajectory.pose)
+    np.testing.assert_array_equal(np.array([c.seat_load_g for c in commands]), seat.load_g)
+    np.testing.assert_allclose(np.array([c.seat_lateral_g for c in commands]), seat.lateral_g, atol=1e-15)
+
+
+def test_missing_samples_are_no_motion(washout):
+    washout.reset()
+    for k in range(200):
+        washout.step(k * 0.01, [3.0, 0.0, -G], [0.0, 0.0, 0.0])
+    moving = washout.step(2.0, [3.0, 0.0, -G], [0.0, 0.0, 0.0]).pose
+    bad = [washout.step(2.01 + 0.01 * k, [math.nan, 0.0, -G], [0.0, None, 0.0]) for k in range(3000)]
+    assert all(not c.valid_input for c in bad)
+    assert washout.invalid_samples == 3000
+    assert np.isfinite(np.array([c.pose for c in bad])).all()
+    assert np.abs(bad[-1].pose).max() < 1e-3 < np.abs(moving).max()  # washed out to neutral
+
+
+def test_params_round_trip_through_toml(tmp_path):
+    params = ClassicalParams(surge=TranslationalChannel(gain=0.7, hp_omega=1.2), tilt=TiltChannel(lp_omega=0.9))
+    path = params.to_toml(tmp_path / "classical.toml")
+    assert ClassicalParams.from_toml(path) == params
+    assert "[surge]" in path.read_text() and "hp_omega = 1.2" in path.read_text()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[surge]\nhp_omega = -1.0\n", r"surge.hp_omega: expected a finite value > 0, got -1.0"),
+    ("[surge]\nbreak = 1.0\n", r"surge.break: unknown key"),
+    ("[wobble]\ngain = 1.0\n", r"wobble: unknown key"),
+    ("[tilt]\nangle_limit = 2.0\n", r"tilt.angle_limit: expected below pi/2"),
+    ("[tilt\n", r"not valid TOML"),
+])
+def test_bad_parameter_files_name_the_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        ClassicalParams.from_toml(path)
+
+
+def test_wrong_timebase_is_an_error(washout):
+    t = np.arange(0, 2, 0.02)
+    with pytest.raises(InputError, match="motion: expected dt = 0.01 s"):
+        washout.run(_motion(t))
+
+
+_values = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([math.nan, math.inf, -math.inf, 100.0, -100.0, 1e30]))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(samples=st.lists(st.tuples(*[_values] * 6), min_size=2, max_size=60), repeat=st.integers(1, 40))
+def test_whatever_arrives_the_legs_stay_inside(samples, repeat):
+    washout = ClassicalWashout(platform=PLATFORM)
+    poses = []
+    for k, sample in enumerate(samples * repeat):
+        poses.append(washout.step(k * 0.01, sample[:3], sample[3:]).pose)
+    poses = np.array([np.zeros(6), np.zeros(6)] + poses)  # from neutral at rest
+    report = PLATFORM.check(PoseTrajectory(np.arange(len(poses)) * 0.01, poses))
+    assert report.ok, report.violations[:3]
+
+
+@pytest.mark.parametrize("platform_name", ["hexapod-1.2m", "hexapod-24in"])
+def test_violent_steps_stay_inside(platform_name):
+    platform = load_platform(platform_name)
+    washout = ClassicalWashout(platform=platform)
+    t = np.arange(0, 20, 0.01)
+    steps = np.where((t > 1) & (t < 6), 100.0, 0.0)
+    motion = HeadMotion(t, np.column_stack([steps, -steps, steps - G]), np.column_stack([steps / 10] * 3))
+    trajectory = washout.run(motion)
+    assert platform.check(trajectory).ok
+    assert washout.limiter.last_run.limited.any()  # it was the limiter that held it

@@ -139,12 +139,15 @@ _values = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([math.nan, math.inf, -
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(samples=st.lists(st.tuples(*[_values] * 6), min_size=2, max_size=60), repeat=st.integers(1, 40))
-def test_whatever_arrives_the_legs_stay_inside(samples, repeat):
+@given(samples=st.lists(st.tuples(*[_values] * 6), min_size=2, max_size=60), repeat=st.integers(1, 40),
+       jitter=st.floats(0.0, 0.02))
+def test_whatever_arrives_the_legs_stay_inside(samples, repeat, jitter):
     washout = ClassicalWashout(platform=PLATFORM)
+    rng = np.random.default_rng(0)
     poses = []
     for k, sample in enumerate(samples * repeat):
-        poses.append(washout.step(k * 0.01, sample[:3], sample[3:]).pose)
+        # Time stamps with jitter (even going backwards): each call is one filter step.
+        poses.append(washout.step(k * 0.01 + jitter * rng.uniform(-1, 1), sample[:3], sample[3:]).pose)
     poses = np.array([np.zeros(6), np.zeros(6)] + poses)  # from neutral at rest
     report = PLATFORM.check(PoseTrajectory(np.arange(len(poses)) * 0.01, poses))
     assert report.ok, report.violations[:3]

@@ -298,10 +298,20 @@ class ClassicalWashout:
         limit, max_step = tilt.angle_limit, tilt.rate_limit * self.dt
         angle = self._tilt[axis]
         out = []
+        append = out.append
         for target in targets:
-            target = min(max(target, -limit), limit)
-            angle += min(max(target - angle, -max_step), max_step)
-            out.append(angle)
+            # Clamps written out: builtins min/max cost twice as much in this hot loop.
+            if target > limit:
+                target = limit
+            elif target < -limit:
+                target = -limit
+            delta = target - angle
+            if delta > max_step:
+                delta = max_step
+            elif delta < -max_step:
+                delta = -max_step
+            angle += delta
+            append(angle)
         self._tilt[axis] = angle
         return out
 
@@ -312,8 +322,9 @@ class ClassicalWashout:
         Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi).
         """
         g = STANDARD_GRAVITY
-        roll = [-math.asin(min(max(v / g, -1.0), 1.0)) for v in lp_sway]
-        pitch = [math.asin(min(max(v / g, -1.0), 1.0)) for v in lp_surge]
+        asin = math.asin
+        roll = [-asin(x if -1.0 <= x <= 1.0 else (1.0 if x > 0 else -1.0)) for x in (v / g for v in lp_sway)]
+        pitch = [asin(x if -1.0 <= x <= 1.0 else (1.0 if x > 0 else -1.0)) for x in (v / g for v in lp_surge)]
         return roll, pitch
 
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:

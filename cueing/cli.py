@@ -75,6 +75,22 @@ def _run(args) -> int:
     return 0
 
 
+def _score(args) -> int:
+    import json
+    from pathlib import Path
+
+    from cueing.scoring.logs import score_logs, write_report
+
+    score = score_logs(args.vehicle, args.simulator, args.platform, args.head)
+    print(score.table())
+    report = write_report(score, args.out, args.platform)
+    print(f"\nwrote {report} with its figures")
+    if args.json:
+        Path(args.json).write_text(json.dumps(score.to_json_dict(), indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cueing", description="Motion cueing for simulator motion platforms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -92,6 +108,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
     run.add_argument("--out", default="cueing-run", help="output directory (default: cueing-run)")
     run.set_defaults(run=_run)
+
+    score = sub.add_parser("score", help="score a simulator run from its logs (vehicle motion, platform pose or legs)")
+    score.add_argument("--vehicle", required=True, help="vehicle motion CSV log (see cueing.io)")
+    score.add_argument("--simulator", required=True, help="simulator platform log: pose or leg lengths CSV")
+    score.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
+    score.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot's head X,Y,Z [m] in the platform frame")
+    score.add_argument("--out", default="cueing-score", help="report directory (default: cueing-score)")
+    score.add_argument("--json", help="also write every figure as JSON to this file")
+    score.set_defaults(run=_score)
 
     man = sub.add_parser("maneuvers", help="the built-in maneuver library")
     man_sub = man.add_subparsers(dest="action", required=True)

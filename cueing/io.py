@@ -136,14 +136,62 @@ def read_motion(path) -> HeadMotion:
     InputError
         The file is missing or malformed: the message names the file, the line and the column.
     """
+    table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
+    t = table.column(TIME_COLUMN)
+    _check_time(table.name, t, table.line_numbers, table.index[TIME_COLUMN] + 1, uniform=True)
+    f = table.columns(SPECIFIC_FORCE_COLUMNS)
+    w = table.columns(ANGULAR_VELOCITY_COLUMNS)
+    alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS) if ANGULAR_ACCELERATION_COLUMNS[0] in table.index else None
+    return HeadMotion(t, f, w, alpha)
+
+
+class PlatformLog:
+    """A platform log as read: ``t`` (T,) [s], strictly increasing but not necessarily uniform
+    (a simulator's log may have dropped samples or another rate), and either ``pose`` (T, 6)
+    [m, rad] or ``legs`` (T, 6) [m]; ``kind`` is ``"pose"`` or ``"legs"``."""
+
+    def __init__(self, name: str, kind: str, t: np.ndarray, values: np.ndarray):
+        self.name, self.kind, self.t = name, kind, t
+        self.pose = values if kind == "pose" else None
+        self.legs = values if kind == "legs" else None
+
+
+def read_platform_log(path) -> PlatformLog:
+    """Read a platform pose log or leg-length log (told apart by the header; layouts above).
+
+    Time must be strictly increasing; it need not be uniform (resample explicitly afterwards).
+    """
+    table = _read_table(path, "platform", POSE_COLUMNS + LEG_COLUMNS[1:], (TIME_COLUMN,), _platform_header_rules)
+    t = table.column(TIME_COLUMN)
+    _check_time(table.name, t, table.line_numbers, table.index[TIME_COLUMN] + 1, uniform=False)
+    kind = "pose" if POSE_COLUMNS[1] in table.index else "legs"
+    columns = POSE_COLUMNS[1:] if kind == "pose" else LEG_COLUMNS[1:]
+    return PlatformLog(table.name, kind, t, table.columns(columns))
+
+
+class _Table:
+    def __init__(self, name, header, data, line_numbers):
+        self.name, self.header, self.data, self.line_numbers = name, header, data, line_numbers
+        self.index = {label: k for k, label in enumerate(header)}
+
+    def column(self, label):
+        return self.data[:, self.index[label]]
+
+    def columns(self, labels):
+        return self.data[:, [self.index[c] for c in labels]]
+
+
+def _read_table(path, what: str, known, required, header_rules) -> _Table:
+    """Parse a CSV log: comments, one header naming known columns, finite numbers; errors name
+    the file, the line and the column."""
     path = Path(os.fspath(path))
     name = str(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputError(f"{name}: expected a motion CSV file, got no such file") from None
+        raise InputError(f"{name}: expected a {what} CSV file, got no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{name}: expected a readable UTF-8 motion CSV file, got {exc}") from None
+        raise InputError(f"{name}: expected a readable UTF-8 {what} CSV file, got {exc}") from None
 
     header = None
     header_line = 0
@@ -155,7 +203,8 @@ def read_motion(path) -> HeadMotion:
             continue
         cells = [c.strip() for c in line.split(",")]
         if header is None:
-            header, header_line = _header(name, number, cells), number
+            header, header_line = _header(name, number, cells, known, required), number
+            header_rules(name, number, cells)
             continue
         if len(cells) != len(header):
             raise InputError(f"{name}, line {number}: expected {len(header)} cells (as the header on line "
@@ -174,51 +223,60 @@ def read_motion(path) -> HeadMotion:
         line_numbers.append(number)
 
     if header is None:
-        raise InputError(f"{name}: expected a header line naming the columns {', '.join(REQUIRED_COLUMNS)}, "
+        raise InputError(f"{name}: expected a header line naming the columns {', '.join(required)}, "
                          f"got an empty file")
     if len(rows) < 2:
         raise InputError(f"{name}: expected at least 2 samples after the header, got {len(rows)}")
-    data = np.array(rows)
-    index = {label: k for k, label in enumerate(header)}
-    t = data[:, index[TIME_COLUMN]]
-    _check_time(name, t, line_numbers, index[TIME_COLUMN] + 1)
-    f = data[:, [index[c] for c in SPECIFIC_FORCE_COLUMNS]]
-    w = data[:, [index[c] for c in ANGULAR_VELOCITY_COLUMNS]]
-    alpha = None
-    if ANGULAR_ACCELERATION_COLUMNS[0] in index:
-        alpha = data[:, [index[c] for c in ANGULAR_ACCELERATION_COLUMNS]]
-    return HeadMotion(t, f, w, alpha)
+    return _Table(name, header, np.array(rows), line_numbers)
 
 
-def _header(name: str, number: int, cells: list[str]) -> list[str]:
-    known = set(ALL_COLUMNS)
+def _header(name: str, number: int, cells: list[str], known, required) -> list[str]:
+    known_set = set(known)
     for column, label in enumerate(cells, start=1):
-        if label not in known:
+        if label not in known_set:
             raise InputError(f"{name}, line {number}, column {column}: expected a column name out of "
-                             f"{', '.join(ALL_COLUMNS)}, got {label!r}")
+                             f"{', '.join(known)}, got {label!r}")
         if cells.index(label) != column - 1:
             raise InputError(f"{name}, line {number}, column {column}: expected each column once, got "
                              f"{label!r} again (first in column {cells.index(label) + 1})")
-    missing = [c for c in REQUIRED_COLUMNS if c not in cells]
+    missing = [c for c in required if c not in cells]
     if missing:
         raise InputError(f"{name}, line {number}: expected the column(s) {', '.join(missing)}, got only "
                          f"{', '.join(cells)}")
+    return cells
+
+
+def _motion_header_rules(name: str, number: int, cells: list[str]) -> None:
     present = [c for c in ANGULAR_ACCELERATION_COLUMNS if c in cells]
     if present and len(present) != 3:
         absent = [c for c in ANGULAR_ACCELERATION_COLUMNS if c not in cells]
         raise InputError(f"{name}, line {number}: expected all three angular acceleration columns or none, "
                          f"got {', '.join(present)} without {', '.join(absent)}")
-    return cells
 
 
-def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int) -> None:
-    """Strictly increasing, uniform time, with the same tolerance as ``HeadMotion``."""
+def _platform_header_rules(name: str, number: int, cells: list[str]) -> None:
+    for columns, kind in ((POSE_COLUMNS, "pose"), (LEG_COLUMNS, "leg-length")):
+        if set(cells) == set(columns):
+            return
+    has_pose = any(c in cells for c in POSE_COLUMNS[1:])
+    columns = POSE_COLUMNS if has_pose else LEG_COLUMNS
+    missing = [c for c in columns if c not in cells]
+    extra = [c for c in cells if c not in columns]
+    detail = f"missing {', '.join(missing)}" if missing else f"mixed with {', '.join(extra)}"
+    raise InputError(f"{name}, line {number}: expected the columns of a {'pose' if has_pose else 'leg-length'} "
+                     f"log ({', '.join(columns)}), {detail}")
+
+
+def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int, uniform: bool = True) -> None:
+    """Strictly increasing (and, if ``uniform``, uniform) time, with the same tolerance as ``HeadMotion``."""
     label = f"column {column} ({TIME_COLUMN})"
     steps = np.diff(t)
     if (steps <= 0).any():
         k = int(np.argmax(steps <= 0)) + 1
         raise InputError(f"{name}, line {line_numbers[k]}, {label}: expected a time after {float(t[k - 1])!r} s "
                          f"(line {line_numbers[k - 1]}), got {float(t[k])!r} s")
+    if not uniform:
+        return
     dt = float((t[-1] - t[0]) / (t.size - 1))
     off = np.abs(steps - dt) > validation.UNIFORM_TIME_RTOL * dt + 1e-12
     if off.any():

@@ -1,0 +1,110 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cueing import InputError, io
+from cueing.felt_motion import felt_motion
+from cueing.scoring.logs import score_logs
+from platforms import PoseTrajectory, load_platform
+
+HEAD = (0.0, 0.0, -1.0)
+PLATFORM = load_platform("hexapod-1.2m")
+
+
+def _pose(t, shift=0.0):
+    s = t - shift
+    pose = np.zeros((t.size, 6))
+    pose[:, 0] = 0.08 * np.sin(0.9 * s) * np.exp(-0.02 * s)
+    pose[:, 1] = 0.05 * np.sin(1.7 * s + 0.3)
+    pose[:, 2] = 0.03 * np.sin(2.3 * s)
+    pose[:, 3] = 0.04 * np.sin(1.1 * s + 1.0)
+    pose[:, 4] = 0.05 * np.sin(0.7 * s)
+    pose[:, 5] = 0.06 * np.sin(1.3 * s + 0.5)
+    return pose
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("logs")
+    t = np.arange(0, 40, 0.01)
+    vehicle = felt_motion(PoseTrajectory(t, _pose(t)), HEAD)
+    io.write_motion(d / "vehicle.csv", vehicle)
+    io.write_trajectory(d / "pose.csv", t, _pose(t))
+    io.write_legs(d / "legs.csv", t, PLATFORM.leg_lengths(_pose(t)))
+    io.write_trajectory(d / "delayed.csv", t, _pose(t, shift=0.12))
+    return d
+
+
+def test_a_simulator_that_reproduces_the_vehicle_scores_zero(logs):
+    score = score_logs(logs / "vehicle.csv", logs / "pose.csv", PLATFORM, HEAD)
+    assert score.total_cost == 0.0
+    assert score.delay_s == 0.0
+    assert not score.alignment.resampled
+    assert all(g.gain == pytest.approx(1.0, abs=1e-9) and g.phase_deg == pytest.approx(0.0, abs=1e-6)
+               for g in score.gain_phase)
+    assert len(score.gain_phase) >= 6
+
+
+def test_leg_and_pose_logs_give_the_same_score(logs):
+    pose = score_logs(logs / "vehicle.csv", logs / "pose.csv", PLATFORM, HEAD)
+    legs = score_logs(logs / "vehicle.csv", logs / "legs.csv", PLATFORM, HEAD)
+    assert legs.simulator_kind == "legs"
+    assert legs.total_cost == pytest.approx(pose.total_cost, abs=1e-9)
+    assert legs.delay_s == pose.delay_s
+    np.testing.assert_allclose(legs.evaluation.trajectory.pose, pose.evaluation.trajectory.pose, atol=1e-10)
+
+
+def test_the_delay_estimate_recovers_an_injected_delay(logs):
+    score = score_logs(logs / "vehicle.csv", logs / "delayed.csv", PLATFORM, HEAD)
+    assert abs(score.delay_s - 0.12) <= 0.01 + 1e-12   # within one sample
+    assert score.total_cost > 0
+
+
+def test_another_rate_with_dropped_samples_and_an_offset_is_resampled(logs, tmp_path):
+    t = np.arange(3.0, 38.0, 1 / 60)          # 60 Hz, starts late and ends early
+    t = np.delete(t, [100, 101, 102, 900])    # dropped samples
+    io.write_trajectory(tmp_path / "sim60.csv", t, _pose(t))
+    score = score_logs(logs / "vehicle.csv", tmp_path / "sim60.csv", PLATFORM, HEAD)
+    a = score.alignment
+    assert a.resampled and a.gaps == 2 and a.start_s == pytest.approx(3.0) and a.end_s <= 38.0
+    assert "Resampled" in a.note and "60" in a.note
+    # The spline reproduces the smooth motion: the delay is zero and the error small.
+    assert score.delay_s == 0.0
+    exact = score_logs(logs / "vehicle.csv", logs / "pose.csv", PLATFORM, HEAD)
+    assert score.evaluation.cost.channels["otolith_x"].rms < 0.2
+
+
+@pytest.mark.parametrize("text, message", [
+    ("time_s,x_m,y_m\n0,0,0\n0.01,0,0\n", r"line 1: expected the columns of a pose log .* missing z_m"),
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad\n0,0,0,0,0,0,0\n0.01,0,nan,0,0,0,0\n",
+     r"line 3, column 3 \(y_m\): expected a finite number, got 'nan'"),
+    ("# c\ntime_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad\n0.02,0,0,0,0,0,0\n0.01,0,0,0,0,0,0\n",
+     r"line 4, column 1 \(time_s\): expected a time after 0.02 s"),
+    ("time_s,leg1_m,leg2_m,leg3_m,leg4_m,leg5_m,leg6_m\n100,1.21,1.21,1.21,1.21,1.21,1.21\n"
+     "101,1.21,1.21,1.21,1.21,1.21,1.21\n", r"expected a log overlapping"),
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,leg1_m\n", r"mixed with leg1_m"),
+])
+def test_malformed_simulator_logs_name_file_line_and_column(logs, tmp_path, text, message):
+    path = tmp_path / "sim.csv"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message) as error:
+        score_logs(logs / "vehicle.csv", path, PLATFORM, HEAD)
+    assert "sim.csv" in str(error.value)
+
+
+def test_score_command_writes_table_report_and_json(logs, tmp_path):
+    out = tmp_path / "score"
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "score", "--vehicle", str(logs / "vehicle.csv"),
+                             "--simulator", str(logs / "delayed.csv"), "--platform", "hexapod-1.2m",
+                             "--head", "0,0,-1", "--out", str(out), "--json", str(tmp_path / "s.json")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "estimated simulator delay: 120 ms" in result.stdout
+    figures = json.loads((tmp_path / "s.json").read_text())
+    assert figures["delay_s"] == pytest.approx(0.12, abs=0.0100001)
+    assert figures["total_cost"] > 0 and "otolith_x" in figures["cost"]["channels"]
+    report = (out / "report.md").read_text()
+    assert "perception.png" in report and (out / "perception.png").stat().st_size > 10_000

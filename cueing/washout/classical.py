@@ -282,6 +282,7 @@ class ClassicalWashout:
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
         self.limiter.reset()
         self.invalid_samples = 0
+        self.last_desired_pose = None
 
     def with_params(self, params: ClassicalParams) -> "ClassicalWashout":
         """A fresh filter with other parameters on the same platform, seat and dt."""
@@ -406,6 +407,9 @@ class ClassicalWashout:
         roll_target, pitch_target = self._tilt_targets(lp_sway.tolist(), lp_surge.tolist())
         tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
         poses[:, 3:5] += tilt
+        # What the filter asked for before the safety limiter: tuning must keep this inside the
+        # envelope, so that the limiter is never what holds a tuned filter in.
+        self.last_desired_pose = poses
         safe = self.limiter.run(poses)
         trajectory = PoseTrajectory(motion.t, safe)
         if self.seat is None:

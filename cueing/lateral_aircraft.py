@@ -14,6 +14,7 @@ import numpy as np
 from scipy import signal as sps
 
 from cueing import signals, validation
+from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 
 
@@ -71,7 +72,6 @@ class LateralAircraft:
         validation.positive(self.pilot_station_m, "pilot_station_m", allow_zero=True)
         zeta = validation.positive(self.damping_ratio, "damping_ratio")
         if zeta >= 1.0:
-            from cueing.errors import InputError
             raise InputError(f"damping_ratio: expected an underdamped mode (0 < zeta < 1), got {zeta!r}")
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray]:

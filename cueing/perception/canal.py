@@ -134,12 +134,7 @@ class SemicircularCanal:
     output_names = ("cupula", "perceived_angular_velocity")
 
     def __init__(self, params: CanalParams | None = None, preset: str | None = None):
-        if params is not None and preset is not None:
-            raise InputError("params, preset: expected one of them, got both")
-        if params is None:
-            params = CanalParams.preset(preset or presets.GUM1973)
-        if not isinstance(params, CanalParams):
-            raise InputError(f"params: expected CanalParams, got {type(params).__name__}")
+        params = presets.resolve(params, preset, CanalParams)
         self.params = params
         self.delay = params.delay
         self.threshold = params.threshold

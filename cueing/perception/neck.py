@@ -163,12 +163,7 @@ class NeckMuscleSpindle:
     output_names = ("head_angle", "spindle_feedback")
 
     def __init__(self, params: NeckParams | None = None, preset: str | None = None):
-        if params is not None and preset is not None:
-            raise InputError("params, preset: expected one of them, got both")
-        if params is None:
-            params = NeckParams.preset(preset or presets.GUM1973)
-        if not isinstance(params, NeckParams):
-            raise InputError(f"params: expected NeckParams, got {type(params).__name__}")
+        params = presets.resolve(params, preset, NeckParams)
         self.params = params
         self.delay = 0.0
         self._linear = LinearPart(self.linear_system())

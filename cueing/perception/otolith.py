@@ -110,12 +110,7 @@ class Otolith:
     output_names = ("displacement", "perceived_specific_force")
 
     def __init__(self, params: OtolithParams | None = None, preset: str | None = None):
-        if params is not None and preset is not None:
-            raise InputError("params, preset: expected one of them, got both")
-        if params is None:
-            params = OtolithParams.preset(preset or presets.GUM1973)
-        if not isinstance(params, OtolithParams):
-            raise InputError(f"params: expected OtolithParams, got {type(params).__name__}")
+        params = presets.resolve(params, preset, OtolithParams)
         self.params = params
         self.delay = params.delay
         self.threshold = params.threshold

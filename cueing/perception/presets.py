@@ -17,3 +17,15 @@ def check(preset: str, available=PRESETS) -> str:
     if preset not in available:
         raise InputError(f"preset: expected one of {list(available)}, got {preset!r}")
     return preset
+
+
+def resolve(params, preset, kind):
+    """The parameters a sensor model is built with: ``params`` (a ``kind``), or ``kind.preset(preset)``,
+    or the seed's values when neither is given; both given is an error."""
+    if params is not None and preset is not None:
+        raise InputError("params, preset: expected one of them, got both")
+    if params is None:
+        params = kind.preset(preset or GUM1973)
+    if not isinstance(params, kind):
+        raise InputError(f"params: expected {kind.__name__}, got {type(params).__name__}")
+    return params

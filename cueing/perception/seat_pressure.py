@@ -121,12 +121,7 @@ class SeatPressure:
     output_names = ("body_displacement", "seat_displacement", "compression", "pressure", "perceived_pressure")
 
     def __init__(self, params: SeatPressureParams | None = None, preset: str | None = None):
-        if params is not None and preset is not None:
-            raise InputError("params, preset: expected one of them, got both")
-        if params is None:
-            params = SeatPressureParams.preset(preset or presets.GUM1973)
-        if not isinstance(params, SeatPressureParams):
-            raise InputError(f"params: expected SeatPressureParams, got {type(params).__name__}")
+        params = presets.resolve(params, preset, SeatPressureParams)
         self.params = params
         self.delay = params.delay
         self.threshold = params.thresholds

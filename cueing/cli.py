@@ -48,26 +48,50 @@ def _head(text: str):
     return tuple(values)
 
 
+FILTER_HELP = ("washout filter: 'classical', or 'external:COMMAND' for a team's own program reading a motion "
+               "CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox)")
+
+
+def _filter(spec: str):
+    if spec == "classical" or spec.startswith("external:"):
+        return spec
+    raise argparse.ArgumentTypeError(f"expected 'classical' or 'external:COMMAND', got {spec!r}")
+
+
+def _washout(args, platform):
+    """The filter named by ``--filter`` (with ``--params`` for the classical one)."""
+    from cueing.errors import InputError
+
+    if args.filter.startswith("external:"):
+        from cueing.scoring.blackbox import ExternalWashout
+
+        if args.params:
+            raise InputError("--params: expected only with --filter classical (an external filter has its own)")
+        return ExternalWashout(args.filter[len("external:"):], platform, dt=0.01, mode="batch")
+    from cueing.washout import ClassicalParams, ClassicalWashout
+
+    params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
+    return ClassicalWashout(params, platform)
+
+
 def _run(args) -> int:
     from pathlib import Path
 
     from cueing import io, plots
     from cueing.evaluation import evaluate
-    from cueing.washout import ClassicalParams, ClassicalWashout
     from platforms import load_platform
 
     platform = load_platform(args.platform)
-    params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
-    washout = ClassicalWashout(params, platform)
+    washout = _washout(args, platform)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
     io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
-    plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: classical washout on {platform.name}")
+    plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: {args.filter} on {platform.name}")
     plots.legs_figure(ev, platform, out / "legs.png")
     plots.seat_figure(ev, out / "seat.png")
-    print(f"{args.maneuver} through the classical washout on {platform.name}")
+    print(f"{args.maneuver} through {args.filter} on {platform.name}")
     print(ev.cost.table())
     print()
     print(ev.envelope.summary())
@@ -91,6 +115,30 @@ def _score(args) -> int:
     return 0
 
 
+def _omct(args) -> int:
+    import json
+    from pathlib import Path
+
+    from cueing.scoring.omct import plot_omct, run_omct
+    from platforms import load_platform
+
+    platform = load_platform(args.platform)
+    washout = _washout(args, platform)
+    print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies")
+    result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = result.table()
+    (out / "omct.txt").write_text(table + "\n")
+    plot_omct(result, out / "omct.png")
+    print(table)
+    print(f"\nwrote omct.txt and omct.png to {out}/")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.to_json_dict(), indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cueing", description="Motion cueing for simulator motion platforms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -101,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="one maneuver through a washout: trajectory, legs, perception, cost")
     run.add_argument("--maneuver", required=True, help="built-in maneuver name or motion CSV file")
-    run.add_argument("--filter", choices=["classical"], default="classical", help="washout filter")
+    run.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     run.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
@@ -117,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--out", default="cueing-score", help="report directory (default: cueing-score)")
     score.add_argument("--json", help="also write every figure as JSON to this file")
     score.set_defaults(run=_score)
+
+    omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
+    omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
+    omct.add_argument("--params", help="filter parameter TOML file (classical only)")
+    omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
+    omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot reference point X,Y,Z [m]")
+    omct.add_argument("--out", default="cueing-omct", help="output directory (default: cueing-omct)")
+    omct.add_argument("--json", help="also write the results as JSON to this file")
+    omct.set_defaults(run=_omct)
 
     man = sub.add_parser("maneuvers", help="the built-in maneuver library")
     man_sub = man.add_subparsers(dest="action", required=True)

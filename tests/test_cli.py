@@ -58,3 +58,18 @@ def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 2
     assert "surge.wobble: unknown key" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_omct_command_on_an_external_filter(tmp_path):
+    import json
+    from pathlib import Path
+
+    program = Path(__file__).parent / "data" / "external_filter.py"
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "omct", "--filter",
+                             f"external:{sys.executable} {program}", "--out", str(tmp_path / "o"),
+                             "--json", str(tmp_path / "omct.json")], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads((tmp_path / "omct.json").read_text())
+    assert len(figures["frequencies_rad_s"]) == 12 and "surge" in figures["tests"]
+    assert (tmp_path / "o" / "omct.png").stat().st_size > 10_000
+    assert "surge" in (tmp_path / "o" / "omct.txt").read_text()

@@ -175,6 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
     omct.add_argument("--json", help="also write the results as JSON to this file")
     omct.set_defaults(run=_omct)
 
+    from cueing.server.cli import add_serve_arguments, serve_command
+
+    serve = sub.add_parser("serve", help="real-time motion server: simulator telemetry in, platform commands out (UDP)")
+    add_serve_arguments(serve)
+    serve.set_defaults(run=serve_command)
+
     man = sub.add_parser("maneuvers", help="the built-in maneuver library")
     man_sub = man.add_subparsers(dest="action", required=True)
     man_sub.add_parser("list", help="list the built-in maneuvers").set_defaults(run=_maneuvers_list)

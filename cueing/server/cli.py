@@ -1,0 +1,73 @@
+"""``cueing serve``: the command-line face of :class:`cueing.server.MotionServer`.
+
+Wiring (in ``cueing/cli.py``)::
+
+    from cueing.server.cli import add_serve_arguments, serve_command
+    serve = sub.add_parser("serve", help="real-time motion server: simulator telemetry in, platform commands out (UDP)")
+    add_serve_arguments(serve)
+    serve.set_defaults(run=serve_command)
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+
+def add_serve_arguments(parser) -> None:
+    """The options of ``cueing serve`` on an argparse (sub)parser."""
+    parser.add_argument("--input", default="fg-native://127.0.0.1:5502",
+                        help="telemetry URL: fg-native://HOST:PORT (FlightGear/JSBSim native-fdm v24), "
+                             "xplane://HOST:PORT[?subscribe=XHOST:49000&rate=50] (DATA rows or RREF), or "
+                             "native://HOST:PORT (cueing's own datagram); HOST defaults to 127.0.0.1 "
+                             "(default: fg-native://127.0.0.1:5502)")
+    parser.add_argument("--filter", choices=["classical", "mpc"], default="classical", help="washout filter")
+    parser.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
+    parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
+    parser.add_argument("--output", default="udp://127.0.0.1:6000", help="command destination udp://HOST:PORT")
+    parser.add_argument("--format", default="legs",
+                        help="legs | pose (JSON) | legs-bin | pose-bin | template:SPEC, e.g. "
+                             "'template:<255><255>{leg1:16}{leg2:16}{leg3:16}{leg4:16}{leg5:16}{leg6:16}<10><13>'")
+    parser.add_argument("--rate", type=float, default=100.0, help="command output rate [Hz] (default 100)")
+    parser.add_argument("--filter-rate", type=float, default=100.0, help="filter step rate [Hz] (default 100)")
+    parser.add_argument("--loss-timeout", type=float, default=0.2,
+                        help="no valid packet for this long [s] = telemetry lost: fade to neutral (default 0.2)")
+    parser.add_argument("--ramp", type=float, default=1.5, help="ramp-in time from neutral [s] (default 1.5)")
+    parser.add_argument("--fade", type=float, default=1.5, help="fade-to-neutral time [s] (default 1.5)")
+    parser.add_argument("--allow", action="append", default=[], metavar="ADDRESS",
+                        help="accept telemetry only from this source address (repeatable; default: any)")
+    parser.add_argument("--log", metavar="DIR",
+                        help="session log directory (vehicle.csv, pose.csv, legs.csv, inputs.csv; "
+                             "score with 'cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv')")
+    parser.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    parser.add_argument("--stats", action="store_true", help="print counts and latency percentiles at exit")
+    parser.add_argument("--quiet", action="store_true", help="no live status line")
+
+
+def serve_command(args) -> int:
+    """Run ``cueing serve`` with parsed ``args``; SIGINT/SIGTERM return the platform to neutral and exit."""
+    from cueing.server.server import MotionServer, ServerConfig
+
+    config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
+                          params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
+                          output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,
+                          fade_s=args.fade, allow=tuple(args.allow), log_dir=args.log,
+                          status=not args.quiet)
+    server = MotionServer(config)
+    host, port = server.input_address
+    print(f"cueing serve: {server.input_endpoint.scheme} on {host}:{port} -> {config.output} ({config.format}), "
+          f"{config.filter} filter at {1 / server.dt_filter:g} Hz, commands at {config.output_rate_hz:g} Hz; "
+          f"Ctrl-C returns to neutral and stops", file=sys.stderr, flush=True)
+
+    def handler(signum, frame):
+        server.stop()
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        server.run(args.duration)
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if args.stats:
+        print(server.stats_text())
+    return 0

@@ -1,0 +1,83 @@
+"""Session logs of the motion server: every input and output, flushed at least once per second.
+
+A session directory holds four CSV files (numbers printed with ``repr``, so they read back
+bit for bit):
+
+- ``vehicle.csv``: the vehicle motion the filter ran on, in the :mod:`cueing.io` motion layout
+  (``io.read_motion``), one row per filter step on the filter's uniform time base (session time
+  [s]); the input samples interpolated onto that base. While telemetry is lost the vehicle is
+  unknown and the row is the rest sample (0, 0, -9.80665, 0, 0, 0); ``inputs.csv`` says when.
+- ``pose.csv`` and ``legs.csv``: every command sent, in the :mod:`cueing.io` pose and leg-length
+  layouts (``io.read_platform_log``), at the output ticks (session time [s]; a tick the loop
+  missed is absent, so the time base may have gaps).
+- ``inputs.csv``: every datagram received: arrival (session time [s]), source address, size,
+  verdict (``ok`` or a drop reason), the packet's own time and the decoded values (empty when
+  dropped).
+
+``cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv`` scores the session.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from cueing import io
+
+INPUT_COLUMNS = ("arrival_s", "source", "bytes", "verdict", "packet_time_s", "fx_m_s2", "fy_m_s2", "fz_m_s2",
+                 "p_rad_s", "q_rad_s", "r_rad_s")
+
+
+class SessionLog:
+    """Writes the session files of a directory (created if missing)."""
+
+    def __init__(self, directory):
+        self.directory = Path(os.fspath(directory))
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.vehicle_path = self.directory / "vehicle.csv"
+        self.pose_path = self.directory / "pose.csv"
+        self.legs_path = self.directory / "legs.csv"
+        self.inputs_path = self.directory / "inputs.csv"
+        self._vehicle = self._open(self.vehicle_path, io.COMMENT + " (cueing serve: session time)",
+                                   io.REQUIRED_COLUMNS)
+        self._pose = self._open(self.pose_path, "# cueing platform pose log: pose relative to neutral, base frame "
+                                "x forward, y right, z down; ZYX Euler angles (cueing serve: commands sent)",
+                                io.POSE_COLUMNS)
+        self._legs = self._open(self.legs_path, "# cueing leg-length log: actuator lengths joint to joint [m] "
+                                "(cueing serve: commands sent)", io.LEG_COLUMNS)
+        self._inputs = self._open(self.inputs_path, "# cueing serve input log: every datagram received",
+                                  INPUT_COLUMNS)
+        self._files = (self._vehicle, self._pose, self._legs, self._inputs)
+
+    @staticmethod
+    def _open(path: Path, comment: str, columns):
+        f = open(path, "w", encoding="utf-8", buffering=1 << 16)
+        f.write(comment + "\n" + ",".join(columns) + "\n")
+        f.flush()
+        return f
+
+    def vehicle(self, t: float, x) -> None:
+        self._vehicle.write(f"{t!r},{x[0]!r},{x[1]!r},{x[2]!r},{x[3]!r},{x[4]!r},{x[5]!r}\n")
+
+    def command(self, t: float, pose, legs) -> None:
+        self._pose.write(f"{t!r},{pose[0]!r},{pose[1]!r},{pose[2]!r},{pose[3]!r},{pose[4]!r},{pose[5]!r}\n")
+        self._legs.write(f"{t!r},{legs[0]!r},{legs[1]!r},{legs[2]!r},{legs[3]!r},{legs[4]!r},{legs[5]!r}\n")
+
+    def packet(self, arrival: float, source: str, size: int, verdict: str, sample=None) -> None:
+        if sample is None:
+            self._inputs.write(f"{arrival!r},{source},{size},{verdict},,,,,,,\n")
+        else:
+            t = "" if sample.t is None else repr(sample.t)
+            f, w = sample.force, sample.rates
+            self._inputs.write(f"{arrival!r},{source},{size},{verdict},{t},{f[0]!r},{f[1]!r},{f[2]!r},"
+                               f"{w[0]!r},{w[1]!r},{w[2]!r}\n")
+
+    def flush(self) -> None:
+        for f in self._files:
+            f.flush()
+
+    def close(self) -> None:
+        for f in self._files:
+            if not f.closed:
+                f.flush()
+                f.close()

@@ -1,0 +1,582 @@
+"""The real-time motion server: simulator telemetry in (UDP), platform commands out (UDP).
+
+::
+
+    datagram --source allow-list--> decoder --order/duplicate check--> sample (session time)
+        --interpolate onto the filter's time base--> engagement (input fade) --> washout.step
+        --> engagement (output blend to neutral) --> SafetyLimiter at the output rate --> encoder --> UDP
+
+Safety design
+-------------
+- **Whatever arrives, the command stream stays in the envelope.** The last element before the
+  socket is a :class:`~cueing.washout.limiter.SafetyLimiter` running at the *output* rate on the
+  sequence of commands actually sent (the filter's own limiter runs at the filter's rate, and the
+  blending below can itself create motion). So every sent sequence, taken at the output rate,
+  obeys the leg stroke, speed and acceleration limits (``StewartPlatform.check``). A tick the loop
+  misses is skipped, never made up with a burst: the limiter assumes one output period between
+  commands, and a longer real gap only makes the real speeds lower.
+- **Bad packets are drops, never crashes.** Decoders raise only :class:`PacketError` (any other
+  exception from a decoder is counted as ``format``); every datagram is counted as valid or by its
+  drop reason (``source``, ``size``, ``format``, ``version``, ``nonfinite``, ``range``, ``stale``
+  for time going backwards or reordered, ``duplicate``).
+- **Engagement** ``e`` in [0, 1] moves at ``1 / ramp_s`` towards 1 while telemetry is fresh, and at
+  ``1 / fade_s`` towards 0 when no valid packet came for ``loss_timeout_s`` or a stop was asked
+  for. With ``g = 3 e^2 - 2 e^3`` (smooth at both ends) the filter is fed ``rest + g (sample - rest)``
+  and the command is ``g * pose``: start-up ramps in from neutral, a loss fades to neutral (and at
+  ``e = 0`` the filter is reset, so the return ramps in from a clean neutral state without a jump),
+  and :meth:`MotionServer.stop` fades to neutral and keeps sending until the legs are at neutral
+  and at rest before it closes.
+- **Time.** The filter steps on the server's monotonic clock at its own ``dt`` (step k at session
+  time k dt), fed the newest valid sample (held between packets, whatever their rate), so its
+  steps are evenly spaced however the packets come. The output ticks at the output rate on the
+  same clock; at equal rates a tick sends the step just taken, at other rates the filter pose one
+  filter step back, linearly interpolated (no staircase). A packet's own time (``native``) orders
+  packets (older or equal: ``stale``/``duplicate``) and is mapped onto the session clock (offset
+  = fastest path seen, re-fixed when the sender strays from real time by ``resync_s``); packets
+  without one (FlightGear, X-Plane) take their arrival time; a byte-identical repeat is counted
+  as ``duplicate`` but keeps the link alive.
+- Binds 127.0.0.1 unless the input URL names another address.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import select
+import socket
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from cueing.errors import InputError
+from cueing.server import protocols
+from cueing.server.logs import SessionLog
+from cueing.server.protocols import DROP_REASONS, PacketError
+from cueing.washout.limiter import SafetyLimiter
+from platforms import StewartPlatform, load_platform
+
+G = protocols.STANDARD_GRAVITY
+REST = (0.0, 0.0, -G, 0.0, 0.0, 0.0)
+INPUT_SCHEMES = tuple(protocols.DECODERS)
+OUTPUT_SCHEMES = ("udp",)
+#: Largest datagram read [bytes]; anything longer is truncated by the kernel and dropped as "size".
+MAX_DATAGRAM = 65536
+#: Datagrams read per loop pass at most (so a flood cannot starve the output ticks).
+MAX_BATCH = 256
+
+
+@dataclass
+class ServerConfig:
+    """Configuration of :class:`MotionServer` (every time in s, every rate in Hz).
+
+    Parameters
+    ----------
+    input : str
+        ``fg-native://HOST:PORT``, ``xplane://HOST:PORT[?subscribe=XHOST:XPORT&rate=N]`` or
+        ``native://HOST:PORT``; port 0 picks a free port (see ``MotionServer.input_address``).
+    output : str
+        ``udp://HOST:PORT`` the commands are sent to.
+    format : str
+        ``legs``, ``pose``, ``legs-bin``, ``pose-bin`` or ``template:...`` (:mod:`.protocols`).
+    filter : str
+        ``classical`` or ``mpc``.
+    params : str or None
+        Filter parameter TOML file.
+    platform : str or StewartPlatform
+        Platform name or TOML file.
+    filter_rate_hz, output_rate_hz : float
+        The filter's step rate and the command rate.
+    loss_timeout_s : float
+        No valid packet for this long = telemetry lost.
+    ramp_s, fade_s : float
+        Engagement ramp-in and fade-out times.
+    resync_s : float
+        Largest stray of a packet's own time from its arrival before the offset is re-fixed.
+    allow : tuple of str
+        Source addresses accepted (empty: any).
+    log_dir : str or None
+        Session log directory (:mod:`.logs`); None: no log.
+    flush_s : float
+        Log flush period (at most 1 s).
+    status : bool
+        Print a status line on stderr about once per second.
+    stop_timeout_s : float
+        Longest return to neutral after a stop request.
+    """
+
+    input: str = "fg-native://127.0.0.1:5502"
+    output: str = "udp://127.0.0.1:6000"
+    format: str = "legs"
+    filter: str = "classical"
+    params: str | None = None
+    platform: object = "hexapod-1.2m"
+    filter_rate_hz: float = 100.0
+    output_rate_hz: float = 100.0
+    loss_timeout_s: float = 0.2
+    ramp_s: float = 1.5
+    fade_s: float = 1.5
+    resync_s: float = 0.1
+    allow: tuple = ()
+    log_dir: str | None = None
+    flush_s: float = 0.5
+    status: bool = False
+    stop_timeout_s: float = 10.0
+
+    def check(self) -> None:
+        for name in ("filter_rate_hz", "output_rate_hz", "loss_timeout_s", "ramp_s", "fade_s", "resync_s",
+                     "flush_s", "stop_timeout_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name}: expected a positive number, got {v!r}")
+        if self.flush_s > 1.0:
+            raise InputError(f"flush_s: expected at most 1 s (a crash may lose at most a second), got {self.flush_s!r}")
+        if self.output_rate_hz > 5000 or self.filter_rate_hz > 5000:
+            raise InputError("output_rate_hz, filter_rate_hz: expected at most 5000 Hz")
+
+
+def build_washout(name: str, params, platform: StewartPlatform, dt: float):
+    """The washout filter named ``name`` (``classical`` or ``mpc``, the latter imported lazily)."""
+    if name == "classical":
+        from cueing.washout.classical import ClassicalParams, ClassicalWashout
+        p = ClassicalParams.from_toml(params) if params else None
+        return ClassicalWashout(p, platform, dt=dt, seat=None)
+    if name == "mpc":
+        try:
+            from cueing.washout import mpc
+            cls = mpc.MPCWashout
+        except (ImportError, AttributeError) as exc:
+            raise InputError(f"filter: 'mpc' needs cueing.washout.mpc.MPCWashout, which is not available "
+                             f"in this installation ({exc})") from None
+        import inspect
+        accepted = inspect.signature(cls).parameters
+        kwargs = {"platform": platform, "dt": dt}
+        if "seat" in accepted:
+            kwargs["seat"] = None  # the server drives the platform only
+        if params:
+            for pname, kw in (("MPCParams", "params"), ("MPCWeights", "weights")):
+                pcls = getattr(mpc, pname, None)
+                if pcls is not None and kw in accepted:
+                    kwargs[kw] = pcls.from_toml(params)
+                    break
+            else:
+                raise InputError("params: cueing.washout.mpc has no MPCParams/MPCWeights to read the TOML file with")
+        try:
+            return cls(**kwargs)
+        except TypeError as exc:
+            raise InputError(f"filter: could not build MPCWashout({', '.join(kwargs)}): {exc}") from None
+    raise InputError(f"filter: expected 'classical' or 'mpc', got {name!r}")
+
+
+def _smooth(e: float) -> float:
+    return e * e * (3.0 - 2.0 * e)
+
+
+def _percentiles(values) -> dict:
+    if not values:
+        return {"n": 0}
+    a = np.asarray(values) * 1e3
+    return {"n": int(a.size), "p50_ms": float(np.percentile(a, 50)), "p99_ms": float(np.percentile(a, 99)),
+            "max_ms": float(a.max())}
+
+
+@dataclass
+class ServerStats:
+    """Counters of a session (see :meth:`MotionServer.stats_summary`)."""
+
+    received: int = 0
+    valid: int = 0
+    dropped: dict = field(default_factory=lambda: {r: 0 for r in DROP_REASONS})
+    sent: int = 0
+    send_errors: int = 0
+    late_ticks: int = 0
+    filter_steps: int = 0
+    resyncs: int = 0
+    losses: int = 0
+    limited: int = 0
+    min_margin_m: float = math.inf
+
+    @property
+    def dropped_total(self) -> int:
+        return sum(self.dropped.values())
+
+
+class MotionServer:
+    """Steps a washout filter on UDP telemetry and sends the platform its commands.
+
+    Parameters
+    ----------
+    config : ServerConfig
+    washout : object, optional
+        Any object with the washout protocol (``reset()``, ``step(t, f, w) -> command`` with a
+        ``.pose``, ``dt``, ``platform``); default: built from ``config.filter``.
+
+    Notes
+    -----
+    The sockets are bound in the constructor (``input_address`` is then known, also for port 0).
+    :meth:`run` serves until ``duration`` (session seconds) or :meth:`stop`, then returns the
+    platform to neutral and closes everything. :meth:`stop` may be called from another thread or
+    a signal handler. See the module docstring for the safety design.
+    """
+
+    def __init__(self, config: ServerConfig, washout=None):
+        config.check()
+        self.config = config
+        self.input_endpoint = protocols.parse_url(config.input, INPUT_SCHEMES, "input")
+        self.output_endpoint = protocols.parse_url(config.output, OUTPUT_SCHEMES, "output")
+        if washout is None:
+            platform = config.platform if isinstance(config.platform, StewartPlatform) else load_platform(config.platform)
+            washout = build_washout(config.filter, config.params, platform, 1.0 / config.filter_rate_hz)
+        for attr in ("reset", "step", "dt", "platform"):
+            if not hasattr(washout, attr):
+                raise InputError(f"washout: expected an object with reset/step/dt/platform, got {type(washout).__name__}")
+        self.washout = washout
+        self.platform = washout.platform
+        self.dt_filter = float(washout.dt)
+        self.dt_out = 1.0 / config.output_rate_hz
+        self.limiter = SafetyLimiter(self.platform, self.dt_out)
+        self.encoder = protocols.Encoder(config.format, self.platform)
+        self.decode = protocols.DECODERS[self.input_endpoint.scheme]()
+        self.allow = frozenset(config.allow)
+        self.stats = ServerStats()
+        self.step_times = collections.deque(maxlen=200_000)
+        self.latencies = collections.deque(maxlen=200_000)
+        self._stop_requested = False
+        self._closed = False
+        self.log = SessionLog(config.log_dir) if config.log_dir else None
+        self._open_sockets()
+        self._reset_state()
+
+    # ------------------------------------------------------------------ sockets
+
+    def _open_sockets(self):
+        ep = self.input_endpoint
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+            self.sock.bind((ep.host, ep.port))
+            self.sock.setblocking(False)
+            self.out_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        except OSError as exc:
+            self.sock.close()
+            raise InputError(f"input: could not bind {ep.host}:{ep.port}: {exc}") from None
+        self.out_sock.setblocking(False)
+        self.out_address = (self.output_endpoint.host, self.output_endpoint.port)
+        self.input_address = self.sock.getsockname()
+        self._xplane_target = None
+        if ep.scheme == "xplane" and "subscribe" in ep.query:
+            sub = protocols.parse_url("udp://" + ep.query["subscribe"], ("udp",), "input ?subscribe=")
+            self._xplane_target = (sub.host, sub.port)
+            self._xplane_rate = int(ep.query.get("rate", "50"))
+            self._xplane_subscribe(self._xplane_rate)
+
+    def _xplane_subscribe(self, rate: int):
+        for request in protocols.xplane_rref_requests(rate):
+            try:
+                self.sock.sendto(request, self._xplane_target)
+            except OSError:
+                self.stats.send_errors += 1
+
+    def _reset_state(self):
+        self.washout.reset()
+        self.limiter.reset()
+        self.engagement = 0.0
+        self._e_time = 0.0
+        self._filter_pose = np.zeros(6)
+        self._filter_prev = np.zeros(6)
+        self._k = 0  # filter steps taken; step k runs at session time k * dt_filter
+        self._filter_time = 0.0
+        self._history = collections.deque([(0.0, np.zeros(6))], maxlen=4)
+        self._latest = None  # values of the newest valid sample
+        self._held = REST  # what the filter is fed (the newest sample, or rest once faded out)
+        self._last_valid = None  # arrival of the last valid packet
+        self._last_packet_t = None
+        self._last_bytes = None
+        self._offset = None
+        self._lost = True
+        self._filter_clean = True
+        self._input_seq = 0
+        self._pending = []  # arrival times of packets applied since the last command
+        self._applied = []  # arrival times of packets received since the last filter step
+        self._margin = math.nan
+        self.last_command = None
+
+    # ------------------------------------------------------------------ control
+
+    def stop(self) -> None:
+        """Ask the server to return to neutral and exit (thread- and signal-safe)."""
+        self._stop_requested = True
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop_requested
+
+    def run(self, duration: float | None = None) -> ServerStats:
+        """Serve until ``duration`` session seconds have passed or :meth:`stop` was called; then
+        fade to neutral, send until the legs are at neutral and at rest, and close."""
+        clock = time.perf_counter
+        self._t0 = t0 = clock()
+        dt_f, dt_out = self.dt_filter, self.dt_out
+        tick_index = 0
+        next_tick = 0.0
+        next_flush = self.config.flush_s
+        next_status = 1.0
+        stop_since = None
+        sock = self.sock
+        readable = [sock]
+        try:
+            while True:
+                now = clock() - t0
+                if duration is not None and now >= duration:
+                    self._stop_requested = True
+                if self._stop_requested and stop_since is None:
+                    stop_since = now
+                wait = min(next_tick, (self._k + 1) * dt_f) - now
+                if wait > 0:
+                    try:
+                        select.select(readable, [], [], wait)
+                    except InterruptedError:
+                        pass
+                for _ in range(MAX_BATCH):
+                    try:
+                        data, addr = sock.recvfrom(MAX_DATAGRAM)
+                    except (BlockingIOError, InterruptedError):
+                        break
+                    except OSError:  # e.g. an ICMP error surfacing on the UDP socket: not a packet
+                        break
+                    self._on_datagram(data, addr, clock() - t0)
+                now = clock() - t0
+                self._advance(now)
+                steps = 0
+                while (self._k + 1) * dt_f <= now + 1e-9 * dt_f:
+                    if steps >= 2:  # the loop fell behind: skip filter steps rather than burst through them
+                        self._k = int(now / dt_f)
+                        break
+                    self._filter_step()
+                    steps += 1
+                if now >= next_tick:
+                    self._tick(tick_index * dt_out)
+                    tick_index += 1
+                    due = int(now / dt_out) + 1
+                    if due > tick_index:
+                        self.stats.late_ticks += due - tick_index
+                        tick_index = due
+                    next_tick = tick_index * dt_out
+                    if stop_since is not None and (self._at_neutral() or now - stop_since > self.config.stop_timeout_s):
+                        break
+                if now >= next_flush:
+                    if self.log:
+                        self.log.flush()
+                    next_flush = now + self.config.flush_s
+                if self.config.status and now >= next_status:
+                    self._print_status(now)
+                    next_status = now + 1.0
+        finally:
+            self.close()
+            if self.config.status:
+                sys.stderr.write("\n")
+        return self.stats
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if self._xplane_target is not None:
+            self._xplane_subscribe(0)
+        self.sock.close()
+        self.out_sock.close()
+        if self.log:
+            self.log.close()
+            (self.log.directory / "session.json").write_text(json.dumps(self.stats_summary(), indent=2))
+
+    def _at_neutral(self) -> bool:
+        if self.engagement > 0.0:
+            return False
+        neutral = self.platform.neutral_legs
+        legs = self.limiter._L
+        v = self.limiter._v
+        return max(abs(a - b) for a, b in zip(legs, neutral)) < 1e-9 and max(abs(x) for x in v) < 1e-9
+
+    # ------------------------------------------------------------------ input
+
+    def _drop(self, reason, arrival, addr, size):
+        self.stats.dropped[reason] += 1
+        if self.log:
+            self.log.packet(arrival, addr[0], size, reason)
+
+    def _on_datagram(self, data: bytes, addr, arrival: float) -> None:
+        self.stats.received += 1
+        if self.allow and addr[0] not in self.allow:
+            return self._drop("source", arrival, addr, len(data))
+        try:
+            sample = self.decode(data)
+        except PacketError as exc:
+            return self._drop(exc.reason if exc.reason in DROP_REASONS else "format", arrival, addr, len(data))
+        except Exception:  # a decoder bug must not take the platform down: count it as malformed
+            return self._drop("format", arrival, addr, len(data))
+        if sample.t is not None:
+            if self._last_packet_t is not None and sample.t <= self._last_packet_t:
+                return self._drop("duplicate" if sample.t == self._last_packet_t else "stale", arrival, addr, len(data))
+            self._last_packet_t = sample.t
+            # packet time -> session time: offset = the fastest path seen (so a sample is never in
+            # the future), re-fixed when the sender strays from real time by more than resync_s
+            lag = arrival - sample.t
+            if self._offset is None or lag < self._offset:
+                self._offset = lag
+            elif lag - self._offset > self.config.resync_s:
+                self._offset = lag
+                self.stats.resyncs += 1
+        elif data == self._last_bytes:
+            self._last_valid = arrival  # a repeat is a sign of life, but adds nothing
+            return self._drop("duplicate", arrival, addr, len(data))
+        self._last_bytes = data
+        self.stats.valid += 1
+        self._input_seq = sample.seq if sample.seq is not None else (self._input_seq + 1) & 0xFFFFFFFF
+        if self.log:
+            self.log.packet(arrival, addr[0], len(data), "ok", sample)
+        self._last_valid = arrival
+        self._lost = False
+        self._latest = sample.force + sample.rates
+        self._held = self._latest
+        self._applied.append(arrival)
+
+    def _filter_step(self) -> None:
+        """One filter step at session time (k + 1) dt, fed the newest sample (held) through the engagement."""
+        self._k += 1
+        tau = self._k * self.dt_filter
+        x = self._held
+        g = _smooth(self.engagement)
+        if g >= 1.0:
+            f, w = x[:3], x[3:]
+        else:
+            f = (g * x[0], g * x[1], -G + g * (x[2] + G))
+            w = (g * x[3], g * x[4], g * x[5])
+        start = time.perf_counter()
+        cmd = self.washout.step(tau, f, w)
+        self.step_times.append(time.perf_counter() - start)
+        pose = np.asarray(cmd.pose, dtype=float)
+        self._filter_prev = self._filter_pose
+        self._filter_pose = pose if pose.shape == (6,) else np.full(6, np.nan)
+        self._filter_time = tau
+        self._history.append((tau, self._filter_pose))
+        self._filter_clean = False
+        self.stats.filter_steps += 1
+        if self._applied:
+            self._pending.extend(self._applied)
+            self._applied.clear()
+        if self.log:
+            self.log.vehicle(tau, REST if self._lost else x)
+
+    def _advance(self, now: float) -> None:
+        """Engagement and loss handling at session time ``now``."""
+        fresh = self._last_valid is not None and now - self._last_valid <= self.config.loss_timeout_s
+        if not fresh and not self._lost:
+            self._lost = True
+            self.stats.losses += 1
+        target = 1.0 if fresh and not self._stop_requested else 0.0
+        elapsed = now - self._e_time
+        if elapsed > 0:
+            self._e_time = now
+            e = self.engagement
+            if e < target:
+                e = min(target, e + elapsed / self.config.ramp_s)
+            elif e > target:
+                e = max(target, e - elapsed / self.config.fade_s)
+            self.engagement = e
+        if self.engagement == 0.0 and target == 0.0 and not self._filter_clean:
+            # faded out: restart the filter from rest, so that the return ramps in from a clean neutral
+            self.washout.reset()
+            self._filter_pose = np.zeros(6)
+            self._filter_prev = np.zeros(6)
+            self._history = collections.deque([(self._filter_time, np.zeros(6))], maxlen=4)
+            self._filter_clean = True
+            if self._lost:
+                self._held = REST
+
+    # ------------------------------------------------------------------ output
+
+    def _tick(self, t: float) -> None:
+        g = _smooth(self.engagement)
+        pose = self._filter_pose
+        if self.dt_out != self.dt_filter and len(self._history) >= 2:
+            # another rate: the filter's pose one filter step back, interpolated (no staircase)
+            q = t - self.dt_filter
+            hist = self._history
+            if q >= hist[-1][0]:
+                pose = hist[-1][1]
+            elif q <= hist[0][0]:
+                pose = hist[0][1]
+            else:
+                for (ta, pa), (tb, pb) in zip(list(hist)[:-1], list(hist)[1:]):
+                    if ta <= q <= tb:
+                        pose = pa + ((q - ta) / (tb - ta)) * (pb - pa)
+                        break
+        request = pose if g >= 1.0 else g * pose
+        safe = self.limiter.step(request)
+        legs = self.limiter._L
+        limited = self.limiter.last_limited
+        if limited:
+            self.stats.limited += 1
+        flags = (protocols.FLAG_LIMITED if limited else 0) | (protocols.FLAG_ENGAGED if g >= 1.0 else 0) \
+            | (protocols.FLAG_LOST if self._lost else 0) | (protocols.FLAG_STOPPING if self._stop_requested else 0)
+        try:
+            payload = self.encoder(t, safe, legs, self.stats.sent, self._input_seq, flags)
+            self.out_sock.sendto(payload, self.out_address)
+            self.stats.sent += 1
+        except OSError:
+            self.stats.send_errors += 1
+        sent = time.perf_counter() - self._t0
+        if self._pending:
+            self.latencies.extend(sent - a for a in self._pending)
+            self._pending.clear()
+        margin = min(min(L - self.platform.leg_min, self.platform.leg_max - L) for L in legs)
+        if margin < self.stats.min_margin_m:
+            self.stats.min_margin_m = margin
+        self._margin = margin
+        self.last_command = (t, safe, list(legs))
+        if self.log:
+            self.log.command(t, safe.tolist(), legs)
+
+    # ------------------------------------------------------------------ reporting
+
+    def _print_status(self, now: float) -> None:
+        s = self.stats
+        drops = ", ".join(f"{k} {v}" for k, v in s.dropped.items() if v)
+        recent = list(self.step_times)[-1000:]
+        p99 = 1e3 * float(np.percentile(recent, 99)) if recent else float("nan")
+        state = "stopping" if self._stop_requested else ("lost" if self._lost else
+                                                          ("engaged" if self.engagement >= 1 else "ramping"))
+        sys.stderr.write(f"\r{now:7.1f} s  in {s.received} ok {s.valid} dropped {s.dropped_total}"
+                         f"{' (' + drops + ')' if drops else ''}  out {s.sent}  step p99 {p99:.3f} ms  "
+                         f"margin {1e3 * getattr(self, '_margin', math.nan):.0f} mm  {state}   ")
+        sys.stderr.flush()
+
+    def stats_summary(self) -> dict:
+        """Counts by drop reason, latency and step-time percentiles, envelope margin."""
+        s = self.stats
+        out = {k: v for k, v in asdict(s).items()}
+        out["dropped_total"] = s.dropped_total
+        out["step_time"] = _percentiles(self.step_times)
+        out["packet_to_command"] = _percentiles(self.latencies)
+        out["min_margin_m"] = None if math.isinf(s.min_margin_m) else s.min_margin_m
+        out["config"] = {k: (v if isinstance(v, (str, int, float, bool, type(None), list, tuple)) else str(v))
+                         for k, v in asdict(self.config).items()}
+        return out
+
+    def stats_text(self) -> str:
+        d = self.stats_summary()
+        lines = [f"packets received {d['received']}, valid {d['valid']}, dropped {d['dropped_total']}"]
+        lines += [f"  dropped {k:<10} {v}" for k, v in d["dropped"].items() if v]
+        lines.append(f"commands sent {d['sent']} (send errors {d['send_errors']}, late ticks {d['late_ticks']}, "
+                     f"limited {d['limited']})")
+        lines.append(f"filter steps {d['filter_steps']}, telemetry losses {d['losses']}, time resyncs {d['resyncs']}")
+        for key, label in (("step_time", "filter step"), ("packet_to_command", "packet in to command out")):
+            p = d[key]
+            if p["n"]:
+                lines.append(f"{label}: p50 {p['p50_ms']:.3f} ms, p99 {p['p99_ms']:.3f} ms, max {p['max_ms']:.3f} ms "
+                             f"(n={p['n']})")
+        if d["min_margin_m"] is not None:
+            lines.append(f"smallest stroke margin {1e3 * d['min_margin_m']:.1f} mm")
+        return "\n".join(lines)

@@ -1,0 +1,395 @@
+"""The motion server over loopback: JSBSim as a real client, fuzzed packets, loss, start-up, shutdown.
+
+Every test runs a MotionServer in a thread on 127.0.0.1 with ephemeral ports, stops it itself and
+checks the commands a UDP receiver got: inside the stroke and, as a sequence at the output rate,
+within the leg speed and acceleration limits (StewartPlatform.check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cueing.errors import InputError
+from cueing.server import MotionServer, ServerConfig, decode_output, encode_fg_native, encode_native
+from cueing.server import protocols as P
+from platforms import PoseTrajectory, load_platform
+
+sys.path.insert(0, str(Path(__file__).parent / "data"))
+from jsbsim_fg_client import FlightGearClient  # noqa: E402
+
+PLATFORM = load_platform("hexapod-1.2m")
+G = 9.80665
+
+
+class Receiver:
+    """Collects every datagram sent to it (in a thread) with its arrival time."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.url = f"udp://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.packets = []
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        while not self._stop:
+            try:
+                data = self.sock.recv(65536)
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            self.packets.append((time.perf_counter(), data))
+
+    def close(self):
+        time.sleep(0.05)
+        self._stop = True
+        self.thread.join(2.0)
+        self.sock.close()
+
+
+class Running:
+    """A MotionServer run in a thread (stopped and joined on exit)."""
+
+    def __init__(self, config, duration=30.0):
+        self.server = MotionServer(config)
+        self.address = self.server.input_address
+        self.error = None
+        self.thread = threading.Thread(target=self._run, args=(duration,), daemon=True)
+        self.thread.start()
+
+    def _run(self, duration):
+        try:
+            self.server.run(duration)
+        except BaseException as exc:  # surfaced by the test
+            self.error = exc
+
+    def stop(self, timeout=15.0):
+        self.server.stop()
+        self.thread.join(timeout)
+        assert not self.thread.is_alive(), "server did not stop"
+        assert self.error is None, repr(self.error)
+
+
+def _config(rx, **kw):
+    base = dict(input="native://127.0.0.1:0", output=rx.url, format="legs-bin", ramp_s=0.5, fade_s=0.5)
+    base.update(kw)
+    return ServerConfig(**base)
+
+
+def _legs_sequence(rx):
+    out = [decode_output(d) for _, d in rx.packets]
+    assert [o["seq"] for o in out] == list(range(len(out))), "commands lost or reordered on loopback"
+    return out, np.array([o["values"] for o in out])
+
+
+def _assert_envelope(legs, dt):
+    """Every command inside the stroke; the sequence at the output rate inside speed and acceleration."""
+    p = PLATFORM
+    assert legs.min() >= p.leg_min and legs.max() <= p.leg_max
+    v = np.diff(legs, axis=0) / dt
+    a = np.diff(legs, n=2, axis=0) / dt ** 2
+    assert np.abs(v).max() <= p.leg_speed_max * (1 + 1e-9)
+    assert np.abs(a).max() <= p.leg_accel_max * (1 + 1e-9)
+
+
+def _assert_poses_in_envelope(poses, dt):
+    report = PLATFORM.check(PoseTrajectory(dt * np.arange(len(poses)), np.asarray(poses)))
+    assert not report.violations, report.summary()
+
+
+# ------------------------------------------------------------------ JSBSim as a real client
+
+def test_jsbsim_flightgear_client_end_to_end(tmp_path):
+    rx = Receiver()
+    run = Running(ServerConfig(input="fg-native://127.0.0.1:0", output=rx.url, format="pose", ramp_s=0.5,
+                               fade_s=0.5, log_dir=str(tmp_path / "session")))
+    client = FlightGearClient(run.address[1])
+    truth = []
+    try:
+        time.sleep(0.1)
+        client.fly_doublet(5.0, start_s=1.0, half_s=1.0, amplitude=0.4,
+                           record=lambda t, p: truth.append((t, p["velocities/r-rad_sec"], p["velocities/p-rad_sec"])))
+    finally:
+        client.close()
+        run.stop()
+        rx.close()
+    stats = run.server.stats
+    assert stats.valid >= 450 and stats.dropped_total == 0
+    commands = [json.loads(d) for _, d in rx.packets]
+    assert len(commands) == stats.sent
+    poses = np.array([c["pose"] for c in commands])
+    _assert_poses_in_envelope(poses, run.server.dt_out)
+    # start-up from neutral, shutdown at neutral
+    assert np.all(poses[0] == 0.0) and np.abs(poses[-1]).max() < 1e-9
+    # the motion follows the aircraft: commanded yaw rate against JSBSim's yaw rate r, on a common
+    # clock (arrival times), best over a lag of 0-0.3 s
+    t_cmd = np.array([t for t, _ in rx.packets])
+    yaw_rate = np.gradient(poses[:, 5], run.server.dt_out)  # commands are one output period apart
+    tt = np.array([t for t, _, _ in truth])
+    r = np.array([x for _, x, _ in truth])
+    grid = np.arange(tt[0] + 0.5, tt[-1], 0.01)
+    r_g = np.interp(grid, tt, r)
+    best = max(np.corrcoef(r_g, np.interp(grid + lag, t_cmd, yaw_rate))[0, 1] for lag in np.arange(0, 0.31, 0.01))
+    print("yaw-rate correlation", best)
+    assert best > 0.6, best  # the yaw channel high-passes r (gain 0.5, 1 rad/s): a close, not exact, follow
+    assert np.abs(poses[:, 5]).max() > 0.01  # clearly non-neutral yaw during the doublet
+
+    # the session log: the decoded vehicle body rates match JSBSim's, and cueing score reads it
+    from cueing import io
+    from cueing.scoring.logs import score_logs
+    vehicle = io.read_motion(tmp_path / "session" / "vehicle.csv")
+    assert np.abs(vehicle.angular_velocity[:, 2]).max() == pytest.approx(np.abs(r).max(), rel=0.05)
+    pose_log = io.read_platform_log(tmp_path / "session" / "pose.csv")
+    np.testing.assert_array_equal(pose_log.pose, poses)
+    legs_log = io.read_platform_log(tmp_path / "session" / "legs.csv")
+    np.testing.assert_allclose(legs_log.legs, PLATFORM.leg_lengths(poses), atol=1e-9)
+    score = score_logs(tmp_path / "session" / "vehicle.csv", tmp_path / "session" / "pose.csv", "hexapod-1.2m",
+                       (0.0, 0.0, -1.0))
+    assert math.isfinite(score.total_cost) and score.envelope_use()["violations"] == 0
+
+
+# ------------------------------------------------------------------ loss, return, start-up, shutdown
+
+def _send_motion(tx, address, t_start, seconds, seq0, rate=100.0, scale=1.0):
+    """A sustained yaw rate and surge sine at ``rate`` Hz, paced in real time; returns the next seq."""
+    n = int(seconds * rate)
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = t_start + k / rate
+        f = (scale * 2.0 * math.sin(2.0 * t), scale * 1.0, -G - scale * 1.0)
+        tx.sendto(encode_native(t, f, (scale * 0.1, scale * 0.05, scale * 0.3), seq0 + k), address)
+        delay = t0 + (k + 1) / rate - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+    return seq0 + n
+
+
+def test_loss_fade_and_return_startup_and_shutdown(tmp_path):
+    rx = Receiver()
+    run = Running(_config(rx, log_dir=str(tmp_path)))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        time.sleep(0.3)  # no telemetry yet: neutral
+        seq = _send_motion(tx, run.address, 0.0, 1.5, 0)
+        time.sleep(1.2)  # loss: 0.2 s timeout + 0.5 s fade, then neutral
+        _send_motion(tx, run.address, 2.7, 1.5, seq)
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
+    out, legs = _legs_sequence(rx)
+    dt = run.server.dt_out
+    _assert_envelope(legs, dt)
+    neutral = PLATFORM.neutral_legs
+    off = np.abs(legs - neutral).max(axis=1)
+    lost = np.array([bool(o["flags"] & P.FLAG_LOST) for o in out])
+    stopping = np.array([bool(o["flags"] & P.FLAG_STOPPING) for o in out])
+    # start-up: neutral before the first packet, then a ramp (no jump: first moves are small)
+    first_move = int(np.argmax(off > 0.0))
+    assert first_move > 5  # neutral, exactly, until telemetry came
+    assert off[first_move:first_move + 5].max() < 1e-3
+    # the platform moved while engaged
+    assert off.max() > 0.01
+    # loss: flagged, and the platform reaches neutral (at rest) before telemetry returns
+    runs = np.flatnonzero(np.diff(lost.astype(int)))
+    assert lost[0] and len(runs) >= 3, "expected telemetry, a loss and a return"  # lost until the first packet
+    loss_start, loss_end = runs[1] + 1, runs[2] + 1
+    assert off[loss_start - 1] > 1e-3  # moving when the loss began
+    assert off[loss_end - 10:loss_end].max() < 1e-9  # at neutral before the return
+    # the return ramps in from neutral without a jump
+    assert off[loss_end:loss_end + 5].max() < 1e-3
+    assert off[loss_end:].max() > 0.01
+    # shutdown: the last commands are neutral, after a stop-flagged fade
+    assert stopping[-1] and off[-1] < 1e-9
+    assert run.server.stats.losses == 2  # the gap, and the end of the sender before the stop
+    assert run.server.stats.dropped_total == 0
+
+
+# ------------------------------------------------------------------ fuzzed packets at the socket
+
+_valid_fg = st.builds(
+    lambda phi, theta, rates, acc: encode_fg_native(phi, theta, 0.0, *rates, a_pilot_ft_s2=acc),
+    st.floats(-1.0, 1.0), st.floats(-0.5, 0.5), st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    st.tuples(st.floats(-30.0, 30.0), st.floats(-30.0, 30.0), st.floats(-100.0, 20.0)))
+
+
+def _nan_field(packet, offset):
+    return packet[:offset] + struct_pack_f(math.nan) + packet[offset + 4:]
+
+
+def struct_pack_f(x):
+    import struct
+    return struct.pack(">f", x)
+
+
+_bad_fg = st.one_of(
+    st.binary(max_size=600),
+    _valid_fg.flatmap(lambda p: st.integers(0, 407).map(lambda n: p[:n])),
+    _valid_fg.flatmap(lambda p: st.binary(min_size=1, max_size=2000).map(lambda extra: p + extra)),
+    _valid_fg.flatmap(lambda p: st.sampled_from([36, 40, 56, 60, 64, 100, 104, 108]).map(lambda o: _nan_field(p, o))),
+    _valid_fg.flatmap(lambda p: st.integers(0, 2**32 - 1).filter(lambda v: v != 24).map(
+        lambda v: v.to_bytes(4, "big") + p[4:])),
+)
+
+
+def test_fuzzed_packets_keep_the_server_running_inside_the_envelope():
+    rx = Receiver()
+    run = Running(_config(rx, input="fg-native://127.0.0.1:0", loss_timeout_s=0.2), duration=60.0)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sent = {"bad": 0, "valid": 0}
+
+    @settings(max_examples=150, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @given(st.lists(st.tuples(st.booleans(), _valid_fg, _bad_fg), min_size=1, max_size=20))
+    def burst(items):
+        for good, valid, bad in items:
+            tx.sendto(valid if good else bad, run.address)
+            sent["valid" if good else "bad"] += 1
+            time.sleep(0.0005)
+        assert run.thread.is_alive() and run.error is None
+
+    try:
+        time.sleep(0.1)
+        burst()
+    finally:
+        time.sleep(0.1)
+        run.stop()
+        tx.close()
+        rx.close()
+    stats = run.server.stats
+    assert stats.received == sent["bad"] + sent["valid"]
+    assert stats.dropped_total >= sent["bad"] - 1  # every bad packet is a drop (a random one may be valid)
+    assert stats.valid + stats.dropped_total == stats.received
+    assert stats.valid <= sent["valid"] + 1  # a random byte string is almost never a valid packet
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9
+
+
+def test_disallowed_sources_duplicates_and_stale_packets_are_counted():
+    rx = Receiver()
+    run = Running(_config(rx, allow=("127.0.0.2",)))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        for k in range(5):
+            tx.sendto(encode_native(0.01 * k, (0, 0, -G), (0, 0, 0.1), k), run.address)
+    finally:
+        time.sleep(0.1)
+        run.stop()
+    assert run.server.stats.dropped["source"] == 5 and run.server.stats.valid == 0
+
+    run = Running(_config(rx))
+    try:
+        packets = [encode_native(0.01 * k, (0, 0, -G), (0, 0, 0.1), k) for k in range(5)]
+        for p in (packets[0], packets[1], packets[1], packets[3], packets[2], packets[4]):
+            tx.sendto(p, run.address)
+        time.sleep(0.1)
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
+    s = run.server.stats
+    assert (s.valid, s.dropped["duplicate"], s.dropped["stale"]) == (4, 1, 1)
+
+
+def test_output_rate_above_filter_rate_stays_smooth():
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)  # the server shares the GIL with the test's sender and receiver
+    rx = Receiver()
+    run = Running(_config(rx, output_rate_hz=400.0, filter_rate_hz=100.0, format="pose-bin"))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, run.address, 0.0, 1.5, 0, rate=250.0, scale=0.3)
+    finally:
+        sys.setswitchinterval(previous)
+        run.stop()
+        tx.close()
+        rx.close()
+    out = [decode_output(d) for _, d in rx.packets]
+    poses = np.array([o["values"] for o in out])
+    _assert_poses_in_envelope(poses, 1 / 400)
+    # interpolated, not a staircase the limiter must clip at every filter step (about 150 here); what
+    # limiting there is comes from ticks the loop missed under the test's own threads (each skipped
+    # tick is a velocity jump the limiter absorbs over a few ticks)
+    s = run.server.stats
+    assert np.abs(poses).max() > 0.005
+    # Each late tick can cost a few limited ticks, so judge smoothness net of them: a staircase output
+    # would be limited at every filter step whatever the machine's load.
+    assert s.limited - 3 * s.late_ticks < 0.4 * s.filter_steps, (s.limited, s.late_ticks, s.filter_steps)
+
+
+# ------------------------------------------------------------------ CLI
+
+def _parser():
+    from cueing.server.cli import add_serve_arguments
+    parser = argparse.ArgumentParser()
+    add_serve_arguments(parser)
+    return parser
+
+
+def test_serve_command_runs_and_prints_stats(capsys, tmp_path):
+    from cueing.server.cli import serve_command
+    rx = Receiver()
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    args = _parser().parse_args(["--input", f"native://127.0.0.1:{port}", "--output", rx.url, "--format",
+                                 "template:<255><255>{leg1:16}{leg2:16}{leg3:16}{leg4:16}{leg5:16}{leg6:16}<10><13>",
+                                 "--duration", "1.0", "--fade", "0.3", "--stats", "--quiet", "--log", str(tmp_path)])
+
+    def sender():
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for k in range(60):
+            tx.sendto(encode_native(0.01 * k, (0, 0, -G), (0, 0, 0.2), k), ("127.0.0.1", port))
+            time.sleep(0.01)
+        tx.close()
+
+    th = threading.Thread(target=sender)
+    th.start()
+    try:
+        assert serve_command(args) == 0
+    finally:
+        th.join()
+        rx.close()
+    text = capsys.readouterr().out
+    assert "packets received" in text and "packet in to command out" in text
+    assert rx.packets and all(len(d) == 16 and d[:2] == b"\xff\xff" for _, d in rx.packets)
+    assert json.loads((tmp_path / "session.json").read_text())["valid"] > 0
+
+
+def test_mpc_filter_is_lazy_with_a_clear_error():
+    try:
+        from cueing.washout.mpc import MPCWashout  # noqa: F401
+    except ImportError:
+        with pytest.raises(InputError, match="mpc"):
+            MotionServer(ServerConfig(input="native://127.0.0.1:0", filter="mpc"))
+    else:  # present: --filter mpc builds it on the configured platform and rate
+        server = MotionServer(ServerConfig(input="native://127.0.0.1:0", filter="mpc", filter_rate_hz=50.0))
+        try:
+            assert type(server.washout).__name__ == "MPCWashout" and server.dt_filter == pytest.approx(0.02)
+        finally:
+            server.close()
+
+
+def test_bad_configuration_is_an_input_error():
+    for kw in ({"input": "tcp://127.0.0.1:0"}, {"output": "udp://127.0.0.1"}, {"format": "xml"},
+               {"loss_timeout_s": 0.0}, {"flush_s": 2.0}, {"filter": "kalman"}):
+        with pytest.raises(InputError):
+            MotionServer(ServerConfig(**{"input": "native://127.0.0.1:0", **kw}))

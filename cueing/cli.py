@@ -176,6 +176,11 @@ def build_parser() -> argparse.ArgumentParser:
     omct.set_defaults(run=_omct)
 
     from cueing.server.cli import add_serve_arguments, serve_command
+    from cueing.tuning.cli import add_tune_arguments, tune_command
+
+    tune = sub.add_parser("tune", help="tune the classical washout for a platform and its maneuvers")
+    add_tune_arguments(tune)
+    tune.set_defaults(run=tune_command)
 
     serve = sub.add_parser("serve", help="real-time motion server: simulator telemetry in, platform commands out (UDP)")
     add_serve_arguments(serve)

@@ -1,0 +1,142 @@
+"""``cueing tune``: the command-line front of :func:`cueing.tuning.tune`.
+
+Wire into ``cueing/cli.py``::
+
+    from cueing.tuning.cli import add_tune_arguments, tune_command
+    tune = sub.add_parser("tune", help="tune the classical washout for a platform and a maneuver set")
+    add_tune_arguments(tune)
+    tune.set_defaults(run=tune_command)
+
+``tune_command`` returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the
+toolkit's errors (``InputError``...) for ``main`` to print without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cueing.errors import InputError
+
+
+def _assignment(text: str):
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, e.g. surge.hp_omega=1.5, got {text!r}")
+    try:
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number after {name}=, got {value!r}") from None
+
+
+def _bound(text: str):
+    name, sep, rest = text.partition("=")
+    lo, sep2, hi = rest.partition(":")
+    try:
+        if not (sep and sep2 and name):
+            raise ValueError
+        return name.strip(), (float(lo), float(hi))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=LOWER:UPPER, e.g. surge.hp_omega=0.5:3, got {text!r}") from None
+
+
+def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The options of ``cueing tune``."""
+    from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE
+
+    parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
+    parser.add_argument("--maneuvers", nargs="+", metavar="NAME_OR_CSV",
+                        help="tuning maneuvers: built-in names or motion CSV files (default: the built-in library "
+                             "less the held-out maneuvers)")
+    parser.add_argument("--held-out", nargs="+", metavar="NAME_OR_CSV",
+                        help="maneuvers scored but not tuned on (default with the built-in library: the 737 Dutch "
+                             "roll, roll into turn and turbulence; none with --maneuvers)")
+    parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
+                        help=f"candidate evaluations, each over every tuning maneuver (default {DEFAULT_BUDGET})")
+    parser.add_argument("--popsize", type=int, default=DEFAULT_POPSIZE,
+                        help=f"differential-evolution population (default {DEFAULT_POPSIZE})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    parser.add_argument("--out", default="cueing-tune", help="output directory (default: cueing-tune)")
+    parser.add_argument("--params", help="start parameter TOML (default: the built-in defaults)")
+    parser.add_argument("--free", nargs="+", metavar="NAME",
+                        help="parameters to search, or 'all' (default: all with default bounds, i.e. every "
+                             "parameter but tilt.angle_limit)")
+    parser.add_argument("--bound", type=_bound, action="append", default=[], metavar="NAME=LO:HI",
+                        help="bounds of a parameter (SI units; repeatable); a bounded parameter is searched")
+    parser.add_argument("--fix", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
+                        help="hold a parameter at a value (SI units; repeatable)")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: every core; 1: serial)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the 'dask' extra)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the interrupted tune whose checkpoint is in --out")
+    parser.add_argument("--drop-infeasible", action="store_true",
+                        help="drop (with a warning) tuning maneuvers no parameter set keeps inside the envelope "
+                             "instead of stopping")
+    parser.add_argument("--margin", type=float, default=0.02,
+                        help="share of every leg limit kept free before the limiter (default 0.02)")
+    parser.add_argument("--time-limit", type=float, metavar="SECONDS",
+                        help="stop searching after this long (the result then depends on the machine)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser
+
+
+def tune_command(args) -> int:
+    """Run ``cueing tune`` from parsed arguments; writes params.toml, result.json, report.md and plots."""
+    from cueing.tuning.driver import tune
+    from cueing.tuning.report import write_report
+    from cueing.tuning.search import CHECKPOINT_FORMAT, TuningInterrupted
+    from cueing.washout import ClassicalParams
+
+    out = Path(args.out)
+    checkpoint = out / "checkpoint.json"
+    if checkpoint.exists() and not args.resume:
+        try:
+            state = json.loads(checkpoint.read_text())
+            unfinished = state.get("format") == CHECKPOINT_FORMAT and state.get("phase") != "done"
+        except (OSError, ValueError, AttributeError):
+            unfinished = True
+        if unfinished:
+            raise InputError(f"{checkpoint}: holds an unfinished tune; pass --resume to continue it, or remove the "
+                             "file (or choose another --out) to start afresh")
+    start = ClassicalParams.from_toml(args.params) if args.params else None
+    free = None
+    if args.free:
+        free = "all" if args.free == ["all"] else args.free
+    try:
+        result = tune(args.maneuvers, args.held_out, args.platform, start=start, free=free,
+                      bounds=dict(args.bound) or None, fixed=dict(args.fix) or None, budget=args.budget,
+                      popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                      checkpoint=checkpoint, resume=args.resume, margin=args.margin,
+                      drop_infeasible=args.drop_infeasible, progress=not args.quiet, time_limit=args.time_limit)
+    except TuningInterrupted as stop:
+        print(f"cueing tune: {stop}", file=sys.stderr)
+        return 130
+    result.save(out)
+    report = write_report(result, out, platform=args.platform)
+    print(f"Classical washout tuned for {result.options['platform']}: {result.evaluations} evaluations, "
+          f"{result.elapsed_s:.0f} s, seed {result.seed}")
+    print(result.table())
+    if not result.feasible:
+        print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
+    print(f"\nwrote {out}/params.toml (cueing run --params {out}/params.toml), {out}/result.json, {report}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m cueing.tuning.cli``: the same command before it is wired into ``cueing``."""
+    from cueing.errors import ToolkitError
+
+    parser = argparse.ArgumentParser(prog="cueing tune", description="tune the classical washout")
+    args = add_tune_arguments(parser).parse_args(argv)
+    try:
+        return tune_command(args)
+    except ToolkitError as error:
+        print(f"cueing: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

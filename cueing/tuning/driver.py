@@ -1,0 +1,346 @@
+"""``tune(...)``: the washout tuned for a platform and a set of maneuvers, with the evidence."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from cueing import toml_io
+from cueing.cost import CostWeights
+from cueing.errors import InputError
+from cueing.evaluation import DEFAULT_HEAD_POSITION
+from cueing.motion import HeadMotion
+from cueing.perception import Pilot
+from cueing.tuning import backends
+from cueing.tuning.objective import DEFAULT_MARGIN, Context, envelope_use, evaluation, score_params
+from cueing.tuning.result import TuneResult, summarise
+from cueing.tuning.search import Progress, Search, read_checkpoint
+from cueing.tuning.space import CATALOGUE, ParameterSpace
+from cueing.washout import ClassicalParams, ClassicalWashout
+from platforms import StewartPlatform, SustainedForceSeat, load_platform
+
+#: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
+DEFAULT_TUNING = (
+    "jsbsim-c172x-dutch-roll", "jsbsim-c172x-roll-into-turn", "jsbsim-c172x-turbulence",
+    "jsbsim-737-speed-brake", "jsbsim-737-throttle-step", "jsbsim-f16-pull-up",
+    "seed-canal-doublet", "seed-canal-impulse", "seed-common-lateral-force", "seed-lateral-aircraft",
+    "seed-otolith-doublet", "seed-otolith-impulse", "seed-seat-doublet",
+)
+#: Held out by default: one of each kind whose sibling on another aircraft is in the tuning set
+#: (Dutch roll, turn entry, turbulence: the 737 versions of the Cessna's).
+DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsim-737-turbulence")
+
+#: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized
+#: so that the default ``cueing tune`` finishes in about 110 s on two (shared) cores, measured by
+#: ``benchmarks/bench_tuning.py``; at about 130 ms per candidate on one core, 720 evaluations are
+#: about 50 s of search on two idle cores. A population of 20 over 34 dimensions is small for DE;
+#: at this budget more generations beat a wider population (measured: 0.855 vs 0.850 objective
+#: with 32, within the seed-to-seed spread) and the polish does the rest.
+DEFAULT_BUDGET = 720
+DEFAULT_POPSIZE = 20
+#: Share of the budget spent on the local polish.
+DEFAULT_POLISH = 0.25
+
+#: What the default tune searches: every parameter with default bounds (34: gain, input limit,
+#: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass
+#: and rate limit); only ``tilt.angle_limit`` stays. Measured on the default maneuvers: freeing the
+#: input limits and first-order break frequencies is what lets the heave channel give full-gain
+#: small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter set of gains and
+#: break frequencies only reached 0.87 with twice the budget).
+DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
+
+
+def resolve_free(start: ClassicalParams, free=None, bounds: dict | None = None, fixed: dict | None = None,
+                 tilt_rate_max: float = math.radians(2.0)) -> dict:
+    """The ``fixed=`` of the :class:`ParameterSpace` for a tune searching ``free``.
+
+    ``free`` is None (:data:`DEFAULT_FREE` less the ``fixed`` names), ``"all"`` (every parameter with default bounds) or a
+    list of names; names given ``bounds`` are free too; every other parameter is held at its
+    ``start`` value (the tilt rate limit at most ``tilt_rate_max``), and ``fixed`` overrides values.
+    """
+    from cueing.tuning.space import CATALOGUE, NAMES, get
+
+    bounds, fixed = dict(bounds or {}), dict(fixed or {})
+    explicit = free is not None
+    if free is None:  # the default set, less what is fixed
+        free = tuple(n for n in DEFAULT_FREE if n not in fixed)
+    elif isinstance(free, str) and free == "all":
+        free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
+    elif isinstance(free, str):
+        free = (free,)
+    free = tuple(free)
+    for n in free:
+        if n not in CATALOGUE:
+            raise InputError(f"free: unknown parameter {n!r}; expected one of {', '.join(NAMES)}")
+    for n in free:
+        if CATALOGUE[n][2] is None and n not in bounds:
+            raise InputError(f"free: {n} has no default bounds; give it bounds (bounds={{{n!r}: (lower, upper)}}, "
+                             f"--bound {n}=LO:HI)")
+    clash = sorted(set(free) & set(fixed)) if explicit else []
+    if clash:
+        raise InputError(f"fixed: {clash[0]} is also asked to be free; give it either a value or leave it free")
+    searched = set(free) | set(bounds)
+    held = {n: get(start, n) for n, entry in CATALOGUE.items() if entry[2] is not None and n not in searched}
+    if "tilt.rate_limit" in held:
+        held["tilt.rate_limit"] = min(held["tilt.rate_limit"], tilt_rate_max)
+    held.update(fixed)
+    return held
+
+
+def _load(items, what: str):
+    """(names, motions) from names, CSV paths, HeadMotion objects or a {name: HeadMotion} mapping."""
+    from cueing import maneuvers
+
+    if items is None:
+        return [], []
+    if isinstance(items, (str, os.PathLike, HeadMotion)):
+        items = [items]
+    if isinstance(items, dict):
+        items = list(items.items())
+    names, motions = [], []
+    for k, item in enumerate(items):
+        if isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], HeadMotion):
+            name, motion = str(item[0]), item[1]
+        elif isinstance(item, HeadMotion):
+            name, motion = f"{what}-{k}", item
+        elif isinstance(item, (str, os.PathLike)):
+            name = os.fspath(item)
+            try:
+                motion = maneuvers.load(item)
+            except InputError as error:
+                raise InputError(f"{what}: {error}") from None
+        else:
+            raise InputError(f"{what}: expected maneuver names, motion CSV paths or HeadMotion objects, "
+                             f"got {type(item).__name__}")
+        if name in names:
+            raise InputError(f"{what}: {name} is given twice")
+        names.append(name)
+        motions.append(motion)
+    return names, motions
+
+
+def _motion_hash(motion: HeadMotion) -> str:
+    h = hashlib.sha256()
+    for a in (motion.t, motion.specific_force, motion.angular_velocity):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _evaluate_all(ctx: Context, params: ClassicalParams) -> dict:
+    """Per maneuver: the full evaluation summary (cost per channel, envelope use before the limiter)."""
+    out = {}
+    for name, motion, vehicle in zip(ctx.names, ctx.motions, ctx.vehicles):
+        washout = ClassicalWashout(params, ctx.platform, motion.dt, ctx.seat)
+        trajectory, seat_command = washout.run_with_seat(motion)
+        use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+        desired = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
+                   "acceleration": float(np.max(report.acceleration_use)), "ok": bool(report.ok),
+                   "violations": len(report.violations),
+                   "first_violation": str(report.violations[0]) if report.violations else None}
+        record = washout.limiter.last_run
+        limited = int(np.count_nonzero(record.limited)) if record is not None else 0
+        out[name] = summarise(evaluation(ctx, washout, motion, trajectory, seat_command, vehicle), desired, limited)
+    return out
+
+
+def _unreachable(ctx: Context) -> dict:
+    """{maneuver: reason} for the maneuvers even the most conservative parameter set cannot keep inside."""
+    params = ctx.space.params(ctx.space.conservative())
+    out = {}
+    for name, motion in zip(ctx.names, ctx.motions):
+        washout = ClassicalWashout(params, ctx.platform, motion.dt, ctx.seat)
+        washout.run_with_seat(motion)
+        use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+        if use > 1.0 - ctx.margin:
+            worst = max(report.violations, key=lambda v: v.size / v.limit, default=None)
+            detail = f"; worst: {worst}" if worst is not None else ""
+            out[name] = (f"even the most conservative parameters inside the bounds (gains and limits at their "
+                         f"lower bounds, high-pass break frequencies and dampings at their upper bounds, the "
+                         f"slowest tilt) ask {100 * use:.0f} % of the legs' {kind} limit, above the "
+                         f"{100 * (1 - ctx.margin):.0f} % allowed{detail}")
+    return out
+
+
+def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: ClassicalParams | None = None,
+         free=None, bounds: dict | None = None, fixed: dict | None = None, budget: int = DEFAULT_BUDGET,
+         popsize: int | None = None, seed: int | None = 0, workers: int | None = None, scheduler=None,
+         checkpoint=None, resume: bool = False, envelope: bool = True, margin: float = DEFAULT_MARGIN,
+         pilot: Pilot | None = None, weights: CostWeights | None = None, head_position=DEFAULT_HEAD_POSITION,
+         seat: SustainedForceSeat | None = SustainedForceSeat(), drop_infeasible: bool = False,
+         polish: float = DEFAULT_POLISH, progress=True, time_limit: float | None = None) -> TuneResult:
+    """Tune the classical washout: least perception error, no envelope violation, tilt below threshold.
+
+    Parameters
+    ----------
+    maneuvers : list, optional
+        Tuning maneuvers: built-in names, motion CSV paths, ``HeadMotion`` objects or
+        ``(name, HeadMotion)`` pairs (or a ``{name: HeadMotion}`` dict). Default
+        :data:`DEFAULT_TUNING`, and then ``held_out`` defaults to :data:`DEFAULT_HELD_OUT`.
+    held_out : list, optional
+        Maneuvers scored before and after but not tuned on (generalisation).
+    platform : StewartPlatform or str
+    start : ClassicalParams, optional
+        The parameters to start from and compare against (default ``ClassicalParams()``).
+    free : list of str or "all", optional
+        The parameters to search (default :data:`DEFAULT_FREE`); "all": every parameter with
+        default bounds (see :mod:`cueing.tuning.space`). The others stay at their ``start`` values.
+    bounds : dict, optional
+        ``{name: (lower, upper)}`` overriding default bounds; a bounded name is searched.
+    fixed : dict, optional
+        ``{name: value}``: held at that value.
+    budget : int
+        Candidate evaluations in all, DE and polish; each scores every tuning maneuver.
+    popsize : int, optional
+        DE population (default :data:`DEFAULT_POPSIZE`, at most ``budget / 4``, at least 5).
+    seed : int or None
+        Seed of the search: the same seed, options and maneuvers give the same result on any
+        backend. None draws one (recorded in the result).
+    workers : int, optional
+        Local processes (default: every core; 1 = serial in this process).
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``"tcp://host:8786"``) or client: score on that cluster instead.
+    checkpoint : path, optional
+        JSON file written after every generation; with ``resume=True`` the run continues from it.
+    envelope : bool
+        False drops the envelope constraint (a perception-only tune: for comparison only).
+    margin : float
+        Share of each leg limit (stroke, speed, acceleration) kept free, before the limiter.
+    pilot, weights, head_position, seat
+        As for :func:`cueing.evaluation.evaluate` and :class:`~cueing.washout.ClassicalWashout`.
+    drop_infeasible : bool
+        A tuning maneuver that no parameter set within the bounds keeps inside the envelope is an
+        InputError naming it and the limit (default), or with True dropped with a warning (and
+        then reported as held-out).
+    polish : float
+        Share of the budget for the local polish.
+    progress : bool or callable
+        One line per generation on stderr (True), nothing (False), or
+        ``progress(phase=, step=, evaluations=, best=, feasible=)``.
+    time_limit : float, optional
+        Seconds after which the search stops at the end of a generation (machine-dependent).
+
+    Returns
+    -------
+    TuneResult
+
+    Raises
+    ------
+    InputError
+        Bad bounds or names, an unreachable maneuver, a corrupt or mismatched checkpoint.
+    TuningInterrupted
+        Ctrl-C; the checkpoint holds the last complete generation.
+    """
+    t_start = time.perf_counter()
+    start = ClassicalParams() if start is None else start
+    if not isinstance(start, ClassicalParams):
+        raise InputError(f"start: expected ClassicalParams, got {type(start).__name__}")
+    pilot = Pilot() if pilot is None else pilot
+    if not isinstance(pilot, Pilot):
+        raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")
+    weights = CostWeights() if weights is None else weights
+    if not isinstance(platform, StewartPlatform):
+        platform = load_platform(platform)
+    tilt_rate_max = min(min(pilot.thresholds[f"canal_{a}"]) for a in ("roll", "pitch"))
+    fixed = resolve_free(start, free, bounds, fixed, tilt_rate_max)
+    space = ParameterSpace(bounds=bounds, fixed=fixed, start=start, tilt_rate_max=tilt_rate_max)
+    if not (isinstance(budget, (int, np.integer)) and not isinstance(budget, bool) and budget >= 10):
+        raise InputError(f"budget: expected a whole number of evaluations >= 10, got {budget!r}")
+    if not (0.0 <= float(polish) < 1.0):
+        raise InputError(f"polish: expected a share of the budget in [0, 1), got {polish!r}")
+    if not (0.0 <= float(margin) < 1.0):
+        raise InputError(f"margin: expected a fraction in [0, 1), got {margin!r}")
+    if popsize is None:
+        popsize = DEFAULT_POPSIZE
+    popsize = int(min(popsize, max(5, budget // 4)))
+    if popsize < 5:
+        raise InputError(f"popsize: expected at least 5 members, got {popsize}")
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy % (2**31))
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"seed: expected a non-negative whole number, got {seed!r}")
+
+    default_split = maneuvers is None
+    names, motions = _load(DEFAULT_TUNING if default_split else maneuvers, "maneuvers")
+    if not names:
+        raise InputError("maneuvers: expected at least one tuning maneuver, got none")
+    h_names, h_motions = _load(DEFAULT_HELD_OUT if default_split and held_out is None else held_out, "held_out")
+    both = sorted(set(names) & set(h_names))
+    if both:
+        raise InputError(f"held_out: {both[0]} is also a tuning maneuver; a held-out maneuver must not be tuned on")
+
+    common = dict(space=space, platform=platform, pilot_params=pilot.params, weights=weights,
+                  head_position=tuple(float(v) for v in head_position), seat=seat, margin=float(margin),
+                  envelope=bool(envelope))
+    ctx = Context(names=names, motions=motions, **common)
+    dropped = {}
+    if envelope:
+        unreachable = _unreachable(ctx)
+        if unreachable and not drop_infeasible:
+            lines = "; ".join(f"{n}: {why}" for n, why in unreachable.items())
+            raise InputError(f"maneuvers: no parameter set within the bounds keeps {', '.join(unreachable)} inside "
+                             f"the envelope of {platform.name} ({lines}). Widen the bounds, fix fewer parameters, "
+                             "or drop the maneuver (drop_infeasible / --drop-infeasible)")
+        for n, why in unreachable.items():
+            warnings.warn(f"dropping {n} from the tuning maneuvers: {why}", stacklevel=2)
+            k = names.index(n)
+            h_names.append(names.pop(k))
+            h_motions.append(motions.pop(k))
+            dropped[n] = why
+        if not names:
+            raise InputError("maneuvers: every tuning maneuver was dropped as unreachable; nothing to tune on")
+        ctx = Context(names=names, motions=motions, **common)
+
+    # The normalisation: each maneuver's cost with the start parameters.
+    reference = score_params(ctx, start, need_costs=True)
+    ctx.reference = np.asarray(reference.costs, dtype=float)
+
+    options = {"space": space.as_dict(), "maneuvers": [[n, _motion_hash(m)] for n, m in zip(names, motions)],
+               "platform": [platform.name, platform.leg_min, platform.leg_max, platform.leg_speed_max,
+                            platform.leg_accel_max, platform.neutral_legs.tolist()],
+               "pilot": toml_io.to_dict(pilot.params), "weights": toml_io.to_dict(weights),
+               "head": list(common["head_position"]), "seat": None if seat is None else toml_io.to_dict(seat.params),
+               "margin": float(margin), "envelope": bool(envelope), "popsize": popsize, "seed": int(seed)}
+    resume_state = None
+    if resume:
+        if checkpoint is None:
+            raise InputError("resume: needs a checkpoint file to resume from")
+        from cueing.tuning.search import fingerprint
+
+        resume_state = read_checkpoint(Path(checkpoint), fingerprint(options))
+
+    backend = backends.make_backend(ctx, workers, scheduler)
+    try:
+        search = Search(space, backend, budget, popsize, seed, polish,
+                        seeds=[space.x0(), space.conservative()], checkpoint=checkpoint, options=options,
+                        progress=Progress(budget, progress), time_limit=time_limit)
+        best = search.run(resume_state)
+    finally:
+        backend.close()
+
+    tuned = space.params(best.x)
+    all_ctx = Context(names=names + h_names, motions=motions + h_motions, **common)
+    before = _evaluate_all(all_ctx, start)
+    after = _evaluate_all(all_ctx, tuned)
+    objective_before = float(np.mean([before[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
+                                      for k, n in enumerate(names)]))
+    objective_after = float(np.mean([after[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
+                                     for k, n in enumerate(names)]))
+    backend_name = backend.name + ("" if backend.name == "serial" else f" ({backend.workers} workers)")
+    return TuneResult(
+        params=tuned, start=start, tuning=names, held_out=h_names, before=before, after=after,
+        objective_before=objective_before, objective_after=objective_after, evaluations=search.evaluations,
+        generations=search.generation, history=search.history, space=space.as_dict(), feasible=best.feasible,
+        seed=int(seed),
+        options={"platform": platform.name, "budget": int(budget), "popsize": popsize, "polish": float(polish),
+                 "margin": float(margin), "envelope": bool(envelope), "backend": backend_name,
+                 "dropped": dropped, "at_bounds": space.at_bounds(best.x),
+                 "tilt_rate_max_deg_s": math.degrees(space.tilt_rate_max),
+                 "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
+        elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished")
+

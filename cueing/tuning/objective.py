@@ -1,0 +1,288 @@
+"""What one candidate parameter set costs: the envelope check before the limiter, then the perception error.
+
+A candidate is scored over every tuning maneuver in two passes:
+
+1. **Envelope.** The washout runs on each maneuver and the pose it asks for *before* the safety
+   limiter (``ClassicalWashout.last_desired_pose``) is checked against the platform. The violation
+   of maneuver i is ``max(0, use_i - (1 - margin))`` with ``use_i`` the largest of the legs' stroke,
+   speed and acceleration use (1 = at a limit); the candidate's violation is their sum. A filter
+   the limiter has to hold in is therefore infeasible, whatever it costs.
+2. **Perception.** Only a feasible candidate (violation 0) is scored: the same runs go through
+   the steps of :func:`cueing.evaluation.evaluate` (:func:`perception_cost`; no second washout
+   run, no second envelope check) with each maneuver's vehicle perception computed once per
+   worker. The report's figures come from ``evaluate`` itself.
+   The objective is the **mean over the tuning maneuvers of cost_i / cost_i(start)**, each
+   maneuver's total perception error normalised by that of the start parameters: maneuvers differ
+   by four orders of magnitude in raw cost (the F-16's sustained 3.6 g costs ~3e5, a canal doublet
+   ~20), and a raw sum would tune for one maneuver only. Raw totals are kept for the report.
+
+The comparison of two candidates is feasibility first (Deb 2000; Lampinen 2002 for DE): a
+feasible candidate beats every infeasible one, two feasible ones compare by objective, two
+infeasible ones by violation. :func:`rank_key` is that order; no penalty weight can let a
+violating candidate win.
+
+The data a worker needs (motions, pilot and platform, start costs) is a :class:`Context`, shipped
+once per worker (a process pool's initializer, or a Dask ``scatter(broadcast=True)``); each task
+carries only a parameter vector.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cueing.cost import CostWeights, PerceptionError
+from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change
+from cueing.felt_motion import felt_motion
+from cueing.perception import Pilot, PilotParams
+from cueing.tuning.space import ParameterSpace
+from cueing.washout import ClassicalParams, ClassicalWashout
+from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat
+
+#: Default envelope margin: a tuned filter may use at most 98 % of any leg limit before the limiter.
+DEFAULT_MARGIN = 0.02
+
+
+@dataclass
+class Context:
+    """Everything needed to score a candidate, picklable (the pilot travels as its parameters).
+
+    Parameters
+    ----------
+    space : ParameterSpace
+    names : list of str
+        Tuning maneuver names (built-in names or file paths), in order.
+    motions : list of HeadMotion
+    platform : StewartPlatform
+    pilot_params : PilotParams
+    weights : CostWeights
+    head_position : tuple
+    seat : SustainedForceSeat or None
+    margin : float
+        Envelope margin (fraction of each limit kept free).
+    envelope : bool
+        False: a perception-only tune, for comparison: no envelope constraint, and the cost is
+        that of the pose the filter asks for (a boundless platform, no limiter), the textbook
+        tuning problem whose optimum has no washout (literature.md section 3).
+    reference : ndarray or None
+        Each maneuver's total cost at the start parameters (the normalisation); None until known.
+    """
+
+    space: ParameterSpace
+    names: list
+    motions: list
+    platform: StewartPlatform
+    pilot_params: PilotParams
+    weights: CostWeights = field(default_factory=CostWeights)
+    head_position: tuple = DEFAULT_HEAD_POSITION
+    seat: SustainedForceSeat | None = field(default_factory=SustainedForceSeat)
+    margin: float = DEFAULT_MARGIN
+    envelope: bool = True
+    reference: np.ndarray | None = None
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_pilot", None)
+        state.pop("_vehicles", None)
+        state.pop("_cost", None)
+        return state
+
+    # Built lazily and kept per process: the pilot (not picklable: control's StateSpace) and
+    # each maneuver's vehicle perception (only the washout changes from candidate to candidate).
+    @property
+    def pilot(self) -> Pilot:
+        if "_pilot" not in self.__dict__:
+            self.__dict__["_pilot"] = Pilot(self.pilot_params)
+        return self.__dict__["_pilot"]
+
+    @property
+    def cost_function(self) -> PerceptionError:
+        if "_cost" not in self.__dict__:
+            self.__dict__["_cost"] = PerceptionError(self.pilot, self.weights)
+        return self.__dict__["_cost"]
+
+    @property
+    def vehicles(self) -> list:
+        if "_vehicles" not in self.__dict__:
+            self.__dict__["_vehicles"] = [self.pilot.perceive(m) for m in self.motions]
+        return self.__dict__["_vehicles"]
+
+
+@dataclass
+class Record:
+    """The score of one candidate.
+
+    Attributes
+    ----------
+    x : list of float
+        The free parameter values.
+    violation : float
+        Sum over maneuvers of the envelope use beyond ``1 - margin`` (0 = feasible).
+    objective : float
+        Mean normalised perception error (``inf`` when infeasible: not computed).
+    costs : list of float or None
+        Raw total perception error per maneuver (None when not computed).
+    use : list of float
+        Largest envelope use per maneuver, before the limiter.
+    worst : list of str
+        Per maneuver, the limit nearest to (or furthest beyond) its bound: "stroke", "speed", "acceleration".
+    limited : list of int
+        Per maneuver, how many samples the safety limiter changed.
+    """
+
+    x: list
+    violation: float
+    objective: float
+    costs: list | None
+    use: list
+    worst: list
+    limited: list
+
+    @property
+    def feasible(self) -> bool:
+        return self.violation == 0.0
+
+    def as_dict(self) -> dict:
+        return dict(vars(self))
+
+    @classmethod
+    def from_dict(cls, d) -> "Record":
+        return cls(**d)
+
+
+def rank_key(violation: float, objective: float) -> tuple:
+    """Feasibility first: (0, objective) for a feasible candidate, (1, violation) otherwise."""
+    return (0, objective) if violation == 0.0 else (1, violation)
+
+
+class _Replay:
+    """A washout that hands back runs already made: lets :func:`evaluate` score pass 1's runs."""
+
+    def __init__(self, washout, trajectory, seat_command):
+        self.platform, self.seat = washout.platform, washout.seat
+        self._out = (trajectory, seat_command)
+
+    def run_with_seat(self, motion):
+        return self._out
+
+    def run(self, motion):
+        return self._out[0]
+
+
+def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object]:
+    """(largest use, its kind, the report) of a pose array on time base ``t``."""
+    report = platform.check(PoseTrajectory(t, pose))
+    uses = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
+            "acceleration": float(np.max(report.acceleration_use))}
+    kind = max(uses, key=uses.get)
+    return uses[kind], kind, report
+
+
+def _washouts(ctx: Context, params: ClassicalParams) -> dict:
+    """One washout per sample time (a maneuver CSV may have its own)."""
+    out = {}
+    for m in ctx.motions:
+        key = round(m.dt, 12)
+        if key not in out:
+            out[key] = ClassicalWashout(params, ctx.platform, m.dt, ctx.seat)
+    return out
+
+
+def score(ctx: Context, x, need_costs: bool = False) -> Record:
+    """Score the free-parameter vector ``x`` on every maneuver of ``ctx``.
+
+    ``need_costs`` computes the perception error even for an infeasible candidate (the report's
+    "before" figures of a start that violates the envelope).
+    """
+    return score_params(ctx, ctx.space.params(x), need_costs, x)
+
+
+def score_params(ctx: Context, params: ClassicalParams, need_costs: bool = False, x=None) -> Record:
+    """:func:`score` for a whole parameter set (``x`` is recorded as given, default its free values)."""
+    if x is None:
+        x = ctx.space.vector(params)
+    washouts = _washouts(ctx, params)
+    runs, use, worst, limited = [], [], [], []
+    violation = 0.0
+    for motion in ctx.motions:
+        washout = washouts[round(motion.dt, 12)]
+        trajectory, seat_command = washout.run_with_seat(motion)
+        u, kind, _ = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+        if not ctx.envelope:  # perception only: the pilot feels what the filter asks, on a boundless platform
+            trajectory = PoseTrajectory(motion.t, washout.last_desired_pose)
+        runs.append((washout, trajectory, seat_command))
+        use.append(u)
+        worst.append(kind)
+        record = washout.limiter.last_run
+        limited.append(int(np.count_nonzero(record.limited)) if record is not None else 0)
+        if ctx.envelope:
+            violation += max(0.0, u - (1.0 - ctx.margin))
+    # A limiter that acted although the request looked inside (it should not) makes it infeasible too.
+    if ctx.envelope and violation == 0.0 and any(limited):
+        violation = 1e-6 * sum(limited)
+    costs = None
+    objective = math.inf
+    if violation == 0.0 or need_costs:
+        costs = [perception_cost(ctx, washout, motion, trajectory, seat_command, vehicle)
+                 for (washout, trajectory, seat_command), motion, vehicle in zip(runs, ctx.motions, ctx.vehicles)]
+        if violation == 0.0:
+            objective = normalised(ctx, costs)
+    return Record(x=[float(v) for v in np.asarray(x)], violation=float(violation), objective=objective,
+                  costs=costs, use=use, worst=worst, limited=limited)
+
+
+def perception_cost(ctx: Context, washout, motion, trajectory, seat_command, vehicle) -> float:
+    """Total perception error of one run: :func:`cueing.evaluation.evaluate` less its envelope check.
+
+    The same steps as ``evaluate`` (felt motion at the head, the seat's pressure, the pilot, the
+    cost), without the second ``platform.check`` that pass 1 has already made on the same poses
+    (about a tenth of a candidate's time). ``tests/test_tuning.py`` checks that both agree.
+    """
+    felt = felt_motion(trajectory, np.asarray(ctx.head_position, dtype=float))
+    extra = None
+    if seat_command is not None and washout.seat is not None:
+        extra = seat_pressure_change(washout.seat, motion.t, seat_command.load_g, seat_command.lateral_g)
+    simulator = ctx.pilot.perceive(felt, seat_pressure=extra)
+    return float(ctx.cost_function(vehicle, simulator).total)
+
+
+def evaluation(ctx: Context, washout, motion, trajectory, seat_command, vehicle):
+    """The full :func:`cueing.evaluation.evaluate` of a run already made."""
+    return evaluate(_Replay(washout, trajectory, seat_command), motion, ctx.platform, ctx.pilot, ctx.weights,
+                    ctx.head_position, vehicle=vehicle)
+
+
+def normalised(ctx: Context, costs) -> float:
+    """Mean over maneuvers of cost / reference cost (reference 1 where it is not known or zero)."""
+    costs = np.asarray(costs, dtype=float)
+    ref = np.ones_like(costs) if ctx.reference is None else np.asarray(ctx.reference, dtype=float)
+    ref = np.where(ref > 0, ref, 1.0)
+    return float(np.mean(costs / ref))
+
+
+# ---------------------------------------------------------------------- per-worker entry points
+_WORKER_CONTEXT: Context | None = None
+
+
+def _init_worker(ctx: Context) -> None:
+    """Process-pool initializer: keep the context, ignore Ctrl-C (the parent handles it)."""
+    import signal
+
+    global _WORKER_CONTEXT
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # pragma: no cover - not the main thread
+        pass
+    _WORKER_CONTEXT = ctx
+    ctx.vehicles  # noqa: B018 - perceive each maneuver once, now
+
+
+def _score_in_worker(x) -> dict:
+    return score(_WORKER_CONTEXT, x).as_dict()
+
+
+def _score_with(x, ctx: Context) -> dict:
+    """Dask task: ``ctx`` is the scattered context, resolved to the worker's own copy."""
+    return score(ctx, x).as_dict()

@@ -1,0 +1,168 @@
+"""The tune's report: Markdown with plots (perception per channel, leg use, convergence) next to result.json."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from cueing.perception import CHANNELS
+from cueing.tuning.result import TuneResult, _cut, _short
+
+
+def _evaluations(result: TuneResult, name: str, platform, motion=None):
+    """Evaluate start and tuned parameters on one maneuver (for the time-history plots)."""
+    from cueing import maneuvers
+    from cueing.evaluation import evaluate
+    from cueing.washout import ClassicalWashout
+
+    motion = maneuvers.load(name) if motion is None else motion
+    return [evaluate(ClassicalWashout(p, platform, motion.dt), motion, platform) for p in (result.start, result.params)]
+
+
+def _bar_pair(ax, labels, before, after, ylabel):
+    x = np.arange(len(labels))
+    ax.bar(x - 0.2, before, 0.4, label="before (start)")
+    ax.bar(x + 0.2, after, 0.4, label="after (tuned)")
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, rotation=40, ha="right", fontsize=7)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def write_report(result: TuneResult, directory, platform=None, maneuver: str | None = None, motions=None) -> Path:
+    """Write ``report.md`` and its PNG plots into ``directory`` (next to ``result.save``'s files).
+
+    Parameters
+    ----------
+    result : TuneResult
+    directory : path
+    platform : StewartPlatform or str, optional
+        Default: the tune's platform.
+    maneuver : str, optional
+        The maneuver whose time histories are drawn (default: the tuning maneuver with the largest
+        cut).
+    motions : dict, optional
+        ``{name: HeadMotion}`` for maneuvers that are not built-in names or files.
+
+    Returns
+    -------
+    Path of ``report.md``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cueing import plots
+    from platforms import StewartPlatform, load_platform
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    platform = platform or result.options.get("platform", "hexapod-1.2m")
+    if not isinstance(platform, StewartPlatform):
+        platform = load_platform(platform)
+    motions = motions or {}
+    everything = list(result.tuning) + list(result.held_out)
+
+    # 1. Perception per channel, before and after: each channel's share of each maneuver's
+    #    start cost, averaged over the tuning (and held-out) maneuvers.
+    fig, axes = plt.subplots(1, 2 if result.held_out else 1, figsize=(12 if result.held_out else 7, 4), squeeze=False)
+    for ax, (label, names) in zip(axes[0], (("tuning", result.tuning), ("held-out", result.held_out))):
+        b = [np.mean([result.before[n]["channels"][c] / result.before[n]["total"] for n in names]) for c in CHANNELS]
+        a = [np.mean([result.after[n]["channels"][c] / result.before[n]["total"] for n in names]) for c in CHANNELS]
+        _bar_pair(ax, CHANNELS, b, a, "share of the start cost")
+        ax.set_title(f"perception error per channel, {label} maneuvers (mean of cost / start cost)", fontsize=9)
+    channels_png = plots._save(fig, directory / "channels.png")
+
+    # 2. Leg use before the limiter, per maneuver.
+    fig, ax = plt.subplots(figsize=(12, 4))
+    use = lambda e: max(e["envelope"]["stroke"], e["envelope"]["speed"], e["envelope"]["acceleration"])  # noqa: E731
+    _bar_pair(ax, [_short(n, 24) for n in everything], [min(use(result.before[n]), 2.0) for n in everything],
+              [use(result.after[n]) for n in everything], "largest leg use (1 = limit)")
+    ax.axhline(1.0, color="red", lw=1, ls="--")
+    ax.axhline(1.0 - result.options.get("margin", 0.0), color="red", lw=0.8, ls=":")
+    ax.set_title("leg stroke / speed / acceleration use of the pose before the safety limiter (clipped at 2)",
+                 fontsize=9)
+    use_png = plots._save(fig, directory / "leg_use.png")
+
+    # 3. Convergence.
+    fig, ax = plt.subplots(figsize=(7, 4))
+    hist = [h for h in result.history if h.get("best_objective") is not None]
+    if hist:
+        ax.plot([h["evaluations"] for h in hist], [h["best_objective"] for h in hist], "o-", ms=3)
+        polish = [h for h in hist if h["phase"] == "polish"]
+        if polish:
+            ax.axvline(polish[0]["evaluations"], color="grey", ls="--", lw=1, label="polish starts")
+            ax.legend(fontsize=8)
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best feasible objective (mean cost / start cost)")
+    ax.grid(True, alpha=0.3)
+    ax.set_title("convergence", fontsize=9)
+    convergence_png = plots._save(fig, directory / "convergence.png")
+
+    # 4. Time histories on one maneuver.
+    if maneuver is None:
+        maneuver = max(result.tuning, key=lambda n: _cut(result.before[n]["total"], result.after[n]["total"]))
+    ev_before, ev_after = _evaluations(result, maneuver, platform, motions.get(maneuver))
+    plots.perception_figure(ev_before, directory / "perception_before.png", f"{_short(maneuver, 60)}: start parameters")
+    plots.perception_figure(ev_after, directory / "perception_after.png", f"{_short(maneuver, 60)}: tuned parameters")
+    plots.legs_figure(ev_after, platform, directory / "legs_after.png")
+
+    f = result.figures()
+    lines = [f"# Washout tune for {platform.name}", ""]
+    lines += [f"Classical washout tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
+              f"{result.evaluations} evaluations in {result.generations} DE generations and a polish, "
+              f"seed {result.seed}, {result.elapsed_s:.0f} s ({result.options.get('backend', '')}). "
+              f"Status: {result.status}; tuned parameters {'feasible' if result.feasible else 'NOT feasible'}.", ""]
+    lines += ["## Figures", "",
+              "| set | maneuvers | mean cut of the perception error | raw total before | raw total after | "
+              "raw cut | envelope violations before / after |", "|---|---|---|---|---|---|---|"]
+    for label, v in f.items():
+        lines.append(f"| {label} | {v['maneuvers']} | {100 * v['mean_cut']:.1f} % | {v['raw_total_before']:.4g} | "
+                     f"{v['raw_total_after']:.4g} | {100 * v['raw_total_cut']:.1f} % | {v['violations_before']} / "
+                     f"{v['violations_after']} |")
+    lines += ["", "The objective is the mean over the tuning maneuvers of each maneuver's total perception error "
+              "divided by its value with the start parameters (so every maneuver counts alike; raw totals differ "
+              "by orders of magnitude and are dominated by sustained load factors no platform can hold). "
+              "Envelope figures are those of the pose *before* the safety limiter, which a feasible tune keeps "
+              f"within {100 * (1 - result.options.get('margin', 0.0)):.0f} % of every leg limit, so the limiter "
+              "never acts.", ""]
+    lines += ["## Per maneuver", "", "| maneuver | set | cost before | cost after | cut | leg use before | "
+              "leg use after | limiter samples after |", "|---|---|---|---|---|---|---|---|"]
+    for label, names in (("tuning", result.tuning), ("held-out", result.held_out)):
+        for n in names:
+            b, a = result.before[n], result.after[n]
+            lines.append(f"| {_short(n, 60)} | {label} | {b['total']:.4g} | {a['total']:.4g} | "
+                         f"{100 * _cut(b['total'], a['total']):.1f} % | {100 * use(b):.0f} % | {100 * use(a):.0f} % | "
+                         f"{a['limited_samples']} |")
+    lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
+    from cueing.tuning.space import get
+
+    for name, (lo, hi) in result.space["free"].items():
+        flag = result.options.get("at_bounds", {}).get(name)
+        lines.append(f"| {name} | {get(result.start, name):.4g} | {get(result.params, name):.4g}"
+                     f"{' (at ' + flag + ' bound)' if flag else ''} | {lo:.4g} .. {hi:.4g} |")
+    fixed = ", ".join(f"{n} = {v:.4g}" for n, v in result.space["fixed"].items())
+    lines += ["", f"Fixed: {fixed or 'none'}.", "",
+              f"Tilt rate: the tuned tilt rate limit is {math.degrees(result.params.tilt.rate_limit):.2f} deg/s, "
+              f"below the pilot's rotation threshold of {result.options.get('tilt_rate_max_deg_s', float('nan')):.2f} "
+              "deg/s by construction (its upper bound).", ""]
+    if result.options.get("dropped"):
+        lines += ["Dropped from the tuning set (no parameter set inside the bounds keeps them inside the "
+                  "envelope), scored as held-out:", ""]
+        lines += [f"- {n}: {why}" for n, why in result.options["dropped"].items()] + [""]
+    lines += ["## Plots", "",
+              f"![perception per channel]({channels_png.name})", "",
+              f"![leg use]({use_png.name})", "",
+              f"![convergence]({convergence_png.name})", "",
+              f"Time histories on {_short(maneuver, 60)} (the tuning maneuver with the largest cut):", "",
+              "![perception, start](perception_before.png)", "", "![perception, tuned](perception_after.png)", "",
+              "![legs, tuned](legs_after.png)", "",
+              "Files: `params.toml` (load with `ClassicalParams.from_toml` or `cueing run --params`), "
+              "`result.json` (every figure above, per maneuver and per channel, and the convergence history).", ""]
+    path = directory / "report.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,187 @@
+"""The outcome of a tune: parameters, before/after figures, history; saved as TOML + JSON, reported as Markdown."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cueing.errors import InputError
+from cueing.washout import ClassicalParams
+
+RESULT_FORMAT = "cueing-tune-result"
+RESULT_VERSION = 1
+
+
+def summarise(evaluation, desired_use: dict, limited: int) -> dict:
+    """The JSON figures of one maneuver's evaluation: total, per-channel share, envelope use."""
+    return {
+        "total": float(evaluation.cost.total),
+        "channels": {name: float(c.contribution) for name, c in evaluation.cost.channels.items()},
+        "envelope": desired_use,
+        "limited_samples": int(limited),
+    }
+
+
+def _cut(before: float, after: float) -> float:
+    return 1.0 - after / before if before > 0 else 0.0
+
+
+@dataclass
+class TuneResult:
+    """What :func:`cueing.tuning.tune` returns.
+
+    Attributes
+    ----------
+    params : ClassicalParams
+        The tuned parameters.
+    start : ClassicalParams
+        The parameters the tune started from and is compared against (the defaults unless given).
+    tuning, held_out : list of str
+        Maneuver names the tune was fitted to, and the ones kept out of it.
+    before, after : dict
+        ``{maneuver: {"total", "channels": {channel: share}, "envelope": {"stroke", "speed",
+        "acceleration", "ok", "violations"}, "limited_samples"}}`` for every maneuver (tuning and
+        held-out), with the start and the tuned parameters. Envelope figures are those of the pose
+        *before* the safety limiter; ``limited_samples`` counts the samples the limiter changed.
+    objective_before, objective_after : float
+        The objective on the tuning maneuvers: mean of cost / cost at the start (so 1.0 before).
+    evaluations : int
+        Candidate evaluations spent (each on every tuning maneuver).
+    generations : int
+    history : list of dict
+        One entry per generation and polish iteration: evaluations, best objective, feasible count.
+    space : dict
+        Free parameters with their bounds, fixed ones with their values.
+    feasible : bool
+        The tuned parameters keep every tuning maneuver inside the envelope, with the margin.
+    seed : int
+    options : dict
+        Platform, budget, population, margin, workers/backend, dropped maneuvers.
+    elapsed_s : float
+    status : str
+        ``"finished"``, ``"time limit"``.
+    """
+
+    params: ClassicalParams
+    start: ClassicalParams
+    tuning: list
+    held_out: list
+    before: dict
+    after: dict
+    objective_before: float
+    objective_after: float
+    evaluations: int
+    generations: int
+    history: list
+    space: dict
+    feasible: bool
+    seed: int
+    options: dict = field(default_factory=dict)
+    elapsed_s: float = 0.0
+    status: str = "finished"
+
+    # ------------------------------------------------------------------ figures
+    def totals(self, names, which: str) -> float:
+        table = self.before if which == "before" else self.after
+        return float(sum(table[n]["total"] for n in names))
+
+    def mean_ratio(self, names) -> float:
+        """Mean over ``names`` of after / before (the objective's measure, on any set)."""
+        if not names:
+            return math.nan
+        return float(np.mean([self.after[n]["total"] / self.before[n]["total"] if self.before[n]["total"] > 0
+                              else 1.0 for n in names]))
+
+    def figures(self) -> dict:
+        """The headline figures: cuts on tuning and held-out maneuvers, violations."""
+        out = {}
+        for label, names in (("tuning", self.tuning), ("held_out", self.held_out)):
+            if not names:
+                continue
+            before, after = self.totals(names, "before"), self.totals(names, "after")
+            out[label] = {
+                "maneuvers": len(names),
+                "mean_cut": 1.0 - self.mean_ratio(names),
+                "raw_total_before": before, "raw_total_after": after, "raw_total_cut": _cut(before, after),
+                "violations_after": int(sum(self.after[n]["envelope"]["violations"] for n in names)),
+                "limited_samples_after": int(sum(self.after[n]["limited_samples"] for n in names)),
+                "violations_before": int(sum(self.before[n]["envelope"]["violations"] for n in names)),
+            }
+        return out
+
+    def table(self) -> str:
+        """Before/after per maneuver, fixed width."""
+        lines = [f"{'maneuver':<30} {'set':<8} {'before':>11} {'after':>11} {'cut':>7} {'use before':>10} "
+                 f"{'use after':>9}", "-" * 92]
+        for label, names in (("tuning", self.tuning), ("held-out", self.held_out)):
+            for n in names:
+                b, a = self.before[n], self.after[n]
+                lines.append(f"{_short(n):<30} {label:<8} {b['total']:11.4g} {a['total']:11.4g} "
+                             f"{100 * _cut(b['total'], a['total']):6.1f}% {_use(b):>10} {_use(a):>9}")
+        lines.append("-" * 92)
+        for label, f in self.figures().items():
+            lines.append(f"{label:<9} mean cut {100 * f['mean_cut']:5.1f} %   raw total {f['raw_total_before']:.4g} -> "
+                         f"{f['raw_total_after']:.4g} ({100 * f['raw_total_cut']:.1f} %)   envelope violations "
+                         f"{f['violations_before']} -> {f['violations_after']}")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ files
+    def as_dict(self) -> dict:
+        return {"format": RESULT_FORMAT, "version": RESULT_VERSION, "status": self.status,
+                "params": self.params.to_dict(), "start": self.start.to_dict(),
+                "tuning": list(self.tuning), "held_out": list(self.held_out),
+                "figures": self.figures(), "objective_before": self.objective_before,
+                "objective_after": self.objective_after, "evaluations": self.evaluations,
+                "generations": self.generations, "feasible": self.feasible, "seed": self.seed,
+                "elapsed_s": self.elapsed_s, "space": self.space, "options": self.options,
+                "before": self.before, "after": self.after, "history": self.history}
+
+    def save(self, directory) -> Path:
+        """Write ``params.toml`` (for ``ClassicalParams.from_toml`` and ``cueing run --params``) and
+        ``result.json`` (every figure) to ``directory``; returns the directory."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        self.params.to_toml(directory / "params.toml")
+        tmp = directory / ".result.json.tmp"
+        tmp.write_text(json.dumps(self.as_dict(), indent=1, allow_nan=True))
+        tmp.replace(directory / "result.json")
+        return directory
+
+    @classmethod
+    def load(cls, directory) -> "TuneResult":
+        """Read what :meth:`save` wrote; the parameters come from ``params.toml``."""
+        directory = Path(directory)
+        path = directory / "result.json"
+        try:
+            d = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise InputError(f"{path}: no tune result here") from None
+        except (OSError, json.JSONDecodeError) as error:
+            raise InputError(f"{path}: not a readable tune result ({error})") from None
+        if not isinstance(d, dict) or d.get("format") != RESULT_FORMAT:
+            raise InputError(f"{path}: not a {RESULT_FORMAT} file")
+        params = ClassicalParams.from_toml(directory / "params.toml")
+        try:
+            return cls(params=params, start=ClassicalParams.from_dict(d["start"]), tuning=d["tuning"],
+                       held_out=d["held_out"], before=d["before"], after=d["after"],
+                       objective_before=d["objective_before"], objective_after=d["objective_after"],
+                       evaluations=d["evaluations"], generations=d["generations"], history=d["history"],
+                       space=d["space"], feasible=d["feasible"], seed=d["seed"], options=d["options"],
+                       elapsed_s=d["elapsed_s"], status=d["status"])
+        except KeyError as error:
+            raise InputError(f"{path}: tune result without {error}") from None
+
+
+def _short(name: str, width: int = 30) -> str:
+    name = Path(name).name if ("/" in name or name.endswith(".csv")) else name
+    return name if len(name) <= width else name[: width - 1] + "~"
+
+
+def _use(entry) -> str:
+    e = entry["envelope"]
+    u = max(e["stroke"], e["speed"], e["acceleration"])
+    return f"{100 * u:.0f}%" + ("" if e["ok"] else "!")

@@ -1,0 +1,377 @@
+"""The search: differential evolution with feasibility-first selection, then a bounded pattern-search polish.
+
+Why a DE of our own and not ``scipy.optimize.differential_evolution``
+--------------------------------------------------------------------
+The scheme is SciPy's default one, ``best1bin`` with dither and synchronous ("deferred")
+updating: each generation every member i gets the trial ``best + F (x_r1 - x_r2)`` (F drawn from
+U(0.5, 1) once per generation, r1 != r2 != i), binomial crossover with CR = 0.7 and at least one
+mutated coordinate, out-of-bounds coordinates redrawn uniformly in bounds, a Latin-hypercube
+initial population. It is written out here (60 lines) because the issue asks for three things
+SciPy's public function cannot give without private internals or double evaluation:
+
+- **Feasibility first** with the envelope computed in the same run as the cost. SciPy's
+  ``constraints=`` evaluates the constraint function separately from the objective (every washout
+  run twice); here one score gives both, and :func:`~cueing.tuning.objective.rank_key` compares
+  (feasible, objective | violation) exactly as Lampinen's rules do.
+- **Checkpoint and resume that lose at most one generation**: after every generation the
+  population, its scores, the generation count and the generator's bit state go to a JSON file
+  (temp file + rename); resuming restores all of it, so a resumed run continues bit for bit as the
+  uninterrupted one would have (tested), without re-scoring the saved population.
+- **Parallel scoring with per-worker data** (see :mod:`cueing.tuning.backends`).
+
+Seeding
+-------
+The initial population holds the start parameters (projected into the bounds) and the
+conservative set (:meth:`ParameterSpace.conservative`), which the up-front check has shown to be
+feasible: so a feasible member exists from generation 0, and since selection never replaces a
+feasible member by an infeasible one, **the result is feasible whenever the maneuvers passed the
+check**.
+
+Polish
+------
+A compass (pattern) search in the unit-scaled box from the DE's best feasible point: each
+iteration scores the 2n points ``x +- s e_k`` in parallel, moves to the best one that is feasible
+and better, else halves s (from 0.05 of each range down to 1/1024). Infeasible points are never
+accepted, so the polish keeps feasibility. It gets a fixed share of the budget (default 25 %).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cueing.errors import CueingError, InputError
+from cueing.tuning.objective import Record, rank_key
+
+CHECKPOINT_FORMAT = "cueing-tune-checkpoint"
+CHECKPOINT_VERSION = 1
+
+#: DE control parameters (SciPy's defaults).
+MUTATION = (0.5, 1.0)
+CROSSOVER = 0.7
+POLISH_STEP = 0.05
+POLISH_MIN_STEP = 1.0 / 1024
+
+
+class TuningInterrupted(CueingError):
+    """Ctrl-C during a tune: the last complete generation is in the checkpoint (if one was asked for).
+
+    Attributes
+    ----------
+    checkpoint : Path or None
+    generation : int
+        Generations completed and saved.
+    evaluations : int
+    """
+
+    def __init__(self, message, checkpoint=None, generation=0, evaluations=0):
+        super().__init__(message)
+        self.checkpoint = checkpoint
+        self.generation = generation
+        self.evaluations = evaluations
+
+
+# ---------------------------------------------------------------------- checkpoint files
+def fingerprint(options: dict) -> str:
+    """A short hash of everything a resumed run must share with the one it continues."""
+    text = json.dumps(options, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def write_checkpoint(path: Path, state: dict) -> None:
+    """Write ``state`` as JSON atomically (temp file in the same directory, fsync, rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    data = json.dumps(state, allow_nan=True)
+    try:
+        with open(tmp, "w") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # Ctrl-C mid-write: the previous checkpoint stays, the partial file goes
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def read_checkpoint(path: Path, expected_fingerprint: str) -> dict:
+    """The saved state; InputError naming the file when it is unreadable, corrupt or from other options."""
+    path = Path(path)
+    try:
+        state = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no checkpoint to resume from (run without --resume to start afresh)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise InputError(f"{path}: corrupt checkpoint, not readable JSON ({error}); it was left untouched: "
+                         "move it away to start afresh") from None
+    try:
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"not a {CHECKPOINT_FORMAT} file")
+        if state.get("version") != CHECKPOINT_VERSION:
+            raise ValueError(f"version {state.get('version')!r}, this toolkit reads {CHECKPOINT_VERSION}")
+        for key in ("generation", "evaluations", "phase", "population", "records", "rng", "history", "seed"):
+            if key not in state:
+                raise ValueError(f"missing {key!r}")
+        population = np.asarray(state["population"], dtype=float)
+        if population.ndim != 2 or len(state["records"]) != population.shape[0] or not np.all(np.isfinite(population)):
+            raise ValueError("population and records do not match")
+        [Record.from_dict(r) for r in state["records"]]
+        np.random.Generator(np.random.PCG64()).bit_generator.state = state["rng"]
+    except (ValueError, TypeError, KeyError, AttributeError) as error:
+        raise InputError(f"{path}: corrupt checkpoint ({error}); it was left untouched: move it away to start "
+                         "afresh") from None
+    if state.get("fingerprint") != expected_fingerprint:
+        raise InputError(f"{path}: the checkpoint was written by a tune with other options (maneuvers, platform, "
+                         "bounds, fixed parameters, seed, population, pilot or weights); resume with the same "
+                         "options, or remove the file to start afresh")
+    return state
+
+
+# ---------------------------------------------------------------------- progress
+class Progress:
+    """One line per generation on stderr: a bar, the evaluations, the best cost, elapsed and time left."""
+
+    def __init__(self, budget: int, enabled=True, stream=None):
+        self.budget = budget
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self.n0 = None
+
+    def __call__(self, phase: str, step: int, evaluations: int, best: Record, feasible: int, population: int):
+        if not self.enabled:
+            return
+        if callable(self.enabled):
+            self.enabled(phase=phase, step=step, evaluations=evaluations, best=best, feasible=feasible)
+            return
+        elapsed = time.perf_counter() - self.t0
+        if self.n0 is None:
+            self.n0 = (evaluations, elapsed)
+        done = min(1.0, evaluations / self.budget) if self.budget else 1.0
+        n_done, t_done = evaluations - self.n0[0], elapsed - self.n0[1]
+        left = (self.budget - evaluations) * t_done / n_done if n_done > 0 else math.nan
+        bar = "#" * int(round(24 * done)) + "." * (24 - int(round(24 * done)))
+        cost = f"{best.objective:.4f}" if best.feasible else f"infeasible (violation {best.violation:.3g})"
+        eta = f"{left:4.0f}s" if math.isfinite(left) else "   ?"
+        print(f"tune [{bar}] {phase} {step:>3}  evals {evaluations:>5}/{self.budget}  best {cost}  "
+              f"feasible {feasible}/{population}  {elapsed:5.0f}s elapsed, {eta} left", file=self.stream, flush=True)
+
+
+# ---------------------------------------------------------------------- the search
+class Search:
+    """The state machine of one tune: DE generations, then polish iterations; checkpointable.
+
+    Parameters
+    ----------
+    space : ParameterSpace
+    backend
+        ``map(xs) -> list[Record]``.
+    budget : int
+        Candidate evaluations in all (each scores every tuning maneuver).
+    popsize : int
+        Members of the DE population.
+    seed : int
+    polish : float
+        Share of the budget for the polish.
+    seeds : list of ndarray
+        Vectors put in the initial population (the start and the conservative set).
+    checkpoint : Path or None
+    options : dict
+        What the fingerprint is made of.
+    progress : Progress
+    time_limit : float or None
+        Seconds after which no new generation or polish iteration starts (the result is then not
+        reproducible from the seed: it depends on the machine).
+    """
+
+    def __init__(self, space, backend, budget, popsize, seed, polish, seeds, checkpoint, options, progress,
+                 time_limit=None):
+        self.space, self.backend = space, backend
+        self.budget, self.popsize, self.seed = int(budget), int(popsize), int(seed)
+        self.polish_budget = int(round(polish * self.budget))
+        self.de_budget = self.budget - self.polish_budget
+        self.seeds = [space.unit(s) for s in seeds]
+        self.checkpoint = Path(checkpoint) if checkpoint is not None else None
+        self.fingerprint = fingerprint(options)
+        self.progress = progress
+        self.time_limit = time_limit
+        self.t0 = time.perf_counter()
+        self.rng = np.random.default_rng(self.seed)
+        self.generation = 0
+        self.evaluations = 0
+        self.phase = "init"
+        self.population = None
+        self.records: list[Record] = []
+        self.history: list[dict] = []
+        self.polish_state = None
+        self.stopped = None
+        self.saved = (0, 0, "init")  # (generation, evaluations, phase) of the last checkpoint written
+
+    # -- state -----------------------------------------------------------------------------
+    def state(self) -> dict:
+        return {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "fingerprint": self.fingerprint,
+                "seed": self.seed, "generation": self.generation, "evaluations": self.evaluations,
+                "phase": self.phase, "population": self.population.tolist(),
+                "records": [r.as_dict() for r in self.records], "rng": self.rng.bit_generator.state,
+                "history": self.history, "polish": self.polish_state, "popsize": self.popsize}
+
+    def restore(self, state: dict) -> None:
+        self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
+        self.phase = state["phase"]
+        self.population = np.asarray(state["population"], dtype=float)
+        self.records = [Record.from_dict(r) for r in state["records"]]
+        self.rng.bit_generator.state = state["rng"]
+        self.history = list(state["history"])
+        self.polish_state = state.get("polish")
+
+    def save(self) -> None:
+        if self.checkpoint is not None:
+            write_checkpoint(self.checkpoint, self.state())
+            self.saved = (self.generation, self.evaluations, self.phase)
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _score(self, units) -> list[Record]:
+        xs = [self.space.scale(u) for u in units]
+        records = self.backend.map(xs)
+        self.evaluations += len(records)
+        return records
+
+    def best_index(self) -> int:
+        return min(range(len(self.records)), key=lambda i: rank_key(self.records[i].violation,
+                                                                   self.records[i].objective))
+
+    @property
+    def best(self) -> Record:
+        if self.phase in ("polish", "done") and self.polish_state is not None:
+            return Record.from_dict(self.polish_state["record"])
+        return self.records[self.best_index()]
+
+    def _report(self, phase, step):
+        best = self.best
+        feasible = sum(r.feasible for r in self.records)
+        self.history.append({"phase": phase, "step": step, "evaluations": self.evaluations,
+                             "elapsed_s": round(time.perf_counter() - self.t0, 3),
+                             "best_objective": best.objective if best.feasible else None,
+                             "best_violation": best.violation, "feasible": feasible,
+                             "population": len(self.records)})
+        self.progress(phase, step, self.evaluations, best, feasible, len(self.records))
+
+    def _out_of_time(self) -> bool:
+        if self.time_limit is not None and time.perf_counter() - self.t0 > self.time_limit:
+            self.stopped = "time limit"
+            return True
+        return False
+
+    # -- phases ----------------------------------------------------------------------------
+    def _initialise(self) -> None:
+        n, P = self.space.dimension, self.popsize
+        # Latin hypercube: one sample per stratum and dimension, strata shuffled per dimension.
+        strata = np.argsort(self.rng.random((P, n)), axis=0)
+        pop = (strata + self.rng.random((P, n))) / P
+        for k, s in enumerate(self.seeds[:P]):
+            pop[k] = s
+        self.population = pop
+        self.records = self._score(pop)
+        self.phase = "de"
+        self._report("de", 0)
+        self.save()
+
+    def _generation(self) -> None:
+        P, n = self.population.shape
+        best = self.best_index()
+        F = self.rng.uniform(*MUTATION)
+        trials = np.empty_like(self.population)
+        for i in range(P):
+            candidates = [j for j in range(P) if j != i]
+            r1, r2 = self.rng.choice(candidates, 2, replace=False)
+            mutant = self.population[best] + F * (self.population[r1] - self.population[r2])
+            cross = self.rng.random(n) < CROSSOVER
+            cross[self.rng.integers(n)] = True
+            trial = np.where(cross, mutant, self.population[i])
+            out = (trial < 0) | (trial > 1)
+            if out.any():
+                trial[out] = self.rng.random(int(out.sum()))
+            trials[i] = trial
+        records = self._score(trials)
+        for i, rec in enumerate(records):
+            old = self.records[i]
+            if rank_key(rec.violation, rec.objective) <= rank_key(old.violation, old.objective):
+                self.population[i] = trials[i]
+                self.records[i] = rec
+        self.generation += 1
+        self._report("de", self.generation)
+        self.save()
+
+    def _start_polish(self) -> None:
+        i = self.best_index()
+        self.polish_state = {"center": self.population[i].tolist(), "record": self.records[i].as_dict(),
+                             "step": POLISH_STEP, "iteration": 0, "start_evaluations": self.evaluations}
+        self.phase = "polish" if self.records[i].feasible and self.polish_budget > 0 else "done"
+
+    def _polish_iteration(self) -> None:
+        st = self.polish_state
+        center, step = np.asarray(st["center"]), st["step"]
+        left = self.budget - self.evaluations
+        points = []
+        for k in range(center.size):
+            for sign in (1.0, -1.0):
+                p = center.copy()
+                p[k] = min(1.0, max(0.0, p[k] + sign * step))
+                if p[k] != center[k]:
+                    points.append(p)
+        points = points[:left]
+        if not points:
+            self.phase = "done"
+            return
+        records = self._score(points)
+        here = Record.from_dict(st["record"])
+        best_k = min(range(len(records)), key=lambda k: rank_key(records[k].violation, records[k].objective))
+        r = records[best_k]
+        if r.feasible and rank_key(r.violation, r.objective) < rank_key(here.violation, here.objective):
+            st["center"], st["record"] = points[best_k].tolist(), r.as_dict()
+        else:
+            st["step"] = step / 2
+        st["iteration"] += 1
+        if st["step"] < POLISH_MIN_STEP or self.evaluations >= self.budget:
+            self.phase = "done"
+        self._report("polish", st["iteration"])
+        self.save()
+
+    def run(self, resume_state: dict | None = None) -> Record:
+        """Run to the end of the budget (or the time limit); returns the best record."""
+        if resume_state is not None:
+            self.restore(resume_state)
+            self.saved = (self.generation, self.evaluations, self.phase)
+        try:
+            if self.phase == "init":
+                self._initialise()
+            while self.phase == "de":
+                if self.evaluations + self.popsize > self.de_budget or self._out_of_time():
+                    self._start_polish()
+                    break
+                self._generation()
+            while self.phase == "polish":
+                if self._out_of_time():
+                    self.phase = "done"
+                    break
+                self._polish_iteration()
+            self.phase = "done"
+            self.save()
+        except KeyboardInterrupt:
+            # Only consistent states are saved (after a whole generation or polish step), so the
+            # checkpoint on disk is the last complete one: at most the generation in flight is lost.
+            self.backend.close(cancel=True)
+            generation, evaluations, phase = self.saved
+            where = (f"the checkpoint {self.checkpoint} holds {evaluations} evaluations ({phase} generation "
+                     f"{generation}); run again with resume (--resume) to continue" if self.checkpoint is not None
+                     else "no checkpoint was asked for, so the run is lost")
+            raise TuningInterrupted(f"interrupted; {where}", self.checkpoint, generation, evaluations) from None
+        return self.best

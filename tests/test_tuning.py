@@ -1,0 +1,293 @@
+"""Tuning: feasibility first, real washout kept, reproducible, resumable, parallel, bad input named."""
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cueing import STANDARD_GRAVITY, HeadMotion, InputError
+from cueing.tuning import ParameterSpace, Record, TuneResult, TuningInterrupted, rank_key, tune
+from cueing.tuning.cli import add_tune_arguments, tune_command
+from cueing.tuning.driver import resolve_free
+from cueing.tuning.search import Progress, Search, read_checkpoint
+from cueing.washout import ClassicalParams, ClassicalWashout, TiltChannel
+from platforms import PoseTrajectory, load_platform
+
+G = STANDARD_GRAVITY
+PLATFORM = load_platform("hexapod-1.2m")
+DT = 0.01
+
+
+def _motion(duration, fx=None, fy=None, wz=None):
+    t = np.arange(0.0, duration, DT)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -G
+    w = np.zeros((t.size, 3))
+    if fx is not None:
+        f[:, 0] = fx(t)
+    if fy is not None:
+        f[:, 1] = fy(t)
+    if wz is not None:
+        w[:, 2] = wz(t)
+    return HeadMotion(t, f, w)
+
+
+def _step(t, amplitude, on, off):
+    """A smoothed rectangular pulse (0.5-s cosine ramps)."""
+    ramp = lambda x: np.clip(x / 0.5, 0.0, 1.0)  # noqa: E731
+    return amplitude * (0.5 - 0.5 * np.cos(np.pi * ramp(t - on))) * (0.5 - 0.5 * np.cos(np.pi * ramp(off - t)))
+
+
+# Two short maneuvers: a sustained 2 m/s^2 surge acceleration (held 6 s, a sustained cue that a
+# filter without washout would follow off the end of the legs) and a sway doublet.
+SURGE = _motion(12.0, fx=lambda t: _step(t, 2.0, 1.0, 7.0))
+SWAY = _motion(8.0, fy=lambda t: _step(t, 1.5, 1.0, 2.5) - _step(t, 1.5, 3.0, 4.5))
+SMALL = {"surge-hold": SURGE, "sway-doublet": SWAY}
+FREE = ["sway.gain", "sway.hp_omega"]
+QUIET = dict(progress=False, workers=1)
+# The defaults tilt at 3 deg/s, above the 2-deg/s canal threshold a tune must respect; tests that
+# compare against the start use a start that obeys it.
+START = ClassicalParams(tilt=TiltChannel(rate_limit=math.radians(2.0)))
+
+
+def _desired_use(params, motion):
+    washout = ClassicalWashout(params, PLATFORM, DT)
+    washout.run(motion)
+    report = PLATFORM.check(PoseTrajectory(motion.t, washout.last_desired_pose))
+    return max(report.stroke_use.max(), report.speed_use.max(), report.acceleration_use.max())
+
+
+@pytest.fixture(scope="module")
+def small_tune():
+    return tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, **QUIET)
+
+
+# ---------------------------------------------------------------------- the issue's required test
+def test_perception_only_tune_removes_washout_and_the_envelope_keeps_it():
+    """A perception-only cost drives the surge break frequency to its lower bound (no washout);
+    with the envelope constraint the tuned filter keeps real washout and stays inside."""
+    lower = 0.2
+    # No tilt coordination: the surge channel is the only cue of the sustained force.
+    common = dict(free=["surge.gain", "surge.hp_omega"], bounds={"surge.hp_omega": (lower, 5.0)}, fixed={"tilt.gain": 0.0}, budget=60,
+                  popsize=10, seed=1, **QUIET)
+    free_run = tune({"surge-hold": SURGE}, envelope=False, **common)
+    constrained = tune({"surge-hold": SURGE}, **common)
+    assert free_run.params.surge.hp_omega == pytest.approx(lower, abs=0.05)
+    # ...which the platform cannot follow: far beyond the legs before the limiter.
+    assert _desired_use(free_run.params, SURGE) > 1.5
+    assert constrained.feasible
+    assert constrained.params.surge.hp_omega > 3 * lower
+    use = _desired_use(constrained.params, SURGE)
+    assert use <= 0.98 + 1e-9
+    assert constrained.after["surge-hold"]["limited_samples"] == 0
+    # On the real platform the boundless tune is held in by the limiter alone.
+    assert free_run.after["surge-hold"]["limited_samples"] > 0
+    assert constrained.after["surge-hold"]["envelope"]["ok"] and not free_run.after["surge-hold"]["envelope"]["ok"]
+
+
+# ---------------------------------------------------------------------- the search itself
+def test_small_tune_is_reproducible_feasible_and_not_worse(small_tune):
+    again = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, **QUIET)
+    assert again.params == small_tune.params
+    assert again.history == [dict(h, elapsed_s=again.history[i]["elapsed_s"]) for i, h in enumerate(small_tune.history)]
+    other = tune(SMALL, free=FREE, budget=48, popsize=8, seed=4, start=START, **QUIET)
+    assert other.params != small_tune.params
+    assert small_tune.feasible
+    assert small_tune.objective_after <= small_tune.objective_before
+    for name in SMALL:
+        assert small_tune.after[name]["envelope"]["ok"]
+        assert small_tune.after[name]["limited_samples"] == 0
+    assert small_tune.evaluations <= 48
+    # only the free parameters moved
+    p, s = small_tune.params, small_tune.start
+    assert (p.surge, p.heave, p.roll, p.tilt) == (s.surge, s.heave, s.roll, s.tilt)
+    assert small_tune.objective_after < 0.95  # a real improvement, inside the bounds
+    assert small_tune.options["at_bounds"] == {}
+
+
+class _Toy:
+    """A backend on a 2-D toy: objective (x0 - 0)^2 + x1, infeasible (violation 0.5 - x0) for x0 < 0.5.
+
+    The infeasible half holds the lowest objectives, so a penalty-free "cost first" search would
+    end there; feasibility first must not."""
+
+    workers = 1
+    name = "toy"
+
+    def map(self, xs):
+        out = []
+        for x in xs:
+            violation = max(0.0, 0.5 - x[0])
+            out.append(Record(x=list(x), violation=violation, objective=(x[0] ** 2 + x[1]) if violation == 0 else math.inf,
+                              costs=None, use=[0.0], worst=["stroke"], limited=[0]))
+        return out
+
+    def close(self, cancel=False):
+        pass
+
+
+def test_feasibility_first_never_returns_an_infeasible_best():
+    bounds = {"surge.gain": (0.0, 1.0), "surge.hp_omega": (0.2, 1.0)}
+    space = ParameterSpace(bounds=bounds, fixed=resolve_free(ClassicalParams(), free=[], bounds=bounds))
+    assert space.free == ("surge.gain", "surge.hp_omega")
+    # Seed only infeasible members but one barely feasible one.
+    search = Search(space, _Toy(), budget=200, popsize=10, seed=0, polish=0.2,
+                    seeds=[np.array([0.0, 0.2]), np.array([0.05, 0.2]), np.array([0.99, 1.0])],
+                    checkpoint=None, options={}, progress=Progress(200, False))
+    best = search.run()
+    assert best.feasible and best.x[0] >= 0.5
+    assert best.objective == pytest.approx(0.25 + 0.2, abs=0.02)
+    # the order itself: any feasible beats any infeasible, infeasible ones by violation
+    assert rank_key(0.0, 1e12) < rank_key(1e-9, 0.0)
+    assert rank_key(0.1, math.inf) < rank_key(0.2, math.inf)
+
+
+# ---------------------------------------------------------------------- checkpoint, resume, Ctrl-C
+def _interrupt_at(generation):
+    def progress(phase, step, **_):
+        if phase == "de" and step == generation:
+            raise KeyboardInterrupt
+    return progress
+
+
+def test_resume_continues_the_interrupted_run_exactly(tmp_path):
+    ck = tmp_path / "ck.json"
+    kw = dict(free=FREE, budget=56, popsize=8, seed=5, workers=1)
+    whole = tune(SMALL, progress=False, **kw)
+    with pytest.raises(TuningInterrupted) as stop:
+        tune(SMALL, progress=_interrupt_at(3), checkpoint=ck, **kw)
+    assert stop.value.generation == 2 and stop.value.checkpoint == ck  # generation 3 was in flight: lost
+    saved = json.loads(ck.read_text())
+    assert saved["generation"] == 2 and saved["phase"] == "de"
+    resumed = tune(SMALL, progress=False, checkpoint=ck, resume=True, **kw)
+    assert resumed.params == whole.params
+    assert resumed.generations == whole.generations and resumed.evaluations == whole.evaluations
+    assert resumed.options["resumed_from_generation"] == 2
+    best_saved = min(r["objective"] for r in saved["records"] if r["violation"] == 0)
+    assert resumed.objective_after <= best_saved + 1e-12
+
+
+def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
+    ck = tmp_path / "ck.json"
+    ck.write_text('{"format": "cueing-tune-checkpoint", "version": 1, "generation": 3, "popul')
+    before = ck.read_text()
+    with pytest.raises(InputError, match="ck.json.*corrupt"):
+        tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, resume=True, **QUIET)
+    assert ck.read_text() == before
+    tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, **QUIET)
+    with pytest.raises(InputError, match="other options"):
+        tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
+    state = json.loads(ck.read_text())
+    state["population"] = state["population"][:-1]
+    ck.write_text(json.dumps(state))
+    with pytest.raises(InputError, match="corrupt"):
+        read_checkpoint(ck, state["fingerprint"])
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(free=["surge.gian"]), "unknown parameter 'surge.gian'.*surge.gain"),
+    (dict(bounds={"sway.hp_omega": (3.0, 1.0)}), "sway.hp_omega: lower bound 3 is above the upper bound 1"),
+    (dict(fixed={"surge.hp_omega": -1.0}), "surge.hp_omega.*> 0"),
+    (dict(bounds={"tilt.rate_limit": (0.001, math.radians(5))}), "rotation threshold"),
+    (dict(free=["surge.gain"], fixed={"surge.gain": 0.5}), "surge.gain"),
+])
+def test_bad_parameters_are_input_errors(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        tune(SMALL, budget=20, **QUIET, **kwargs)
+
+
+def test_unreachable_maneuver_is_named_or_dropped():
+    # A surge channel forced to follow a sustained force with almost no washout cannot stay in.
+    kw = dict(free=["sway.gain"], bounds={"surge.hp_omega": (0.2, 0.3)},
+              fixed={"surge.gain": 1.0, "surge.hp_omega_b": 0.0}, budget=20, popsize=5, **QUIET)
+    with pytest.raises(InputError, match=r"surge-hold.*stroke"):
+        tune(SMALL, **kw)
+    with pytest.warns(UserWarning, match="dropping surge-hold"):
+        result = tune(SMALL, drop_infeasible=True, **kw)
+    assert result.tuning == ["sway-doublet"] and "surge-hold" in result.held_out
+    assert "surge-hold" in result.options["dropped"]
+
+
+# ---------------------------------------------------------------------- result files and the CLI
+def test_result_saves_and_loads(small_tune, tmp_path):
+    small_tune.save(tmp_path)
+    assert ClassicalParams.from_toml(tmp_path / "params.toml") == small_tune.params
+    loaded = TuneResult.load(tmp_path)
+    assert loaded.params == small_tune.params and loaded.start == small_tune.start
+    assert loaded.figures() == small_tune.figures()
+    assert loaded.before == small_tune.before and loaded.history == small_tune.history
+    with pytest.raises(InputError, match="no tune result"):
+        TuneResult.load(tmp_path / "elsewhere")
+
+
+def test_report_has_figures_and_plots(small_tune, tmp_path):
+    from cueing.tuning.report import write_report
+
+    path = write_report(small_tune, tmp_path, motions=SMALL)
+    text = path.read_text()
+    assert "| tuning |" in text and "surge.hp_omega" in text
+    for png in ("channels.png", "leg_use.png", "convergence.png", "perception_before.png", "perception_after.png",
+                "legs_after.png"):
+        assert (tmp_path / png).stat().st_size > 1000
+        assert f"({png})" in text
+
+
+def _args(*argv):
+    parser = argparse.ArgumentParser()
+    add_tune_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def test_cli_writes_params_result_and_report(tmp_path, capsys):
+    out = tmp_path / "tune"
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--held-out", "seed-common-lateral-force", "--budget", "20",
+            "--popsize", "5", "--workers", "1", "--free", "sway.gain", "sway.hp_omega", "--out", str(out), "--quiet"]
+    assert tune_command(_args(*argv)) == 0
+    printed = capsys.readouterr().out
+    assert "seed-lateral-aircraft" in printed and "held-out" in printed
+    params = ClassicalParams.from_toml(out / "params.toml")
+    assert params == TuneResult.load(out).params
+    assert (out / "report.md").exists() and json.loads((out / "result.json").read_text())["figures"]["held_out"]
+    # an unfinished checkpoint is not overwritten without --resume
+    state = json.loads((out / "checkpoint.json").read_text())
+    (out / "checkpoint.json").write_text(json.dumps(dict(state, phase="de")))
+    with pytest.raises(InputError, match="unfinished tune.*--resume"):
+        tune_command(_args(*argv))
+
+
+# ---------------------------------------------------------------------- parallel backends
+@pytest.mark.slow
+def test_process_pool_and_dask_give_the_serial_result(small_tune):
+    distributed = pytest.importorskip("distributed")
+    pooled = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, workers=2, progress=False)
+    assert pooled.params == small_tune.params
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        on_dask = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, scheduler=client,
+                       progress=False)
+        assert on_dask.options["backend"].startswith("dask")
+        by_address = tune(SMALL, free=FREE, budget=20, popsize=5, seed=3, scheduler=cluster.scheduler_address,
+                          progress=False)
+    assert on_dask.params == small_tune.params
+    assert by_address.evaluations <= 20
+
+
+def test_the_search_scores_what_evaluate_scores():
+    """The objective's shortcut (no second envelope check) gives evaluate's cost to the last bit."""
+    from cueing.evaluation import evaluate
+    from cueing.perception import Pilot
+    from cueing.tuning.objective import Context, perception_cost, score_params
+
+    pilot = Pilot()
+    space = ParameterSpace(fixed=resolve_free(START, FREE), start=START)
+    ctx = Context(space=space, names=list(SMALL), motions=list(SMALL.values()), platform=PLATFORM,
+                  pilot_params=pilot.params)
+    record = score_params(ctx, START)
+    for motion, cost in zip(SMALL.values(), record.costs):
+        washout = ClassicalWashout(START, PLATFORM, DT)
+        assert cost == evaluate(washout, motion, PLATFORM, pilot).cost.total
+        trajectory, seat = washout.run_with_seat(motion)
+        assert perception_cost(ctx, washout, motion, trajectory, seat, pilot.perceive(motion)) == cost

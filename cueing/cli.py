@@ -48,14 +48,14 @@ def _head(text: str):
     return tuple(values)
 
 
-FILTER_HELP = ("washout filter: 'classical', or 'external:COMMAND' for a team's own program reading a motion "
-               "CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox)")
+FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program reading a "
+               "motion CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox)")
 
 
 def _filter(spec: str):
-    if spec == "classical" or spec.startswith("external:"):
+    if spec in ("classical", "mpc") or spec.startswith("external:"):
         return spec
-    raise argparse.ArgumentTypeError(f"expected 'classical' or 'external:COMMAND', got {spec!r}")
+    raise argparse.ArgumentTypeError(f"expected 'classical', 'mpc' or 'external:COMMAND', got {spec!r}")
 
 
 def _washout(args, platform):
@@ -68,6 +68,11 @@ def _washout(args, platform):
         if args.params:
             raise InputError("--params: expected only with --filter classical (an external filter has its own)")
         return ExternalWashout(args.filter[len("external:"):], platform, dt=0.01, mode="batch")
+    if args.filter == "mpc":
+        from cueing.washout import MPCWashout, MPCWeights
+
+        weights = MPCWeights.from_toml(args.params) if args.params else MPCWeights()
+        return MPCWashout(platform=platform, weights=weights)
     from cueing.washout import ClassicalParams, ClassicalWashout
 
     params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
@@ -150,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="one maneuver through a washout: trajectory, legs, perception, cost")
     run.add_argument("--maneuver", required=True, help="built-in maneuver name or motion CSV file")
     run.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
-    run.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
+    run.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
@@ -168,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
-    omct.add_argument("--params", help="filter parameter TOML file (classical only)")
+    omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
     omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
     omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot reference point X,Y,Z [m]")
     omct.add_argument("--out", default="cueing-omct", help="output directory (default: cueing-omct)")

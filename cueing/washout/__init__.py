@@ -1,4 +1,5 @@
-"""Washout filters: the classical (Reid & Nahon) filter, the safety limiter every filter ends in.
+"""Washout filters: the classical (Reid & Nahon) filter, the model-predictive one, and the safety
+limiter every filter ends in.
 
 The washout protocol: ``reset()``, ``step(t, specific_force, angular_velocity,
 angular_acceleration=None) -> command`` for the real-time loop and ``run(motion) -> PoseTrajectory``
@@ -8,6 +9,8 @@ for whole maneuvers, with the same answer.
 from cueing.washout.classical import (ClassicalParams, ClassicalWashout, RotationalChannel, SeatCommand,
                                       TiltChannel, TranslationalChannel, WashoutCommand)
 from cueing.washout.limiter import SafetyLimiter
+from cueing.washout.mpc import MPCStats, MPCWashout, MPCWeights
 
-__all__ = ["ClassicalParams", "ClassicalWashout", "RotationalChannel", "SafetyLimiter", "SeatCommand",
+__all__ = ["ClassicalParams", "ClassicalWashout", "MPCStats", "MPCWashout", "MPCWeights", "RotationalChannel",
+           "SafetyLimiter", "SeatCommand",
            "TiltChannel", "TranslationalChannel", "WashoutCommand"]

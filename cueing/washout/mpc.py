@@ -1,0 +1,995 @@
+"""Model-predictive washout: a condensed, move-blocked QP on the pilot's perception, solved by OSQP.
+
+::
+
+    vehicle sample --> vehicle pilot state xv --> reference perception over the horizon
+                                                  (held input, or the known future: preview)
+    platform state (q, q', simulator pilot state xs) --> condensed prediction  --> QP (OSQP)
+         ^                                                                          |
+         |        first block's pose acceleration, double integrated over dt  <-----+
+         +------- safety limiter <-- pose;  seat <-- what the platform leaves of f_y, f_z
+
+Every sample the filter predicts, over a horizon of about 2 s on a coarse grid of move blocks, what
+the pilot would perceive in the simulator (the pilot's linear perception model driven by the
+platform's felt motion) against what they perceive in the vehicle, and picks the piecewise-constant
+pose accelerations that minimise the perception error in threshold units plus washout and
+smoothness terms, subject to the platform's envelope. Only the first block (one sample long) is
+applied; the next sample solves again (receding horizon).
+
+References
+----------
+Dagdelen, M. et al. (2009). Model-based predictive motion cueing strategy for vehicle driving
+simulators. Control Engineering Practice 17(9).
+Stellato, B. et al. (2020). OSQP: an operator splitting solver for quadratic programs. Math. Prog.
+Comp. 12.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from cueing import toml_io, validation
+from cueing.cost import CostWeights
+from cueing.errors import InputError
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.perception import CHANNELS, Pilot
+from cueing.washout.classical import SeatCommand, WashoutCommand
+from cueing.washout.limiter import SafetyLimiter
+from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+
+__all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
+
+#: Pilot's head in the platform frame [m]; the same default as ``cueing.evaluation`` (not imported
+#: from there, so that ``cueing.washout`` may export this module without an import cycle).
+DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
+
+_G = STANDARD_GRAVITY
+_SEAT_CHANNELS = ("seat_left", "seat_right")
+_DEFAULT_CHANNEL_WEIGHTS = CostWeights()
+
+#: A bound the braking plan exceeds by more than this (m, m/s, m/s^2 or rad/s, by row) counts as a
+#: soft-constraint violation; smaller ones are the legs' re-linearisation at a stroke end (a
+#: Jacobian kept within ``jacobian_tol`` = 0.01 of the current one, over the few cm the plan
+#: looks ahead, is off by up to about 1 mm).
+WIDEN_TOL = 1e-3
+
+#: OSQP statuses whose solution the filter uses (``solved`` and ``solved inaccurate``).
+_USABLE_STATUS = (1, 2)
+
+
+@dataclass(frozen=True)
+class MPCWeights:
+    """Weights of the MPC's cost; every field >= 0.
+
+    The cost is a time average over the horizon (each prediction node weighted by the length of its
+    block, divided by the horizon), so a weight means the same whatever the block layout.
+
+    Parameters
+    ----------
+    canal_roll ... seat_right : float
+        Weight of each perceived channel's error in threshold units [-]; defaults are
+        :class:`~cueing.cost.CostWeights`' (1 each), the weights of the scoring cost. With a
+        sustained-force seat the two seat channels are left to the seat (see :class:`MPCWashout`).
+    position : float
+        Washout weight on the platform's translation from neutral [1/m^2].
+    angle : float
+        Washout weight on roll and pitch [1/rad^2] (tilt is a cue, so small).
+    yaw : float
+        Washout weight on yaw [1/rad^2].
+    velocity : float
+        Weight on the translational velocity [s^2/m^2].
+    angular_velocity : float
+        Weight on the Euler-angle rates [s^2/rad^2].
+    effort : float
+        Weight on the pose accelerations [s^4/m^2, per rad^2 for the rotations].
+    smoothness : float
+        Weight on the jerk between successive blocks [s^6/m^2].
+    """
+
+    canal_roll: float = _DEFAULT_CHANNEL_WEIGHTS.canal_roll
+    canal_pitch: float = _DEFAULT_CHANNEL_WEIGHTS.canal_pitch
+    canal_yaw: float = _DEFAULT_CHANNEL_WEIGHTS.canal_yaw
+    otolith_x: float = _DEFAULT_CHANNEL_WEIGHTS.otolith_x
+    otolith_y: float = _DEFAULT_CHANNEL_WEIGHTS.otolith_y
+    otolith_z: float = _DEFAULT_CHANNEL_WEIGHTS.otolith_z
+    neck: float = _DEFAULT_CHANNEL_WEIGHTS.neck
+    seat_left: float = _DEFAULT_CHANNEL_WEIGHTS.seat_left
+    seat_right: float = _DEFAULT_CHANNEL_WEIGHTS.seat_right
+    position: float = 200.0
+    angle: float = 2.0
+    yaw: float = 50.0
+    velocity: float = 20.0
+    angular_velocity: float = 5.0
+    effort: float = 0.05
+    smoothness: float = 1e-5
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"{f.name}: expected a number >= 0, got {value!r}")
+            validation.positive(value, f.name, allow_zero=True)
+            object.__setattr__(self, f.name, float(value))
+
+    def channel_weights(self) -> np.ndarray:
+        """The nine channel weights in ``CHANNELS`` order."""
+        return np.array([getattr(self, name) for name in CHANNELS])
+
+    def to_toml(self, path):
+        """Write to a TOML file (one key per field)."""
+        return toml_io.write(path, self)
+
+    @classmethod
+    def from_toml(cls, path) -> "MPCWeights":
+        """Read from a TOML file; absent keys keep their defaults, unknown keys are errors."""
+        return toml_io.read(cls, path)
+
+    def to_dict(self) -> dict:
+        return toml_io.to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "MPCWeights":
+        return toml_io.from_dict(cls, data)
+
+
+@dataclass
+class MPCStats:
+    """What the MPC did since the last :meth:`MPCWashout.reset` (counts of samples).
+
+    Attributes
+    ----------
+    steps : int
+    solved : int
+        Samples whose QP was solved (OSQP status ``solved`` or ``solved inaccurate``).
+    shifted_plan : int
+        Samples that used the previous plan shifted by one sample (solver failure, plan still valid).
+    braking : int
+        Samples that used the braking manoeuvre (solver failure, no valid plan).
+    soft_violations : int
+        Samples whose bounds had to be widened (by more than ``WIDEN_TOL``) to admit the braking plan.
+    invalid_input : int
+        Samples that were missing or not finite and were taken as no motion.
+    iterations : int
+        Total OSQP iterations.
+    last_status : str
+        OSQP status of the last solve (or ``"error: ..."`` when the solver raised).
+    """
+
+    steps: int = 0
+    solved: int = 0
+    shifted_plan: int = 0
+    braking: int = 0
+    soft_violations: int = 0
+    invalid_input: int = 0
+    iterations: int = 0
+    last_status: str = ""
+
+    @property
+    def fallbacks(self) -> int:
+        return self.shifted_plan + self.braking
+
+
+def _block_lengths(horizon_samples: int, n_blocks: int) -> np.ndarray:
+    """Move-block lengths [samples]: the first one sample long, the rest growing linearly."""
+    if n_blocks < 2 or horizon_samples < n_blocks:
+        raise InputError(f"n_blocks: expected 2 .. {horizon_samples} (the horizon in samples), got {n_blocks}")
+    rest = horizon_samples - 1
+    w = np.arange(1, n_blocks, dtype=float)
+    lengths = np.maximum(1, np.floor(rest * w / w.sum())).astype(int)
+    lengths[-1] += rest - lengths.sum()
+    while lengths[-1] < 1:  # pragma: no cover - only for horizons barely longer than n_blocks
+        k = int(np.argmax(lengths))
+        lengths[k] -= 1
+        lengths[-1] += 1
+    return np.concatenate([[1], lengths])
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of (A, B) over ``tau`` seconds."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = scipy.linalg.expm(M * tau)
+    return E[:n, :n], E[:n, n:]
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b for 3-vectors (numpy.cross costs ten times more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _skew(r) -> np.ndarray:
+    """S(r) with S(r) v = r x v."""
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+class MPCWashout:
+    """Model-predictive washout on the pilot's perception, with a safety limiter after it.
+
+    Parameters
+    ----------
+    platform : StewartPlatform or str
+        Platform (or its name / file); default ``"hexapod-1.2m"``.
+    pilot : Pilot, optional
+        The perception model of the prediction and of the reference (default ``Pilot()``).
+    dt : float
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``.
+    horizon : float
+        Prediction horizon [s] (rounded to whole samples); at least 2 s is the intended use.
+    weights : MPCWeights, optional
+    preview : bool
+        False (default, causal, for live use): the vehicle's motion is held at the current sample
+        over the horizon. True: the reference is the known future of the maneuver (``run`` loads it
+        from the motion; for ``step`` call :meth:`set_preview` first).
+    seat : SustainedForceSeat or None
+        The seat to drive (default one with the seed's parameters); None: no seat, and the two
+        seat-pressure channels are then part of the platform's cost.
+    head_position : array_like, shape (3,)
+        Pilot's head in the platform frame [m] (lever arm of the rotations), default 1 m above the
+        joint plane as in :func:`cueing.evaluation.evaluate`.
+    n_blocks : int
+        Number of move blocks over the horizon (default 12: 72 decision variables).
+    time_limit : float
+        OSQP's time budget per sample [s] (default 3 ms); past it the sample falls back.
+    max_iter : int
+        OSQP's iteration cap per sample.
+    osqp_settings : dict, optional
+        Further OSQP settings, overriding the defaults (e.g. ``{"max_iter": 1}`` to force the
+        fallback in a test).
+    stroke_margin : float
+        Distance [m] the plan keeps from each stroke end (the limiter keeps 1e-6 m).
+    limit_fraction : float
+        Fraction of the leg speed and acceleration limits the plan may use (the rest covers the
+        linearisation of the legs and the limiter's own margins).
+
+    Attributes
+    ----------
+    platform, pilot, dt, seat, weights, preview, limiter
+    blocks : ndarray of int
+        Move-block lengths [samples]; the first is one sample.
+    stats : MPCStats
+        Counters since :meth:`reset` (solves, fallbacks, soft-constraint use, invalid samples).
+    last_desired_pose : ndarray (T, 6) or None
+        After :meth:`run`: the MPC's poses before the safety limiter.
+    invalid_samples : int
+        Samples taken as no motion since :meth:`reset`.
+
+    Notes
+    -----
+    **Prediction model.** State ``s = [q, q', xs]``: the pose ``q`` (6), its rate ``q'`` (Euler
+    rates) and the state ``xs`` of the pilot's linear perception model (``Pilot.linear_system()``
+    reduced to the channels with a nonzero weight: the seat channels are dropped when a seat is
+    modelled, and with them their states). Input: the pose accelerations ``u = q''`` (6). The pilot
+    is driven by the felt motion at the head, linearised for small angles::
+
+        f_x = u_x + g theta - h_z u_theta + h_y u_psi ...   (f = a - g R^T e_z + alpha x r_h)
+        f_y = u_y - g phi   + ...
+        f_z - f_rest = u_z
+        omega = [phi', theta', psi']
+
+    with ``alpha x r_h`` the tangential acceleration of the head at ``r_h`` (the lever arm) and the
+    centripetal term dropped. The pilot's own state is advanced every sample with the *exact* felt
+    motion of the applied pose (:func:`cueing.felt_motion.felt_motion`'s equations); the difference
+    between the exact and the linearised felt motion at the current state is held over the horizon
+    as a known disturbance, so the prediction starts right and the cos(tilt) loss of the vertical
+    specific force is seen.
+
+    **Move blocking.** ``u`` is piecewise constant over ``n_blocks`` blocks, the first one sample
+    long (that one is applied), the others growing linearly to fill the horizon (e.g. 1, 3, 6, ...,
+    35 samples for 2 s at 100 Hz). The combined LTI model is discretised exactly (zero-order hold)
+    once per block length; the predicted states at the block ends (the nodes) are affine in the
+    stacked decision ``U`` (6 n_blocks): ``s_j = Phi_j s_0 + Gamma_j U + Psi_j d``.
+
+    **Cost** (a time average over the nodes, weight ``tau_j / horizon``)::
+
+        sum_j w_j [ sum_c W_c ((y_c,j - r_c,j) / th_c)^2 + q_j' Wq q_j + q'_j' Wv q'_j + e |U_j|^2
+                    + s |(U_j - U_{j-1}) / dt_j|^2 ]
+
+    with ``th_c`` the pilot's channel thresholds (as :class:`~cueing.cost.PerceptionError`), so the
+    Hessian is constant: OSQP is set up once, and each sample updates ``q`` (linear in the current
+    state, the reference and the previous input: precomputed matrices), ``l``, ``u`` and the leg
+    rows of ``A``.
+
+    **Reference.** A running state of the vehicle's pilot model, advanced with each vehicle sample
+    (the same reduced model, discretised at ``dt``). Causal: the vehicle's perception over the
+    horizon is that state's free response under the current sample held constant (precomputed
+    matrices). Preview: the vehicle's perception at the node times, from the known future.
+
+    **Reference shaping.** Each reference channel passes through a soft dead zone
+    (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
+
+    **Constraints**, with ``J`` the leg Jacobian at the current pose ``q0`` (refreshed when it has
+    moved by more than ``jacobian_tol``; refreshing means an update of ``A``, i.e. a new KKT
+    factorisation) and ``L0`` the exact current legs, ``L_j = L0 + J (q_j - q0)``, ``v_j = J q'_j``:
+
+    - stroke at node 1: ``Lmin + m <= L_1 <= Lmax - m``;
+    - stopping, every node: ``Lmin + m <= L_j + c v_j <= Lmax - m`` with ``c = V / A``: the point
+      where a leg braking at ``A`` stops (``v^2 / 2A <= c |v| / 2``) is inside the stroke;
+    - leg speed, every node: ``|v_j| <= f V``; leg acceleration, every block: ``|J U_j| <= f A``;
+    - tilt rate, every node: roll and pitch rate within ``[min(0, w_v) - th, max(0, w_v) + th]``
+      with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
+      no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
+      washout) stays below the threshold;
+    - braking: at rest at the end of the horizon, ``q'_N = 0``.
+
+    Sizes (defaults): 72 variables, 252 rows, about 7000 nonzeros in ``A``.
+
+    **Always feasible.** Each sample the braking plan (:meth:`_braking_plan`: the pose rates
+    shrunk uniformly to zero, every leg decelerating at most at ``A``) is evaluated in the rows;
+    any bound it would violate is widened just enough to admit it, so the QP always has a
+    solution, and no slack variables are needed. Widening beyond ``WIDEN_TOL`` is counted
+    (``stats.soft_violations``).
+
+    **Recursive feasibility.** Suppose the current state meets the rows at node 1 (it was node 1
+    of the last plan). Then the braking plan meets every row at every node, in the model: the
+    accelerations are within ``A`` by construction; the rates shrink along their own direction,
+    so the leg speeds and the tilt rates stay within bands that contain zero and the current
+    values; and ``d(L + c v)/dt = v - c a <= v (1 - V / max|v|) <= 0`` for a leg moving towards a
+    stroke end, so the stopping rows keep holding and the legs stop inside the stroke; the plan
+    ends at rest. Hence no bound is widened, the QP's solution meets the rows at its node 1, and
+    by induction every applied sample does. The induction leans on the model: re-linearised legs
+    (the stroke margin ``m`` = 2 mm and ``WIDEN_TOL`` cover a Jacobian within ``jacobian_tol``),
+    move blocks that do not shift with the samples (the braking plan, not the shifted plan, is
+    the certificate, so this does not matter), and a tilt band that narrows when the vehicle
+    stops rotating (then the band is widened to the braking plan, which brakes the rate at ``A``).
+    The :class:`SafetyLimiter` after the MPC is the hard guarantee (``limiter.limited_count``
+    measures how often it acted).
+
+    **Fallback.** If OSQP fails (any status but ``solved``/``solved inaccurate``, including the
+    time limit and the iteration cap, an exception, or a first step outside its own rows), the
+    filter continues the last good plan (its acceleration at the samples elapsed) while that plan
+    is still valid at the current state: it needed no widening, the limiter has not changed a pose
+    since (so the state is where the plan put it), and its horizon has not run out; otherwise it
+    brakes (:meth:`braking_acceleration`). The safety limiter follows in every case. ``run``
+    equals repeated ``step`` exactly, unless the wall-clock time limit cuts a solve in one and not
+    in the other (pass a large ``time_limit`` for reproducible runs).
+
+    **Seat.** With a seat, the seat channels are the seat's job: each sample it is commanded to
+    make up, through the static seat allocation, the change of tuberosity load between what the
+    pilot's body model gives for the vehicle's specific force and for the platform's felt one
+    (``seat_left - seat_right`` carries the lateral, their sum the vertical part), within the
+    seat's range of operation.
+    """
+
+    def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, dt: float = 0.01,
+                 horizon: float = 2.0, weights: MPCWeights | None = None, preview: bool = False,
+                 seat: SustainedForceSeat | None = SustainedForceSeat(), head_position=DEFAULT_HEAD_POSITION,
+                 n_blocks: int = 12, time_limit: float = 3e-3, max_iter: int = 400,
+                 osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
+                 jacobian_tol: float = 0.01, reference_decay: float = math.inf, deadzone_reference: bool = True):
+        if not isinstance(platform, StewartPlatform):
+            platform = load_platform(platform)
+        pilot = Pilot() if pilot is None else pilot
+        if not isinstance(pilot, Pilot):
+            raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")
+        weights = MPCWeights() if weights is None else weights
+        if not isinstance(weights, MPCWeights):
+            raise InputError(f"weights: expected MPCWeights, got {type(weights).__name__}")
+        if seat is not None and not isinstance(seat, SustainedForceSeat):
+            raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
+        self.platform = platform
+        self.pilot = pilot
+        self.dt = validation.sample_time(dt)
+        self.horizon = validation.positive(horizon, "horizon")
+        self.weights = weights
+        self.preview = bool(preview)
+        self.seat = seat
+        self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
+        self.time_limit = validation.positive(time_limit, "time_limit")
+        self.max_iter = int(max_iter)
+        self.osqp_settings = dict(osqp_settings or {})
+        self.stroke_margin = validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
+        if not 0 < limit_fraction <= 1:
+            raise InputError(f"limit_fraction: expected in (0, 1], got {limit_fraction!r}")
+        self.limit_fraction = float(limit_fraction)
+        self.jacobian_tol = validation.positive(jacobian_tol, "jacobian_tol", allow_zero=True)
+        self.reference_decay = (math.inf if reference_decay == math.inf
+                                else validation.positive(reference_decay, "reference_decay"))
+        self.deadzone_reference = bool(deadzone_reference)
+        horizon_samples = int(round(self.horizon / self.dt))
+        self.blocks = _block_lengths(horizon_samples, int(n_blocks))
+        self.n_blocks = len(self.blocks)
+        self.limiter = SafetyLimiter(platform, self.dt)
+        self._build_model()
+        self._build_qp()
+        self._build_seat()
+        self._preview_f = None
+        self.reset()
+
+    # ------------------------------------------------------------------ construction
+
+    def with_weights(self, weights: MPCWeights) -> "MPCWashout":
+        """A fresh filter with other weights on the same platform, pilot, seat, dt and horizon."""
+        return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
+                          self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
+                          self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
+                          self.deadzone_reference)
+
+    def _build_model(self):
+        w_all = self.weights.channel_weights()
+        keep = [i for i, name in enumerate(CHANNELS)
+                if w_all[i] > 0 and not (self.seat is not None and name in _SEAT_CHANNELS)]
+        if not keep:
+            raise InputError("weights: expected at least one perceived channel with a nonzero weight")
+        self._channels = keep
+        full = self.pilot.linear_system()
+        A, B, C, D = (np.asarray(x, dtype=float) for x in (full.A, full.B, full.C, full.D))
+        C, D = C[keep], D[keep]
+        # Keep the states the kept outputs see (structurally: those in C and those feeding them).
+        states = set(np.flatnonzero(np.any(C != 0, axis=0)).tolist())
+        while True:
+            more = set(np.flatnonzero(np.any(A[sorted(states)] != 0, axis=0)).tolist()) - states
+            if not more:
+                break
+            states |= more
+        idx = sorted(states)
+        self._Ap, self._Bp, self._Cp, self._Dp = A[np.ix_(idx, idx)], B[idx], C[:, idx], D
+        npil = len(idx)
+        self._npil = npil
+        th = np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in keep])
+        if (th <= 0).any():
+            raise InputError("pilot: a weighted channel has a zero threshold; the error has no unit")
+        self._wy = np.sqrt(w_all[keep]) / th  # sqrt weight / threshold per kept channel
+        # Motion input of the pilot (f - f_rest, omega) from s = [q, q', xs] and u, linearised.
+        g = _G
+        Ms = np.zeros((6, 12 + npil))
+        Ms[0, 4] = g      # f_x = g theta
+        Ms[1, 3] = -g     # f_y = -g phi
+        Ms[3:6, 9:12] = np.eye(3)  # omega = Euler rates
+        Mu = np.zeros((6, 6))
+        Mu[0:3, 0:3] = np.eye(3)
+        Mu[0:3, 3:6] = -_skew(self.head_position)  # alpha x r_h
+        self._Ms, self._Mu = Ms, Mu
+        ns = 12 + npil
+        self._ns = ns
+        Ac = np.zeros((ns, ns))
+        Ac[0:6, 6:12] = np.eye(6)
+        Ac[12:, 12:] = self._Ap
+        Ac[12:, :] += self._Bp @ Ms
+        Bc = np.zeros((ns, 12))  # [u (6), d (6): a constant extra pilot input]
+        Bc[6:12, 0:6] = np.eye(6)
+        Bc[12:, 0:6] = self._Bp @ Mu
+        Bc[12:, 6:12] = self._Bp
+        self._Ac, self._Bc = Ac, Bc
+        # Pilot alone at dt (the vehicle's and the simulator's running pilot states).
+        self._Ad_p, self._Bd_p = _zoh(self._Ap, self._Bp, self.dt)
+        self._Ap_inv_Bp = np.linalg.solve(self._Ap, self._Bp)
+
+    def _build_qp(self):
+        dt, nb, ns, npil = self.dt, self.n_blocks, self._ns, self._npil
+        nu = 6 * nb
+        self._nu = nu
+        taus = self.blocks * dt
+        self._node_samples = np.cumsum(self.blocks)  # node j at t_{k-1} + n_j dt
+        cache = {}
+        Phi = np.zeros((nb, ns, ns))
+        Gam = np.zeros((nb, ns, nu))
+        Psi = np.zeros((nb, ns, 6))
+        s_phi, s_gam, s_psi = np.eye(ns), np.zeros((ns, nu)), np.zeros((ns, 6))
+        for j, n in enumerate(self.blocks):
+            if n not in cache:
+                cache[n] = _zoh(self._Ac, self._Bc, n * dt)
+            Ad, Bd = cache[n]
+            s_phi = Ad @ s_phi
+            s_gam = Ad @ s_gam
+            s_gam[:, 6 * j:6 * j + 6] += Bd[:, :6]
+            s_psi = Ad @ s_psi + Bd[:, 6:]
+            Phi[j], Gam[j], Psi[j] = s_phi, s_gam, s_psi
+        self._Phi, self._Gam, self._Psi = Phi, Gam, Psi
+        self._Ad1, self._Bd1 = cache[1][0], cache[1][1]
+        # Vehicle reference, causal: free response of the vehicle pilot state under a held input,
+        # from t_k (node 1) on: offsets (n_j - 1) dt.
+        ny = len(self._channels)
+        self._ny = ny
+        # The held input decays as exp(-t / reference_decay) (inf: held constant): the vehicle pilot
+        # augmented with the input as a state, m' = -m / tau_r.
+        Rx = np.zeros((nb, ny, npil))
+        Rm = np.zeros((nb, ny, 6))
+        Rr = np.zeros(nb)  # decay factor of the held input at each node
+        rate = 0.0 if math.isinf(self.reference_decay) else 1.0 / self.reference_decay
+        Aa = np.zeros((npil + 6, npil + 6))
+        Aa[:npil, :npil] = self._Ap
+        Aa[:npil, npil:] = self._Bp
+        Aa[npil:, npil:] = -rate * np.eye(6)
+        for j, n in enumerate(self._node_samples):
+            E = scipy.linalg.expm(Aa * (n - 1) * dt)
+            Rr[j] = math.exp(-rate * (n - 1) * dt)
+            Rx[j] = self._Cp @ E[:npil, :npil]
+            Rm[j] = self._Cp @ E[:npil, npil:] + Rr[j] * self._Dp
+        self._Rx, self._Rm, self._Rr = Rx.reshape(nb * ny, npil), Rm.reshape(nb * ny, 6), Rr
+        self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), nb)
+        # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d.
+        w = self.weights
+        node_w = np.sqrt(taus / taus.sum())
+        Cy_s = np.zeros((ny, ns))
+        Cy_s[:, 12:] = self._Cp
+        Cy_s += self._Dp @ self._Ms
+        Cy_u = self._Dp @ self._Mu
+        wq = np.sqrt(np.array([w.position] * 3 + [w.angle, w.angle, w.yaw]))
+        wv = np.sqrt(np.array([w.velocity] * 3 + [w.angular_velocity] * 3))
+        per_node = ny + 6 + 6 + 6 + 6
+        nr = nb * per_node
+        G = np.zeros((nr, nu))
+        Hs = np.zeros((nr, ns))
+        Hy = np.zeros((nr, nb * ny))
+        Hu = np.zeros((nr, 6))
+        Hd = np.zeros((nr, 6))
+        for j in range(nb):
+            r0 = j * per_node
+            a = node_w[j]
+            rows = slice(r0, r0 + ny)
+            Wy = a * self._wy[:, None]
+            G[rows] = Wy * (Cy_s @ Gam[j])
+            G[rows, 6 * j:6 * j + 6] += Wy * Cy_u
+            Hs[rows] = Wy * (Cy_s @ Phi[j])
+            Hd[rows] = Wy * (Cy_s @ Psi[j] + self._Dp)
+            Hy[rows, j * ny:(j + 1) * ny] = -np.diag(a * self._wy)
+            rows = slice(r0 + ny, r0 + ny + 6)
+            G[rows] = (a * wq)[:, None] * Gam[j][0:6]
+            Hs[rows] = (a * wq)[:, None] * Phi[j][0:6]
+            Hd[rows] = (a * wq)[:, None] * Psi[j][0:6]
+            rows = slice(r0 + ny + 6, r0 + ny + 12)
+            G[rows] = (a * wv)[:, None] * Gam[j][6:12]
+            Hs[rows] = (a * wv)[:, None] * Phi[j][6:12]
+            Hd[rows] = (a * wv)[:, None] * Psi[j][6:12]
+            rows = slice(r0 + ny + 12, r0 + ny + 18)
+            G[rows, 6 * j:6 * j + 6] = a * math.sqrt(w.effort) * np.eye(6)
+            rows = slice(r0 + ny + 18, r0 + ny + 24)
+            gap = dt if j == 0 else 0.5 * (taus[j] + taus[j - 1])
+            c = a * math.sqrt(w.smoothness) / gap
+            G[rows, 6 * j:6 * j + 6] = c * np.eye(6)
+            if j == 0:
+                Hu[rows] = -c * np.eye(6)
+            else:
+                G[rows, 6 * (j - 1):6 * j] = -c * np.eye(6)
+        nz = nu
+        self._nz = nz
+        P = 2.0 * G.T @ G + 1e-9 * np.eye(nu)  # strictly convex, whatever the weights
+        self._P = sp.csc_matrix(np.triu(P))
+        GT2 = 2.0 * G.T
+        self._Qs, self._Qu, self._Qd = GT2 @ Hs, GT2 @ Hu, GT2 @ Hd
+        self._Qy = GT2 @ Hy  # (nu, nb ny)
+        self._q = np.zeros(nz)
+        # Constraint rows: stroke, leg speed, leg acceleration (6 per node each), tilt rate
+        # (roll, pitch per node), terminal rest (6).
+        m6 = 6 * nb
+        self._rows = {}
+        start = 0
+        for name, size in (("stroke", 6), ("stopping", m6), ("speed", m6), ("accel", m6), ("tilt", 2 * nb),
+                           ("terminal", 6)):
+            self._rows[name] = slice(start, start + size)
+            start += size
+        nc = start
+        self._nc = nc
+        self._first_rows = np.concatenate([np.arange(r.start, r.start + 6) for name, r in self._rows.items()
+                                           if name in ("stroke", "stopping", "speed", "accel")])
+        # Structural pattern: block lower triangular in U for the state rows.
+        tri = np.zeros((nb, nu), dtype=bool)
+        for j in range(nb):
+            tri[j, :6 * (j + 1)] = True
+        r = self._rows
+        pattern = np.zeros((nc, nz), dtype=bool)
+        pattern[r["stroke"]] = np.repeat(tri[:1], 6, axis=0)
+        pattern[r["stopping"]] = np.repeat(tri, 6, axis=0)
+        pattern[r["speed"]] = np.repeat(tri, 6, axis=0)
+        for j in range(nb):
+            pattern[r["accel"].start + 6 * j:r["accel"].start + 6 * j + 6, 6 * j:6 * j + 6] = True
+        pattern[r["tilt"]] = np.repeat(tri, 2, axis=0)
+        pattern[r["terminal"]] = True
+        A = np.zeros((nc, nz))
+        Gq = Gam[:, 0:6, :]   # (nb, 6, nu) pose
+        Gv = Gam[:, 6:12, :]  # (nb, 6, nu) pose rate
+        self._Gq, self._Gv = Gq, Gv
+        self._Pq = Phi[:, 0:6, :]  # (nb, 6, ns)
+        self._Pv = Phi[:, 6:12, :]
+        A[r["tilt"]] = Gv[:, 3:5, :].reshape(2 * nb, nu)
+        A[r["terminal"]] = Gv[-1]
+        self._A_dense = A
+        # CSC with every structural entry present: where each entry sits in A.ravel() (row-major).
+        cols, rows_ = np.nonzero(pattern.T)  # column-major order, as CSC stores it
+        self._A_indptr = np.concatenate([[0], np.cumsum(pattern.sum(axis=0))])
+        self._A_indices = rows_
+        self._flat_index = rows_ * nz + cols
+        self._l = np.full(nc, -np.inf)
+        self._u = np.full(nc, np.inf)
+        pl = self.platform
+        frac = self.limit_fraction
+        self._Lmax = pl.leg_max - self.stroke_margin
+        self._Lmin = pl.leg_min + self.stroke_margin
+        self._Vmax = frac * pl.leg_speed_max
+        self._Amax = frac * pl.leg_accel_max
+        # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
+        # braking at Amax stops (v^2 / (2 Amax) <= c |v| / 2 for |v| <= Vmax); the factor 2 makes
+        # one sample of braking keep it (see the class Notes).
+        self._c_stop = self._Vmax / self._Amax
+        canal = min(self.pilot.thresholds[f"canal_{a}"][0] for a in ("roll", "pitch"))
+        self._tilt_th = 0.9 * canal
+        self._taus = taus
+
+    def _build_seat(self):
+        if self.seat is None:
+            return
+        seat = self.seat
+        rest = seat.allocate(1.0, 0.0).block_forces
+        dn = (seat.allocate(1.1, 0.0).block_forces - rest) / 0.1   # (2,) N/g
+        dy = (seat.allocate(1.0, 0.05).block_forces - rest) / 0.05  # (2,) N/g lateral
+        span = seat.operating_range()
+        self._seat_range = (span.min_load_g, span.max_load_g)
+        # Pilot body model: load change on (left, right) = -M_b df_z +- transfer f_y [N].
+        pp = self.pilot.params
+        area_ratio = pp.seat.contact_area / (seat.params.tuberosity_area / 2.0)
+        self._seat_dn = (-pp.seat.body_mass) / (0.5 * (dn[0] + dn[1]) * area_ratio)  # g per m/s^2 of df_z
+        self._seat_dy = pp.seat_lateral_transfer / (0.5 * (dy[0] - dy[1]) * area_ratio)  # g per m/s^2 of df_y
+
+    def _setup_solver(self):
+        import osqp
+
+        # Fill the state-dependent rows at neutral, at rest, so that every entry has its place.
+        self._J_ref = None
+        self.jacobian_updates = 0
+        self._q[:] = 0.0  # OSQP's cost scaling looks at q: set up from the same q every time
+        Ax = self._update_constraints(np.zeros(self._ns), np.zeros((self.n_blocks, 2)))
+        A = sp.csc_matrix((Ax, self._A_indices, self._A_indptr), shape=self._A_dense.shape)
+        settings = dict(verbose=False, eps_abs=1e-3, eps_rel=1e-3, max_iter=self.max_iter, polishing=False,
+                        warm_starting=True, time_limit=self.time_limit, check_termination=5,
+                        adaptive_rho=True, adaptive_rho_interval=25, scaling=10)
+        settings.update(self.osqp_settings)
+        self._solver = osqp.OSQP()
+        self._solver.setup(self._P, self._q, A, self._l, self._u, **settings)
+        self._settings = settings
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self) -> None:
+        """Back to rest at neutral: platform, pilot states, plan, counters, limiter."""
+        self._s = np.zeros(self._ns)
+        self._xv = np.zeros(self._npil)
+        self._started = False
+        self._u_prev = np.zeros(6)
+        self._plan = None          # (nb, 6) accelerations of the last good solve
+        self._plan_age = 0         # samples since that solve
+        self._plan_clean = False   # that plan met its constraints; the limiter has not acted since
+        self._k = 0
+        self._J_ref = None
+        self.jacobian_updates = 0
+        self.limiter.reset()
+        self.stats = MPCStats()
+        self.invalid_samples = 0
+        self.last_desired_pose = None
+        # A fresh solver (its step size rho adapts during a run): the same samples after a reset
+        # give the same commands.
+        self._setup_solver()
+
+    def set_preview(self, motion: HeadMotion | None) -> None:
+        """Give the filter the known future (``preview=True``): the vehicle motion of the whole run.
+
+        :meth:`run` calls this itself; call it before stepping a recorded motion by hand. The
+        sample ``k`` of ``motion`` is the one given to the ``k``-th :meth:`step` after
+        :meth:`reset`; past its end the last sample is held.
+        """
+        if motion is None:
+            self._preview_f = None
+            return
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        m = np.column_stack([motion.specific_force + np.array([0.0, 0.0, _G]), motion.angular_velocity])
+        pad = int(self._node_samples[-1]) + 1
+        m = np.vstack([m, np.repeat(m[-1:], pad, axis=0)])
+        # The vehicle pilot state over the whole run: the same recursion as step() runs.
+        n = m.shape[0]
+        Y = np.empty((n, self._ny))
+        x = -self._Ap_inv_Bp @ m[0]
+        Ad, Bd, Cp, Dp = self._Ad_p, self._Bd_p, self._Cp, self._Dp
+        BM = m @ Bd.T
+        for k in range(n):
+            x = Ad @ x + BM[k] if k else x
+            Y[k] = Cp @ x + Dp @ m[k]
+        self._preview_m = m
+        self._preview_y = Y
+        self._preview_f = True
+
+    # ------------------------------------------------------------------ real time
+
+    def _felt(self, q, qd, u) -> np.ndarray:
+        """Exact felt motion input of the pilot (f - f_rest, body rates) at pose q, rates qd, accel u."""
+        phi, theta, psi = q[3], q[4], q[5]
+        dphi, dtheta, dpsi = qd[3], qd[4], qd[5]
+        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        sp_, cp_ = math.sin(psi), math.cos(psi)
+        w = np.array([dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct])
+        alpha = np.array([u[3], u[4] * cf, u[5] * cf * ct])  # leading terms
+        R = np.array([[cp_ * ct, cp_ * st * sf - sp_ * cf, cp_ * st * cf + sp_ * sf],
+                      [sp_ * ct, sp_ * st * sf + cp_ * cf, sp_ * st * cf - cp_ * sf],
+                      [-st, ct * sf, ct * cf]])
+        a = np.array([u[0], u[1], u[2] - _G])
+        r = self.head_position
+        f = R.T @ a + _cross(alpha, r) + _cross(w, _cross(w, r))
+        f[2] += _G
+        return np.concatenate([f, w])
+
+    def step(self, t: float, specific_force, angular_velocity, angular_acceleration=None) -> WashoutCommand:
+        """One sample of the real-time loop (same protocol as :meth:`ClassicalWashout.step`).
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s] (reported back; the filter advances by ``dt`` per call).
+        specific_force : array_like, shape (3,)
+            Vehicle specific force at the pilot's head [m/s^2], head axes.
+        angular_velocity : array_like, shape (3,)
+            Vehicle angular velocity [rad/s], head axes.
+        angular_acceleration : ignored
+            The pilot model takes the rates (the canals in rate form).
+        """
+        try:
+            fx, fy, fz = specific_force
+            wx, wy, wz = angular_velocity
+            mv = np.array([float(fx), float(fy), float(fz) + _G, float(wx), float(wy), float(wz)])
+            valid = bool(np.isfinite(mv).all())
+        except (TypeError, ValueError):
+            valid = False
+        if not valid:
+            self.invalid_samples += 1
+            self.stats.invalid_input += 1
+            mv = np.zeros(6)
+        k = self._k
+        self._k += 1
+        # Vehicle pilot state after this sample.
+        if not self._started:
+            self._xv = -self._Ap_inv_Bp @ mv
+            self._started = True
+        else:
+            self._xv = self._Ad_p @ self._xv + self._Bd_p @ mv
+        s = self._s
+        q0, qd0 = s[0:6], s[6:12]
+        # The exact-minus-linear felt motion at the current state, held over the horizon.
+        d = self._felt(q0, qd0, np.zeros(6)) - self._Ms @ s
+        # Vehicle's rate over the horizon (tilt band) and the linear term of the cost.
+        qvec = self._q
+        nu = self._nu
+        qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ d
+        if self.preview and self._preview_f is not None:
+            idx = np.minimum(k + self._node_samples - 1, self._preview_y.shape[0] - 1)
+            yref = self._preview_y[idx].ravel()
+            rates = self._preview_m[idx, 3:5]  # (nb, 2)
+        else:
+            yref = self._Rx @ self._xv + self._Rm @ mv
+            rates = np.outer(self._Rr, mv[3:5])
+        if self.deadzone_reference:
+            yref = self._shape_reference(yref)
+        qvec[:nu] += self._Qy @ yref
+        u0, solved = self._solve(s, rates)
+        if not solved:
+            u0 = self._fallback(s)
+        # Apply the first sample: double integration.
+        dt = self.dt
+        q1 = q0 + dt * qd0 + (0.5 * dt * dt) * u0
+        qd1 = qd0 + dt * u0
+        self._requested = q1
+        safe = self.limiter.step(q1)
+        limited = bool(self.limiter.last_limited)
+        if limited or self.limiter.last_invalid:
+            self._plan_clean = False
+            qd1 = (safe - q0) / dt
+            q1 = np.array(safe, dtype=float)
+            u0 = 2.0 * (q1 - q0 - dt * qd0) / (dt * dt)
+        # Simulator pilot state, driven by the exact felt motion of what was applied.
+        m_sim = self._felt(q1, qd1, u0)
+        xs = self._Ad_p @ s[12:] + self._Bd_p @ m_sim
+        self._s = np.concatenate([q1, qd1, xs])
+        self._u_prev = u0
+        self.stats.steps += 1
+        load, lateral = self._seat_command(mv, m_sim)
+        return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
+                              seat_lateral_g=lateral, limited=limited, valid_input=valid)
+
+    def _shape_reference(self, y: np.ndarray) -> np.ndarray:
+        """The vehicle's linear perception as a target for the simulator's, through the dead zone.
+
+        Above its threshold a channel is reproduced as is (the dead zones then pass the same cue);
+        below half of it the target is no cue at all (the vehicle's cue is not perceived, so
+        reproducing it only spends the envelope); in between a linear ramp keeps it continuous.
+        """
+        th = self._th_ref
+        a = np.abs(y)
+        gain = np.clip(2.0 * a / th - 1.0, 0.0, 1.0)
+        return y * gain
+
+    def _update_constraints(self, s, rates):
+        """Fill the leg rows of A and the bounds l, u for state ``s``; returns A's CSC data.
+
+        Bounds a braking plan (:meth:`_braking_plan`) would violate are widened just enough to
+        admit it, so the QP always has a solution: in normal operation the braking plan is inside
+        every bound and nothing changes; after a disturbance (the limiter acted, the linearised
+        legs were off) the plan may use as much of a limit as braking needs, and no more.
+        """
+        q0 = s[0:6]
+        J_now = self.platform.jacobian(q0)
+        L0 = self.platform.leg_lengths(q0)
+        A = self._A_dense
+        r = self._rows
+        nu, nb = self._nu, self.n_blocks
+        J = self._J_ref
+        refresh = J is None or float(np.abs(J_now - J).max()) > self.jacobian_tol
+        if refresh:
+            J = self._J_ref = J_now
+            JGq = np.einsum("ab,jbk->jak", J, self._Gq).reshape(6 * nb, nu)
+            JGv = np.einsum("ab,jbk->jak", J, self._Gv).reshape(6 * nb, nu)
+            A[r["stroke"]] = JGq[:6]
+            A[r["stopping"]] = JGq + self._c_stop * JGv
+            A[r["speed"]] = JGv
+            acc = A[r["accel"]]
+            for j in range(nb):
+                acc[6 * j:6 * j + 6, 6 * j:6 * j + 6] = J
+            self.jacobian_updates += 1
+        c = self._c_stop
+        free_q = (self._Pq @ s - q0) @ J.T  # (nb, 6): leg change of the free motion
+        free_v = (self._Pv @ s) @ J.T
+        free_r = self._Pv[:, 3:5, :] @ s    # (nb, 2)
+        lo, hi = self._l, self._u
+        hi[r["stroke"]] = self._Lmax - L0 - free_q[0]
+        lo[r["stroke"]] = self._Lmin - L0 - free_q[0]
+        hi[r["stopping"]] = (self._Lmax - L0 - free_q - c * free_v).ravel()
+        lo[r["stopping"]] = (self._Lmin - L0 - free_q - c * free_v).ravel()
+        hi[r["speed"]] = (self._Vmax - free_v).ravel()
+        lo[r["speed"]] = (-self._Vmax - free_v).ravel()
+        hi[r["accel"]] = self._Amax
+        lo[r["accel"]] = -self._Amax
+        th = self._tilt_th
+        hi[r["tilt"]] = (np.maximum(rates, 0.0) + th - free_r).ravel()
+        lo[r["tilt"]] = (np.minimum(rates, 0.0) - th - free_r).ravel()
+        term = -(self._Pv[-1] @ s)
+        lo[r["terminal"]] = term
+        hi[r["terminal"]] = term
+        # Widen what the braking plan needs.
+        Ub = self._braking_plan(J, s[6:12]).ravel()
+        val = A @ Ub
+        tol = 1e-9
+        excess = np.maximum(lo - val, val - hi)
+        self._excess = excess
+        self._widened = bool(excess.max() > WIDEN_TOL)
+        np.minimum(lo, val - tol, out=lo)
+        np.maximum(hi, val + tol, out=hi)
+        self._braking_U = Ub
+        return A.ravel()[self._flat_index] if refresh else None
+
+    def _braking_plan(self, J, qd) -> np.ndarray:
+        """(nb, 6) block accelerations that bring the pose rates uniformly to rest.
+
+        ``q'(t) = q'_0 max(0, 1 - t / T)`` with ``T = max_i |J q'_0|_i / A``: every leg decelerates
+        at most at ``A`` (``J`` held at the current pose, as in the QP), and, the direction of
+        ``q'`` kept, every rate shrinks towards zero, so the rates stay inside any band that
+        contains zero and the current rates (the tilt band), and ``L + c v`` of every leg does not
+        increase (``c = V / A``, ``|v| <= V``): a state that meets the stopping rows keeps
+        meeting them while braking. Per block, the largest share of ``q'_0`` the rate limit allows.
+        """
+        U = np.zeros((self.n_blocks, 6))
+        T = float(np.abs(J @ qd).max()) / self._Amax
+        if T == 0.0:
+            return U
+        left = 1.0
+        for j, tau in enumerate(self._taus):
+            share = min(left, tau / T)
+            U[j] = qd * (-share / tau)
+            left -= share
+            if left <= 0.0:
+                break
+        return U
+
+    def _solve(self, s, rates):
+        """Solve the QP; (u0, True) on success, (None, False) on failure."""
+        try:
+            Ax = self._update_constraints(s, rates)
+            if Ax is None:
+                self._solver.update(q=self._q, l=self._l, u=self._u)
+            else:
+                self._solver.update(q=self._q, l=self._l, u=self._u, Ax=Ax)
+            result = self._solver.solve(raise_error=False)
+            status = int(result.info.status_val)
+            self.stats.last_status = str(result.info.status)
+            self.stats.iterations += int(result.info.iter)
+        except Exception as error:  # the solver is not allowed to take the filter down
+            self.stats.last_status = f"error: {error}"
+            return None, False
+        x = result.x
+        if status not in _USABLE_STATUS or x is None or not np.all(np.isfinite(x)):
+            return None, False
+        # What is applied now must meet this sample's rows (a capped solve can call a poor iterate
+        # "solved"): stroke, stopping, speed at node 1, acceleration of block 0.
+        first = self._first_rows
+        val = self._A_dense[first] @ x
+        if np.any(val < self._l[first] - WIDEN_TOL) or np.any(val > self._u[first] + WIDEN_TOL):
+            self.stats.last_status += " (first step outside its bounds)"
+            return None, False
+        self.stats.solved += 1
+        plan = x.reshape(self.n_blocks, 6)
+        clean = not self._widened
+        if not clean:
+            self.stats.soft_violations += 1
+        self._plan = plan.copy()
+        self._plan_age = 0
+        self._plan_clean = clean
+        return plan[0].copy(), True
+
+    def _fallback(self, s) -> np.ndarray:
+        """Pose acceleration when the solve failed: the shifted last plan if still valid, else braking.
+
+        The last good plan continues (its acceleration at the samples elapsed since it was made)
+        while it is still feasible at the current state: it met every constraint when it was made
+        (no bound widened beyond ``WIDEN_TOL``), the state has followed it since (the limiter has
+        not changed a pose), and its horizon has not run out; so the rest of it is the feasible
+        plan of that solve, ending at rest inside the stroke. Otherwise every leg brakes at the
+        acceleration limit (:meth:`braking_acceleration`).
+        """
+        if self._plan is not None and self._plan_clean:
+            self._plan_age += 1
+            age = self._plan_age
+            if age < self._node_samples[-1]:
+                j = int(np.searchsorted(self._node_samples, age, side="right"))
+                self.stats.shifted_plan += 1
+                return self._plan[j].copy()
+        self._plan_clean = False
+        self.stats.braking += 1
+        return self.braking_acceleration(s[0:6], s[6:12])
+
+    def braking_acceleration(self, q, qd) -> np.ndarray:
+        """Pose acceleration of one sample of braking towards rest (the fallback manoeuvre).
+
+        The first sample of :meth:`_braking_plan`: the pose rates shrink uniformly, each leg
+        decelerating at most at the plan's acceleration limit ``A``, so the platform stops inside
+        the stroke from any state that met the stopping rows, without a tilt rate the rates did
+        not already have.
+        """
+        T = float(np.abs(self.platform.jacobian(q) @ qd).max()) / self._Amax
+        if T == 0.0:
+            return np.zeros(6)
+        return qd * (-min(1.0, self.dt / T) / self.dt)
+
+    def _seat_command(self, mv, m_sim) -> tuple[float, float]:
+        if self.seat is None:
+            return math.nan, math.nan
+        dfz = mv[2] - m_sim[2]
+        dfy = mv[1] - m_sim[1]
+        load = 1.0 + self._seat_dn * dfz
+        load = min(max(load, self._seat_range[0]), self._seat_range[1])
+        return load, self._seat_dy * dfy
+
+    # ------------------------------------------------------------------ whole maneuvers
+
+    def run_with_seat(self, motion: HeadMotion) -> tuple[PoseTrajectory, SeatCommand | None]:
+        """The platform trajectory and the seat command for a whole maneuver (from rest; resets
+        first). Exactly the commands of repeated :meth:`step` calls (with the preview loaded from
+        ``motion`` when ``preview=True``)."""
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
+        self.reset()
+        if self.preview:
+            self.set_preview(motion)
+        n = len(motion)
+        poses = np.empty((n, 6))
+        desired = np.empty((n, 6))
+        load = np.empty(n)
+        lateral = np.empty(n)
+        f, w = motion.specific_force, motion.angular_velocity
+        for k in range(n):
+            c = self.step(motion.t[k], f[k], w[k])
+            poses[k] = c.pose
+            desired[k] = self._requested
+            load[k], lateral[k] = c.seat_load_g, c.seat_lateral_g
+        self.last_desired_pose = desired
+        trajectory = PoseTrajectory(motion.t, poses)
+        if self.seat is None:
+            return trajectory, None
+        return trajectory, SeatCommand(motion.t, load, lateral)
+
+    def run(self, motion: HeadMotion) -> PoseTrajectory:
+        """The platform trajectory for a whole maneuver (from rest; resets first)."""
+        return self.run_with_seat(motion)[0]

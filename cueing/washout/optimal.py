@@ -1,0 +1,713 @@
+"""The offline optimum: a whole maneuver as one optimal-control problem (CasADi + IPOPT).
+
+Knowing the whole maneuver in advance, the best platform motion is the one that minimises the
+perception error over the maneuver while every leg stays inside its stroke, speed and acceleration
+limits, starting and ending at neutral at rest. No causal filter (classical, MPC) on the same
+platform can do better on the same cost, so the optimum is the bound the filters are compared with:
+``cost(filter) / cost(optimum)``.
+
+Usage::
+
+    from cueing.washout.optimal import optimal_motion, OptimalMotion
+    result = optimal_motion("jsbsim-737-dutch-roll", "hexapod-1.2m")
+    result.cost.total, result.status, result.solve_time_s
+    evaluate(OptimalMotion("hexapod-1.2m"), "jsbsim-737-dutch-roll")   # scored like any filter
+
+The problem is described once (:class:`OptimalProblem`: grid, pilot model, platform, weights) and
+built once into a CasADi ``nlpsol`` with the vehicle's perception as its parameter, then solved for
+any maneuver of that length ("CasADi's Opti to a function", DESIGN.md).
+
+Formulation (see :class:`OptimalProblem` for the equations)
+------------------------------------------------------------
+- Grid: nodes every ``interval`` (default 0.1 s = 10 maneuver samples); the last interval is
+  shorter when the maneuver's length is not a multiple of it.
+- States at each node: pose q (6), pose rates q' (6, Euler-angle rates), pose accelerations q''
+  (6), and the pilot's discretised linear states (only those that reach a channel with a nonzero
+  weight). The pose acceleration is piecewise *linear* between nodes (piecewise-constant jerk), so
+  the pose is a piecewise cubic, integrated exactly; the 100-Hz trajectory handed back is that
+  cubic sampled with its analytic velocity and acceleration.
+- Felt motion: *exact* (CasADi symbolic rotation, the equations of :mod:`cueing.felt_motion`), at
+  every maneuver sample (100 Hz) inside every interval. The small-angle linearisation would make
+  the problem a QP in the perception, but its error (tilt of 10-15 deg: 1-3 % of the tilt cue, plus
+  the rotation-induced terms at the head) would be an error of the bound itself.
+- Perception: the pilot's linear model (``Pilot.linear_system()``, Tustin at the maneuver's sample
+  time, the discretisation the pilot model itself uses), propagated through each interval exactly
+  (its matrices stacked per interval), against the vehicle's linear perception computed once by
+  ``Pilot.perceive``. Objective ``sum_c w_c mean_t(((y_sim_c - y_veh_c) / th_c)^2)`` on the LINEAR
+  perception, plus a tiny regularisation on the accelerations and the jerk.
+- Legs: exact inverse kinematics ``L_i = |o + R(q) p_i - b_i|``, its rate ``J(q) q'`` and its
+  acceleration ``J q'' + (dJ/dt) q'`` (CasADi forward derivatives), bounded at every node and
+  every interval midpoint, with margins for what happens between them.
+- From neutral to neutral: q = q' = q'' = 0 at the first and last node; the pilot starts at rest.
+
+The thresholds' dead zones are not smooth, so they are not in the objective. The dead zone is
+1-Lipschitz, so the thresholded error of every sample is at most the linear one: the true cost,
+measured by :func:`cueing.evaluation.evaluate` (``PerceptionError`` on the thresholded
+perceptions), is at most the linear objective, and it is what the ratios use.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import cont2discrete
+
+from cueing import validation
+from cueing.cost import CostReport, CostWeights, PerceptionError
+from cueing.errors import CueingError, InputError, SolverError
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.perception import CHANNELS, Pilot
+from cueing.perception.pilot import REST
+from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, load_platform
+
+__all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "optimal_motion",
+           "SOLVED_STATUSES"]
+
+#: IPOPT return statuses accepted as a solution.
+SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+_REST = np.array([REST[name] for name in CHANNELS])
+#: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
+_TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+
+
+class NotCausalError(CueingError, NotImplementedError):
+    """The offline optimum needs the whole maneuver: it has no real-time ``step``."""
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalResult:
+    """The offline optimum of one maneuver.
+
+    Attributes
+    ----------
+    trajectory : PoseTrajectory
+        The optimal platform motion on the maneuver's time base, with its analytic velocity and
+        acceleration (the piecewise cubic of the solution, not a re-fit).
+    objective : float
+        IPOPT's objective at the solution: ``perception_objective`` + regularisation.
+    perception_objective : float
+        The linear perception cost ``sum_c w_c mean(((y_sim - y_veh) / th)^2)`` of the solution,
+        as the NLP computes it.
+    cost : CostReport
+        The true cost: ``evaluate()`` of the trajectory (thresholded perceptions), what ratios use.
+    envelope : EnvelopeReport
+        ``platform.check(trajectory)`` (``ok`` is guaranteed: otherwise SolverError).
+    status : str
+        IPOPT's return status (one of ``SOLVED_STATUSES``).
+    iterations : int
+        IPOPT iterations (all attempts).
+    solve_time_s : float
+        Wall-clock time in IPOPT (all attempts) [s].
+    build_time_s : float
+        Wall-clock time to build the NLP [s] (0 when a built problem was reused).
+    attempts : int
+        Solves needed: 1, or more when the 100-Hz check found a violation between the grid's
+        constraint points and the margins were widened.
+    interval : float
+        Grid interval [s].
+    n_variables, n_constraints : int
+        Size of the NLP.
+    evaluation : Evaluation
+        The whole ``evaluate()`` result (felt motion, perceptions).
+    """
+
+    trajectory: PoseTrajectory
+    objective: float
+    perception_objective: float
+    cost: CostReport
+    envelope: EnvelopeReport
+    status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    attempts: int
+    interval: float
+    n_variables: int
+    n_constraints: int
+    evaluation: object
+
+
+class _Fixed:
+    """A washout that replays one trajectory (to score it with evaluate)."""
+
+    def __init__(self, trajectory, platform):
+        self.trajectory = trajectory
+        self.platform = platform
+
+    def run(self, motion):
+        return self.trajectory
+
+
+def _platform(platform) -> StewartPlatform:
+    return platform if isinstance(platform, StewartPlatform) else load_platform(platform)
+
+
+def _pilot_and_weights(pilot, cost) -> tuple[Pilot, CostWeights]:
+    if cost is None or isinstance(cost, CostWeights):
+        weights = CostWeights() if cost is None else cost
+    elif isinstance(cost, PerceptionError):
+        weights = cost.weights
+        pilot = cost.pilot if pilot is None else pilot
+    else:
+        raise InputError(f"cost: expected CostWeights or PerceptionError, got {type(cost).__name__}")
+    pilot = Pilot() if pilot is None else pilot
+    if not isinstance(pilot, Pilot):
+        raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")
+    return pilot, weights
+
+
+def _motion(maneuver) -> HeadMotion:
+    if isinstance(maneuver, HeadMotion):
+        return maneuver
+    if isinstance(maneuver, str):
+        from cueing import maneuvers
+
+        return maneuvers.load(maneuver)
+    raise InputError(f"maneuver: expected a HeadMotion or a maneuver name, got {type(maneuver).__name__}")
+
+
+def _head(head_position) -> np.ndarray:
+    if head_position is None:
+        from cueing.evaluation import DEFAULT_HEAD_POSITION
+
+        head_position = DEFAULT_HEAD_POSITION
+    return np.array(validation.signal(head_position, 3, None, "head_position"), dtype=float)
+
+
+def _cubic(p, v, a0, a1, h, tau):
+    """Pose, rate and acceleration at ``tau`` (..., n) into an interval of length ``h``, with the
+    acceleration linear from ``a0`` to ``a1`` (works on numpy arrays and CasADi symbols)."""
+    jerk = (a1 - a0) / h
+    pose = p + v * tau + a0 * (tau**2 / 2) + jerk * (tau**3 / 6)
+    rate = v + a0 * tau + jerk * (tau**2 / 2)
+    acc = a0 + jerk * tau
+    return pose, rate, acc
+
+
+class OptimalProblem:
+    """The offline optimal-control problem for maneuvers of one length, built once.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples of the maneuvers to solve (T).
+    dt : float
+        Their sample time [s].
+    platform : StewartPlatform or str
+    pilot : Pilot, optional
+    weights : CostWeights, optional
+    head_position : array_like, shape (3,), optional
+        Pilot's head in the platform frame [m]; default ``cueing.evaluation.DEFAULT_HEAD_POSITION``.
+    interval : float
+        Grid interval [s]; rounded to a whole number of samples (default 0.1 s).
+    stroke_margin : float, optional
+        Kept from each end of the stroke at the constraint points [m]. Default
+        ``leg_accel_max (interval / 2)^2 / 8 + 0.5 mm``: the most a leg with that acceleration can
+        overshoot a chord between constraint points half an interval apart.
+    speed_margin, accel_margin : float, optional
+        Relative margins on the leg speed and acceleration limits at the constraint points
+        (defaults ``0.2 interval`` and ``0.5 interval`` per second: 2 % and 5 % at 0.1 s). The 100-Hz check takes backward differences, which are averages
+        of the continuous speed and acceleration, so only what happens between constraint points
+        needs a margin.
+    regularisation : (float, float)
+        Weights of ``mean(|q''|^2)`` and ``mean(|q'''|^2)`` in the objective (defaults 1e-6, 1e-8):
+        only to make the optimum unique where the perception does not care.
+    tol, max_iter, max_cpu_time : float, int, float
+        IPOPT's ``tol``, ``max_iter`` and ``max_cpu_time`` [s].
+    hessian : str
+        ``"exact"`` (default): the exact Hessian of the Lagrangian, assembled from each interval's
+        symbolic (SX) Hessian; ``"gauss-newton"``: the residuals' J^T J only (PSD, but it ignores
+        the felt motion's and the legs' curvature and needs about ten times more iterations).
+    threads : int
+        Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
+
+    Notes
+    -----
+    Nodes ``t_k = k h`` (k = 0..N), each with pose q_k, rate v_k, acceleration a_k and the pilot's
+    scaled discrete state z_k (x = S z). In interval k, with tau in [0, h_k):
+
+    .. math::
+
+        q(t_k + tau) = q_k + v_k tau + a_k tau^2/2 + (a_{k+1} - a_k) tau^3 / (6 h_k)
+
+    and its derivatives. At each maneuver sample j in the interval the exact felt motion
+    u_j = (f - f_rest, omega)(q, q', q'') feeds the Tustin-discretised pilot
+    x_{j+1} = A x_j + B u_j, y_j = C x_j + D u_j, whose M steps are stacked into one linear map per
+    interval; the continuity constraints are q, v at the interval's end and x_{k+1} = A^M x_k +
+    sum_j A^{M-1-j} B u_j. The reference y_veh is ``Pilot.perceive(vehicle).linear``. Objective:
+
+    .. math::
+
+        J = \\frac1T \\sum_t \\sum_c w_c \\left(\\frac{y_c(t) - y_{veh,c}(t)}{th_c}\\right)^2
+            + \\epsilon_a \\overline{|q''|^2} + \\epsilon_j \\overline{|q'''|^2}
+
+    Leg constraints at every node and interval midpoint: ``L`` within ``[leg_min + m, leg_max - m]``,
+    ``|J q'|`` and ``|J q'' + (dJ/dt) q'|`` within the (margined) speed and acceleration limits.
+    """
+
+    def __init__(self, n_samples: int, dt: float, platform="hexapod-1.2m", pilot: Pilot | None = None,
+                 weights: CostWeights | None = None, head_position=None, interval: float = 0.1,
+                 stroke_margin: float | None = None, speed_margin: float | None = None,
+                 accel_margin: float | None = None,
+                 regularisation=(1e-6, 1e-8), tol: float = 1e-6, max_iter: int = 1000,
+                 max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1):
+        start = time.perf_counter()
+        self.n_samples = int(n_samples)
+        if self.n_samples < 3:
+            raise InputError(f"n_samples: expected at least 3 samples, got {n_samples!r}")
+        self.dt = validation.sample_time(dt)
+        self.platform = _platform(platform)
+        self.pilot, self.weights = _pilot_and_weights(pilot, weights)
+        self.head_position = _head(head_position)
+        validation.positive(interval, "interval")
+        self.M = max(1, int(round(interval / self.dt)))
+        self.interval = self.M * self.dt
+        if stroke_margin is None:
+            stroke_margin = self.platform.leg_accel_max * (self.interval / 2) ** 2 / 8 + 5e-4
+        validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
+        speed_margin = 0.2 * self.interval if speed_margin is None else speed_margin
+        accel_margin = 0.5 * self.interval if accel_margin is None else accel_margin
+        for name, value in (("speed_margin", speed_margin), ("accel_margin", accel_margin)):
+            if not (0.0 <= value < 1.0):
+                raise InputError(f"{name}: expected a relative margin in [0, 1), got {value!r}")
+        self.stroke_margin, self.speed_margin, self.accel_margin = float(stroke_margin), float(speed_margin), float(accel_margin)
+        self.regularisation = tuple(float(x) for x in regularisation)
+        self.options = dict(tol=float(tol), max_iter=int(max_iter), max_cpu_time=float(max_cpu_time))
+        if hessian not in ("gauss-newton", "exact"):
+            raise InputError(f"hessian: expected 'gauss-newton' or 'exact', got {hessian!r}")
+        self.hessian = hessian
+        self.threads = max(1, int(threads))
+        self.parallelization = "thread" if self.threads > 1 else "serial"
+        self._pilot_model()
+        self._build()
+        self.build_time_s = time.perf_counter() - start
+
+    # ----------------------------------------------------------------- the pilot, discretised
+    def _pilot_model(self):
+        sys = self.pilot.linear_system()
+        A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+        w = self.weights.as_array()
+        th = np.array([self.pilot.thresholds[name][0] for name in CHANNELS])
+        if (th <= 0).any():
+            name = CHANNELS[int(np.argmax(th <= 0))]
+            raise InputError(f"pilot: channel {name} has a zero threshold; the error has no unit to be measured in")
+        out = np.flatnonzero(w > 0)
+        if out.size == 0:
+            raise InputError("weights: expected at least one channel with a nonzero weight, got all zero")
+        # The states that reach a weighted channel (the pilot is block diagonal: most do).
+        keep = np.any(C[out] != 0, axis=0)
+        while True:
+            more = keep | np.any(A[keep] != 0, axis=0)
+            if (more == keep).all():
+                break
+            keep = more
+        A, B, C, D = A[np.ix_(keep, keep)], B[keep], C[np.ix_(out, keep)], D[out]
+        # Outputs in weighted threshold units: e = sqrt(w) (y - y_veh) / th.
+        scale = np.sqrt(w[out]) / th[out]
+        C, D = C * scale[:, None], D * scale[:, None]
+        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), self.dt, method="bilinear")
+        # State scaling x = S z from the steps of typical inputs, so that z is O(1).
+        nx = A.shape[0]
+        peak = np.zeros(nx)
+        for k in range(6):
+            x = np.zeros(nx)
+            for _ in range(int(round(10.0 / self.dt))):
+                x = Ad @ x + Bd[:, k] * _TYPICAL_INPUT[k]
+                peak = np.maximum(peak, np.abs(x))
+        S = np.where(peak > 0, peak, 1.0)
+        self._out, self._scale = out, scale
+        self._Ad, self._Bd, self._Cd, self._Dd, self._S = Ad, Bd, Cd, Dd, S
+        self.n_pilot_states = nx
+        self.n_channels = out.size
+
+    def _interval_maps(self, M: int):
+        """Stacked maps of M pilot steps: Y = Phi z + Gam U, z_next = Az z + Bz U (U = [u_0; ...])."""
+        Ad, Bd, Cd, Dd, S = self._Ad, self._Bd, self._Cd, self._Dd, self._S
+        nx, ny = Ad.shape[0], Cd.shape[0]
+        powers = [np.eye(nx)]
+        for _ in range(M):
+            powers.append(Ad @ powers[-1])
+        Phi = np.vstack([Cd @ powers[j] * S for j in range(M)])
+        Gam = np.zeros((ny * M, 6 * M))
+        for j in range(M):
+            Gam[j * ny:(j + 1) * ny, j * 6:(j + 1) * 6] = Dd
+            for i in range(j):
+                Gam[j * ny:(j + 1) * ny, i * 6:(i + 1) * 6] = Cd @ powers[j - 1 - i] @ Bd
+        Az = powers[M] * S / S[:, None]
+        Bz = np.hstack([powers[M - 1 - i] @ Bd for i in range(M)]) / S[:, None]
+        return Phi, Gam, Az, Bz
+
+    # ----------------------------------------------------------------- the NLP
+    def _symbolic(self, ca):
+        """Felt motion and leg functions in CasADi SX."""
+        q, qd, qdd = ca.SX.sym("q", 6), ca.SX.sym("qd", 6), ca.SX.sym("qdd", 6)
+        phi, theta, psi = q[3], q[4], q[5]
+        cr, sr, cp, sp, cy, sy = ca.cos(phi), ca.sin(phi), ca.cos(theta), ca.sin(theta), ca.cos(psi), ca.sin(psi)
+        R = ca.vertcat(
+            ca.horzcat(cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            ca.horzcat(sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            ca.horzcat(-sp, cp * sr, cp * cr))
+        dphi, dtheta, dpsi = qd[3], qd[4], qd[5]
+        ddphi, ddtheta, ddpsi = qdd[3], qdd[4], qdd[5]
+        omega = ca.vertcat(dphi - dpsi * sp, dtheta * cr + dpsi * sr * cp, -dtheta * sr + dpsi * cr * cp)
+        alpha = ca.vertcat(
+            ddphi - ddpsi * sp - dpsi * dtheta * cp,
+            ddtheta * cr - dtheta * dphi * sr + ddpsi * sr * cp + dpsi * (dphi * cr * cp - dtheta * sr * sp),
+            -ddtheta * sr - dtheta * dphi * cr + ddpsi * cr * cp - dpsi * (dphi * sr * cp + dtheta * cr * sp))
+        r = ca.DM(self.head_position)
+        g = ca.DM([0.0, 0.0, STANDARD_GRAVITY])
+        f = ca.mtimes(R.T, qdd[:3] - g) + ca.cross(alpha, r) + ca.cross(omega, ca.cross(omega, r))
+        u = ca.vertcat(f + ca.DM([0.0, 0.0, STANDARD_GRAVITY]), omega)
+        felt = ca.Function("felt", [q, qd, qdd], [u])
+        P = self.platform
+        o = ca.DM(P.neutral_position) + q[:3]
+        legs = []
+        for i in range(6):
+            leg = o + ca.mtimes(R, ca.DM(P.platform_joints[i])) - ca.DM(P.base_joints[i])
+            legs.append(ca.norm_2(leg))
+        L = ca.vertcat(*legs)
+        Ld = ca.jtimes(L, q, qd)
+        Ldd = ca.jtimes(Ld, ca.vertcat(q, qd), ca.vertcat(qd, qdd))
+        legf = ca.Function("legs", [q, qd, qdd], [ca.vertcat(L, Ld, Ldd)])
+        return felt, legf
+
+    def _interval_function(self, ca, felt, legf, M: int, last: bool):
+        """Constraints and objective of one interval from its local variables X = [w_k; w_{k+1}].
+
+        ``c`` = continuity (q, q', z at the interval's end), legs at the midpoint, legs at node k;
+        ``obj`` = its share of the perception cost (+ the last sample's for the last interval) and
+        of the regularisation.
+        """
+        h = M * self.dt
+        ny, nx, nw = self.n_channels, self.n_pilot_states, self._nw
+        Phi, Gam, Az, Bz = self._interval_maps(M)
+        X = ca.SX.sym("X", 2 * nw)
+        p, v, a0, z = X[0:6], X[6:12], X[12:18], X[18:nw]
+        p1, v1, a1, z1 = X[nw:nw + 6], X[nw + 6:nw + 12], X[nw + 12:nw + 18], X[nw + 18:]
+        n_ref = ny * (M + 1 if last else M)
+        yref = ca.SX.sym("yref", n_ref)
+        us = []
+        for j in range(M):
+            pose, rate, acc = _cubic(p, v, a0, a1, h, j * self.dt)
+            us.append(felt(pose, rate, acc))
+        U = ca.vertcat(*us)
+        Y = ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U)
+        if last:  # the last sample: neutral at rest with zero acceleration, so u = 0 and y = C x_N
+            Y = ca.vertcat(Y, ca.mtimes(ca.DM(self._Cd * self._S), z1))
+        perception = ca.sumsqr(Y - yref) / self.n_samples
+        z_next = ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
+        p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
+        mid = legf(*_cubic(p, v, a0, a1, h, h / 2))
+        node = legf(p, v, a0)
+        ea, ej = self.regularisation
+        duration = (self.n_samples - 1) * self.dt
+        reg = (ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * ca.sumsqr(a1 - a0) / h) / duration
+        c = ca.vertcat(p_next - p1, v_next - v1, z_next - z1, mid, node)
+        obj = perception + reg
+        lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", c.numel())
+        if self.hessian == "exact":
+            H = ca.triu(ca.hessian(lam_f * obj + ca.dot(lam, c), X)[0])
+        else:  # Gauss-Newton: the perception residuals' J^T J, no constraint curvature (PSD)
+            K = ca.jacobian(Y, X)
+            H = ca.triu(lam_f * (2.0 / self.n_samples * ca.mtimes(K.T, K) + ca.hessian(reg, X)[0]))
+        return dict(
+            value=ca.Function("interval_value", [X, yref], [c, obj, perception]),
+            grad=ca.Function("interval_grad", [X, yref], [ca.gradient(obj, X)]),
+            jac=ca.Function("interval_jac", [X, yref], [ca.jacobian(c, X)]),
+            hess=ca.Function("interval_hess", [X, yref, lam_f, lam], [H]),
+            n_c=c.numel())
+
+    def _build(self):
+        import casadi as ca
+        import scipy.sparse as sp
+
+        felt, legf = self._symbolic(ca)
+        ny, nx = self.n_channels, self.n_pilot_states
+        nw = self._nw = 18 + nx
+        T, M = self.n_samples, self.M
+        N = self.N = -(-(T - 1) // M)          # intervals; the last one has M_L <= M samples
+        self.M_last = (T - 1) - (N - 1) * M
+        self.n_full = N - 1
+        nX = 2 * nw
+        n_x = nw * (N + 1)
+        x = ca.MX.sym("x", n_x)
+        par = ca.MX.sym("yref", ny * T)
+        lam_f = ca.MX.sym("lam_f")
+        reg_f = self._interval_function(ca, felt, legf, M, last=False) if N > 1 else None
+        last_f = self._interval_function(ca, felt, legf, self.M_last, last=True)
+        n_c = last_f["n_c"]
+        n_g = n_c * N
+        lam_g = ca.MX.sym("lam_g", n_g)
+        n_reg = N - 1
+        # Local variables of interval k: x[nw k : nw k + 2 nw] (nodes k and k+1, contiguous in x).
+        parts = []  # (functions, X, yref, lam, first interval, count)
+        if n_reg:
+            index = (nw * np.arange(n_reg)[None, :] + np.arange(nX)[:, None]).ravel(order="F")
+            Xr = ca.reshape(x[index.tolist()], nX, n_reg)
+            Yr = ca.reshape(par[:ny * M * n_reg], ny * M, n_reg)
+            Lr = ca.reshape(lam_g[:n_c * n_reg], n_c, n_reg)
+            parts.append((reg_f, Xr, Yr, Lr, 0, n_reg))
+        k = N - 1
+        parts.append((last_f, x[nw * k:nw * k + nX], par[ny * M * k:], lam_g[n_c * k:], k, 1))
+
+        def call(fs, name, *args, count):
+            fn = fs[name] if count == 1 else fs[name].map(count, self.parallelization, self.threads)
+            return fn(*args)
+
+        values = [call(fs, "value", X, Y, count=n) for fs, X, Y, L, k0, n in parts]
+        g = ca.vertcat(*[ca.vec(v[0]) for v in values])
+        f = sum(ca.sum2(v[1]) for v in values)
+        perception = sum(ca.sum2(v[2]) for v in values)
+
+        def scatter(pieces, rows_of, cols_of, shape):
+            """Global sparse matrix from per-interval blocks: (MX nonzeros, Sparsity)."""
+            nz, grows, gcols = [], [], []
+            for (fs, X, Y, L, k0, n), (block, sparsity) in zip(parts, pieces):
+                r, c = (np.asarray(a) for a in sparsity.get_triplet())
+                ks = k0 + np.arange(n)
+                grows.append((rows_of(ks)[:, None] + r[None, :]).ravel())
+                gcols.append((cols_of(ks)[:, None] + c[None, :]).ravel())
+                nz.append(block.nz[:])
+            grows, gcols = np.concatenate(grows), np.concatenate(gcols)
+            lin = gcols.astype(np.int64) * shape[0] + grows
+            unique, inverse = np.unique(lin, return_inverse=True)
+            source = ca.vertcat(*nz)
+            if unique.size == lin.size:
+                order = np.empty_like(inverse)
+                order[inverse] = np.arange(lin.size)
+                values_ = source[order.tolist()]
+            else:
+                A = sp.csc_matrix((np.ones(lin.size), (inverse, np.arange(lin.size))), shape=(unique.size, lin.size))
+                values_ = ca.mtimes(ca.DM(A), source)
+            sparsity = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
+                                           (unique // shape[0]).tolist())
+            return ca.MX(sparsity, values_)
+
+        node = lambda ks: nw * ks
+        cons = lambda ks: n_c * ks
+        zero = lambda ks: 0 * ks
+        grads = [(call(fs, "grad", X, Y, count=n), fs["grad"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
+        grad = scatter(grads, node, zero, (n_x, 1))
+        jacs = [(call(fs, "jac", X, Y, count=n), fs["jac"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
+        jac = scatter(jacs, cons, node, (n_g, n_x))
+        hesss = [(call(fs, "hess", X, Y, lam_f, L, count=n), fs["hess"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
+        hess = scatter(hesss, node, node, (n_x, n_x))
+        self._perception = ca.Function("perception", [x, par], [perception])
+        opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                "ipopt.linear_solver": "mumps", "ipopt.tol": self.options["tol"],
+                "ipopt.acceptable_tol": max(1e-4, 100 * self.options["tol"]),
+                "ipopt.max_iter": self.options["max_iter"], "ipopt.max_cpu_time": self.options["max_cpu_time"],
+                "ipopt.mu_strategy": "adaptive",
+                "grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
+                "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
+                "hess_lag": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess])}
+        self._solver = ca.nlpsol("optimal_motion", "ipopt", {"x": x, "p": par, "f": f, "g": g}, opts)
+        self.n_variables = n_x
+        self.n_constraints = n_g
+        self._n_c = n_c
+        self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+
+    def _bounds(self, stroke_margin, speed_margin, accel_margin):
+        P, N, nw = self.platform, self.N, self._nw
+        lbx = np.full((nw, N + 1), -np.inf)
+        ubx = np.full((nw, N + 1), np.inf)
+        for k in (0, N):  # neutral at rest at both ends (and the pilot at rest at the start)
+            lbx[:18, k] = ubx[:18, k] = 0.0
+        lbx[18:, 0] = ubx[18:, 0] = 0.0
+        lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
+                             np.full(6, -P.leg_accel_max * (1 - accel_margin))])
+        hi = np.concatenate([np.full(6, P.leg_max - stroke_margin), -lo[6:]])
+        if lo[0] >= hi[0]:
+            raise InputError(f"stroke_margin: expected less than half the stroke, got {stroke_margin!r} m")
+        n_eq = self._n_c - 36
+        self._lbx, self._ubx = lbx.ravel(order="F"), ubx.ravel(order="F")
+        self._lbg = np.tile(np.concatenate([np.zeros(n_eq), lo, lo]), N)
+        self._ubg = np.tile(np.concatenate([np.zeros(n_eq), hi, hi]), N)
+
+    # ----------------------------------------------------------------- solving
+    def reference(self, motion: HeadMotion):
+        """The vehicle's perception and its weighted linear channels, shape (ny, T)."""
+        vehicle = self.pilot.perceive(motion)
+        y = (vehicle.linear - _REST)[:, self._out] * self._scale
+        return vehicle, y.T
+
+    def _check_motion(self, motion: HeadMotion):
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        if len(motion) != self.n_samples:
+            raise InputError(f"motion: expected {self.n_samples} samples (the problem's), got {len(motion)}")
+        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"motion: expected dt = {self.dt} s (the problem's), got {motion.dt} s")
+
+    def trajectory(self, w: np.ndarray, t: np.ndarray) -> PoseTrajectory:
+        """The 100-Hz trajectory of a solution vector: the piecewise cubic, sampled exactly."""
+        W = np.asarray(w).reshape((self._nw, self.N + 1), order="F")
+        P, V, A = W[0:6].T, W[6:12].T, W[12:18].T
+        T = self.n_samples
+        k = np.minimum(np.arange(T) // self.M, self.N - 1)
+        tau = (np.arange(T) - k * self.M)[:, None] * self.dt
+        h = np.where(k < self.N - 1, self.M, self.M_last)[:, None] * self.dt
+        pose, rate, acc = _cubic(P[k], V[k], A[k], A[k + 1], h, tau)
+        pose[-1], rate[-1], acc[-1] = P[-1], V[-1], A[-1]
+        return PoseTrajectory(t, pose, rate, acc)
+
+    def solve(self, motion: HeadMotion, max_attempts: int = 3) -> OptimalResult:
+        """The optimum for ``motion`` (a HeadMotion of ``n_samples`` samples at ``dt``).
+
+        Raises
+        ------
+        SolverError
+            IPOPT did not succeed (the message names its status), or the solution still violates
+            the 100-Hz envelope check after ``max_attempts`` solves with widening margins.
+        """
+        from cueing.evaluation import evaluate
+
+        self._check_motion(motion)
+        vehicle, yref = self.reference(motion)
+        p = yref.ravel(order="F")
+        x0 = np.zeros(self.n_variables)
+        iterations, solve_time = 0, 0.0
+        margins = (self.stroke_margin, self.speed_margin, self.accel_margin)
+        try:
+            for attempt in range(1, max_attempts + 1):
+                self._bounds(*margins)
+                start = time.perf_counter()
+                sol = self._solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+                solve_time += time.perf_counter() - start
+                stats = self._solver.stats()
+                status = str(stats.get("return_status", "unknown"))
+                iterations += int(stats.get("iter_count", 0))
+                if status not in SOLVED_STATUSES:
+                    raise SolverError(f"optimal_motion: IPOPT did not solve the problem: status {status} "
+                                      f"after {stats.get('iter_count', '?')} iterations")
+                w = np.asarray(sol["x"]).ravel()
+                trajectory = self.trajectory(w, motion.t)
+                envelope = self.platform.check(trajectory)
+                if envelope.ok:
+                    break
+                x0 = w
+                margins = (2 * margins[0] + 1e-3, min(2 * margins[1] + 0.01, 0.5), min(2 * margins[2] + 0.01, 0.5))
+            else:
+                raise SolverError(f"optimal_motion: the solution violates the platform envelope between the "
+                                  f"grid's constraint points after {max_attempts} attempts with widened margins: "
+                                  f"{envelope.violations[0]}")
+        finally:
+            self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+        objective = float(sol["f"])
+        perception = float(self._perception(w, p))
+        evaluation = evaluate(_Fixed(trajectory, self.platform), motion, self.platform, self.pilot, self.weights,
+                              self.head_position, vehicle=vehicle)
+        return OptimalResult(trajectory=trajectory, objective=objective, perception_objective=perception,
+                             cost=evaluation.cost, envelope=evaluation.envelope, status=status,
+                             iterations=iterations, solve_time_s=solve_time, build_time_s=0.0,
+                             attempts=attempt, interval=self.interval, n_variables=self.n_variables,
+                             n_constraints=self.n_constraints, evaluation=evaluation)
+
+
+def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *,
+                   head_position=None, interval: float = 0.1, **options) -> OptimalResult:
+    """The offline optimal platform motion for a whole maneuver (the bound for causal filters).
+
+    Parameters
+    ----------
+    maneuver : HeadMotion or str
+        The vehicle motion at the pilot's head, or a built-in maneuver name.
+    platform : StewartPlatform or str
+        Default ``"hexapod-1.2m"``.
+    pilot : Pilot, optional
+        Default ``Pilot()`` (or the pilot of ``cost`` when it is a PerceptionError).
+    cost : CostWeights or PerceptionError, optional
+        The perception cost's weights (default all 1).
+    head_position : array_like, shape (3,), optional
+        Pilot's head in the platform frame [m]; default as in :func:`cueing.evaluation.evaluate`.
+    interval : float
+        Grid interval [s] (default 0.1 s: 10 samples at 100 Hz).
+    **options
+        Passed to :class:`OptimalProblem` (margins, regularisation, ``tol``, ``max_iter``,
+        ``max_cpu_time``, ``hessian``, ``threads``).
+
+    Returns
+    -------
+    OptimalResult
+        ``trajectory``, ``objective``, ``cost`` (the evaluate() cost), ``status``, ``iterations``,
+        ``solve_time_s``, ``build_time_s``.
+
+    Raises
+    ------
+    SolverError
+        IPOPT failed (status named) or the envelope check failed after widening the margins.
+    """
+    motion = _motion(maneuver)
+    pilot, weights = _pilot_and_weights(pilot, cost)
+    problem = OptimalProblem(len(motion), motion.dt, platform, pilot, weights, head_position, interval, **options)
+    result = problem.solve(motion)
+    return _with_build_time(result, problem.build_time_s)
+
+
+def _with_build_time(result: OptimalResult, build_time: float) -> OptimalResult:
+    import dataclasses
+
+    return dataclasses.replace(result, build_time_s=build_time)
+
+
+class OptimalMotion:
+    """The offline optimum behind the washout protocol, so that ``evaluate()`` scores it like a filter.
+
+    ``run(motion)`` solves the whole maneuver (built problems are reused for maneuvers of the same
+    length; the last result is cached per motion object). There is no ``step``: the optimum needs
+    the whole maneuver in advance.
+
+    Parameters
+    ----------
+    platform : StewartPlatform or str
+    pilot : Pilot, optional
+    cost : CostWeights or PerceptionError, optional
+    head_position : array_like, optional
+    interval : float
+    **options
+        Passed to :class:`OptimalProblem`.
+    """
+
+    seat = None
+
+    def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *, head_position=None,
+                 interval: float = 0.1, **options):
+        self.platform = _platform(platform)
+        self.pilot, self.weights = _pilot_and_weights(pilot, cost)
+        self.head_position = _head(head_position)
+        self.interval = interval
+        self.options = options
+        self._problems: dict = {}
+        self.last_result: OptimalResult | None = None
+        self._last_motion = None
+
+    def reset(self) -> None:
+        """Nothing to reset (kept for the washout protocol)."""
+
+    def step(self, *args, **kwargs):
+        raise NotCausalError("OptimalMotion.step: the offline optimum is not causal; it needs the whole "
+                             "maneuver in advance: use run(motion)")
+
+    def solve(self, motion) -> OptimalResult:
+        """The :class:`OptimalResult` of ``motion``."""
+        motion = _motion(motion)
+        if self._last_motion is motion and self.last_result is not None:
+            return self.last_result
+        key = (len(motion), round(motion.dt, 12))
+        problem = self._problems.get(key)
+        build = 0.0
+        if problem is None:
+            problem = OptimalProblem(len(motion), motion.dt, self.platform, self.pilot, self.weights,
+                                     self.head_position, self.interval, **self.options)
+            self._problems[key] = problem
+            build = problem.build_time_s
+        result = _with_build_time(problem.solve(motion), build)
+        self.last_result, self._last_motion = result, motion
+        return result
+
+    def run(self, motion: HeadMotion) -> PoseTrajectory:
+        """The optimal trajectory for the whole maneuver."""
+        return self.solve(motion).trajectory

@@ -1,0 +1,117 @@
+"""The offline optimum (cueing.washout.optimal): feasible, from neutral to neutral, the bound."""
+
+import numpy as np
+import pytest
+
+from cueing import maneuvers
+from cueing.errors import CueingError, SolverError
+from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate
+from cueing.felt_motion import felt_motion
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.perception import CHANNELS, Pilot
+from cueing.washout import ClassicalWashout
+from cueing.washout.optimal import NotCausalError, OptimalMotion, optimal_motion
+from platforms import load_platform
+
+PLATFORM = load_platform("hexapod-1.2m")
+
+
+def _head(name, seconds):
+    m = maneuvers.load(name)
+    n = int(round(seconds / m.dt)) + 1
+    return HeadMotion(m.t[:n], m.specific_force[:n], m.angular_velocity[:n])
+
+
+# Short maneuvers: lateral (seed, 8 s: drives the legs to their stroke), sustained surge (737
+# throttle step, first 10 s), a JSBSim Dutch roll (first 10 s).
+CASES = {
+    "lateral": lambda: maneuvers.load("seed-common-lateral-force"),
+    "sustained": lambda: _head("jsbsim-737-throttle-step", 10.0),
+    "jsbsim": lambda: _head("jsbsim-c172x-dutch-roll", 10.0),
+}
+_RESULTS = {}
+
+
+def _solve(case):
+    if case not in _RESULTS:
+        motion = CASES[case]()
+        _RESULTS[case] = (motion, optimal_motion(motion, PLATFORM))
+    return _RESULTS[case]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_feasible_from_neutral_to_neutral(case):
+    motion, result = _solve(case)
+    assert result.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    traj = result.trajectory
+    np.testing.assert_allclose(traj.t, motion.t)
+    report = PLATFORM.check(traj)
+    assert report.ok, report.summary()
+    for k in (0, -1):
+        np.testing.assert_allclose(traj.pose[k], 0.0, atol=1e-9)
+        np.testing.assert_allclose(traj.velocity[k], 0.0, atol=1e-9)
+        np.testing.assert_allclose(traj.acceleration[k], 0.0, atol=1e-9)
+    # It moves: a trajectory that stays at neutral would also pass the checks above.
+    assert np.abs(traj.pose).max() > 1e-3
+
+
+def test_leg_constraints_active_and_respected():
+    motion, result = _solve("lateral")
+    L = PLATFORM.leg_lengths(result.trajectory.pose)
+    assert L.min() >= PLATFORM.leg_min and L.max() <= PLATFORM.leg_max
+    report = PLATFORM.check(result.trajectory)
+    # Active: some leg uses nearly all of its travel from neutral (the stroke limit binds).
+    assert report.stroke_use.max() > 0.95, report.summary()
+    assert np.all(report.speed_use <= 1.0) and np.all(report.acceleration_use <= 1.0)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_at_or_below_the_classical_washout(case):
+    motion, result = _solve(case)
+    classical = evaluate(ClassicalWashout(platform=PLATFORM), motion, PLATFORM)
+    assert result.cost.total <= classical.cost.total
+
+
+def test_scored_by_evaluate_like_a_filter():
+    motion = _head("jsbsim-c172x-dutch-roll", 4.0)
+    washout = OptimalMotion(PLATFORM)
+    scored = evaluate(washout, motion, PLATFORM)
+    assert scored.envelope.ok
+    assert scored.cost.total == pytest.approx(washout.last_result.cost.total, rel=1e-9)
+    assert scored.cost.total <= evaluate(ClassicalWashout(platform=PLATFORM), motion, PLATFORM).cost.total
+
+
+def test_objective_matches_numeric_linear_perception_cost():
+    motion, result = _solve("jsbsim")
+    pilot = Pilot()
+    felt = felt_motion(result.trajectory, DEFAULT_HEAD_POSITION)
+    sim = pilot.perceive(felt).linear
+    veh = pilot.perceive(motion).linear
+    th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
+    numeric = float(np.sum(np.mean(((sim - veh) / th) ** 2, axis=0)))
+    assert result.perception_objective == pytest.approx(numeric, rel=0.02)
+    assert result.objective >= result.perception_objective
+    # The thresholded cost is at most the linear one (the dead zone is 1-Lipschitz).
+    assert result.cost.total <= numeric * (1 + 1e-9)
+
+
+def test_no_motion_gives_neutral_and_zero_cost():
+    t = np.arange(301) * 0.01
+    still = HeadMotion(t, np.tile([0.0, 0.0, -STANDARD_GRAVITY], (t.size, 1)), np.zeros((t.size, 3)))
+    result = optimal_motion(still, PLATFORM)
+    np.testing.assert_allclose(result.trajectory.pose, 0.0, atol=1e-9)
+    assert result.cost.total == pytest.approx(0.0, abs=1e-12)
+    assert result.objective == pytest.approx(0.0, abs=1e-9)
+
+
+def test_forced_ipopt_failure_raises_solver_error():
+    motion = _head("jsbsim-c172x-dutch-roll", 3.0)
+    with pytest.raises(SolverError, match="Maximum_Iterations_Exceeded"):
+        optimal_motion(motion, PLATFORM, max_iter=1)
+
+
+def test_step_is_not_causal():
+    washout = OptimalMotion(PLATFORM)
+    with pytest.raises(NotCausalError, match="not causal"):
+        washout.step(0.0, [0.0, 0.0, -STANDARD_GRAVITY], [0.0, 0.0, 0.0])
+    assert isinstance(NotCausalError("x"), CueingError)

@@ -1,8 +1,10 @@
 """Latency of the motion server (issue 8): packet in to command out, over loopback.
 
 The server runs in its own process (``cueing.server.MotionServer``, native input, ``legs-bin``
-output). This process sends native datagrams at a fixed rate (busy-wait paced) and receives the
-commands in a thread. Each command carries the sequence number of the last input it incorporated,
+output), and so does the receiver of its commands: a receiver thread beside the sender would wait
+on the sender for the interpreter lock and measure its own queue, not the server. This process
+sends native datagrams at a fixed rate (sleep, then a short spin to the send time), all on the
+system-wide monotonic clock. Each command carries the sequence number of the last input it incorporated,
 so the latency of packet k is ``(arrival of the first command with input_seq >= k) - (send time
 of packet k)``, on one monotonic clock: both socket hops, the wait for the server's next filter
 step / output tick, and the processing. Also printed: the server's own per-step filter time.
@@ -22,7 +24,6 @@ import os
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
@@ -41,55 +42,64 @@ print(json.dumps(srv.stats_summary()), flush=True)
 """
 
 
-def _case(filter_name: str, rate: float, seconds: float):
-    from cueing.server import decode_output, encode_native
-    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
-    rx.bind(("127.0.0.1", 0))
-    rx.settimeout(0.1)
-    cfg = dict(input="native://127.0.0.1:0", output=f"udp://127.0.0.1:{rx.getsockname()[1]}", format="legs-bin",
-               filter=filter_name, filter_rate_hz=rate, output_rate_hz=rate, ramp_s=0.5, fade_s=0.5)
-    proc = subprocess.Popen([sys.executable, "-c", _SERVER, json.dumps(cfg), str(seconds + 1.5)],
-                            stdout=subprocess.PIPE, text=True)
+_RECEIVER = r"""
+import json, socket, sys, time
+from cueing.server import decode_output
+rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+rx.bind(("127.0.0.1", 0))
+rx.settimeout(0.5)
+print(rx.getsockname()[1], flush=True)
+end = time.monotonic() + float(sys.argv[1])
+arrivals = []
+while time.monotonic() < end:
     try:
+        data = rx.recv(256)
+    except socket.timeout:
+        continue
+    arrivals.append((time.monotonic(), decode_output(data)["input_seq"]))
+print(json.dumps(arrivals), flush=True)
+"""
+
+
+def _case(filter_name: str, rate: float, seconds: float):
+    from cueing.server import encode_native
+    receiver = subprocess.Popen([sys.executable, "-c", _RECEIVER, str(seconds + 4.0)], stdout=subprocess.PIPE,
+                                text=True)
+    proc = None
+    try:
+        rx_port = int(receiver.stdout.readline())
+        cfg = dict(input="native://127.0.0.1:0", output=f"udp://127.0.0.1:{rx_port}", format="legs-bin",
+                   filter=filter_name, filter_rate_hz=rate, output_rate_hz=rate, ramp_s=0.5, fade_s=0.5)
+        proc = subprocess.Popen([sys.executable, "-c", _SERVER, json.dumps(cfg), str(seconds + 1.5)],
+                                stdout=subprocess.PIPE, text=True)
         port = int(proc.stdout.readline())
-        arrivals = []  # (perf_counter, input_seq)
-        done = threading.Event()
-
-        def receive():
-            while not done.is_set():
-                try:
-                    data = rx.recv(256)
-                except socket.timeout:
-                    continue
-                arrivals.append((time.perf_counter(), decode_output(data)["input_seq"]))
-
-        th = threading.Thread(target=receive, daemon=True)
-        th.start()
         tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         n = int(seconds * rate)
         sent = np.empty(n)
         period = 1.0 / rate
         time.sleep(0.3)
-        t0 = time.perf_counter()
+        t0 = time.monotonic()
         for k in range(n):
             target = t0 + k * period
-            while time.perf_counter() < target:
+            pause = target - time.monotonic() - 3e-4
+            if pause > 0:
+                time.sleep(pause)  # leave the cores to the server; spin only the last 0.3 ms
+            while time.monotonic() < target:
                 pass
             t = k * period
-            sent[k] = time.perf_counter()
+            sent[k] = time.monotonic()
             tx.sendto(encode_native(t, (0.5 * np.sin(t), 0.0, -9.80665), (0.0, 0.0, 0.1 * np.sin(2 * t)), k + 1),
                       ("127.0.0.1", port))
-        time.sleep(0.3)
-        done.set()
-        th.join(2)
         stats = json.loads(proc.stdout.readline() or "{}")
         proc.wait(timeout=30)
+        arrivals = json.loads(receiver.stdout.readline() or "[]")
+        receiver.wait(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        rx.close()
+        for p in (proc, receiver):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
     a = np.array(arrivals)
     seqs = np.maximum.accumulate(a[:, 1])
     idx = np.searchsorted(seqs, np.arange(1, n + 1))  # first command with input_seq >= k

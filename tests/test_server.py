@@ -393,3 +393,24 @@ def test_bad_configuration_is_an_input_error():
                {"loss_timeout_s": 0.0}, {"flush_s": 2.0}, {"filter": "kalman"}):
         with pytest.raises(InputError):
             MotionServer(ServerConfig(**{"input": "native://127.0.0.1:0", **kw}))
+
+
+@pytest.mark.parametrize("lock", [True, False])
+def test_phase_lock_steps_just_after_each_packet(lock):
+    """At the filter's own rate, a locked schedule makes a packet wait well under half a period."""
+    rx = Receiver()
+    run = Running(_config(rx, phase_lock=lock))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, run.address, 0.0, 3.0, 0, rate=100.0, scale=0.2)
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
+    waits = np.array(run.server.latencies)[100:]  # after the lock has settled
+    _, legs = _legs_sequence(rx)
+    _assert_envelope(legs, 0.01)
+    if lock:
+        assert np.median(waits) < 2.5e-3   # steps right after the packets
+    else:
+        assert np.median(waits) > 2.5e-3   # uniform over the 10-ms period: about 5 ms

@@ -105,6 +105,13 @@ class ServerConfig:
         Print a status line on stderr about once per second.
     stop_timeout_s : float
         Longest return to neutral after a stop request.
+    phase_lock : bool
+        When packets come at the filter's rate and the output rate equals it, slide the step and tick
+        schedule so that each step comes just after a packet (``phase_margin_s`` later): the packet
+        no longer waits up to one period for the next step. The schedule moves by at most a tenth of
+        a period per packet, so the command interval stays within 10 % of its period.
+    phase_margin_s : float
+        Time kept between a packet's expected arrival and the step that uses it [s].
     """
 
     input: str = "fg-native://127.0.0.1:5502"
@@ -124,6 +131,8 @@ class ServerConfig:
     flush_s: float = 0.5
     status: bool = False
     stop_timeout_s: float = 10.0
+    phase_lock: bool = True
+    phase_margin_s: float = 5e-4
 
     def check(self) -> None:
         for name in ("filter_rate_hz", "output_rate_hz", "loss_timeout_s", "ramp_s", "fade_s", "resync_s",
@@ -326,6 +335,7 @@ class MotionServer:
         stop_since = None
         sock = self.sock
         readable = [sock]
+        lock = self.config.phase_lock and abs(dt_out - dt_f) < 1e-12
         try:
             while True:
                 now = clock() - t0
@@ -339,6 +349,7 @@ class MotionServer:
                         select.select(readable, [], [], wait)
                     except InterruptedError:
                         pass
+                last_valid = self._last_valid
                 for _ in range(MAX_BATCH):
                     try:
                         data, addr = sock.recvfrom(MAX_DATAGRAM)
@@ -347,6 +358,9 @@ class MotionServer:
                     except OSError:  # e.g. an ICMP error surfacing on the UDP socket: not a packet
                         break
                     self._on_datagram(data, addr, clock() - t0)
+                if lock and self._last_valid is not None and self._last_valid != last_valid:
+                    t0 -= self._phase_shift(last_valid, self._last_valid)
+                    self._t0 = t0
                 now = clock() - t0
                 self._advance(now)
                 steps = 0
@@ -378,6 +392,20 @@ class MotionServer:
             if self.config.status:
                 sys.stderr.write("\n")
         return self.stats
+
+    def _phase_shift(self, previous: float | None, arrival: float) -> float:
+        """How far to advance the schedule [s] after a packet arriving at ``arrival`` (session time).
+
+        Only when the packets come at the filter's rate (the last interval within 25 % of dt): the
+        wait until the next step, less the margin, closed by a fifth per packet and at most a tenth
+        of a period, so that the steps settle just after the packets.
+        """
+        dt = self.dt_filter
+        if previous is None or abs((arrival - previous) - dt) > 0.25 * dt:
+            return 0.0
+        wait = (self._k + 1) * dt - arrival
+        error = wait - self.config.phase_margin_s
+        return max(-0.1 * dt, min(0.1 * dt, 0.2 * error))
 
     def close(self) -> None:
         if self._closed:

@@ -12,7 +12,7 @@ from cueing.perception import CHANNELS, Perception, Pilot
 
 
 @dataclass(frozen=True)
-class CostWeights:
+class CostWeights(toml_io.TomlParams):
     """Weight of each perceived channel in the total cost [-] (default 1 each; 0 ignores a channel)."""
 
     canal_roll: float = 1.0
@@ -32,12 +32,6 @@ class CostWeights:
     def as_array(self) -> np.ndarray:
         return np.array([getattr(self, name) for name in CHANNELS])
 
-    def to_toml(self, path):
-        return toml_io.write(path, self)
-
-    @classmethod
-    def from_toml(cls, path) -> "CostWeights":
-        return toml_io.read(cls, path)
 
 
 @dataclass(frozen=True)

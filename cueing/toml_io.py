@@ -85,3 +85,26 @@ def read(cls, path):
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"{path}: not valid TOML ({error})") from None
     return from_dict(cls, data, f"{path}: ")
+
+
+class TomlParams:
+    """Mixin for parameter dataclasses: ``to_toml``/``from_toml`` and ``to_dict``/``from_dict``.
+
+    Absent keys keep their defaults, unknown keys are errors naming the file and the key.
+    """
+
+    def to_toml(self, path) -> Path:
+        """Write to a TOML file (nested dataclasses become tables)."""
+        return write(path, self)
+
+    @classmethod
+    def from_toml(cls, path):
+        """Read from a TOML file."""
+        return read(cls, path)
+
+    def to_dict(self) -> dict:
+        return to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        return from_dict(cls, data)

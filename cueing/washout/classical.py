@@ -144,13 +144,14 @@ def _rotational(**kw):
 
 
 @dataclass(frozen=True)
-class ClassicalParams:
+class ClassicalParams(toml_io.TomlParams):
     """All parameters of the classical washout; defaults are the issue's starting point for hexapod-1.2m.
 
     Translational gain 0.5, hp_omega 2.0 rad/s, hp_zeta 1.0, hp_omega_b 0.5 rad/s; rotational gain
     0.5, hp_omega 1.0 rad/s, hp_zeta 1.0, hp_omega_b 0; tilt gain 0.5, lp_omega 1.5 rad/s,
     lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg. Input limits: 10 m/s^2 and 1 rad/s (a
     choice: they clip only the violent, which the safety limiter catches anyway).
+    ``to_toml``/``from_toml`` write and read one table per channel.
     """
 
     surge: TranslationalChannel = field(default_factory=TranslationalChannel)
@@ -171,21 +172,6 @@ class ClassicalParams:
                 raise InputError(f"{name}: expected {kind.__name__}, got {type(channel).__name__}")
             channel.check(name)
 
-    def to_toml(self, path):
-        """Write to a TOML file (one table per channel)."""
-        return toml_io.write(path, self)
-
-    @classmethod
-    def from_toml(cls, path) -> "ClassicalParams":
-        """Read from a TOML file; absent keys keep their defaults, unknown keys are errors."""
-        return toml_io.read(cls, path)
-
-    def to_dict(self) -> dict:
-        return toml_io.to_dict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "ClassicalParams":
-        return toml_io.from_dict(cls, data)
 
 
 class WashoutCommand(NamedTuple):

@@ -63,7 +63,7 @@ _USABLE_STATUS = (1, 2)
 
 
 @dataclass(frozen=True)
-class MPCWeights:
+class MPCWeights(toml_io.TomlParams):
     """Weights of the MPC's cost; every field >= 0.
 
     The cost is a time average over the horizon (each prediction node weighted by the length of its
@@ -120,21 +120,6 @@ class MPCWeights:
         """The nine channel weights in ``CHANNELS`` order."""
         return np.array([getattr(self, name) for name in CHANNELS])
 
-    def to_toml(self, path):
-        """Write to a TOML file (one key per field)."""
-        return toml_io.write(path, self)
-
-    @classmethod
-    def from_toml(cls, path) -> "MPCWeights":
-        """Read from a TOML file; absent keys keep their defaults, unknown keys are errors."""
-        return toml_io.read(cls, path)
-
-    def to_dict(self) -> dict:
-        return toml_io.to_dict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "MPCWeights":
-        return toml_io.from_dict(cls, data)
 
 
 @dataclass

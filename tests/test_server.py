@@ -402,6 +402,13 @@ def test_phase_lock_steps_just_after_each_packet(lock):
     run = Running(_config(rx, phase_lock=lock))
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
+        # Start the packets half a period after the server's step grid, so that unlocked they wait
+        # about 5 ms for their step whatever the threads' start-up delays.
+        while getattr(run.server, "_t0", None) is None:
+            time.sleep(1e-3)
+        elapsed = time.perf_counter() - run.server._t0
+        start = run.server._t0 + (math.floor(elapsed / 0.01) + 2) * 0.01 + 0.005
+        time.sleep(max(0.0, start - time.perf_counter()))
         _send_motion(tx, run.address, 0.0, 3.0, 0, rate=100.0, scale=0.2)
     finally:
         run.stop()

@@ -1,8 +1,8 @@
 """Offline optimum: solve time of a 60-s JSBSim maneuver in 6 DOF (target <= 20 s) and the cost
 ratio cost(filter) / cost(optimum) per maneuver for the default classical washout and the MPC.
 
-The 60-s solve uses the default grid (0.1 s). The ratio table uses a 0.2-s grid to keep the run
-to a few minutes: a coarser grid only makes the optimum's cost higher (a looser bound), and every
+The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives.
+The ratio table uses a 0.2-s grid to keep the run to a few minutes: a coarser grid only makes the optimum's cost higher (a looser bound), and every
 cost here is the evaluate() cost (thresholded perception) of a trajectory that passed the
 platform check. BENCH_OPTIMAL_INTERVAL overrides the table's grid.
 """
@@ -34,7 +34,7 @@ def run() -> list[Result]:
     results = []
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
     start = time.perf_counter()
-    r = optimal_motion(motion, platform)
+    r = optimal_motion(motion, platform, threads=2)  # the per-interval derivatives on both cores
     total = time.perf_counter() - start
     results.append(Result("optimal_motion 60 s 6 DOF (737 turbulence, 0.1-s grid)", total, "s", 20.0,
                           f"build {r.build_time_s:.2f} s, IPOPT {r.solve_time_s:.2f} s, {r.iterations} it, "

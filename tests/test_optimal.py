@@ -115,3 +115,14 @@ def test_step_is_not_causal():
     with pytest.raises(NotCausalError, match="not causal"):
         washout.step(0.0, [0.0, 0.0, -STANDARD_GRAVITY], [0.0, 0.0, 0.0])
     assert isinstance(NotCausalError("x"), CueingError)
+
+
+def test_retry_with_widened_margins_is_warm_started_and_feasible():
+    # No margins: the solution overshoots between the constraint points, so a retry (warm-started
+    # from the first solution and its multipliers) must widen them and end inside the envelope.
+    motion = maneuvers.load("seed-common-lateral-force")
+    result = optimal_motion(motion, PLATFORM, stroke_margin=0.0, speed_margin=0.0, accel_margin=0.0)
+    assert result.attempts >= 2
+    assert PLATFORM.check(result.trajectory).ok
+    classical = evaluate(ClassicalWashout(platform=PLATFORM), motion, PLATFORM)
+    assert result.cost.total <= classical.cost.total

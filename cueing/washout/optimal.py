@@ -187,6 +187,24 @@ def _cubic(p, v, a0, a1, h, tau):
     return pose, rate, acc
 
 
+def _single_threaded_blas(ca) -> None:
+    """One thread for CasADi's bundled OpenBLAS (used by MUMPS), when the per-interval derivatives
+    run on several threads: otherwise the BLAS threads' busy waiting (seen as system time in
+    IPOPT's timing statistics) competes with them for the cores. Process-wide for that library;
+    a no-op if it is not there."""
+    import ctypes
+    import os
+
+    for name in ("libcasadi-tp-openblas.so.0", "libcasadi-tp-openblas.so"):
+        path = os.path.join(os.path.dirname(ca.__file__), name)
+        if os.path.exists(path):
+            try:
+                ctypes.CDLL(path).openblas_set_num_threads(1)
+            except (OSError, AttributeError):
+                pass
+            return
+
+
 class OptimalProblem:
     """The offline optimal-control problem for maneuvers of one length, built once.
 
@@ -209,7 +227,10 @@ class OptimalProblem:
         overshoot a chord between constraint points half an interval apart.
     speed_margin, accel_margin : float, optional
         Relative margins on the leg speed and acceleration limits at the constraint points
-        (defaults ``0.2 interval`` and ``0.5 interval`` per second: 2 % and 5 % at 0.1 s). The 100-Hz check takes backward differences, which are averages
+        (defaults ``0.5 interval`` per second for both: 5 % at 0.1 s; with 2 % on the speed, the
+        737 turbulence overshot the speed limit by 0.2 mm/s between constraint points and needed a
+        second solve with all margins widened: slower and a higher cost). The 100-Hz check takes
+        backward differences, which are averages
         of the continuous speed and acceleration, so only what happens between constraint points
         needs a margin.
     regularisation : (float, float)
@@ -268,7 +289,7 @@ class OptimalProblem:
         if stroke_margin is None:
             stroke_margin = self.platform.leg_accel_max * (self.interval / 2) ** 2 / 8 + 5e-4
         validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
-        speed_margin = 0.2 * self.interval if speed_margin is None else speed_margin
+        speed_margin = 0.5 * self.interval if speed_margin is None else speed_margin
         accel_margin = 0.5 * self.interval if accel_margin is None else accel_margin
         for name, value in (("speed_margin", speed_margin), ("accel_margin", accel_margin)):
             if not (0.0 <= value < 1.0):
@@ -424,6 +445,8 @@ class OptimalProblem:
         import casadi as ca
         import scipy.sparse as sp
 
+        if self.threads > 1:
+            _single_threaded_blas(ca)
         felt, legf = self._symbolic(ca)
         ny, nx = self.n_channels, self.n_pilot_states
         nw = self._nw = 18 + nx
@@ -500,11 +523,21 @@ class OptimalProblem:
                 "ipopt.linear_solver": "mumps", "ipopt.tol": self.options["tol"],
                 "ipopt.acceptable_tol": max(1e-4, 100 * self.options["tol"]),
                 "ipopt.max_iter": self.options["max_iter"], "ipopt.max_cpu_time": self.options["max_cpu_time"],
-                "ipopt.mu_strategy": "adaptive",
+                # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
+                # near the bounds only where the maneuver drives the legs): 86 iterations on the
+                # 60-s 737 turbulence against 94 with the adaptive strategy, 35 against 50 on 15 s.
+                "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
                 "grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
                 "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
                 "hess_lag": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess])}
         self._solver = ca.nlpsol("optimal_motion", "ipopt", {"x": x, "p": par, "f": f, "g": g}, opts)
+        # The retry after a 100-Hz violation starts from the previous solution and its multipliers
+        # (the margins only move a little): an interior-point warm start with a small barrier.
+        warm = dict(opts)
+        warm.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+                     "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
+                     "ipopt.warm_start_mult_bound_push": 1e-6})
+        self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", {"x": x, "p": par, "f": f, "g": g}, warm)
         self.n_variables = n_x
         self.n_constraints = n_g
         self._n_c = n_c
@@ -571,15 +604,24 @@ class OptimalProblem:
         x0 = np.zeros(self.n_variables)
         iterations, solve_time = 0, 0.0
         margins = (self.stroke_margin, self.speed_margin, self.accel_margin)
+        previous = None
         try:
             for attempt in range(1, max_attempts + 1):
                 self._bounds(*margins)
-                start = time.perf_counter()
-                sol = self._solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
-                solve_time += time.perf_counter() - start
-                stats = self._solver.stats()
-                status = str(stats.get("return_status", "unknown"))
-                iterations += int(stats.get("iter_count", 0))
+                bounds = dict(p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+                tries = [(self._solver, dict(x0=x0))]
+                if previous is not None:  # warm start first; cold from the previous x if it fails
+                    tries.insert(0, (self._warm_solver, dict(x0=previous["x"], lam_x0=previous["lam_x"],
+                                                             lam_g0=previous["lam_g"])))
+                for solver, start_point in tries:
+                    start = time.perf_counter()
+                    sol = solver(**start_point, **bounds)
+                    solve_time += time.perf_counter() - start
+                    stats = solver.stats()
+                    status = str(stats.get("return_status", "unknown"))
+                    iterations += int(stats.get("iter_count", 0))
+                    if status in SOLVED_STATUSES:
+                        break
                 if status not in SOLVED_STATUSES:
                     raise SolverError(f"optimal_motion: IPOPT did not solve the problem: status {status} "
                                       f"after {stats.get('iter_count', '?')} iterations")
@@ -588,7 +630,7 @@ class OptimalProblem:
                 envelope = self.platform.check(trajectory)
                 if envelope.ok:
                     break
-                x0 = w
+                x0, previous = w, sol
                 margins = (2 * margins[0] + 1e-3, min(2 * margins[1] + 0.01, 0.5), min(2 * margins[2] + 0.01, 0.5))
             else:
                 raise SolverError(f"optimal_motion: the solution violates the platform envelope between the "

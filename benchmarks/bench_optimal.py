@@ -1,32 +1,29 @@
-"""Offline optimum: solve time of a 60-s JSBSim maneuver in 6 DOF (target <= 20 s) and the cost
-ratio cost(filter) / cost(optimum) per maneuver for the default classical washout and the MPC.
+"""Offline optimum: solve time of a 60-s JSBSim maneuver in 6 DOF (target <= 20 s), and the ratio
+cost(filter) / cost(optimum) per maneuver for the default classical, the tuned classical (the
+default ``tune()``), the MPC (causal) and the MPC with preview: the table of
+:func:`cueing.tuning.optimum.ratio_table`, the same as ``cueing tune --optimum`` writes.
 
 The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives.
-The ratio table uses a 0.2-s grid to keep the run to a few minutes: a coarser grid only makes the optimum's cost higher (a looser bound), and every
-cost here is the evaluate() cost (thresholded perception) of a trajectory that passed the
-platform check. BENCH_OPTIMAL_INTERVAL overrides the table's grid.
+The table uses a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) to keep the run to about 15 minutes on two
+cores: a coarser grid only makes the optimum's cost higher (a looser bound); every cost is the
+evaluate() cost (thresholded perception) of a trajectory that passed the platform check. The
+optimum's figures are cached in ``benchmarks/results/optimum-cache.json`` (delete it to re-solve).
+Targets (issue 7): MPC at most 1.3 x the optimum on the JSBSim maneuvers.
 """
 
 import os
 import time
+from pathlib import Path
 
 from timing import Result
 
 from cueing import maneuvers
-from cueing.evaluation import evaluate
-from cueing.washout import ClassicalWashout
+from cueing.tuning import tune
+from cueing.tuning.optimum import FILTERS, ratio_table
 from cueing.washout.optimal import optimal_motion
 from platforms import load_platform
 
-SEED = ["seed-common-lateral-force", "seed-lateral-aircraft", "seed-seat-doublet"]
-
-
-def _mpc(platform):
-    try:
-        from cueing.washout.mpc import MPCWashout
-    except ImportError:
-        return None
-    return MPCWashout(platform)
+CACHE = Path(__file__).resolve().parent / "results" / "optimum-cache.json"
 
 
 def run() -> list[Result]:
@@ -39,25 +36,21 @@ def run() -> list[Result]:
     results.append(Result("optimal_motion 60 s 6 DOF (737 turbulence, 0.1-s grid)", total, "s", 20.0,
                           f"build {r.build_time_s:.2f} s, IPOPT {r.solve_time_s:.2f} s, {r.iterations} it, "
                           f"{r.attempts} attempt(s), {r.n_variables} var, {r.n_constraints} con, {r.status}"))
+
+    tuned = tune(progress=False)
+    names = list(tuned.tuning) + list(tuned.held_out)
     interval = float(os.environ.get("BENCH_OPTIMAL_INTERVAL", "0.2"))
-    mpc = _mpc(platform)
-    names = [n for n in maneuvers.names() if n.startswith("jsbsim-")] + SEED
-    for name in names:
-        motion = maneuvers.load(name)
-        start = time.perf_counter()
-        try:
-            opt = optimal_motion(motion, platform, interval=interval)
-        except Exception as exc:  # a benchmark reports, it does not stop
-            results.append(Result(f"{name}: optimum FAILED", float("nan"), "", None, str(exc)[:120]))
+    table = ratio_table([(n, maneuvers.load(n)) for n in names], platform, tuned.start, tuned.params,
+                        interval=interval, cache=CACHE, progress=True)
+    for name, entry in table.items():
+        opt = entry["optimum"]
+        if "cost" not in opt:
+            results.append(Result(f"{name}: optimum FAILED", float("nan"), "", None, opt["error"][:120]))
             continue
-        elapsed = time.perf_counter() - start
-        classical = evaluate(ClassicalWashout(platform=platform), motion, platform, vehicle=opt.evaluation.vehicle)
-        detail = (f"optimum {opt.cost.total:.4g} (linear {opt.perception_objective:.4g}), classical "
-                  f"{classical.cost.total:.4g}")
-        if mpc is not None:
-            m = evaluate(mpc, motion, platform, vehicle=opt.evaluation.vehicle)
-            detail += f", MPC {m.cost.total:.4g} (ratio {m.cost.total / opt.cost.total:.3g}, env ok {m.envelope.ok})"
-        detail += f"; solve {elapsed:.1f} s, {opt.iterations} it"
-        ratio = classical.cost.total / opt.cost.total if opt.cost.total > 0 else float("inf")
-        results.append(Result(f"{name}: classical / optimum", ratio, "x", None, detail))
+        detail = (f"optimum {opt['cost']:.4g} (linear {opt['linear_objective']:.4g}, {opt['iterations']} it, "
+                  f"{opt['solve_s']:.0f} s{', cached' if opt['from_cache'] else ''}); "
+                  + ", ".join(f"{f} {entry[f]['cost']:.4g} = {entry[f]['ratio']:.3g}x"
+                              + ("" if entry[f]["envelope_ok"] else " ENVELOPE") for f in FILTERS if f in entry))
+        target = 1.3 if name.startswith("jsbsim-") else None
+        results.append(Result(f"{name}: MPC / optimum", entry["mpc"]["ratio"], "x", target, detail))
     return results

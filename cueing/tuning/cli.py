@@ -79,6 +79,12 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
                         help="share of every leg limit kept free before the limiter (default 0.02)")
     parser.add_argument("--time-limit", type=float, metavar="SECONDS",
                         help="stop searching after this long (the result then depends on the machine)")
+    parser.add_argument("--optimum", action="store_true",
+                        help="also solve the offline optimum of every maneuver and report cost(filter) / "
+                             "cost(optimum) for the default and tuned classical and the MPC (minutes per "
+                             "maneuver; cached in OUT/optimum-cache.json)")
+    parser.add_argument("--optimum-interval", type=float, default=0.2, metavar="SECONDS",
+                        help="grid of the offline optimum (default 0.2 s)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
@@ -114,11 +120,26 @@ def tune_command(args) -> int:
     except TuningInterrupted as stop:
         print(f"cueing tune: {stop}", file=sys.stderr)
         return 130
+    if args.optimum:
+        from cueing import maneuvers as library
+        from cueing.tuning.optimum import ratio_table
+        from platforms import load_platform
+
+        platform = load_platform(args.platform)
+        motions = [(n, library.load(n)) for n in list(result.tuning) + list(result.held_out)]
+        result.save(out)  # the tune is kept whatever happens to the solves
+        result.optimum = ratio_table(motions, platform, result.start, result.params, interval=args.optimum_interval,
+                                     cache=out / "optimum-cache.json", workers=args.workers, progress=not args.quiet)
     result.save(out)
     report = write_report(result, out, platform=args.platform)
     print(f"Classical washout tuned for {result.options['platform']}: {result.evaluations} evaluations, "
           f"{result.elapsed_s:.0f} s, seed {result.seed}")
     print(result.table())
+    if result.optimum:
+        from cueing.tuning.optimum import text
+
+        print("\ncost(filter) / cost(optimum), per maneuver:")
+        print(text(result.optimum))
     if not result.feasible:
         print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
     print(f"\nwrote {out}/params.toml (cueing run --params {out}/params.toml), {out}/result.json, {report}")

@@ -138,6 +138,11 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
             lines.append(f"| {_short(n, 60)} | {label} | {b['total']:.4g} | {a['total']:.4g} | "
                          f"{100 * _cut(b['total'], a['total']):.1f} % | {100 * use(b):.0f} % | {100 * use(a):.0f} % | "
                          f"{a['limited_samples']} |")
+    if result.optimum:
+        from cueing.tuning.optimum import markdown
+
+        sets = {n: "tuning" for n in result.tuning} | {n: "held-out" for n in result.held_out}
+        lines += [""] + markdown(result.optimum, sets)
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
     from cueing.tuning.space import get
 

@@ -64,6 +64,9 @@ class TuneResult:
     elapsed_s : float
     status : str
         ``"finished"``, ``"time limit"``.
+    optimum : dict or None
+        With ``cueing tune --optimum``: per maneuver, the offline optimum's cost and each filter's
+        ``cost / cost(optimum)`` (:func:`cueing.tuning.optimum.ratio_table`).
     """
 
     params: ClassicalParams
@@ -83,6 +86,7 @@ class TuneResult:
     options: dict = field(default_factory=dict)
     elapsed_s: float = 0.0
     status: str = "finished"
+    optimum: dict | None = None
 
     # ------------------------------------------------------------------ figures
     def totals(self, names, which: str) -> float:
@@ -138,7 +142,8 @@ class TuneResult:
                 "objective_after": self.objective_after, "evaluations": self.evaluations,
                 "generations": self.generations, "feasible": self.feasible, "seed": self.seed,
                 "elapsed_s": self.elapsed_s, "space": self.space, "options": self.options,
-                "before": self.before, "after": self.after, "history": self.history}
+                "before": self.before, "after": self.after, "history": self.history,
+                "optimum": self.optimum}
 
     def save(self, directory) -> Path:
         """Write ``params.toml`` (for ``ClassicalParams.from_toml`` and ``cueing run --params``) and
@@ -171,7 +176,7 @@ class TuneResult:
                        objective_before=d["objective_before"], objective_after=d["objective_after"],
                        evaluations=d["evaluations"], generations=d["generations"], history=d["history"],
                        space=d["space"], feasible=d["feasible"], seed=d["seed"], options=d["options"],
-                       elapsed_s=d["elapsed_s"], status=d["status"])
+                       elapsed_s=d["elapsed_s"], status=d["status"], optimum=d.get("optimum"))
         except KeyError as error:
             raise InputError(f"{path}: tune result without {error}") from None
 

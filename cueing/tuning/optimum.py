@@ -1,0 +1,202 @@
+"""Every filter against the offline optimum: ``cost(filter) / cost(optimum)`` per maneuver.
+
+The offline optimum (:func:`cueing.washout.optimal.optimal_motion`) knows the whole maneuver and is
+the best any filter can do on the platform, so the ratio says how much of what a filter loses is
+the filter's and how much is the platform's: a ratio near 1 means no filter can do much better
+there; a large ratio is headroom. Filters compared (each scored by :func:`cueing.evaluation.evaluate`
+on the same vehicle perception as the optimum):
+
+- ``default classical``: the classical washout with the parameters a tune started from;
+- ``tuned classical``: with the tuned parameters (when given);
+- ``mpc``: :class:`~cueing.washout.mpc.MPCWashout` with its defaults (causal: the vehicle held
+  over the horizon), but no wall-clock budget per solve (:data:`MPC_TIME_LIMIT`);
+- ``mpc preview``: the same with the known future of the maneuver over its horizon.
+
+Caveats, stated in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
+a looser bound than the 0.1-s default, its trajectory still checked at every sample) and drives no
+sustained-force seat, while the filters drive theirs; a ratio below 1 can therefore come from the
+seat's channels (or an optimum not solved to the end) and is flagged, not hidden.
+
+The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform and the
+grid, so a repeated ``cueing tune --optimum`` does not solve again.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+from cueing.errors import CueingError
+
+#: Grid of the optimum in the ratio table [s] (coarser than the solver's default 0.1 s: about 4x
+#: faster, and a coarser grid only loosens the bound).
+DEFAULT_INTERVAL = 0.2
+
+#: OSQP time budget per MPC sample in the table [s]: far above any solve, so the figures are those
+#: of the MPC's formulation, the same on a loaded machine (OSQP's limit is wall-clock); the
+#: real-time budget is measured by ``benchmarks/bench_mpc.py``.
+MPC_TIME_LIMIT = 1.0
+
+FILTERS = ("default classical", "tuned classical", "mpc", "mpc preview")
+
+
+def _platform_key(platform) -> str:
+    return "|".join(str(v) for v in (platform.name, platform.leg_min, platform.leg_max, platform.leg_speed_max,
+                                      platform.leg_accel_max))
+
+
+def _one(task) -> dict:
+    """Solve one maneuver's optimum (or take it from the cache) and score the filters on it."""
+    from cueing.evaluation import evaluate
+    from cueing.perception import Pilot
+    from cueing.washout import ClassicalParams, ClassicalWashout
+    from cueing.washout.mpc import MPCWashout
+    from cueing.washout.optimal import OptimalMotion
+
+    name, motion, platform, start, tuned, interval, cached = task
+    entry = {"maneuver": name}
+    vehicle = Pilot().perceive(motion)
+    if cached is not None and "cost" in cached:
+        entry["optimum"] = dict(cached, from_cache=True)
+    else:
+        optimal = OptimalMotion(platform, interval=interval)
+        started = time.perf_counter()
+        try:
+            best = evaluate(optimal, motion, platform, vehicle=vehicle)
+        except CueingError as error:
+            entry["optimum"] = {"error": f"{type(error).__name__}: {str(error)[:300]}"}
+            return entry
+        result = optimal.last_result
+        entry["optimum"] = {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
+                            "status": result.status, "iterations": int(result.iterations),
+                            "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval,
+                            "from_cache": False}
+    washouts = {"default classical": ClassicalWashout(ClassicalParams.from_dict(start), platform, motion.dt),
+                "mpc": MPCWashout(platform, dt=motion.dt, time_limit=MPC_TIME_LIMIT),
+                "mpc preview": MPCWashout(platform, dt=motion.dt, preview=True, time_limit=MPC_TIME_LIMIT)}
+    if tuned is not None:
+        washouts["tuned classical"] = ClassicalWashout(ClassicalParams.from_dict(tuned), platform, motion.dt)
+    for label in FILTERS:
+        if label not in washouts:
+            continue
+        ev = evaluate(washouts[label], motion, platform, vehicle=vehicle)
+        cost = float(ev.cost.total)
+        opt = entry["optimum"]["cost"]
+        entry[label] = {"cost": cost, "ratio": cost / opt if opt > 0 else float("inf"),
+                        "envelope_ok": bool(ev.envelope.ok)}
+    return entry
+
+
+def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEFAULT_INTERVAL, cache=None,
+                workers: int | None = None, progress=True) -> dict:
+    """``{maneuver: {"optimum": {...}, filter: {"cost", "ratio", "envelope_ok"}}}`` for each maneuver.
+
+    Parameters
+    ----------
+    maneuvers : list of (str, HeadMotion)
+    platform : StewartPlatform
+    start, tuned : ClassicalParams
+        The default (start) and the tuned classical parameters (``tuned`` may be None).
+    interval : float
+        The optimum's grid [s].
+    cache : path, optional
+        JSON file of the optimum's figures, read and updated.
+    workers : int, optional
+        Processes, one maneuver each (default: every core, at most the maneuvers).
+    progress : bool
+        One line per finished maneuver on stderr.
+
+    Notes
+    -----
+    The solves dominate: from a few seconds (seed maneuvers) to minutes (a sustained turn on the
+    0.2-s grid) per maneuver.
+    """
+    from cueing.tuning.driver import _motion_hash
+
+    cache_path = Path(cache) if cache is not None else None
+    stored = {}
+    if cache_path is not None and cache_path.exists():
+        try:
+            stored = json.loads(cache_path.read_text())
+        except (OSError, ValueError):
+            stored = {}  # an unreadable cache is only a slower run
+    keys = {name: f"{_motion_hash(m)}|{_platform_key(platform)}|{interval}" for name, m in maneuvers}
+    start_d = start.to_dict()
+    tuned_d = None if tuned is None else tuned.to_dict()
+    tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(keys[name])) for name, m in maneuvers]
+    workers = max(1, min(len(tasks), workers or os.cpu_count() or 1))
+    out = {}
+    t0 = time.perf_counter()
+
+    def done(entry):
+        out[entry["maneuver"]] = entry
+        opt = entry["optimum"]
+        if "cost" in opt and not opt.get("from_cache"):
+            stored[keys[entry["maneuver"]]] = {k: v for k, v in opt.items() if k != "from_cache"}
+        if progress:
+            ratios = ", ".join(f"{f} {entry[f]['ratio']:.3g}" for f in FILTERS if f in entry)
+            what = f"optimum {opt['cost']:.4g}: {ratios}" if "cost" in opt else opt["error"]
+            print(f"optimum [{len(out)}/{len(tasks)}] {entry['maneuver']}: {what}  "
+                  f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+
+    if workers == 1:
+        for task in tasks:
+            done(_one(task))
+    else:
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
+            for entry in (f.result() for f in concurrent.futures.as_completed(
+                    [pool.submit(_one, task) for task in tasks])):
+                done(entry)
+    if cache_path is not None:
+        cache_path.parent.mkdir(parents=True, exist_ok=True)
+        cache_path.write_text(json.dumps(stored, indent=1))
+    return {name: out[name] for name, _ in maneuvers}
+
+
+def _ratio_cell(entry: dict, label: str) -> str:
+    e = entry.get(label)
+    if e is None:
+        return "-"
+    flag = "" if e["envelope_ok"] else " (envelope!)"
+    below = " (<1)" if e["ratio"] < 1.0 else ""
+    return f"{e['ratio']:.3g}{below}{flag}"
+
+
+def markdown(table: dict, sets: dict | None = None) -> list[str]:
+    """The report's section: one row per maneuver, ratios cost(filter) / cost(optimum)."""
+    sets = sets or {}
+    lines = ["## Against the offline optimum", "",
+             "cost(filter) / cost(optimum) per maneuver: 1 = as good as any filter can be on this platform. "
+             "The optimum knows the whole maneuver, is solved on a "
+             f"{next((e['optimum'].get('interval_s') for e in table.values() if 'interval_s' in e['optimum']), DEFAULT_INTERVAL):.2g}-s "
+             "grid (a looser bound than a finer grid) and drives no seat, while the filters drive theirs: a "
+             "ratio below 1 is marked (<1). The MPC is causal (vehicle held over its 2-s horizon); "
+             "'MPC preview' sees the maneuver's next 2 s.", "",
+             "| maneuver | set | optimum cost | default classical | tuned classical | MPC | MPC preview |",
+             "|---|---|---|---|---|---|---|"]
+    for name, entry in table.items():
+        opt = entry["optimum"]
+        if "cost" not in opt:
+            lines.append(f"| {name} | {sets.get(name, '')} | failed: {opt['error'][:80]} | | | | |")
+            continue
+        lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g} | "
+                     + " | ".join(_ratio_cell(entry, f) for f in FILTERS) + " |")
+    return lines + [""]
+
+
+def text(table: dict) -> str:
+    """Fixed-width version for the terminal."""
+    lines = [f"{'maneuver':<30} {'optimum':>10} " + " ".join(f"{f:>17}" for f in FILTERS), "-" * 112]
+    for name, entry in table.items():
+        opt = entry["optimum"]
+        if "cost" not in opt:
+            lines.append(f"{name[:30]:<30} failed: {opt['error'][:70]}")
+            continue
+        lines.append(f"{name[:30]:<30} {opt['cost']:10.4g} " + " ".join(f"{_ratio_cell(entry, f):>17}" for f in FILTERS))
+    return "\n".join(lines)

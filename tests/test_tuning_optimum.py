@@ -1,0 +1,56 @@
+"""The ratio table cost(filter) / cost(optimum): the optimum bounds the filters, the cache is used."""
+
+import json
+
+import pytest
+
+from cueing import maneuvers
+from cueing.tuning.optimum import FILTERS, markdown, ratio_table, text
+from cueing.washout import ClassicalParams
+from platforms import load_platform
+
+PLATFORM = load_platform("hexapod-1.2m")
+
+
+@pytest.mark.slow
+def test_the_optimum_bounds_every_filter_and_is_cached(tmp_path):
+    motions = [(n, maneuvers.load(n)) for n in ("seed-lateral-aircraft",)]
+    tuned = ClassicalParams.from_dict(ClassicalParams().to_dict() | {"sway": {"gain": 0.3}})
+    cache = tmp_path / "cache.json"
+    table = ratio_table(motions, PLATFORM, ClassicalParams(), tuned, cache=cache, workers=1, progress=False)
+    entry = table["seed-lateral-aircraft"]
+    assert entry["optimum"]["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert not entry["optimum"]["from_cache"]
+    for label in FILTERS:
+        # The optimum drives no seat and this maneuver has no sustained g: it must be the lowest.
+        assert entry[label]["ratio"] >= 1.0, label
+        assert entry[label]["cost"] == pytest.approx(entry[label]["ratio"] * entry["optimum"]["cost"])
+        assert entry[label]["envelope_ok"], label
+    # The tuned column really is the tuned parameters (a different sway gain changes the cost).
+    assert entry["tuned classical"]["cost"] != entry["default classical"]["cost"]
+    assert json.loads(cache.read_text())
+    again = ratio_table(motions, PLATFORM, ClassicalParams(), tuned, cache=cache, workers=1, progress=False)
+    assert again["seed-lateral-aircraft"]["optimum"]["from_cache"]
+    assert again["seed-lateral-aircraft"]["optimum"]["cost"] == entry["optimum"]["cost"]
+    assert again["seed-lateral-aircraft"]["mpc"]["cost"] == entry["mpc"]["cost"]  # the filters are deterministic
+    assert "seed-lateral-aircraft" in "\n".join(markdown(table)) and "seed-lateral-aircraft" in text(table)
+
+
+@pytest.mark.slow
+def test_cueing_tune_optimum_writes_the_ratio_table(tmp_path, capsys):
+    from cueing.cli import main
+    from cueing.tuning import TuneResult
+
+    out = tmp_path / "tune"
+    assert main(["tune", "--maneuvers", "seed-lateral-aircraft", "--budget", "20", "--popsize", "5", "--workers", "1",
+                 "--free", "sway.gain", "--out", str(out), "--quiet", "--optimum"]) == 0
+    printed = capsys.readouterr().out
+    assert "cost(filter) / cost(optimum)" in printed
+    result = TuneResult.load(out)
+    entry = result.optimum["seed-lateral-aircraft"]
+    # The tuned column is the tune's own figure: the same evaluation as the before/after table.
+    assert entry["tuned classical"]["cost"] == pytest.approx(result.after["seed-lateral-aircraft"]["total"], rel=1e-9)
+    assert entry["default classical"]["cost"] == pytest.approx(result.before["seed-lateral-aircraft"]["total"], rel=1e-9)
+    report = (out / "report.md").read_text()
+    assert "## Against the offline optimum" in report and "| seed-lateral-aircraft | tuning |" in report
+    assert (out / "optimum-cache.json").exists()

@@ -99,7 +99,8 @@ def test_no_motion_gives_neutral_and_zero_cost():
     t = np.arange(301) * 0.01
     still = HeadMotion(t, np.tile([0.0, 0.0, -STANDARD_GRAVITY], (t.size, 1)), np.zeros((t.size, 3)))
     result = optimal_motion(still, PLATFORM)
-    np.testing.assert_allclose(result.trajectory.pose, 0.0, atol=1e-9)
+    # Neutral to a micrometre (IPOPT stops at tol = 1e-3; the interior point leaves ~1e-9 m).
+    np.testing.assert_allclose(result.trajectory.pose, 0.0, atol=1e-6)
     assert result.cost.total == pytest.approx(0.0, abs=1e-12)
     assert result.objective == pytest.approx(0.0, abs=1e-9)
 
@@ -120,8 +121,9 @@ def test_step_is_not_causal():
 def test_retry_with_widened_margins_is_warm_started_and_feasible():
     # No margins: the solution overshoots between the constraint points, so a retry (warm-started
     # from the first solution and its multipliers) must widen them and end inside the envelope.
+    # A tight tol presses the solution onto the bounds (at the default 1e-3 it may stop short).
     motion = maneuvers.load("seed-common-lateral-force")
-    result = optimal_motion(motion, PLATFORM, stroke_margin=0.0, speed_margin=0.0, accel_margin=0.0)
+    result = optimal_motion(motion, PLATFORM, stroke_margin=0.0, speed_margin=0.0, accel_margin=0.0, tol=1e-6)
     assert result.attempts >= 2
     assert PLATFORM.check(result.trajectory).ok
     classical = evaluate(ClassicalWashout(platform=PLATFORM), motion, PLATFORM)

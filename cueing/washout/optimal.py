@@ -237,7 +237,12 @@ class OptimalProblem:
         Weights of ``mean(|q''|^2)`` and ``mean(|q'''|^2)`` in the objective (defaults 1e-6, 1e-8):
         only to make the optimum unique where the perception does not care.
     tol, max_iter, max_cpu_time : float, int, float
-        IPOPT's ``tol``, ``max_iter`` and ``max_cpu_time`` [s].
+        IPOPT's ``tol`` (also its complementarity tolerance; the dual infeasibility tolerance is
+        ``10 tol``), ``max_iter`` and ``max_cpu_time`` [s]. The constraints are held to 1e-8
+        whatever ``tol`` is (the piecewise cubic must join at the nodes). Default ``tol`` 1e-3:
+        on the 60-s 737 turbulence 62 iterations and 42 s against 86 and 59 s at 1e-6, for a cost
+        0.2 % higher (104.8 against 104.6): the tail of the interior-point iterations buys little
+        of the bound.
     hessian : str
         ``"exact"`` (default): the exact Hessian of the Lagrangian, assembled from each interval's
         symbolic (SX) Hessian; ``"gauss-newton"``: the residuals' J^T J only (PSD, but it ignores
@@ -273,7 +278,7 @@ class OptimalProblem:
                  weights: CostWeights | None = None, head_position=None, interval: float = 0.1,
                  stroke_margin: float | None = None, speed_margin: float | None = None,
                  accel_margin: float | None = None,
-                 regularisation=(1e-6, 1e-8), tol: float = 1e-6, max_iter: int = 1000,
+                 regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
@@ -522,6 +527,8 @@ class OptimalProblem:
         opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
                 "ipopt.linear_solver": "mumps", "ipopt.tol": self.options["tol"],
                 "ipopt.acceptable_tol": max(1e-4, 100 * self.options["tol"]),
+                "ipopt.compl_inf_tol": self.options["tol"], "ipopt.dual_inf_tol": 10 * self.options["tol"],
+                "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_constr_viol_tol": 1e-6,
                 "ipopt.max_iter": self.options["max_iter"], "ipopt.max_cpu_time": self.options["max_cpu_time"],
                 # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
                 # near the bounds only where the maneuver drives the legs): 86 iterations on the

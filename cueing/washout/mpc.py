@@ -49,7 +49,6 @@ __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
 DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 _G = STANDARD_GRAVITY
-_SEAT_CHANNELS = ("seat_left", "seat_right")
 _DEFAULT_CHANNEL_WEIGHTS = CostWeights()
 
 #: A bound the braking plan exceeds by more than this (m, m/s, m/s^2 or rad/s, by row) counts as a
@@ -73,8 +72,8 @@ class MPCWeights(toml_io.TomlParams):
     ----------
     canal_roll ... seat_right : float
         Weight of each perceived channel's error in threshold units [-]; defaults are
-        :class:`~cueing.cost.CostWeights`' (1 each), the weights of the scoring cost. With a
-        sustained-force seat the two seat channels are left to the seat (see :class:`MPCWashout`).
+        :class:`~cueing.cost.CostWeights`' (1 each), the weights of the scoring cost. The seat
+        channels stay in the platform's cost with a sustained-force seat too (see :class:`MPCWashout`).
     position : float
         Washout weight on the platform's translation from neutral [1/m^2].
     angle : float
@@ -249,8 +248,7 @@ class MPCWashout:
     -----
     **Prediction model.** State ``s = [q, q', xs]``: the pose ``q`` (6), its rate ``q'`` (Euler
     rates) and the state ``xs`` of the pilot's linear perception model (``Pilot.linear_system()``
-    reduced to the channels with a nonzero weight: the seat channels are dropped when a seat is
-    modelled, and with them their states). Input: the pose accelerations ``u = q''`` (6). The pilot
+    reduced to the channels with a nonzero weight, and the states those see). Input: the pose accelerations ``u = q''`` (6). The pilot
     is driven by the felt motion at the head, linearised for small angles::
 
         f_x = u_x + g theta - h_z u_theta + h_y u_psi ...   (f = a - g R^T e_z + alpha x r_h)
@@ -335,11 +333,16 @@ class MPCWashout:
     equals repeated ``step`` exactly, unless the wall-clock time limit cuts a solve in one and not
     in the other (pass a large ``time_limit`` for reproducible runs).
 
-    **Seat.** With a seat, the seat channels are the seat's job: each sample it is commanded to
-    make up, through the static seat allocation, the change of tuberosity load between what the
-    pilot's body model gives for the vehicle's specific force and for the platform's felt one
-    (``seat_left - seat_right`` carries the lateral, their sum the vertical part), within the
-    seat's range of operation.
+    **Seat.** The platform is planned as if there were no seat (the seat channels are in its
+    cost, through the pilot's body model), and the seat makes up what the platform leaves: each
+    sample it is commanded, through the static seat allocation, to the change of tuberosity load
+    between what the body model gives for the vehicle's specific force and for the platform's felt
+    one (``seat_left - seat_right`` carries the lateral, their sum the vertical part), within the
+    seat's range of operation. The seat is not in the prediction model. Measured (2-s horizon,
+    no time budget; cost with the seat): c172x Dutch roll 137 against 182 when the seat channels
+    were left to the seat alone (176 without a seat), 737 throttle step 473 against 523 (473),
+    seat doublet 2928 against 3084 (3028), F-16 pull-up 2.845e5 against 2.847e5 (2.858e5);
+    low-passing the seat's command (sustained part only, corners 0.1-1 rad/s) was worse on all four.
     """
 
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, dt: float = 0.01,
@@ -398,8 +401,7 @@ class MPCWashout:
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
-        keep = [i for i, name in enumerate(CHANNELS)
-                if w_all[i] > 0 and not (self.seat is not None and name in _SEAT_CHANNELS)]
+        keep = [i for i in range(len(CHANNELS)) if w_all[i] > 0]
         if not keep:
             raise InputError("weights: expected at least one perceived channel with a nonzero weight")
         self._channels = keep

@@ -231,6 +231,26 @@ class MPCWashout:
     limit_fraction : float
         Fraction of the leg speed and acceleration limits the plan may use (the rest covers the
         linearisation of the legs and the limiter's own margins).
+    jacobian_tol : float
+        How far [m or rad] the pose may move before the leg Jacobian is refreshed.
+    reference_decay : float
+        Causal reference: the vehicle's current input (or, with ``reference_split``, its
+        transient part) is predicted to decay as ``exp(-t / reference_decay)`` [s] over the
+        horizon (default 0.5 s); ``inf`` holds it constant.
+    deadzone_reference : bool
+        Pass the reference through a soft dead zone (cues the vehicle's pilot would not perceive
+        are not chased).
+    reference_split : float or None
+        Corner [rad/s] of a first-order low-pass of the vehicle's input: its output (the
+        sustained part) is held over the horizon, the rest decays with ``reference_decay``
+        (default 0.5 rad/s). None: no split, the whole input is held or decays. Measured over
+        the 16 built-in maneuvers (no time budget), the default split predictor against holding
+        the input: mean cost / default-classical cost 0.77 against 0.92; c172x turbulence 1266
+        against 2469, 737 turbulence 502 against 623, 737 Dutch roll 223 against 476, c172x
+        Dutch roll 120 against 137, lateral force 424 against 510; worse on the otolith impulse
+        (75 against 57), the otolith doublet (252 against 236) and the seat doublet (3071 against
+        2928); sustained steps unchanged (throttle 475 against 473). Decaying the whole input
+        instead (no split) breaks sustained steps (throttle step 6447).
 
     Attributes
     ----------
@@ -281,8 +301,9 @@ class MPCWashout:
 
     **Reference.** A running state of the vehicle's pilot model, advanced with each vehicle sample
     (the same reduced model, discretised at ``dt``). Causal: the vehicle's perception over the
-    horizon is that state's free response under the current sample held constant (precomputed
-    matrices). Preview: the vehicle's perception at the node times, from the known future.
+    horizon is that state's response to a predicted input (precomputed matrices): the current
+    sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest decaying
+    as ``exp(-t / reference_decay)``. Preview: the vehicle's perception at the node times, from the known future.
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
@@ -350,7 +371,8 @@ class MPCWashout:
                  seat: SustainedForceSeat | None = SustainedForceSeat(), head_position=DEFAULT_HEAD_POSITION,
                  n_blocks: int = 12, time_limit: float = 3e-3, max_iter: int = 400,
                  osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
-                 jacobian_tol: float = 0.01, reference_decay: float = math.inf, deadzone_reference: bool = True):
+                 jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
+                 reference_split: float | None = 0.5):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
         pilot = Pilot() if pilot is None else pilot
@@ -380,6 +402,8 @@ class MPCWashout:
         self.reference_decay = (math.inf if reference_decay == math.inf
                                 else validation.positive(reference_decay, "reference_decay"))
         self.deadzone_reference = bool(deadzone_reference)
+        self.reference_split = (None if reference_split is None
+                                else validation.positive(reference_split, "reference_split"))
         horizon_samples = int(round(self.horizon / self.dt))
         self.blocks = _block_lengths(horizon_samples, int(n_blocks))
         self.n_blocks = len(self.blocks)
@@ -397,7 +421,7 @@ class MPCWashout:
         return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
                           self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                           self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
-                          self.deadzone_reference)
+                          self.deadzone_reference, self.reference_split)
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -490,6 +514,14 @@ class MPCWashout:
             Rx[j] = self._Cp @ E[:npil, :npil]
             Rm[j] = self._Cp @ E[:npil, npil:] + Rr[j] * self._Dp
         self._Rx, self._Rm, self._Rr = Rx.reshape(nb * ny, npil), Rm.reshape(nb * ny, 6), Rr
+        # The held (sustained) part's response, for reference_split: the same with no decay.
+        Rm_hold = np.zeros((nb, ny, 6))
+        Ah = Aa.copy()
+        Ah[npil:, npil:] = 0.0
+        for j, n in enumerate(self._node_samples):
+            E = scipy.linalg.expm(Ah * (n - 1) * dt)
+            Rm_hold[j] = self._Cp @ E[:npil, npil:] + self._Dp
+        self._Rm_hold = Rm_hold.reshape(nb * ny, 6)
         self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), nb)
         # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d.
         w = self.weights
@@ -649,6 +681,8 @@ class MPCWashout:
         self.stats = MPCStats()
         self.invalid_samples = 0
         self.last_desired_pose = None
+        self._m_sustained = None
+        self._split_gain = 0.0 if self.reference_split is None else 1.0 - math.exp(-self.reference_split * self.dt)
         # A fresh solver (its step size rho adapts during a run): the same samples after a reset
         # give the same commands.
         self._setup_solver()
@@ -746,8 +780,17 @@ class MPCWashout:
             yref = self._preview_y[idx].ravel()
             rates = self._preview_m[idx, 3:5]  # (nb, 2)
         else:
-            yref = self._Rx @ self._xv + self._Rm @ mv
-            rates = np.outer(self._Rr, mv[3:5])
+            if self.reference_split is None:
+                yref = self._Rx @ self._xv + self._Rm @ mv
+                rates = np.outer(self._Rr, mv[3:5])
+            else:  # the sustained part held, the transient part decaying
+                if self._m_sustained is None:
+                    self._m_sustained = mv.copy()
+                else:
+                    self._m_sustained += self._split_gain * (mv - self._m_sustained)
+                ms = self._m_sustained
+                yref = self._Rx @ self._xv + self._Rm_hold @ ms + self._Rm @ (mv - ms)
+                rates = ms[3:5] + np.outer(self._Rr, mv[3:5] - ms[3:5])
         if self.deadzone_reference:
             yref = self._shape_reference(yref)
         qvec[:nu] += self._Qy @ yref
@@ -910,10 +953,14 @@ class MPCWashout:
         The last good plan continues (its acceleration at the samples elapsed since it was made)
         while it is still feasible at the current state: it met every constraint when it was made
         (no bound widened beyond ``WIDEN_TOL``), the state has followed it since (the limiter has
-        not changed a pose), and its horizon has not run out; so the rest of it is the feasible
-        plan of that solve, ending at rest inside the stroke. Otherwise every leg brakes at the
+        not changed a pose), its horizon has not run out, and the exact legs still meet the
+        stopping rows (the plan's legs are linearised at the pose it was made from, which drifts
+        over a long shifted run); so the rest of it is the feasible plan of that solve, ending at
+        rest inside the stroke. Otherwise every leg brakes at the
         acceleration limit (:meth:`braking_acceleration`).
         """
+        if self._plan is not None and self._plan_clean and not self._stopping_holds(s):
+            self._plan_clean = False  # the plan's linearised legs have drifted from the exact ones
         if self._plan is not None and self._plan_clean:
             self._plan_age += 1
             age = self._plan_age
@@ -924,6 +971,16 @@ class MPCWashout:
         self._plan_clean = False
         self.stats.braking += 1
         return self.braking_acceleration(s[0:6], s[6:12])
+
+    def _stopping_holds(self, s) -> bool:
+        """The exact legs at state ``s`` meet the stopping rows (``L + c v`` inside the stroke less
+        half the plan's margin): braking from here stops inside the stroke."""
+        q, qd = s[0:6], s[6:12]
+        legs = self.platform.leg_lengths(q)
+        reach = legs + self._c_stop * (self.platform.jacobian(q) @ qd)
+        m = 0.5 * self.stroke_margin
+        pl = self.platform
+        return bool(np.all(reach <= pl.leg_max - m) and np.all(reach >= pl.leg_min + m))
 
     def braking_acceleration(self, q, qd) -> np.ndarray:
         """Pose acceleration of one sample of braking towards rest (the fallback manoeuvre).

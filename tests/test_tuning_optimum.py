@@ -54,3 +54,21 @@ def test_cueing_tune_optimum_writes_the_ratio_table(tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert "## Against the offline optimum" in report and "| seed-lateral-aircraft | tuning |" in report
     assert (out / "optimum-cache.json").exists()
+
+
+@pytest.mark.slow
+def test_a_filter_below_a_coarse_optimum_triggers_a_finer_solve(tmp_path):
+    # On a 0.8-s grid the optimum cannot follow a 0.5-Hz sway doublet that the filters can: the
+    # table must solve again on 0.4 s and keep the lower cost.
+    motions = [("seed-lateral-aircraft", maneuvers.load("seed-lateral-aircraft"))]
+    coarse = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False, refine=False)
+    entry = coarse["seed-lateral-aircraft"]
+    lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
+    assert lowest < entry["optimum"]["cost"]  # the premise: 0.8 s is too coarse here
+    refined = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False,
+                          cache=tmp_path / "c.json")["seed-lateral-aircraft"]
+    assert refined["optimum"]["grid_s"] == pytest.approx(0.4)
+    assert refined["optimum"]["coarse"]["cost"] == pytest.approx(entry["optimum"]["cost"])
+    assert refined["optimum"]["cost"] < entry["optimum"]["cost"]
+    cached = json.loads((tmp_path / "c.json").read_text())
+    assert len(cached) == 2  # both grids kept

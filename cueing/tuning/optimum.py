@@ -56,26 +56,13 @@ def _one(task) -> dict:
     from cueing.perception import Pilot
     from cueing.washout import ClassicalParams, ClassicalWashout
     from cueing.washout.mpc import MPCWashout
-    from cueing.washout.optimal import OptimalMotion
 
-    name, motion, platform, start, tuned, interval, cached = task
+    name, motion, platform, start, tuned, interval, cached, refine = task
     entry = {"maneuver": name}
     vehicle = Pilot().perceive(motion)
-    if cached is not None and "cost" in cached:
-        entry["optimum"] = dict(cached, from_cache=True)
-    else:
-        optimal = OptimalMotion(platform, interval=interval)
-        started = time.perf_counter()
-        try:
-            best = evaluate(optimal, motion, platform, vehicle=vehicle)
-        except CueingError as error:
-            entry["optimum"] = {"error": f"{type(error).__name__}: {str(error)[:300]}"}
-            return entry
-        result = optimal.last_result
-        entry["optimum"] = {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
-                            "status": result.status, "iterations": int(result.iterations),
-                            "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval,
-                            "from_cache": False}
+    entry["optimum"] = _solve(motion, platform, interval, vehicle, cached)
+    if "cost" not in entry["optimum"]:
+        return entry
     washouts = {"default classical": ClassicalWashout(ClassicalParams.from_dict(start), platform, motion.dt),
                 "mpc": MPCWashout(platform, dt=motion.dt, time_limit=MPC_TIME_LIMIT),
                 "mpc preview": MPCWashout(platform, dt=motion.dt, preview=True, time_limit=MPC_TIME_LIMIT)}
@@ -85,15 +72,49 @@ def _one(task) -> dict:
         if label not in washouts:
             continue
         ev = evaluate(washouts[label], motion, platform, vehicle=vehicle)
-        cost = float(ev.cost.total)
-        opt = entry["optimum"]["cost"]
-        entry[label] = {"cost": cost, "ratio": cost / opt if opt > 0 else float("inf"),
-                        "envelope_ok": bool(ev.envelope.ok)}
+        entry[label] = {"cost": float(ev.cost.total), "envelope_ok": bool(ev.envelope.ok)}
+    _ratios(entry)
+    # A filter below the optimum means the grid was too coarse to follow the maneuver (the seat,
+    # which the optimum does not drive, can also do it): solve once more on half the interval.
+    lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
+    if lowest < entry["optimum"]["cost"] and refine is not None:
+        finer = _solve(motion, platform, interval / 2, vehicle, refine)
+        if "cost" in finer and finer["cost"] < entry["optimum"]["cost"]:
+            finer["coarse"] = entry["optimum"]
+            entry["optimum"] = finer
+            _ratios(entry)
     return entry
 
 
+def _ratios(entry: dict) -> None:
+    opt = entry["optimum"]["cost"]
+    for f in FILTERS:
+        if f in entry:
+            entry[f]["ratio"] = entry[f]["cost"] / opt if opt > 0 else float("inf")
+
+
+def _solve(motion, platform, interval, vehicle, cached) -> dict:
+    """The optimum's figures on one grid (from the cache when there)."""
+    from cueing.evaluation import evaluate
+    from cueing.washout.optimal import OptimalMotion
+
+    if cached is not None and "cost" in cached:
+        return dict(cached, from_cache=True, grid_s=interval)
+    optimal = OptimalMotion(platform, interval=interval)
+    started = time.perf_counter()
+    try:
+        best = evaluate(optimal, motion, platform, vehicle=vehicle)
+    except CueingError as error:
+        return {"error": f"{type(error).__name__}: {str(error)[:300]}", "interval_s": interval}
+    result = optimal.last_result
+    return {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
+            "status": result.status, "iterations": int(result.iterations),
+            "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval, "grid_s": interval,
+            "from_cache": False}
+
+
 def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEFAULT_INTERVAL, cache=None,
-                workers: int | None = None, progress=True) -> dict:
+                workers: int | None = None, progress=True, refine: bool = True) -> dict:
     """``{maneuver: {"optimum": {...}, filter: {"cost", "ratio", "envelope_ok"}}}`` for each maneuver.
 
     Parameters
@@ -110,6 +131,10 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
         Processes, one maneuver each (default: every core, at most the maneuvers).
     progress : bool
         One line per finished maneuver on stderr.
+    refine : bool
+        Where a filter costs less than the optimum (the grid too coarse for the maneuver, e.g.
+        turbulence on 0.2 s), solve once more on half the interval and keep the lower cost
+        (``optimum["coarse"]`` keeps the first).
 
     Notes
     -----
@@ -125,10 +150,15 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             stored = json.loads(cache_path.read_text())
         except (OSError, ValueError):
             stored = {}  # an unreadable cache is only a slower run
-    keys = {name: f"{_motion_hash(m)}|{_platform_key(platform)}|{interval}" for name, m in maneuvers}
+    hashes = {name: _motion_hash(m) for name, m in maneuvers}
+
+    def key(name, grid):
+        return f"{hashes[name]}|{_platform_key(platform)}|{grid}"
+
     start_d = start.to_dict()
     tuned_d = None if tuned is None else tuned.to_dict()
-    tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(keys[name])) for name, m in maneuvers]
+    tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(key(name, interval)),
+              stored.get(key(name, interval / 2), {}) if refine else None) for name, m in maneuvers]
     workers = max(1, min(len(tasks), workers or os.cpu_count() or 1))
     out = {}
     t0 = time.perf_counter()
@@ -136,8 +166,10 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     def done(entry):
         out[entry["maneuver"]] = entry
         opt = entry["optimum"]
-        if "cost" in opt and not opt.get("from_cache"):
-            stored[keys[entry["maneuver"]]] = {k: v for k, v in opt.items() if k != "from_cache"}
+        for solved in (opt, opt.get("coarse", {})):
+            if "cost" in solved and not solved.get("from_cache"):
+                stored[key(entry["maneuver"], solved["grid_s"])] = {
+                    k: v for k, v in solved.items() if k not in ("from_cache", "coarse", "grid_s")}
         if progress:
             ratios = ", ".join(f"{f} {entry[f]['ratio']:.3g}" for f in FILTERS if f in entry)
             what = f"optimum {opt['cost']:.4g}: {ratios}" if "cost" in opt else opt["error"]
@@ -171,13 +203,15 @@ def _ratio_cell(entry: dict, label: str) -> str:
 def markdown(table: dict, sets: dict | None = None) -> list[str]:
     """The report's section: one row per maneuver, ratios cost(filter) / cost(optimum)."""
     sets = sets or {}
+    grids = [e["optimum"].get("coarse", e["optimum"]).get("grid_s", DEFAULT_INTERVAL) for e in table.values()]
     lines = ["## Against the offline optimum", "",
              "cost(filter) / cost(optimum) per maneuver: 1 = as good as any filter can be on this platform. "
              "The optimum knows the whole maneuver, is solved on a "
-             f"{next((e['optimum'].get('interval_s') for e in table.values() if 'interval_s' in e['optimum']), DEFAULT_INTERVAL):.2g}-s "
-             "grid (a looser bound than a finer grid) and drives no seat, while the filters drive theirs: a "
-             "ratio below 1 is marked (<1). The MPC is causal (vehicle held over its 2-s horizon); "
-             "'MPC preview' sees the maneuver's next 2 s.", "",
+             f"{max(grids, default=DEFAULT_INTERVAL):.2g}-s "
+             "grid (a looser bound than a finer grid; where a filter came out below it, solved again on half "
+             "the interval) and drives no seat, while the filters drive theirs: a ratio still below 1 is "
+             "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
+             "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
              "| maneuver | set | optimum cost | default classical | tuned classical | MPC | MPC preview |",
              "|---|---|---|---|---|---|---|"]
     for name, entry in table.items():
@@ -185,7 +219,8 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
         if "cost" not in opt:
             lines.append(f"| {name} | {sets.get(name, '')} | failed: {opt['error'][:80]} | | | | |")
             continue
-        lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g} | "
+        grid = f" ({opt['interval_s']:.2g}-s grid; {opt['coarse']['cost']:.4g} on the coarser)" if "coarse" in opt else ""
+        lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g}{grid} | "
                      + " | ".join(_ratio_cell(entry, f) for f in FILTERS) + " |")
     return lines + [""]
 

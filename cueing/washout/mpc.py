@@ -87,7 +87,12 @@ class MPCWeights(toml_io.TomlParams):
     effort : float
         Weight on the pose accelerations [s^4/m^2, per rad^2 for the rotations].
     smoothness : float
-        Weight on the jerk between successive blocks [s^6/m^2].
+        Weight on the jerk between successive blocks [s^6/m^2]. Default 0.03: below about 1e-3 the
+        plan chatters from sample to sample (the neck and seat channels pay for it); measured over
+        the 16 built-in maneuvers, mean cost / default-classical cost 0.77 at 1e-5, 0.71 at 1e-3,
+        0.685 at 0.01, 0.684 at 0.03 (737 Dutch roll 223 -> 66, 737 turbulence 502 -> 338, c172x
+        turbulence 1266 -> 898; the 737 speed brake 197 -> 226 and the lateral force 424 -> 447
+        the other way).
     """
 
     canal_roll: float = _DEFAULT_CHANNEL_WEIGHTS.canal_roll
@@ -105,7 +110,7 @@ class MPCWeights(toml_io.TomlParams):
     velocity: float = 20.0
     angular_velocity: float = 5.0
     effort: float = 0.05
-    smoothness: float = 1e-5
+    smoothness: float = 0.03
 
     def __post_init__(self):
         for f in fields(self):

@@ -251,6 +251,7 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
     params = ClassicalParams.from_toml(out / "params.toml")
     assert params == TuneResult.load(out).params
     assert (out / "report.md").exists() and json.loads((out / "result.json").read_text())["figures"]["held_out"]
+    assert "cueing tune --optimum" in (out / "report.md").read_text()  # how to get the ratio table
     # an unfinished checkpoint is not overwritten without --resume
     state = json.loads((out / "checkpoint.json").read_text())
     (out / "checkpoint.json").write_text(json.dumps(dict(state, phase="de")))

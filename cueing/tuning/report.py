@@ -143,6 +143,10 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
 
         sets = {n: "tuning" for n in result.tuning} | {n: "held-out" for n in result.held_out}
         lines += [""] + markdown(result.optimum, sets)
+    else:
+        lines += ["", "How far these are from the best any filter can do on this platform: run `cueing tune "
+                  "--optimum` (the offline optimum per maneuver, and cost(filter) / cost(optimum) for the default "
+                  "and tuned classical and the MPC; minutes per maneuver, cached)."]
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
     from cueing.tuning.space import get
 

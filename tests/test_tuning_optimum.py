@@ -72,3 +72,31 @@ def test_a_filter_below_a_coarse_optimum_triggers_a_finer_solve(tmp_path):
     assert refined["optimum"]["cost"] < entry["optimum"]["cost"]
     cached = json.loads((tmp_path / "c.json").read_text())
     assert len(cached) == 2  # both grids kept
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_the_optimum_keeps_the_tune_and_the_solved_optima(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "tune"
+    # Two quick maneuvers and a 60-s one whose solve the interrupt lands in.
+    proc = subprocess.Popen([sys.executable, "-m", "cueing.cli", "tune", "--maneuvers", "seed-lateral-aircraft",
+                             "seed-canal-doublet", "jsbsim-737-turbulence", "--budget", "20", "--popsize", "5",
+                             "--free", "sway.gain", "--out", str(out), "--optimum", "--workers", "2"],
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    finished = 0
+    for line in proc.stderr:
+        finished += line.startswith("optimum [")
+        if finished == 2:
+            proc.send_signal(signal.SIGINT)
+            break
+    start = time.perf_counter()
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130
+    assert time.perf_counter() - start < 30  # the running solve is stopped, not waited for
+    assert "interrupted during the optimum" in rest and "Traceback" not in rest
+    assert (out / "result.json").exists() and (out / "report.md").exists()
+    assert len(json.loads((out / "optimum-cache.json").read_text())) >= 2

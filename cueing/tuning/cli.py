@@ -128,8 +128,15 @@ def tune_command(args) -> int:
         platform = load_platform(args.platform)
         motions = [(n, library.load(n)) for n in list(result.tuning) + list(result.held_out)]
         result.save(out)  # the tune is kept whatever happens to the solves
-        result.optimum = ratio_table(motions, platform, result.start, result.params, interval=args.optimum_interval,
-                                     cache=out / "optimum-cache.json", workers=args.workers, progress=not args.quiet)
+        try:
+            result.optimum = ratio_table(motions, platform, result.start, result.params,
+                                         interval=args.optimum_interval, cache=out / "optimum-cache.json",
+                                         workers=args.workers, progress=not args.quiet)
+        except KeyboardInterrupt:
+            write_report(result, out, platform=args.platform)
+            print(f"cueing tune: interrupted during the optimum; the tune is saved in {out}, the optima solved "
+                  f"so far in {out}/optimum-cache.json (a rerun with --optimum reuses them)", file=sys.stderr)
+            return 130
     result.save(out)
     report = write_report(result, out, platform=args.platform)
     print(f"Classical washout tuned for {result.options['platform']}: {result.evaluations} evaluations, "

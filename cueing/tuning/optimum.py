@@ -8,22 +8,23 @@ on the same vehicle perception as the optimum):
 
 - ``default classical``: the classical washout with the parameters a tune started from;
 - ``tuned classical``: with the tuned parameters (when given);
-- ``mpc``: :class:`~cueing.washout.mpc.MPCWashout` with its defaults (causal: the vehicle held
-  over the horizon), but no wall-clock budget per solve (:data:`MPC_TIME_LIMIT`);
+- ``mpc``: :class:`~cueing.washout.mpc.MPCWashout` with its defaults (causal: the vehicle predicted
+  over the horizon from the current sample), but no wall-clock budget per solve (:data:`MPC_TIME_LIMIT`);
 - ``mpc preview``: the same with the known future of the maneuver over its horizon.
 
 Caveats, stated in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
-a looser bound than the 0.1-s default, its trajectory still checked at every sample) and drives no
-sustained-force seat, while the filters drive theirs; a ratio below 1 can therefore come from the
-seat's channels (or an optimum not solved to the end) and is flagged, not hidden.
+a looser bound than the 0.1-s default, its trajectory still checked at every sample; where a filter
+comes out below it, it is solved again on half the interval), it minimises the linear perception
+error while the table scores the thresholded one, and it drives no sustained-force seat while the
+filters drive theirs; a ratio still below 1 is flagged, not hidden.
 
 The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform and the
-grid, so a repeated ``cueing tune --optimum`` does not solve again.
+grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
+not solve again what it has solved.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
 import json
 import multiprocessing
 import os
@@ -48,6 +49,16 @@ FILTERS = ("default classical", "tuned classical", "mpc", "mpc preview")
 def _platform_key(platform) -> str:
     return "|".join(str(v) for v in (platform.name, platform.leg_min, platform.leg_max, platform.leg_speed_max,
                                       platform.leg_accel_max))
+
+
+def _ignore_interrupt() -> None:
+    """Pool initializer: Ctrl-C reaches only the parent, which keeps what is solved and stops."""
+    import signal
+
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # pragma: no cover - not the main thread
+        pass
 
 
 def _one(task) -> dict:
@@ -170,6 +181,11 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             if "cost" in solved and not solved.get("from_cache"):
                 stored[key(entry["maneuver"], solved["grid_s"])] = {
                     k: v for k, v in solved.items() if k not in ("from_cache", "coarse", "grid_s")}
+        if cache_path is not None:  # after every maneuver: an interruption loses no solve
+            cache_path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = cache_path.with_name(cache_path.name + ".tmp")
+            tmp.write_text(json.dumps(stored, indent=1))
+            tmp.replace(cache_path)
         if progress:
             ratios = ", ".join(f"{f} {entry[f]['ratio']:.3g}" for f in FILTERS if f in entry)
             what = f"optimum {opt['cost']:.4g}: {ratios}" if "cost" in opt else opt["error"]
@@ -181,13 +197,16 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             done(_one(task))
     else:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
-            for entry in (f.result() for f in concurrent.futures.as_completed(
-                    [pool.submit(_one, task) for task in tasks])):
+        pool = multiprocessing.get_context(method).Pool(workers, initializer=_ignore_interrupt)
+        try:
+            for entry in pool.imap_unordered(_one, tasks):
                 done(entry)
-    if cache_path is not None:
-        cache_path.parent.mkdir(parents=True, exist_ok=True)
-        cache_path.write_text(json.dumps(stored, indent=1))
+            pool.close()
+        except BaseException:  # Ctrl-C or a failure: stop the running solves now (what is done is cached)
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
     return {name: out[name] for name, _ in maneuvers}
 
 

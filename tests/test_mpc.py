@@ -286,3 +286,30 @@ def test_the_optimum_is_at_or_below_the_mpc_and_the_classical():
                     ClassicalWashout(platform=PLATFORM, seat=None)):
         other = evaluate(washout, motion, vehicle=best.vehicle)
         assert best.cost.total <= other.cost.total * (1 + 1e-6) + 1e-9, type(washout).__name__
+
+
+def test_the_seat_in_the_prediction_model_is_the_seat_the_evaluation_sees():
+    # The MPC's seat states (the force the sustained-force seat adds on each side, through its
+    # small-signal lag) against what evaluate() derives from the seat commands it sent: the same
+    # signal, so the prediction model plans with the seat the pilot will feel.
+    from cueing.evaluation import seat_pressure_change
+
+    t = np.arange(0, 8.0, DT)
+    motion = _motion(t, fy=1.5 * np.sin(1.2 * t), dfz=2.0 * np.sin(0.7 * t))
+    m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    m.reset()
+    sigma, load, lateral = [], [], []
+    for k in range(t.size):
+        c = m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        sigma.append(m._s[-2:].copy())
+        load.append(c.seat_load_g)
+        lateral.append(c.seat_lateral_g)
+    sigma = np.array(sigma)
+    seat = m.seat
+    span = seat.operating_range()
+    assert span.min_load_g < min(load) and max(load) < span.max_load_g  # inside the range: linear
+    force = seat_pressure_change(seat, t, np.array(load), np.array(lateral)) * m.pilot.params.seat.contact_area
+    scale = np.abs(force).max()
+    assert scale > 50.0  # the seat works here (N)
+    # The model's state is one sample ahead of the evaluation's filter (it includes this sample).
+    assert np.abs(sigma[:-1] - force[1:]).max() < 0.05 * scale

@@ -140,6 +140,29 @@ def test_pilot_linear_system_reproduces_perceive_linear(preset):
     assert (np.asarray(np.abs(linear - reference).max(axis=0)) < 1e-2 * np.asarray(scale)).all()
 
 
+def test_pilot_linear_system_seat_force_inputs_reproduce_an_applied_seat_pressure():
+    # The two extra inputs are the force an applied pressure exerts on the contact area: the same
+    # seat channels as perceive(seat_pressure=...), and nothing else moves.
+    pilot = Pilot()
+    t = np.arange(0, 20, 0.01)
+    motion = _motion(t, np.random.default_rng(3))
+    rng = np.random.default_rng(4)
+    pressure = np.column_stack([np.convolve(rng.standard_normal(t.size), np.ones(50) / 50, "same") * 2e3
+                                for _ in range(2)]) * np.clip(t / 2.0, 0, 1)[:, None] ** 3
+    with_seat = pilot.perceive(motion, seat_pressure=pressure)
+    sys = pilot.linear_system(seat_force_inputs=True)
+    assert list(sys.input_labels) == list(MOTION_INPUTS) + ["seat_force_left", "seat_force_right"]
+    u = np.column_stack([motion.specific_force + [0, 0, STANDARD_GRAVITY], motion.angular_velocity,
+                         pressure * pilot.params.seat.contact_area])
+    reference = np.asarray(control.forced_response(sys, t, u.T).outputs).T
+    linear = with_seat.linear - with_seat.linear[0]
+    scale = np.abs(reference).max(axis=0)
+    assert (np.asarray(np.abs(linear - reference).max(axis=0)) < 1e-2 * np.asarray(scale)).all()
+    without = pilot.perceive(motion)
+    np.testing.assert_allclose(with_seat.linear[:, :7], without.linear[:, :7])
+    assert np.abs(with_seat.linear[:, 7:] - without.linear[:, 7:]).max() > 0.1 * pressure.std()
+
+
 def test_pilot_at_rest_perceives_nothing():
     pilot = Pilot()
     perception = pilot.perceive(HeadMotion.at_rest(np.arange(0, 20, 0.01)))

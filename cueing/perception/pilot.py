@@ -26,6 +26,8 @@ UNITS = dict(zip(CHANNELS, ("rad/s",) * 3 + ("m/s^2",) * 3 + ("rad", "Pa", "Pa")
 #: Inputs of ``Pilot.linear_system()``: the head's specific force and angular velocity.
 MOTION_INPUTS = ("specific_force_x", "specific_force_y", "specific_force_z",
                  "angular_velocity_x", "angular_velocity_y", "angular_velocity_z")
+#: The extra inputs of ``Pilot.linear_system(seat_force_inputs=True)`` [N].
+SEAT_FORCE_INPUTS = ("seat_force_left", "seat_force_right")
 
 #: What each channel perceives sitting still upright (1 g, no rotation): only the vertical otolith
 #: is not zero, it reads the 1 g it sits in (DC gain 1).
@@ -220,7 +222,7 @@ class Pilot:
             linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(forces[:, k], dt)
         return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds))
 
-    def linear_system(self) -> control.StateSpace:
+    def linear_system(self, seat_force_inputs: bool = False) -> control.StateSpace:
         """One continuous state space from the six motion inputs to the nine linear perceived channels.
 
         Inputs ``MOTION_INPUTS`` (specific force [m/s^2] and angular velocity [rad/s] in head
@@ -228,8 +230,13 @@ class Pilot:
         ``linear`` columns of :meth:`perceive`; no delays, no thresholds). The canals and the neck's
         roll-acceleration path take the angular velocity through
         :func:`~cueing.perception.blocks.velocity_input`, so nothing is differentiated.
+
+        With ``seat_force_inputs`` two more inputs, ``SEAT_FORCE_INPUTS``: an extra force [N] on the
+        left and right seat-pressure models (what an applied pressure does through
+        :meth:`perceive`'s ``seat_pressure``, times the contact area).
         """
-        parts = []  # (A, B over the 6 inputs, C row, D row)
+        width = 8 if seat_force_inputs else 6
+        parts = []  # (A, B over the inputs, C row, D row)
 
         def add(system, output, mix):
             A, B, C, D = (np.asarray(x, dtype=float) for x in (system.A, system.B, system.C, system.D))
@@ -237,7 +244,7 @@ class Pilot:
             parts.append((A, B @ mix, C[i:i + 1], D[i:i + 1] @ mix))
 
         def unit(k, scale=1.0):
-            row = np.zeros((1, 6))
+            row = np.zeros((1, width))
             row[0, k] = scale
             return row
 
@@ -257,10 +264,14 @@ class Pilot:
         parts.append((A, b6, C[1:2], d6))
         seat = self.seat.linear_system()
         mb, transfer = self.params.seat.body_mass, self.params.seat_lateral_transfer
-        for sign in (1.0, -1.0):
-            add(seat, "perceived_pressure", unit(2, -mb) + unit(1, sign * transfer))
+        for side, sign in enumerate((1.0, -1.0)):
+            mix = unit(2, -mb) + unit(1, sign * transfer)
+            if seat_force_inputs:
+                mix = mix + unit(6 + side)
+            add(seat, "perceived_pressure", mix)
         A = block_diag(*[p[0] for p in parts])
         B = np.vstack([p[1] for p in parts])
         C = block_diag(*[p[2] for p in parts])
         D = np.vstack([p[3] for p in parts])
-        return control.StateSpace(A, B, C, D, inputs=list(MOTION_INPUTS), outputs=list(CHANNELS), name="pilot")
+        inputs = list(MOTION_INPUTS) + (list(SEAT_FORCE_INPUTS) if seat_force_inputs else [])
+        return control.StateSpace(A, B, C, D, inputs=inputs, outputs=list(CHANNELS), name="pilot")

@@ -271,9 +271,10 @@ class MPCWashout:
 
     Notes
     -----
-    **Prediction model.** State ``s = [q, q', xs]``: the pose ``q`` (6), its rate ``q'`` (Euler
-    rates) and the state ``xs`` of the pilot's linear perception model (``Pilot.linear_system()``
-    reduced to the channels with a nonzero weight, and the states those see). Input: the pose accelerations ``u = q''`` (6). The pilot
+    **Prediction model.** State ``s = [q, q', xs, sigma]``: the pose ``q`` (6), its rate ``q'``
+    (Euler rates), the state ``xs`` of the pilot's linear perception model (``Pilot.linear_system()``
+    reduced to the channels with a nonzero weight, and the states those see) and, with a seat, the
+    seat's force ``sigma`` (2, see **Seat**). Input: the pose accelerations ``u = q''`` (6). The pilot
     is driven by the felt motion at the head, linearised for small angles::
 
         f_x = u_x + g theta - h_z u_theta + h_y u_psi ...   (f = a - g R^T e_z + alpha x r_h)
@@ -359,16 +360,22 @@ class MPCWashout:
     equals repeated ``step`` exactly, unless the wall-clock time limit cuts a solve in one and not
     in the other (pass a large ``time_limit`` for reproducible runs).
 
-    **Seat.** The platform is planned as if there were no seat (the seat channels are in its
-    cost, through the pilot's body model), and the seat makes up what the platform leaves: each
-    sample it is commanded, through the static seat allocation, to the change of tuberosity load
-    between what the body model gives for the vehicle's specific force and for the platform's felt
-    one (``seat_left - seat_right`` carries the lateral, their sum the vertical part), within the
-    seat's range of operation. The seat is not in the prediction model. Measured (2-s horizon,
-    no time budget; cost with the seat): c172x Dutch roll 137 against 182 when the seat channels
-    were left to the seat alone (176 without a seat), 737 throttle step 473 against 523 (473),
-    seat doublet 2928 against 3084 (3028), F-16 pull-up 2.845e5 against 2.847e5 (2.858e5);
-    low-passing the seat's command (sustained part only, corners 0.1-1 rad/s) was worse on all four.
+    **Seat.** Each sample the seat is commanded, through the static seat allocation, to make up
+    the change of tuberosity load between what the pilot's body model gives for the vehicle's
+    specific force and for the platform's felt one (``seat_left - seat_right`` carries the
+    lateral, their sum the vertical part), within the seat's range of operation. The prediction
+    model knows it: the seat's force on each side is a state ``sigma`` with the seat's small-signal
+    lag ``tau`` (its linearised pneumatics, about 79 ms), driven by that load change with the
+    vehicle's current input held over the horizon, and it drives the pilot's seat models
+    (``Pilot.linear_system(seat_force_inputs=True)``); the seat channels stay in the cost. The
+    running state ``sigma`` follows the seat as commanded (range and blocks that cannot pull
+    included: :meth:`_seat_force`), tested against what :func:`cueing.evaluation.evaluate` derives
+    from the commands. Measured over the 16 built-in maneuvers (no time budget): mean cost /
+    default-classical cost 0.688 against 0.684 with the seat left out of the prediction (but its
+    channels in the cost) and 0.77 with the seat channels left to the seat alone; better on the 737
+    Dutch roll (61 against 66), lateral aircraft (4.7 against 6.1), otolith impulse (68 against
+    78), seat doublet (3075 against 3091); worse on the c172x turbulence (1002 against 898), the
+    lateral force (476 against 447). Low-passing the seat's command (sustained part only) was worse.
     """
 
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, dt: float = 0.01,
@@ -434,7 +441,9 @@ class MPCWashout:
         if not keep:
             raise InputError("weights: expected at least one perceived channel with a nonzero weight")
         self._channels = keep
-        full = self.pilot.linear_system()
+        # With a seat, the pilot model takes the seat's force on each side as two more inputs.
+        seat_in = self.seat is not None
+        full = self.pilot.linear_system(seat_force_inputs=seat_in)
         A, B, C, D = (np.asarray(x, dtype=float) for x in (full.A, full.B, full.C, full.D))
         C, D = C[keep], D[keep]
         # Keep the states the kept outputs see (structurally: those in C and those feeding them).
@@ -445,16 +454,29 @@ class MPCWashout:
                 break
             states |= more
         idx = sorted(states)
-        self._Ap, self._Bp, self._Cp, self._Dp = A[np.ix_(idx, idx)], B[idx], C[:, idx], D
+        self._Ap, self._Bp, self._Cp, self._Dp = A[np.ix_(idx, idx)], B[idx, :6], C[:, idx], D[:, :6]
         npil = len(idx)
         self._npil = npil
         th = np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in keep])
         if (th <= 0).any():
             raise InputError("pilot: a weighted channel has a zero threshold; the error has no unit")
         self._wy = np.sqrt(w_all[keep]) / th  # sqrt weight / threshold per kept channel
-        # Motion input of the pilot (f - f_rest, omega) from s = [q, q', xs] and u, linearised.
+        # The seat (its linearised pneumatics: the seat's small-signal lag tau): it makes up what
+        # the platform leaves of the vehicle's tuberosity load, so its force on each side follows
+        # sigma' = (Bbody (m_veh - m_sim) - sigma) / tau, Bbody the body model's load per specific
+        # force (left, right); sigma drives the pilot's seat models (Bf, Df).
+        nsig = 2 if seat_in else 0
+        self._nsig = nsig
+        if seat_in:
+            pp = self.pilot.params
+            self._Bbody = np.array([[0.0, pp.seat_lateral_transfer, -pp.seat.body_mass, 0.0, 0.0, 0.0],
+                                    [0.0, -pp.seat_lateral_transfer, -pp.seat.body_mass, 0.0, 0.0, 0.0]])
+            self._Bf, self._Df = B[idx, 6:8], D[:, 6:8]
+            self._seat_tau = float(self.seat.time_constant)
+        # Motion input of the pilot (f - f_rest, omega) from s = [q, q', xs, sigma] and u, linearised.
         g = _G
-        Ms = np.zeros((6, 12 + npil))
+        ns = 12 + npil + nsig
+        Ms = np.zeros((6, ns))
         Ms[0, 4] = g      # f_x = g theta
         Ms[1, 3] = -g     # f_y = -g phi
         Ms[3:6, 9:12] = np.eye(3)  # omega = Euler rates
@@ -462,20 +484,41 @@ class MPCWashout:
         Mu[0:3, 0:3] = np.eye(3)
         Mu[0:3, 3:6] = -_skew(self.head_position)  # alpha x r_h
         self._Ms, self._Mu = Ms, Mu
-        ns = 12 + npil
         self._ns = ns
+        px = slice(12, 12 + npil)
+        # Inputs: u (6); d (6), a constant extra pilot input; with a seat m_veh (6), held.
+        ne = 12 if seat_in else 6
         Ac = np.zeros((ns, ns))
         Ac[0:6, 6:12] = np.eye(6)
-        Ac[12:, 12:] = self._Ap
-        Ac[12:, :] += self._Bp @ Ms
-        Bc = np.zeros((ns, 12))  # [u (6), d (6): a constant extra pilot input]
+        Ac[px, px] = self._Ap
+        Ac[px, :] += self._Bp @ Ms
+        Bc = np.zeros((ns, 6 + ne))
         Bc[6:12, 0:6] = np.eye(6)
-        Bc[12:, 0:6] = self._Bp @ Mu
-        Bc[12:, 6:12] = self._Bp
+        Bc[px, 0:6] = self._Bp @ Mu
+        Bc[px, 6:12] = self._Bp
+        if seat_in:
+            ps = slice(12 + npil, ns)
+            k = self._Bbody / self._seat_tau
+            Ac[px, ps] = self._Bf
+            Ac[ps, ps] = -np.eye(2) / self._seat_tau
+            Ac[ps, :] -= k @ Ms
+            Bc[ps, 0:6] = -k @ Mu
+            Bc[ps, 6:12] = -k
+            Bc[ps, 12:18] = k
         self._Ac, self._Bc = Ac, Bc
         # Pilot alone at dt (the vehicle's and the simulator's running pilot states).
         self._Ad_p, self._Bd_p = _zoh(self._Ap, self._Bp, self.dt)
         self._Ap_inv_Bp = np.linalg.solve(self._Ap, self._Bp)
+        if seat_in:
+            # The simulator's pilot with the seat: [xs, sigma] driven by (m_sim, m_veh) over dt.
+            As = np.zeros((npil + 2, npil + 2))
+            As[:npil, :npil] = self._Ap
+            As[:npil, npil:] = self._Bf
+            As[npil:, npil:] = -np.eye(2) / self._seat_tau
+            Bs = np.zeros((npil + 2, 8))  # inputs: m_sim (6), the seat's force (2) as commanded
+            Bs[:npil, 0:6] = self._Bp
+            Bs[npil:, 6:8] = np.eye(2) / self._seat_tau
+            self._Ad_s, self._Bd_s = _zoh(As, Bs, self.dt)
 
     def _build_qp(self):
         dt, nb, ns, npil = self.dt, self.n_blocks, self._ns, self._npil
@@ -486,8 +529,9 @@ class MPCWashout:
         cache = {}
         Phi = np.zeros((nb, ns, ns))
         Gam = np.zeros((nb, ns, nu))
-        Psi = np.zeros((nb, ns, 6))
-        s_phi, s_gam, s_psi = np.eye(ns), np.zeros((ns, nu)), np.zeros((ns, 6))
+        ne = self._Bc.shape[1] - 6  # the disturbance inputs: d, and m_veh with a seat
+        Psi = np.zeros((nb, ns, ne))
+        s_phi, s_gam, s_psi = np.eye(ns), np.zeros((ns, nu)), np.zeros((ns, ne))
         for j, n in enumerate(self.blocks):
             if n not in cache:
                 cache[n] = _zoh(self._Ac, self._Bc, n * dt)
@@ -532,8 +576,12 @@ class MPCWashout:
         w = self.weights
         node_w = np.sqrt(taus / taus.sum())
         Cy_s = np.zeros((ny, ns))
-        Cy_s[:, 12:] = self._Cp
+        Cy_s[:, 12:12 + npil] = self._Cp
+        if self._nsig:
+            Cy_s[:, 12 + npil:] = self._Df
         Cy_s += self._Dp @ self._Ms
+        Dd = np.zeros((ny, ne))  # direct output of the disturbance inputs: d only
+        Dd[:, 0:6] = self._Dp
         Cy_u = self._Dp @ self._Mu
         wq = np.sqrt(np.array([w.position] * 3 + [w.angle, w.angle, w.yaw]))
         wv = np.sqrt(np.array([w.velocity] * 3 + [w.angular_velocity] * 3))
@@ -543,7 +591,7 @@ class MPCWashout:
         Hs = np.zeros((nr, ns))
         Hy = np.zeros((nr, nb * ny))
         Hu = np.zeros((nr, 6))
-        Hd = np.zeros((nr, 6))
+        Hd = np.zeros((nr, ne))
         for j in range(nb):
             r0 = j * per_node
             a = node_w[j]
@@ -552,7 +600,7 @@ class MPCWashout:
             G[rows] = Wy * (Cy_s @ Gam[j])
             G[rows, 6 * j:6 * j + 6] += Wy * Cy_u
             Hs[rows] = Wy * (Cy_s @ Phi[j])
-            Hd[rows] = Wy * (Cy_s @ Psi[j] + self._Dp)
+            Hd[rows] = Wy * (Cy_s @ Psi[j] + Dd)
             Hy[rows, j * ny:(j + 1) * ny] = -np.diag(a * self._wy)
             rows = slice(r0 + ny, r0 + ny + 6)
             G[rows] = (a * wq)[:, None] * Gam[j][0:6]
@@ -650,6 +698,19 @@ class MPCWashout:
         area_ratio = pp.seat.contact_area / (seat.params.tuberosity_area / 2.0)
         self._seat_dn = (-pp.seat.body_mass) / (0.5 * (dn[0] + dn[1]) * area_ratio)  # g per m/s^2 of df_z
         self._seat_dy = pp.seat_lateral_transfer / (0.5 * (dy[0] - dy[1]) * area_ratio)  # g per m/s^2 of df_y
+        self._seat_alloc = (rest, dn, dy, area_ratio)
+
+    def _seat_force(self, load: float, lateral: float) -> np.ndarray:
+        """Force-equivalent [N] (pressure change x contact area) of a seat command on (left, right).
+
+        The allocation linearised at 1 g, with what a block cannot do: push below zero (the other
+        side then carries the whole load, as :meth:`SustainedForceSeat.allocate` does); 1000x
+        cheaper than the allocation itself, which the 100-Hz loop cannot afford.
+        """
+        rest, dn, dy, area_ratio = self._seat_alloc
+        total = rest.sum() + dn.sum() * (load - 1.0)
+        left = min(max(rest[0] + dn[0] * (load - 1.0) + dy[0] * lateral, 0.0), total)
+        return (np.array([left, total - left]) - rest) * area_ratio
 
     def _setup_solver(self):
         import osqp
@@ -779,7 +840,8 @@ class MPCWashout:
         # Vehicle's rate over the horizon (tilt band) and the linear term of the cost.
         qvec = self._q
         nu = self._nu
-        qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ d
+        dist = np.concatenate([d, mv]) if self._nsig else d
+        qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ dist
         if self.preview and self._preview_f is not None:
             idx = np.minimum(k + self._node_samples - 1, self._preview_y.shape[0] - 1)
             yref = self._preview_y[idx].ravel()
@@ -816,11 +878,14 @@ class MPCWashout:
             u0 = 2.0 * (q1 - q0 - dt * qd0) / (dt * dt)
         # Simulator pilot state, driven by the exact felt motion of what was applied.
         m_sim = self._felt(q1, qd1, u0)
-        xs = self._Ad_p @ s[12:] + self._Bd_p @ m_sim
+        load, lateral = self._seat_command(mv, m_sim)
+        if self._nsig:  # the seat as commanded (its range and blocks included), not as predicted
+            xs = self._Ad_s @ s[12:] + self._Bd_s @ np.concatenate([m_sim, self._seat_force(load, lateral)])
+        else:
+            xs = self._Ad_p @ s[12:] + self._Bd_p @ m_sim
         self._s = np.concatenate([q1, qd1, xs])
         self._u_prev = u0
         self.stats.steps += 1
-        load, lateral = self._seat_command(mv, m_sim)
         return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
                               seat_lateral_g=lateral, limited=limited, valid_input=valid)
 

@@ -366,16 +366,18 @@ class MPCWashout:
     lateral, their sum the vertical part), within the seat's range of operation. The prediction
     model knows it: the seat's force on each side is a state ``sigma`` with the seat's small-signal
     lag ``tau`` (its linearised pneumatics, about 79 ms), driven by that load change with the
-    vehicle's current input held over the horizon, and it drives the pilot's seat models
+    vehicle's input over the blocks as the reference predicts it (the causal predictor, or the
+    known future with preview), and it drives the pilot's seat models
     (``Pilot.linear_system(seat_force_inputs=True)``); the seat channels stay in the cost. The
     running state ``sigma`` follows the seat as commanded (range and blocks that cannot pull
     included: :meth:`_seat_force`), tested against what :func:`cueing.evaluation.evaluate` derives
     from the commands. Measured over the 16 built-in maneuvers (no time budget): mean cost /
-    default-classical cost 0.688 against 0.684 with the seat left out of the prediction (but its
-    channels in the cost) and 0.77 with the seat channels left to the seat alone; better on the 737
-    Dutch roll (61 against 66), lateral aircraft (4.7 against 6.1), otolith impulse (68 against
-    78), seat doublet (3075 against 3091); worse on the c172x turbulence (1002 against 898), the
-    lateral force (476 against 447). Low-passing the seat's command (sustained part only) was worse.
+    default-classical cost 0.688 causal, 0.457 with preview, against 0.684 causal with the seat left
+    out of the prediction (but its channels in the cost) and 0.77 with the seat channels left to the
+    seat alone; causal better on the otolith impulse (68 against 78), the lateral force (441 against
+    447), the seat doublet (3075 against 3091), worse on the c172x turbulence (1016 against 898).
+    Holding the current vehicle input for the seat instead made preview worse on the JSBSim
+    oscillations (737 Dutch roll 33.5 against 25.6). Low-passing the seat's command was worse.
     """
 
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, dt: float = 0.01,
@@ -529,9 +531,11 @@ class MPCWashout:
         cache = {}
         Phi = np.zeros((nb, ns, ns))
         Gam = np.zeros((nb, ns, nu))
-        ne = self._Bc.shape[1] - 6  # the disturbance inputs: d, and m_veh with a seat
+        ne = 6  # the constant disturbance d
         Psi = np.zeros((nb, ns, ne))
-        s_phi, s_gam, s_psi = np.eye(ns), np.zeros((ns, nu)), np.zeros((ns, ne))
+        # With a seat: the vehicle's input m_veh, piecewise constant over the blocks like u.
+        GamE = np.zeros((nb, ns, nu))
+        s_phi, s_gam, s_psi, s_game = np.eye(ns), np.zeros((ns, nu)), np.zeros((ns, ne)), np.zeros((ns, nu))
         for j, n in enumerate(self.blocks):
             if n not in cache:
                 cache[n] = _zoh(self._Ac, self._Bc, n * dt)
@@ -539,9 +543,14 @@ class MPCWashout:
             s_phi = Ad @ s_phi
             s_gam = Ad @ s_gam
             s_gam[:, 6 * j:6 * j + 6] += Bd[:, :6]
-            s_psi = Ad @ s_psi + Bd[:, 6:]
-            Phi[j], Gam[j], Psi[j] = s_phi, s_gam, s_psi
+            s_psi = Ad @ s_psi + Bd[:, 6:12]
+            if self._nsig:
+                s_game = Ad @ s_game
+                s_game[:, 6 * j:6 * j + 6] += Bd[:, 12:18]
+            Phi[j], Gam[j], Psi[j], GamE[j] = s_phi, s_gam, s_psi, s_game
         self._Phi, self._Gam, self._Psi = Phi, Gam, Psi
+        # Block start offsets [samples] (the vehicle input the seat is given over each block).
+        self._block_starts = self._node_samples - self.blocks
         self._Ad1, self._Bd1 = cache[1][0], cache[1][1]
         # Vehicle reference, causal: free response of the vehicle pilot state under a held input,
         # from t_k (node 1) on: offsets (n_j - 1) dt.
@@ -563,6 +572,7 @@ class MPCWashout:
             Rx[j] = self._Cp @ E[:npil, :npil]
             Rm[j] = self._Cp @ E[:npil, npil:] + Rr[j] * self._Dp
         self._Rx, self._Rm, self._Rr = Rx.reshape(nb * ny, npil), Rm.reshape(nb * ny, 6), Rr
+        self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
         # The held (sustained) part's response, for reference_split: the same with no decay.
         Rm_hold = np.zeros((nb, ny, 6))
         Ah = Aa.copy()
@@ -592,6 +602,7 @@ class MPCWashout:
         Hy = np.zeros((nr, nb * ny))
         Hu = np.zeros((nr, 6))
         Hd = np.zeros((nr, ne))
+        He = np.zeros((nr, nu))
         for j in range(nb):
             r0 = j * per_node
             a = node_w[j]
@@ -601,6 +612,7 @@ class MPCWashout:
             G[rows, 6 * j:6 * j + 6] += Wy * Cy_u
             Hs[rows] = Wy * (Cy_s @ Phi[j])
             Hd[rows] = Wy * (Cy_s @ Psi[j] + Dd)
+            He[rows] = Wy * (Cy_s @ GamE[j])
             Hy[rows, j * ny:(j + 1) * ny] = -np.diag(a * self._wy)
             rows = slice(r0 + ny, r0 + ny + 6)
             G[rows] = (a * wq)[:, None] * Gam[j][0:6]
@@ -626,6 +638,7 @@ class MPCWashout:
         self._P = sp.csc_matrix(np.triu(P))
         GT2 = 2.0 * G.T
         self._Qs, self._Qu, self._Qd = GT2 @ Hs, GT2 @ Hu, GT2 @ Hd
+        self._Qe = GT2 @ He  # (nu, 6 nb): the vehicle input over the blocks, for the seat
         self._Qy = GT2 @ Hy  # (nu, nb ny)
         self._q = np.zeros(nz)
         # Constraint rows: stroke, leg speed, leg acceleration (6 per node each), tilt rate
@@ -840,16 +853,19 @@ class MPCWashout:
         # Vehicle's rate over the horizon (tilt band) and the linear term of the cost.
         qvec = self._q
         nu = self._nu
-        dist = np.concatenate([d, mv]) if self._nsig else d
-        qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ dist
+        qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ d
         if self.preview and self._preview_f is not None:
             idx = np.minimum(k + self._node_samples - 1, self._preview_y.shape[0] - 1)
             yref = self._preview_y[idx].ravel()
             rates = self._preview_m[idx, 3:5]  # (nb, 2)
+            if self._nsig:  # the seat makes up the known future load
+                blocks_m = self._preview_m[np.minimum(k + self._block_starts, self._preview_m.shape[0] - 1)]
         else:
             if self.reference_split is None:
                 yref = self._Rx @ self._xv + self._Rm @ mv
                 rates = np.outer(self._Rr, mv[3:5])
+                if self._nsig:
+                    blocks_m = np.outer(self._Rr_block, mv)
             else:  # the sustained part held, the transient part decaying
                 if self._m_sustained is None:
                     self._m_sustained = mv.copy()
@@ -858,6 +874,10 @@ class MPCWashout:
                 ms = self._m_sustained
                 yref = self._Rx @ self._xv + self._Rm_hold @ ms + self._Rm @ (mv - ms)
                 rates = ms[3:5] + np.outer(self._Rr, mv[3:5] - ms[3:5])
+                if self._nsig:
+                    blocks_m = ms + np.outer(self._Rr_block, mv - ms)
+        if self._nsig:
+            qvec[:nu] += self._Qe @ blocks_m.ravel()
         if self.deadzone_reference:
             yref = self._shape_reference(yref)
         qvec[:nu] += self._Qy @ yref

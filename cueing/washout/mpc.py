@@ -488,7 +488,7 @@ class MPCWashout:
         self._Ms, self._Mu = Ms, Mu
         self._ns = ns
         px = slice(12, 12 + npil)
-        # Inputs: u (6); d (6), a constant extra pilot input; with a seat m_veh (6), held.
+        # Inputs: u (6); d (6), a constant extra pilot input; with a seat the vehicle input m_veh (6).
         ne = 12 if seat_in else 6
         Ac = np.zeros((ns, ns))
         Ac[0:6, 6:12] = np.eye(6)
@@ -590,8 +590,6 @@ class MPCWashout:
         if self._nsig:
             Cy_s[:, 12 + npil:] = self._Df
         Cy_s += self._Dp @ self._Ms
-        Dd = np.zeros((ny, ne))  # direct output of the disturbance inputs: d only
-        Dd[:, 0:6] = self._Dp
         Cy_u = self._Dp @ self._Mu
         wq = np.sqrt(np.array([w.position] * 3 + [w.angle, w.angle, w.yaw]))
         wv = np.sqrt(np.array([w.velocity] * 3 + [w.angular_velocity] * 3))
@@ -611,7 +609,7 @@ class MPCWashout:
             G[rows] = Wy * (Cy_s @ Gam[j])
             G[rows, 6 * j:6 * j + 6] += Wy * Cy_u
             Hs[rows] = Wy * (Cy_s @ Phi[j])
-            Hd[rows] = Wy * (Cy_s @ Psi[j] + Dd)
+            Hd[rows] = Wy * (Cy_s @ Psi[j] + self._Dp)
             He[rows] = Wy * (Cy_s @ GamE[j])
             Hy[rows, j * ny:(j + 1) * ny] = -np.diag(a * self._wy)
             rows = slice(r0 + ny, r0 + ny + 6)

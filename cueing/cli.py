@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     from cueing.server.cli import add_serve_arguments, serve_command
     from cueing.tuning.cli import add_tune_arguments, tune_command
 
-    tune = sub.add_parser("tune", help="tune the classical washout for a platform and its maneuvers")
+    tune = sub.add_parser("tune", help="tune the classical washout (or the MPC's weights) for a platform and its maneuvers")
     add_tune_arguments(tune)
     tune.set_defaults(run=tune_command)
 

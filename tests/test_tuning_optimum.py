@@ -5,8 +5,10 @@ import json
 import pytest
 
 from cueing import maneuvers
+from cueing.errors import CueingError
 from cueing.tuning.optimum import FILTERS, markdown, ratio_table, text
 from cueing.washout import ClassicalParams
+from cueing.washout.mpc import MPCWeights
 from platforms import load_platform
 
 PLATFORM = load_platform("hexapod-1.2m")
@@ -21,7 +23,8 @@ def test_the_optimum_bounds_every_filter_and_is_cached(tmp_path):
     entry = table["seed-lateral-aircraft"]
     assert entry["optimum"]["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert not entry["optimum"]["from_cache"]
-    for label in FILTERS:
+    assert [f for f in FILTERS if f in entry] == ["default classical", "tuned classical", "mpc", "mpc preview"]
+    for label in FILTERS[:3] + FILTERS[4:]:
         # The optimum drives no seat and this maneuver has no sustained g: it must be the lowest.
         assert entry[label]["ratio"] >= 1.0, label
         assert entry[label]["cost"] == pytest.approx(entry[label]["ratio"] * entry["optimum"]["cost"])
@@ -34,6 +37,16 @@ def test_the_optimum_bounds_every_filter_and_is_cached(tmp_path):
     assert again["seed-lateral-aircraft"]["optimum"]["cost"] == entry["optimum"]["cost"]
     assert again["seed-lateral-aircraft"]["mpc"]["cost"] == entry["mpc"]["cost"]  # the filters are deterministic
     assert "seed-lateral-aircraft" in "\n".join(markdown(table)) and "seed-lateral-aircraft" in text(table)
+    # After an MPC tune: the tuned MPC's column instead of the tuned classical's (same cached optimum).
+    weights = MPCWeights(position=50.0)
+    mpc = ratio_table(motions, PLATFORM, MPCWeights(), weights, cache=cache, workers=1, progress=False)
+    row = mpc["seed-lateral-aircraft"]
+    assert row["optimum"]["from_cache"] and "tuned classical" not in row
+    assert row["mpc"]["cost"] == entry["mpc"]["cost"]  # the default weights: the same filter as before
+    assert row["tuned mpc"]["cost"] != row["mpc"]["cost"] and row["tuned mpc"]["ratio"] >= 1.0
+    assert "tuned MPC" in "\n".join(markdown(mpc)) and "tuned classical" not in "\n".join(markdown(mpc))
+    with pytest.raises(CueingError, match="tuned: expected parameters of the mpc washout"):
+        ratio_table(motions, PLATFORM, MPCWeights(), tuned, cache=cache, workers=1, progress=False)
 
 
 @pytest.mark.slow

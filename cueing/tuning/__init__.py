@@ -15,15 +15,19 @@ safety limiter, with a margin, and the tilt rate below the rotation threshold (b
 the tilt rate limit's upper bound is the pilot's canal threshold). Feasibility-first differential
 evolution, then a bounded polish (:mod:`cueing.tuning.search`), scored in a local process pool or
 on a Dask cluster (:mod:`cueing.tuning.backends`), checkpointed after every generation.
+
+``tune(filter="mpc")`` (``cueing tune --filter mpc``) tunes the MPC washout's weights the same way
+(log-scaled, a small default budget: an MPC candidate costs about 200 classical ones).
 """
 
-from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_FREE, DEFAULT_HELD_OUT, DEFAULT_POPSIZE, DEFAULT_TUNING, tune
+from cueing.tuning.driver import (DEFAULT_BUDGET, DEFAULT_FREE, DEFAULT_HELD_OUT, DEFAULT_POPSIZE, DEFAULT_TUNING,
+                                  MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE, tune)
 from cueing.tuning.objective import DEFAULT_MARGIN, Context, Record, rank_key
 from cueing.tuning.report import write_report
 from cueing.tuning.result import TuneResult
 from cueing.tuning.search import TuningInterrupted
-from cueing.tuning.space import NAMES, ParameterSpace
+from cueing.tuning.space import MPC_NAMES, NAMES, ParameterSpace
 
 __all__ = ["DEFAULT_BUDGET", "DEFAULT_FREE", "DEFAULT_HELD_OUT", "DEFAULT_MARGIN", "DEFAULT_POPSIZE",
-           "DEFAULT_TUNING", "NAMES", "Context", "ParameterSpace", "Record", "TuneResult", "TuningInterrupted",
+           "DEFAULT_TUNING", "MPC_DEFAULT_BUDGET", "MPC_DEFAULT_POPSIZE", "MPC_NAMES", "NAMES", "Context", "ParameterSpace", "Record", "TuneResult", "TuningInterrupted",
            "rank_key", "tune", "write_report"]

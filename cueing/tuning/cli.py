@@ -44,8 +44,11 @@ def _bound(text: str):
 
 def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``cueing tune``."""
-    from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE
+    from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE, MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE
 
+    parser.add_argument("--filter", choices=("classical", "mpc"), default="classical",
+                        help="washout to tune: the classical washout's parameters (default) or the MPC's "
+                             "weights (about 200 times slower per candidate: a small default budget)")
     parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     parser.add_argument("--maneuvers", nargs="+", metavar="NAME_OR_CSV",
                         help="tuning maneuvers: built-in names or motion CSV files (default: the built-in library "
@@ -53,13 +56,16 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--held-out", nargs="+", metavar="NAME_OR_CSV",
                         help="maneuvers scored but not tuned on (default with the built-in library: the 737 Dutch "
                              "roll, roll into turn and turbulence; none with --maneuvers)")
-    parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
-                        help=f"candidate evaluations, each over every tuning maneuver (default {DEFAULT_BUDGET})")
-    parser.add_argument("--popsize", type=int, default=DEFAULT_POPSIZE,
-                        help=f"differential-evolution population (default {DEFAULT_POPSIZE})")
+    parser.add_argument("--budget", type=int,
+                        help=f"candidate evaluations, each over every tuning maneuver (default {DEFAULT_BUDGET}; "
+                             f"{MPC_DEFAULT_BUDGET} with --filter mpc)")
+    parser.add_argument("--popsize", type=int,
+                        help=f"differential-evolution population (default {DEFAULT_POPSIZE}; {MPC_DEFAULT_POPSIZE} "
+                             "with --filter mpc)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     parser.add_argument("--out", default="cueing-tune", help="output directory (default: cueing-tune)")
-    parser.add_argument("--params", help="start parameter TOML (default: the built-in defaults)")
+    parser.add_argument("--params", help="start parameter TOML: ClassicalParams, or MPCWeights with --filter mpc "
+                                          "(default: the built-in defaults)")
     parser.add_argument("--free", nargs="+", metavar="NAME",
                         help="parameters to search, or 'all' (default: all with default bounds, i.e. every "
                              "parameter but tilt.angle_limit)")
@@ -75,8 +81,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--drop-infeasible", action="store_true",
                         help="drop (with a warning) tuning maneuvers no parameter set keeps inside the envelope "
                              "instead of stopping")
-    parser.add_argument("--margin", type=float, default=0.02,
-                        help="share of every leg limit kept free before the limiter (default 0.02)")
+    parser.add_argument("--margin", type=float,
+                        help="share of every leg limit kept free before the limiter (default 0.02; 0 with "
+                             "--filter mpc, which keeps its own)")
     parser.add_argument("--time-limit", type=float, metavar="SECONDS",
                         help="stop searching after this long (the result then depends on the machine)")
     parser.add_argument("--optimum", action="store_true",
@@ -95,6 +102,7 @@ def tune_command(args) -> int:
     from cueing.tuning.report import write_report
     from cueing.tuning.search import CHECKPOINT_FORMAT, TuningInterrupted
     from cueing.washout import ClassicalParams
+    from cueing.washout.mpc import MPCWeights
 
     out = Path(args.out)
     checkpoint = out / "checkpoint.json"
@@ -107,12 +115,13 @@ def tune_command(args) -> int:
         if unfinished:
             raise InputError(f"{checkpoint}: holds an unfinished tune; pass --resume to continue it, or remove the "
                              "file (or choose another --out) to start afresh")
-    start = ClassicalParams.from_toml(args.params) if args.params else None
+    kind = MPCWeights if args.filter == "mpc" else ClassicalParams
+    start = kind.from_toml(args.params) if args.params else None
     free = None
     if args.free:
         free = "all" if args.free == ["all"] else args.free
     try:
-        result = tune(args.maneuvers, args.held_out, args.platform, start=start, free=free,
+        result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
                       bounds=dict(args.bound) or None, fixed=dict(args.fix) or None, budget=args.budget,
                       popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                       checkpoint=checkpoint, resume=args.resume, margin=args.margin,
@@ -139,7 +148,8 @@ def tune_command(args) -> int:
             return 130
     result.save(out)
     report = write_report(result, out, platform=args.platform)
-    print(f"Classical washout tuned for {result.options['platform']}: {result.evaluations} evaluations, "
+    what = "MPC washout's weights" if result.filter == "mpc" else "Classical washout"
+    print(f"{what} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
           f"{result.elapsed_s:.0f} s, seed {result.seed}")
     print(result.table())
     if result.optimum:
@@ -149,7 +159,9 @@ def tune_command(args) -> int:
         print(text(result.optimum))
     if not result.feasible:
         print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
-    print(f"\nwrote {out}/params.toml (cueing run --params {out}/params.toml), {out}/result.json, {report}")
+    run = f"cueing run --filter mpc --params {out}/params.toml" if result.filter == "mpc" else \
+        f"cueing run --params {out}/params.toml"
+    print(f"\nwrote {out}/params.toml ({run}), {out}/result.json, {report}")
     return 0
 
 
@@ -157,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m cueing.tuning.cli``: the same command before it is wired into ``cueing``."""
     from cueing.errors import ToolkitError
 
-    parser = argparse.ArgumentParser(prog="cueing tune", description="tune the classical washout")
+    parser = argparse.ArgumentParser(prog="cueing tune", description="tune the classical washout or the MPC's weights")
     args = add_tune_arguments(parser).parse_args(argv)
     try:
         return tune_command(args)

@@ -18,11 +18,11 @@ from cueing.evaluation import DEFAULT_HEAD_POSITION
 from cueing.motion import HeadMotion
 from cueing.perception import Pilot
 from cueing.tuning import backends
-from cueing.tuning.objective import DEFAULT_MARGIN, Context, envelope_use, evaluation, score_params
+from cueing.tuning.objective import (DEFAULT_MARGIN, MPC_MARGIN, Context, envelope_use, evaluation,
+                                     limited_samples, make_washout, score_params)
 from cueing.tuning.result import TuneResult, summarise
 from cueing.tuning.search import Progress, Search, read_checkpoint
-from cueing.tuning.space import CATALOGUE, ParameterSpace
-from cueing.washout import ClassicalParams, ClassicalWashout
+from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
@@ -55,21 +55,37 @@ DEFAULT_POLISH = 0.25
 #: break frequencies only reached 0.87 with twice the budget).
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
+#: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per
+#: sample; ~25 s over the default tuning maneuvers on one core), so the budget is small: the seven
+#: washout weights of :data:`cueing.tuning.space.MPC_CATALOGUE` (log scale), a population of 8.
+MPC_DEFAULT_BUDGET = 40
+MPC_DEFAULT_POPSIZE = 8
 
-def resolve_free(start: ClassicalParams, free=None, bounds: dict | None = None, fixed: dict | None = None,
+
+def default_budget(filter: str = "classical") -> tuple[int, int]:
+    """(budget, population) a tune of ``filter`` uses by default."""
+    return (MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE) if family_named(filter) is MPC else (DEFAULT_BUDGET,
+                                                                                         DEFAULT_POPSIZE)
+
+
+def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | None = None,
                  tilt_rate_max: float = math.radians(2.0)) -> dict:
     """The ``fixed=`` of the :class:`ParameterSpace` for a tune searching ``free``.
 
-    ``free`` is None (:data:`DEFAULT_FREE` less the ``fixed`` names), ``"all"`` (every parameter with default bounds) or a
-    list of names; names given ``bounds`` are free too; every other parameter is held at its
-    ``start`` value (the tilt rate limit at most ``tilt_rate_max``), and ``fixed`` overrides values.
+    ``free`` is None (every parameter of ``start``'s family with default bounds, less the
+    ``fixed`` names: :data:`DEFAULT_FREE` for the classical washout), ``"all"`` (every parameter
+    with default bounds) or a list of names; names given ``bounds`` are free too; every other
+    parameter is held at its ``start`` value (the tilt rate limit at most ``tilt_rate_max``), and
+    ``fixed`` overrides values.
     """
-    from cueing.tuning.space import CATALOGUE, NAMES, get
+    from cueing.tuning.space import get
 
+    family = family_of(start)
+    CATALOGUE, NAMES = family.catalogue, family.names
     bounds, fixed = dict(bounds or {}), dict(fixed or {})
     explicit = free is not None
     if free is None:  # the default set, less what is fixed
-        free = tuple(n for n in DEFAULT_FREE if n not in fixed)
+        free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None and n not in fixed)
     elif isinstance(free, str) and free == "all":
         free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
     elif isinstance(free, str):
@@ -77,7 +93,8 @@ def resolve_free(start: ClassicalParams, free=None, bounds: dict | None = None, 
     free = tuple(free)
     for n in free:
         if n not in CATALOGUE:
-            raise InputError(f"free: unknown parameter {n!r}; expected one of {', '.join(NAMES)}")
+            raise InputError(f"free: unknown parameter {n!r} of the {family.name} washout; expected one of "
+                             f"{', '.join(NAMES)}")
     for n in free:
         if CATALOGUE[n][2] is None and n not in bounds:
             raise InputError(f"free: {n} has no default bounds; give it bounds (bounds={{{n!r}: (lower, upper)}}, "
@@ -132,29 +149,34 @@ def _motion_hash(motion: HeadMotion) -> str:
     return h.hexdigest()[:16]
 
 
-def _evaluate_all(ctx: Context, params: ClassicalParams) -> dict:
+def _evaluate_all(ctx: Context, params) -> dict:
     """Per maneuver: the full evaluation summary (cost per channel, envelope use before the limiter)."""
     out = {}
     for name, motion, vehicle in zip(ctx.names, ctx.motions, ctx.vehicles):
-        washout = ClassicalWashout(params, ctx.platform, motion.dt, ctx.seat)
+        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat, ctx.pilot, ctx.head_position)
         trajectory, seat_command = washout.run_with_seat(motion)
         use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
         desired = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
                    "acceleration": float(np.max(report.acceleration_use)), "ok": bool(report.ok),
                    "violations": len(report.violations),
                    "first_violation": str(report.violations[0]) if report.violations else None}
-        record = washout.limiter.last_run
-        limited = int(np.count_nonzero(record.limited)) if record is not None else 0
+        limited = limited_samples(washout)
         out[name] = summarise(evaluation(ctx, washout, motion, trajectory, seat_command, vehicle), desired, limited)
     return out
 
 
 def _unreachable(ctx: Context) -> dict:
-    """{maneuver: reason} for the maneuvers even the most conservative parameter set cannot keep inside."""
+    """{maneuver: reason} for the maneuvers even the most conservative parameter set cannot keep inside.
+
+    None for the MPC: its constraints keep every request inside, whatever its weights (a request
+    the limiter had to change still makes a candidate infeasible).
+    """
+    if ctx.space.family is MPC:
+        return {}
     params = ctx.space.params(ctx.space.conservative())
     out = {}
     for name, motion in zip(ctx.names, ctx.motions):
-        washout = ClassicalWashout(params, ctx.platform, motion.dt, ctx.seat)
+        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat)
         washout.run_with_seat(motion)
         use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
         if use > 1.0 - ctx.margin:
@@ -167,14 +189,18 @@ def _unreachable(ctx: Context) -> dict:
     return out
 
 
-def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: ClassicalParams | None = None,
-         free=None, bounds: dict | None = None, fixed: dict | None = None, budget: int = DEFAULT_BUDGET,
+def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str | None = None, start=None,
+         free=None, bounds: dict | None = None, fixed: dict | None = None, budget: int | None = None,
          popsize: int | None = None, seed: int | None = 0, workers: int | None = None, scheduler=None,
-         checkpoint=None, resume: bool = False, envelope: bool = True, margin: float = DEFAULT_MARGIN,
+         checkpoint=None, resume: bool = False, envelope: bool = True, margin: float | None = None,
          pilot: Pilot | None = None, weights: CostWeights | None = None, head_position=DEFAULT_HEAD_POSITION,
          seat: SustainedForceSeat | None = SustainedForceSeat(), drop_infeasible: bool = False,
          polish: float = DEFAULT_POLISH, progress=True, time_limit: float | None = None) -> TuneResult:
-    """Tune the classical washout: least perception error, no envelope violation, tilt below threshold.
+    """Tune a washout: least perception error, no envelope violation, tilt below threshold.
+
+    The classical washout's parameters by default; with ``filter="mpc"`` (or an MPCWeights
+    ``start``) the MPC washout's weights (causal, no wall-clock budget per solve), scored by the
+    same objective and constraints.
 
     Parameters
     ----------
@@ -185,8 +211,11 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
     held_out : list, optional
         Maneuvers scored before and after but not tuned on (generalisation).
     platform : StewartPlatform or str
-    start : ClassicalParams, optional
-        The parameters to start from and compare against (default ``ClassicalParams()``).
+    filter : {"classical", "mpc"}, optional
+        The washout to tune (default: the family of ``start``, else ``"classical"``).
+    start : ClassicalParams or MPCWeights, optional
+        The parameters to start from and compare against (default ``ClassicalParams()`` or
+        ``MPCWeights()``).
     free : list of str or "all", optional
         The parameters to search (default :data:`DEFAULT_FREE`); "all": every parameter with
         default bounds (see :mod:`cueing.tuning.space`). The others stay at their ``start`` values.
@@ -194,10 +223,12 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
         ``{name: (lower, upper)}`` overriding default bounds; a bounded name is searched.
     fixed : dict, optional
         ``{name: value}``: held at that value.
-    budget : int
-        Candidate evaluations in all, DE and polish; each scores every tuning maneuver.
+    budget : int, optional
+        Candidate evaluations in all, DE and polish; each scores every tuning maneuver (default
+        :data:`DEFAULT_BUDGET`, :data:`MPC_DEFAULT_BUDGET` for the MPC).
     popsize : int, optional
-        DE population (default :data:`DEFAULT_POPSIZE`, at most ``budget / 4``, at least 5).
+        DE population (default :data:`DEFAULT_POPSIZE` or :data:`MPC_DEFAULT_POPSIZE`, at most
+        ``budget / 4``, at least 5).
     seed : int or None
         Seed of the search: the same seed, options and maneuvers give the same result on any
         backend. None draws one (recorded in the result).
@@ -209,8 +240,10 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
         JSON file written after every generation; with ``resume=True`` the run continues from it.
     envelope : bool
         False drops the envelope constraint (a perception-only tune: for comparison only).
-    margin : float
-        Share of each leg limit (stroke, speed, acceleration) kept free, before the limiter.
+    margin : float, optional
+        Share of each leg limit (stroke, speed, acceleration) kept free, before the limiter
+        (default :data:`~cueing.tuning.objective.DEFAULT_MARGIN`, for the MPC
+        :data:`~cueing.tuning.objective.MPC_MARGIN`: it keeps its own).
     pilot, weights, head_position, seat
         As for :func:`cueing.evaluation.evaluate` and :class:`~cueing.washout.ClassicalWashout`.
     drop_infeasible : bool
@@ -237,9 +270,17 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
         Ctrl-C; the checkpoint holds the last complete generation.
     """
     t_start = time.perf_counter()
-    start = ClassicalParams() if start is None else start
-    if not isinstance(start, ClassicalParams):
-        raise InputError(f"start: expected ClassicalParams, got {type(start).__name__}")
+    if filter is None:
+        family = CLASSICAL if start is None else family_of(start)
+    else:
+        family = family_named(filter)
+    start = family.params_type() if start is None else start
+    if not isinstance(start, family.params_type):
+        raise InputError(f"start: expected {family.params_type.__name__} for filter {family.name!r}, got "
+                         f"{type(start).__name__}")
+    default_budget_, default_popsize = default_budget(family.name)
+    budget = default_budget_ if budget is None else budget
+    margin = (MPC_MARGIN if family is MPC else DEFAULT_MARGIN) if margin is None else margin
     pilot = Pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")
@@ -256,7 +297,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
     if not (0.0 <= float(margin) < 1.0):
         raise InputError(f"margin: expected a fraction in [0, 1), got {margin!r}")
     if popsize is None:
-        popsize = DEFAULT_POPSIZE
+        popsize = default_popsize
     popsize = int(min(popsize, max(5, budget // 4)))
     if popsize < 5:
         raise InputError(f"popsize: expected at least 5 members, got {popsize}")
@@ -337,6 +378,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, start: Class
         objective_before=objective_before, objective_after=objective_after, evaluations=search.evaluations,
         generations=search.generation, history=search.history, space=space.as_dict(), feasible=best.feasible,
         seed=int(seed),
+        filter=family.name,
         options={"platform": platform.name, "budget": int(budget), "popsize": popsize, "polish": float(polish),
                  "margin": float(margin), "envelope": bool(envelope), "backend": backend_name,
                  "dropped": dropped, "at_bounds": space.at_bounds(best.x),

@@ -38,11 +38,38 @@ from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_cha
 from cueing.felt_motion import felt_motion
 from cueing.perception import Pilot, PilotParams
 from cueing.tuning.space import ParameterSpace
-from cueing.washout import ClassicalParams, ClassicalWashout
+from cueing.washout import ClassicalWashout
+from cueing.washout.mpc import MPCWashout, MPCWeights
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat
 
-#: Default envelope margin: a tuned filter may use at most 98 % of any leg limit before the limiter.
+#: Default envelope margin: a tuned classical filter may use at most 98 % of any leg limit before
+#: the limiter.
 DEFAULT_MARGIN = 0.02
+#: Default margin for the MPC: none beyond its own (it plans 2 mm from the stroke ends, 90 % of the
+#: leg speed and acceleration; its rows keep its requests inside, so only a request the limiter
+#: had to change, or one past a limit, is infeasible).
+MPC_MARGIN = 0.0
+#: OSQP's time budget per MPC sample while tuning [s]: far above any solve, so a candidate's score
+#: is its formulation's, the same on a loaded machine (the real-time budget is a benchmark's).
+MPC_TUNING_TIME_LIMIT = 1.0
+
+
+def make_washout(params, platform: StewartPlatform, dt: float, seat, pilot: Pilot | None = None,
+                 head_position=DEFAULT_HEAD_POSITION):
+    """The washout filter of a parameter set: :class:`ClassicalWashout` for ClassicalParams,
+    :class:`MPCWashout` (causal, :data:`MPC_TUNING_TIME_LIMIT`) for MPCWeights."""
+    if isinstance(params, MPCWeights):
+        return MPCWashout(platform, pilot, dt, weights=params, seat=seat, head_position=head_position,
+                          time_limit=MPC_TUNING_TIME_LIMIT)
+    return ClassicalWashout(params, platform, dt, seat)
+
+
+def limited_samples(washout) -> int:
+    """Samples the safety limiter changed in the washout's last ``run`` (whole-run or per-step limiter)."""
+    record = washout.limiter.last_run
+    if record is not None:
+        return int(np.count_nonzero(record.limited))
+    return int(washout.limiter.limited_count)
 
 
 @dataclass
@@ -180,13 +207,13 @@ def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object
     return uses[kind], kind, report
 
 
-def _washouts(ctx: Context, params: ClassicalParams) -> dict:
+def _washouts(ctx: Context, params) -> dict:
     """One washout per sample time (a maneuver CSV may have its own)."""
     out = {}
     for m in ctx.motions:
         key = round(m.dt, 12)
         if key not in out:
-            out[key] = ClassicalWashout(params, ctx.platform, m.dt, ctx.seat)
+            out[key] = make_washout(params, ctx.platform, m.dt, ctx.seat, ctx.pilot, ctx.head_position)
     return out
 
 
@@ -199,7 +226,7 @@ def score(ctx: Context, x, need_costs: bool = False) -> Record:
     return score_params(ctx, ctx.space.params(x), need_costs, x)
 
 
-def score_params(ctx: Context, params: ClassicalParams, need_costs: bool = False, x=None) -> Record:
+def score_params(ctx: Context, params, need_costs: bool = False, x=None) -> Record:
     """:func:`score` for a whole parameter set (``x`` is recorded as given, default its free values)."""
     if x is None:
         x = ctx.space.vector(params)
@@ -215,8 +242,7 @@ def score_params(ctx: Context, params: ClassicalParams, need_costs: bool = False
         runs.append((washout, trajectory, seat_command))
         use.append(u)
         worst.append(kind)
-        record = washout.limiter.last_run
-        limited.append(int(np.count_nonzero(record.limited)) if record is not None else 0)
+        limited.append(limited_samples(washout))
         if ctx.envelope:
             violation += max(0.0, u - (1.0 - ctx.margin))
     # A limiter that acted although the request looked inside (it should not) makes it infeasible too.

@@ -6,11 +6,14 @@ the filter's and how much is the platform's: a ratio near 1 means no filter can 
 there; a large ratio is headroom. Filters compared (each scored by :func:`cueing.evaluation.evaluate`
 on the same vehicle perception as the optimum):
 
-- ``default classical``: the classical washout with the parameters a tune started from;
-- ``tuned classical``: with the tuned parameters (when given);
-- ``mpc``: :class:`~cueing.washout.mpc.MPCWashout` with its defaults (causal: the vehicle predicted
-  over the horizon from the current sample), but no wall-clock budget per solve (:data:`MPC_TIME_LIMIT`);
-- ``mpc preview``: the same with the known future of the maneuver over its horizon.
+- ``default classical``: the classical washout with the parameters a tune started from (the
+  defaults after an MPC tune);
+- ``tuned classical``: with the tuned parameters (after a classical tune);
+- ``mpc``: :class:`~cueing.washout.mpc.MPCWashout` with its defaults (or the weights an MPC tune
+  started from; causal: the vehicle predicted over the horizon from the current sample), but no
+  wall-clock budget per solve (:data:`MPC_TIME_LIMIT`);
+- ``tuned mpc``: with the tuned weights (after an MPC tune);
+- ``mpc preview``: the MPC of the ``mpc`` column with the known future of the maneuver over its horizon.
 
 Caveats, stated in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
 a looser bound than the 0.1-s default, its trajectory still checked at every sample; where a filter
@@ -43,7 +46,7 @@ DEFAULT_INTERVAL = 0.2
 #: real-time budget is measured by ``benchmarks/bench_mpc.py``.
 MPC_TIME_LIMIT = 1.0
 
-FILTERS = ("default classical", "tuned classical", "mpc", "mpc preview")
+FILTERS = ("default classical", "tuned classical", "mpc", "tuned mpc", "mpc preview")
 
 
 def _platform_key(platform) -> str:
@@ -66,19 +69,25 @@ def _one(task) -> dict:
     from cueing.evaluation import evaluate
     from cueing.perception import Pilot
     from cueing.washout import ClassicalParams, ClassicalWashout
-    from cueing.washout.mpc import MPCWashout
+    from cueing.washout.mpc import MPCWashout, MPCWeights
 
-    name, motion, platform, start, tuned, interval, cached, refine = task
+    name, motion, platform, (kind, start), tuned, interval, cached, refine = task
     entry = {"maneuver": name}
     vehicle = Pilot().perceive(motion)
     entry["optimum"] = _solve(motion, platform, interval, vehicle, cached)
     if "cost" not in entry["optimum"]:
         return entry
-    washouts = {"default classical": ClassicalWashout(ClassicalParams.from_dict(start), platform, motion.dt),
-                "mpc": MPCWashout(platform, dt=motion.dt, time_limit=MPC_TIME_LIMIT),
-                "mpc preview": MPCWashout(platform, dt=motion.dt, preview=True, time_limit=MPC_TIME_LIMIT)}
-    if tuned is not None:
+    classical = ClassicalParams.from_dict(start) if kind == "classical" else ClassicalParams()
+    weights = MPCWeights.from_dict(start) if kind == "mpc" else MPCWeights()
+    washouts = {"default classical": ClassicalWashout(classical, platform, motion.dt),
+                "mpc": MPCWashout(platform, dt=motion.dt, weights=weights, time_limit=MPC_TIME_LIMIT),
+                "mpc preview": MPCWashout(platform, dt=motion.dt, weights=weights, preview=True,
+                                          time_limit=MPC_TIME_LIMIT)}
+    if tuned is not None and kind == "classical":
         washouts["tuned classical"] = ClassicalWashout(ClassicalParams.from_dict(tuned), platform, motion.dt)
+    elif tuned is not None:
+        washouts["tuned mpc"] = MPCWashout(platform, dt=motion.dt, weights=MPCWeights.from_dict(tuned),
+                                           time_limit=MPC_TIME_LIMIT)
     for label in FILTERS:
         if label not in washouts:
             continue
@@ -132,8 +141,9 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     ----------
     maneuvers : list of (str, HeadMotion)
     platform : StewartPlatform
-    start, tuned : ClassicalParams
-        The default (start) and the tuned classical parameters (``tuned`` may be None).
+    start, tuned : ClassicalParams or MPCWeights
+        The parameters a tune started from and the tuned ones (``tuned`` may be None), both of
+        one filter: the classical washout's or the MPC's weights.
     interval : float
         The optimum's grid [s].
     cache : path, optional
@@ -166,7 +176,12 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     def key(name, grid):
         return f"{hashes[name]}|{_platform_key(platform)}|{grid}"
 
-    start_d = start.to_dict()
+    from cueing.tuning.space import family_of
+
+    kind = family_of(start).name
+    if tuned is not None and family_of(tuned).name != kind:
+        raise CueingError(f"tuned: expected parameters of the {kind} washout, as start, got {type(tuned).__name__}")
+    start_d = (kind, start.to_dict())
     tuned_d = None if tuned is None else tuned.to_dict()
     tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(key(name, interval)),
               stored.get(key(name, interval / 2), {}) if refine else None) for name, m in maneuvers]
@@ -222,6 +237,7 @@ def _ratio_cell(entry: dict, label: str) -> str:
 def markdown(table: dict, sets: dict | None = None) -> list[str]:
     """The report's section: one row per maneuver, ratios cost(filter) / cost(optimum)."""
     sets = sets or {}
+    columns = _columns(table)
     grids = [e["optimum"].get("coarse", e["optimum"]).get("grid_s", DEFAULT_INTERVAL) for e in table.values()]
     lines = ["## Against the offline optimum", "",
              "cost(filter) / cost(optimum) per maneuver: 1 = as good as any filter can be on this platform. "
@@ -231,26 +247,37 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
              "the interval) and drives no seat, while the filters drive theirs: a ratio still below 1 is "
              "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
              "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
-             "| maneuver | set | optimum cost | default classical | tuned classical | MPC | MPC preview |",
-             "|---|---|---|---|---|---|---|"]
+             "| maneuver | set | optimum cost | " + " | ".join(_TITLES[f] for f in columns) + " |",
+             "|---|---|---|" + "---|" * len(columns)]
     for name, entry in table.items():
         opt = entry["optimum"]
         if "cost" not in opt:
-            lines.append(f"| {name} | {sets.get(name, '')} | failed: {opt['error'][:80]} | | | | |")
+            lines.append(f"| {name} | {sets.get(name, '')} | failed: {opt['error'][:80]} |" + " |" * len(columns))
             continue
         grid = f" ({opt['interval_s']:.2g}-s grid; {opt['coarse']['cost']:.4g} on the coarser)" if "coarse" in opt else ""
         lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g}{grid} | "
-                     + " | ".join(_ratio_cell(entry, f) for f in FILTERS) + " |")
+                     + " | ".join(_ratio_cell(entry, f) for f in columns) + " |")
     return lines + [""]
+
+
+_TITLES = {"default classical": "default classical", "tuned classical": "tuned classical", "mpc": "MPC",
+           "tuned mpc": "tuned MPC", "mpc preview": "MPC preview"}
+
+
+def _columns(table: dict) -> list:
+    """The filters any row has, in :data:`FILTERS` order."""
+    return [f for f in FILTERS if any(f in entry for entry in table.values())] or list(FILTERS[:1])
 
 
 def text(table: dict) -> str:
     """Fixed-width version for the terminal."""
-    lines = [f"{'maneuver':<30} {'optimum':>10} " + " ".join(f"{f:>17}" for f in FILTERS), "-" * 112]
+    columns = _columns(table)
+    lines = [f"{'maneuver':<30} {'optimum':>10} " + " ".join(f"{f:>17}" for f in columns),
+             "-" * (42 + 18 * len(columns))]
     for name, entry in table.items():
         opt = entry["optimum"]
         if "cost" not in opt:
             lines.append(f"{name[:30]:<30} failed: {opt['error'][:70]}")
             continue
-        lines.append(f"{name[:30]:<30} {opt['cost']:10.4g} " + " ".join(f"{_ratio_cell(entry, f):>17}" for f in FILTERS))
+        lines.append(f"{name[:30]:<30} {opt['cost']:10.4g} " + " ".join(f"{_ratio_cell(entry, f):>17}" for f in columns))
     return "\n".join(lines)

@@ -15,10 +15,12 @@ def _evaluations(result: TuneResult, name: str, platform, motion=None):
     """Evaluate start and tuned parameters on one maneuver (for the time-history plots)."""
     from cueing import maneuvers
     from cueing.evaluation import evaluate
-    from cueing.washout import ClassicalWashout
+    from cueing.tuning.objective import make_washout
+    from platforms import SustainedForceSeat
 
     motion = maneuvers.load(name) if motion is None else motion
-    return [evaluate(ClassicalWashout(p, platform, motion.dt), motion, platform) for p in (result.start, result.params)]
+    return [evaluate(make_washout(p, platform, motion.dt, SustainedForceSeat()), motion, platform)
+            for p in (result.start, result.params)]
 
 
 def _bar_pair(ax, labels, before, after, ylabel):
@@ -113,7 +115,8 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
 
     f = result.figures()
     lines = [f"# Washout tune for {platform.name}", ""]
-    lines += [f"Classical washout tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
+    what = "MPC washout's weights" if result.filter == "mpc" else "Classical washout"
+    lines += [f"{what} tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
               f"{result.evaluations} evaluations in {result.generations} DE generations and a polish, "
               f"seed {result.seed}, {result.elapsed_s:.0f} s ({result.options.get('backend', '')}). "
               f"Status: {result.status}; tuned parameters {'feasible' if result.feasible else 'NOT feasible'}.", ""]
@@ -155,10 +158,16 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
         lines.append(f"| {name} | {get(result.start, name):.4g} | {get(result.params, name):.4g}"
                      f"{' (at ' + flag + ' bound)' if flag else ''} | {lo:.4g} .. {hi:.4g} |")
     fixed = ", ".join(f"{n} = {v:.4g}" for n, v in result.space["fixed"].items())
-    lines += ["", f"Fixed: {fixed or 'none'}.", "",
-              f"Tilt rate: the tuned tilt rate limit is {math.degrees(result.params.tilt.rate_limit):.2f} deg/s, "
-              f"below the pilot's rotation threshold of {result.options.get('tilt_rate_max_deg_s', float('nan')):.2f} "
-              "deg/s by construction (its upper bound).", ""]
+    lines += ["", f"Fixed: {fixed or 'none'}.", ""]
+    if result.filter == "mpc":
+        lines += ["Tilt rate: the MPC's constraint keeps every roll and pitch rate the vehicle does not make "
+                  "below 0.9 of the pilot's canal threshold, whatever its weights. The weights are searched on a "
+                  "log scale.", ""]
+    else:
+        lines += [f"Tilt rate: the tuned tilt rate limit is {math.degrees(result.params.tilt.rate_limit):.2f} deg/s, "
+                  f"below the pilot's rotation threshold of "
+                  f"{result.options.get('tilt_rate_max_deg_s', float('nan')):.2f} deg/s by construction (its upper "
+                  "bound).", ""]
     if result.options.get("dropped"):
         lines += ["Dropped from the tuning set (no parameter set inside the bounds keeps them inside the "
                   "envelope), scored as held-out:", ""]
@@ -170,7 +179,9 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
               f"Time histories on {_short(maneuver, 60)} (the tuning maneuver with the largest cut):", "",
               "![perception, start](perception_before.png)", "", "![perception, tuned](perception_after.png)", "",
               "![legs, tuned](legs_after.png)", "",
-              "Files: `params.toml` (load with `ClassicalParams.from_toml` or `cueing run --params`), "
+              ("Files: `params.toml` (load with `MPCWeights.from_toml` or `cueing run --filter mpc --params`), "
+               if result.filter == "mpc" else
+               "Files: `params.toml` (load with `ClassicalParams.from_toml` or `cueing run --params`), ") +
               "`result.json` (every figure above, per maneuver and per channel, and the convergence history).", ""]
     path = directory / "report.md"
     path.write_text("\n".join(lines))

@@ -11,6 +11,10 @@ import numpy as np
 
 from cueing.errors import InputError
 from cueing.washout import ClassicalParams
+from cueing.washout.mpc import MPCWeights
+
+#: The parameter type of each tuned filter.
+_PARAMS_TYPES = {"classical": ClassicalParams, "mpc": MPCWeights}
 
 RESULT_FORMAT = "cueing-tune-result"
 RESULT_VERSION = 1
@@ -36,9 +40,9 @@ class TuneResult:
 
     Attributes
     ----------
-    params : ClassicalParams
+    params : ClassicalParams or MPCWeights
         The tuned parameters.
-    start : ClassicalParams
+    start : ClassicalParams or MPCWeights
         The parameters the tune started from and is compared against (the defaults unless given).
     tuning, held_out : list of str
         Maneuver names the tune was fitted to, and the ones kept out of it.
@@ -67,6 +71,8 @@ class TuneResult:
     optimum : dict or None
         With ``cueing tune --optimum``: per maneuver, the offline optimum's cost and each filter's
         ``cost / cost(optimum)`` (:func:`cueing.tuning.optimum.ratio_table`).
+    filter : str
+        The washout tuned: ``"classical"`` or ``"mpc"``.
     """
 
     params: ClassicalParams
@@ -87,6 +93,7 @@ class TuneResult:
     elapsed_s: float = 0.0
     status: str = "finished"
     optimum: dict | None = None
+    filter: str = "classical"
 
     # ------------------------------------------------------------------ figures
     def totals(self, names, which: str) -> float:
@@ -135,7 +142,7 @@ class TuneResult:
 
     # ------------------------------------------------------------------ files
     def as_dict(self) -> dict:
-        return {"format": RESULT_FORMAT, "version": RESULT_VERSION, "status": self.status,
+        return {"format": RESULT_FORMAT, "version": RESULT_VERSION, "status": self.status, "filter": self.filter,
                 "params": self.params.to_dict(), "start": self.start.to_dict(),
                 "tuning": list(self.tuning), "held_out": list(self.held_out),
                 "figures": self.figures(), "objective_before": self.objective_before,
@@ -146,8 +153,8 @@ class TuneResult:
                 "optimum": self.optimum}
 
     def save(self, directory) -> Path:
-        """Write ``params.toml`` (for ``ClassicalParams.from_toml`` and ``cueing run --params``) and
-        ``result.json`` (every figure) to ``directory``; returns the directory."""
+        """Write ``params.toml`` (for ``ClassicalParams.from_toml`` or ``MPCWeights.from_toml``, and
+        ``cueing run --params``) and ``result.json`` (every figure) to ``directory``; returns the directory."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         self.params.to_toml(directory / "params.toml")
@@ -169,14 +176,18 @@ class TuneResult:
             raise InputError(f"{path}: not a readable tune result ({error})") from None
         if not isinstance(d, dict) or d.get("format") != RESULT_FORMAT:
             raise InputError(f"{path}: not a {RESULT_FORMAT} file")
-        params = ClassicalParams.from_toml(directory / "params.toml")
+        kind = _PARAMS_TYPES.get(d.get("filter", "classical"))
+        if kind is None:
+            raise InputError(f"{path}: unknown filter {d.get('filter')!r}; expected one of {', '.join(_PARAMS_TYPES)}")
+        params = kind.from_toml(directory / "params.toml")
         try:
-            return cls(params=params, start=ClassicalParams.from_dict(d["start"]), tuning=d["tuning"],
+            return cls(params=params, start=kind.from_dict(d["start"]), tuning=d["tuning"],
                        held_out=d["held_out"], before=d["before"], after=d["after"],
                        objective_before=d["objective_before"], objective_after=d["objective_after"],
                        evaluations=d["evaluations"], generations=d["generations"], history=d["history"],
                        space=d["space"], feasible=d["feasible"], seed=d["seed"], options=d["options"],
-                       elapsed_s=d["elapsed_s"], status=d["status"], optimum=d.get("optimum"))
+                       elapsed_s=d["elapsed_s"], status=d["status"], optimum=d.get("optimum"),
+                       filter=d.get("filter", "classical"))
         except KeyError as error:
             raise InputError(f"{path}: tune result without {error}") from None
 

@@ -30,17 +30,40 @@ construction: the tilt channel's rate limit is what bounds its rate, and its upp
 smallest canal threshold of the pilot. Bounds or a fixed value above that threshold are an
 :class:`~cueing.errors.InputError`, so no tuned filter can tilt faster than the pilot can feel.
 (The rotational channels' own rates are *intended* cues, judged by the perception error.)
+
+The MPC washout's weights (:class:`~cueing.washout.mpc.MPCWeights`) form the second family, with
+plain field names, searched on a log scale (they span orders of magnitude):
+
+=====================  ===============  =====================================================
+parameter              default bounds   note
+=====================  ===============  =====================================================
+``position``           10 .. 2000       washout pull on the translation [1/m^2]
+``angle``              0.1 .. 50        on roll and pitch [1/rad^2]
+``yaw``                1 .. 500         on yaw [1/rad^2]
+``velocity``           1 .. 200         on the translational velocity [s^2/m^2]
+``angular_velocity``   0.5 .. 50        on the Euler-angle rates [s^2/rad^2]
+``effort``             0.005 .. 0.5     on the pose accelerations
+``smoothness``         0.003 .. 0.3     on the jerk between blocks
+``canal_roll`` ...     fixed            the nine channel weights (the scoring cost's unless
+                                        given bounds)
+=====================  ===============  =====================================================
+
+Each default range is the default weight divided and multiplied by about ten. The MPC's tilt rate
+is bounded by its own constraint (0.9 of the canal threshold), whatever its weights.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from cueing.errors import InputError
+from cueing.perception import CHANNELS
 from cueing.washout import ClassicalParams
+from cueing.washout.mpc import MPCWeights
 
 TRANSLATIONS = ("surge", "sway", "heave")
 ROTATIONS = ("roll", "pitch", "yaw")
@@ -68,40 +91,109 @@ def _catalogue():
     return cat
 
 
+def _mpc_catalogue():
+    """MPCWeights field -> (physical low, physical high, default bounds or None (fixed), unit)."""
+    inf = math.inf
+    cat = {name: (0.0, inf, None, "-") for name in CHANNELS}
+    cat.update({"position": (0.0, inf, (10.0, 2000.0), "1/m^2"), "angle": (0.0, inf, (0.1, 50.0), "1/rad^2"),
+                "yaw": (0.0, inf, (1.0, 500.0), "1/rad^2"), "velocity": (0.0, inf, (1.0, 200.0), "s^2/m^2"),
+                "angular_velocity": (0.0, inf, (0.5, 50.0), "s^2/rad^2"),
+                "effort": (0.0, inf, (0.005, 0.5), "s^4/m^2"), "smoothness": (0.0, inf, (0.003, 0.3), "s^6/m^2")})
+    return cat
+
+
 CATALOGUE = _catalogue()
 #: Every parameter name, in the order of the search vector.
 NAMES = tuple(CATALOGUE)
-#: Parameters that must be strictly positive (the others may be zero).
-_STRICT = {n for n in NAMES if n.split(".")[1] in ("limit", "hp_omega", "hp_zeta", "lp_omega", "lp_zeta",
-                                                     "rate_limit", "angle_limit")}
+#: The MPC weights' catalogue and names (the second family).
+MPC_CATALOGUE = _mpc_catalogue()
+MPC_NAMES = tuple(MPC_CATALOGUE)
 
 
-def _check_name(name, what: str) -> str:
-    if name not in CATALOGUE:
-        raise InputError(f"{what}: unknown parameter {name!r}; expected one of {', '.join(NAMES)}")
+@dataclass(frozen=True)
+class Family:
+    """The parameters of one washout filter as a tune sees them.
+
+    Attributes
+    ----------
+    name : str
+        ``"classical"`` or ``"mpc"`` (what ``cueing tune --filter`` takes).
+    params_type : type
+        :class:`~cueing.washout.ClassicalParams` or :class:`~cueing.washout.mpc.MPCWeights`.
+    catalogue : dict
+        ``name -> (physical low, physical high, default bounds or None, unit)``.
+    strict : frozenset
+        Names that must be strictly positive.
+    log_scaled : frozenset
+        Names searched on a log scale (their bounds must be positive).
+    """
+
+    name: str
+    params_type: type
+    catalogue: dict
+    strict: frozenset
+    log_scaled: frozenset
+
+    @property
+    def names(self) -> tuple:
+        return tuple(self.catalogue)
+
+
+CLASSICAL = Family("classical", ClassicalParams, CATALOGUE,
+                   frozenset(n for n in NAMES if n.split(".")[1] in ("limit", "hp_omega", "hp_zeta", "lp_omega",
+                                                                      "lp_zeta", "rate_limit", "angle_limit")),
+                   frozenset())
+MPC = Family("mpc", MPCWeights, MPC_CATALOGUE, frozenset(), frozenset(MPC_NAMES))
+FAMILIES = {f.name: f for f in (CLASSICAL, MPC)}
+
+
+def family_of(params) -> Family:
+    """The family of a parameter set (by its type)."""
+    for family in FAMILIES.values():
+        if isinstance(params, family.params_type):
+            return family
+    raise InputError(f"start: expected ClassicalParams or MPCWeights, got {type(params).__name__}")
+
+
+def family_named(name: str) -> Family:
+    """The family of ``cueing tune --filter NAME``."""
+    if name not in FAMILIES:
+        raise InputError(f"filter: expected one of {', '.join(FAMILIES)}, got {name!r}")
+    return FAMILIES[name]
+
+
+def _check_name(name, what: str, family: Family = CLASSICAL) -> str:
+    if name not in family.catalogue:
+        raise InputError(f"{what}: unknown parameter {name!r} of the {family.name} washout; expected one of "
+                         f"{', '.join(family.names)}")
     return name
 
 
-def _physical(name: str, value, what: str) -> float:
-    lo, hi, _, unit = CATALOGUE[name]
+def _physical(name: str, value, what: str, family: Family = CLASSICAL) -> float:
+    lo, hi, _, unit = family.catalogue[name]
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{what} {name}: expected a number [{unit}], got {value!r}") from None
-    strict = name in _STRICT
+    strict = name in family.strict
     if not math.isfinite(v) or v < lo or (strict and v == lo) or v > hi or (name == "tilt.angle_limit" and v >= hi):
         rng = f"{'>' if strict else '>='} {lo:g}" + ("" if hi == math.inf else f" and < {hi:g}")
         raise InputError(f"{what} {name}: expected a finite value {rng} [{unit}], got {value!r}")
     return v
 
 
-def get(params: ClassicalParams, name: str) -> float:
+def get(params, name: str) -> float:
+    """The value of parameter ``name`` in ``params`` (ClassicalParams or MPCWeights)."""
+    if isinstance(params, MPCWeights):
+        return float(getattr(params, name))
     channel, field = name.split(".")
     return float(getattr(getattr(params, channel), field))
 
 
-def with_values(params: ClassicalParams, values: dict) -> ClassicalParams:
+def with_values(params, values: dict):
     """``params`` with the named parameters replaced (one ``dataclasses.replace`` per channel)."""
+    if isinstance(params, MPCWeights):
+        return dataclasses.replace(params, **{name: float(v) for name, v in values.items()})
     by_channel: dict = {}
     for name, value in values.items():
         channel, field = name.split(".")
@@ -120,13 +212,13 @@ class ParameterSpace:
         by default (``tilt.angle_limit``) makes it free.
     fixed : dict, optional
         ``{name: value}``: parameters held at a value (SI units), whatever their default bounds.
-    start : ClassicalParams, optional
+    start : ClassicalParams or MPCWeights, optional
         Where the search starts and what the fixed-by-default parameters are taken from (default
-        ``ClassicalParams()``). The start is also the first member of the initial population
-        (projected into the bounds).
+        ``ClassicalParams()``); its type is the :class:`Family` searched. The start is also the
+        first member of the initial population (projected into the bounds).
     tilt_rate_max : float, optional
-        Largest tilt rate [rad/s] a tuned filter may command: the pilot's smallest canal threshold
-        (see :meth:`for_pilot`). Default 2 deg/s (gum1973).
+        Largest tilt rate [rad/s] a tuned classical filter may command: the pilot's smallest canal
+        threshold (see :meth:`for_pilot`). Default 2 deg/s (gum1973). (The MPC bounds its own.)
 
     Raises
     ------
@@ -139,20 +231,20 @@ class ParameterSpace:
     def __init__(self, bounds: dict | None = None, fixed: dict | None = None, start: ClassicalParams | None = None,
                  tilt_rate_max: float = math.radians(2.0)):
         start = ClassicalParams() if start is None else start
-        if not isinstance(start, ClassicalParams):
-            raise InputError(f"start: expected ClassicalParams, got {type(start).__name__}")
+        self.family = family = family_of(start)
+        catalogue = family.catalogue
         bounds = dict(bounds or {})
         fixed = dict(fixed or {})
         for name in bounds:
-            _check_name(name, "bounds")
+            _check_name(name, "bounds", family)
         for name in fixed:
-            _check_name(name, "fixed")
+            _check_name(name, "fixed", family)
         both = sorted(set(bounds) & set(fixed))
         if both:
             raise InputError(f"fixed: {both[0]} is also given bounds; give it either a value or bounds")
         self.tilt_rate_max = float(tilt_rate_max)
         free_bounds = {}
-        for name, (lo_phys, hi_phys, default, unit) in CATALOGUE.items():
+        for name, (lo_phys, hi_phys, default, unit) in catalogue.items():
             if name in fixed:
                 continue
             if name in bounds:
@@ -167,20 +259,25 @@ class ParameterSpace:
                     hi = self.tilt_rate_max
             else:
                 continue
-            lo, hi = _physical(name, lo, "bounds"), _physical(name, hi, "bounds")
+            lo, hi = _physical(name, lo, "bounds", family), _physical(name, hi, "bounds", family)
             if lo > hi:
                 raise InputError(f"bounds {name}: lower bound {lo:g} is above the upper bound {hi:g} [{unit}]; "
                                  "no parameter set lies inside")
+            if name in family.log_scaled and lo <= 0:
+                raise InputError(f"bounds {name}: expected a lower bound > 0 (searched on a log scale), got "
+                                 f"{lo:g} [{unit}]; fix it at 0 instead to switch the term off")
             free_bounds[name] = (lo, hi)
         for name, value in fixed.items():
-            fixed[name] = _physical(name, value, "fixed")
-        rate = fixed.get("tilt.rate_limit", free_bounds.get("tilt.rate_limit", (0, get(start, "tilt.rate_limit")))[1])
-        if rate > self.tilt_rate_max * (1 + 1e-12):
-            raise InputError(f"tilt.rate_limit: expected at most the pilot's rotation threshold "
-                             f"{math.degrees(self.tilt_rate_max):.3g} deg/s ({self.tilt_rate_max:.6g} rad/s), got "
-                             f"{rate:.6g} rad/s; a faster tilt is felt as rotation")
-        # Order free names as NAMES does, so the search vector is stable.
-        self.free = tuple(n for n in NAMES if n in free_bounds)
+            fixed[name] = _physical(name, value, "fixed", family)
+        if family is CLASSICAL:
+            rate = fixed.get("tilt.rate_limit",
+                             free_bounds.get("tilt.rate_limit", (0, get(start, "tilt.rate_limit")))[1])
+            if rate > self.tilt_rate_max * (1 + 1e-12):
+                raise InputError(f"tilt.rate_limit: expected at most the pilot's rotation threshold "
+                                 f"{math.degrees(self.tilt_rate_max):.3g} deg/s ({self.tilt_rate_max:.6g} rad/s), "
+                                 f"got {rate:.6g} rad/s; a faster tilt is felt as rotation")
+        # Order free names as the catalogue does, so the search vector is stable.
+        self.free = tuple(n for n in family.names if n in free_bounds)
         if not self.free:
             raise InputError("bounds, fixed: every parameter is fixed; nothing to tune")
         self.lower = np.array([free_bounds[n][0] for n in self.free])
@@ -190,8 +287,9 @@ class ParameterSpace:
             self.start = with_values(start, fixed)
         except InputError as error:
             raise InputError(f"fixed: {error}") from None
+        self._log = np.array([n in family.log_scaled for n in self.free], dtype=bool)
         # The fixed-by-default tilt rate (when it is neither bounded nor fixed) must obey the constraint.
-        if "tilt.rate_limit" not in self.free and "tilt.rate_limit" not in fixed:
+        if family is CLASSICAL and "tilt.rate_limit" not in self.free and "tilt.rate_limit" not in fixed:
             self.start = with_values(self.start, {"tilt.rate_limit": min(get(start, "tilt.rate_limit"),
                                                                          self.tilt_rate_max)})
 
@@ -206,12 +304,12 @@ class ParameterSpace:
     def dimension(self) -> int:
         return len(self.free)
 
-    def params(self, x) -> ClassicalParams:
+    def params(self, x):
         """The washout parameters of the search vector ``x`` (free values in :attr:`free` order)."""
         x = np.asarray(x, dtype=float)
         return with_values(self.start, dict(zip(self.free, x.tolist())))
 
-    def vector(self, params: ClassicalParams) -> np.ndarray:
+    def vector(self, params) -> np.ndarray:
         return np.array([get(params, n) for n in self.free])
 
     def x0(self) -> np.ndarray:
@@ -227,10 +325,15 @@ class ParameterSpace:
         gain, slowest low-pass and rate limit and its smallest angle limit. A maneuver this set
         cannot keep inside the envelope is taken as one that no set within the bounds can (the
         washout's travel is monotone in each of these parameters for the step-like inputs that
-        exhaust an envelope; a proof for every input it is not).
+        exhaust an envelope; a proof for every input it is not). For the MPC: the washout weights
+        at their upper bounds, the channel weights at their lower ones (the MPC's constraints keep
+        it inside whatever its weights).
         """
         out = []
         for name, lo, hi in zip(self.free, self.lower, self.upper):
+            if self.family is MPC:
+                out.append(lo if name in CHANNELS else hi)
+                continue
             field = name.split(".")[1]
             if field in ("hp_omega", "hp_zeta", "hp_omega_b"):
                 out.append(hi)
@@ -240,26 +343,39 @@ class ParameterSpace:
                 out.append(lo)
         return np.array(out)
 
+    def _coordinates(self, x) -> tuple:
+        """(x, lower, upper) with the log-scaled parameters as log10."""
+        x = np.asarray(x, dtype=float)
+        if not self._log.any():
+            return x, self.lower, self.upper
+        log = lambda a: np.where(self._log, np.log10(np.where(self._log, np.maximum(a, 1e-300), 1.0)), a)
+        return log(x), log(self.lower), log(self.upper)
+
     def unit(self, x) -> np.ndarray:
-        """``x`` scaled to the unit cube (fixed-width parameters map to 0)."""
-        span = self.upper - self.lower
-        return np.where(span > 0, (np.asarray(x) - self.lower) / np.where(span > 0, span, 1.0), 0.0)
+        """``x`` scaled to the unit cube (fixed-width parameters map to 0; log-scaled ones by log10)."""
+        x, lower, upper = self._coordinates(x)
+        span = upper - lower
+        return np.where(span > 0, (x - lower) / np.where(span > 0, span, 1.0), 0.0)
 
     def scale(self, u) -> np.ndarray:
-        return self.lower + np.asarray(u) * (self.upper - self.lower)
+        """The inverse of :meth:`unit`."""
+        _, lower, upper = self._coordinates(self.lower)
+        x = lower + np.asarray(u, dtype=float) * (upper - lower)
+        return np.where(self._log, 10.0 ** np.where(self._log, x, 0.0), x) if self._log.any() else x
 
     def as_dict(self) -> dict:
-        return {"free": {n: [float(lo), float(hi)] for n, lo, hi in zip(self.free, self.lower, self.upper)},
+        return {"filter": self.family.name,
+                "free": {n: [float(lo), float(hi)] for n, lo, hi in zip(self.free, self.lower, self.upper)},
                 "fixed": {n: float(v) for n, v in sorted(self.fixed.items())},
                 "tilt_rate_max": self.tilt_rate_max, "start": self.start.to_dict()}
 
     def at_bounds(self, x, rtol: float = 0.01) -> dict:
-        """``{name: "lower" | "upper"}`` for the free parameters of ``x`` within ``rtol`` of the span of a bound."""
+        """``{name: "lower" | "upper"}`` for the free parameters of ``x`` within ``rtol`` of the span
+        of a bound (the span on the search's scale: log10 for log-scaled parameters)."""
         out = {}
-        for name, v, lo, hi in zip(self.free, np.asarray(x), self.lower, self.upper):
-            span = hi - lo
-            if span > 0 and v <= lo + rtol * span:
+        for name, u, lo, hi in zip(self.free, self.unit(x), self.lower, self.upper):
+            if hi > lo and u <= rtol:
                 out[name] = "lower"
-            elif span > 0 and v >= hi - rtol * span:
+            elif hi > lo and u >= 1 - rtol:
                 out[name] = "upper"
         return out

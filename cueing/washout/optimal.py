@@ -48,8 +48,15 @@ perceptions), is at most the linear objective, and it is what the ratios use.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
 import time
+import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.signal import cont2discrete
@@ -62,7 +69,7 @@ from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, load_platform
 
-__all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "optimal_motion",
+__all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
            "SOLVED_STATUSES"]
 
 #: IPOPT return statuses accepted as a solution.
@@ -249,6 +256,18 @@ class OptimalProblem:
         the felt motion's and the legs' curvature and needs about ten times more iterations).
     threads : int
         Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
+    solver : {"ipopt", "fatrop"}
+        ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
+        (also in the CasADi wheel), an interior-point method of the same family (filter line
+        search) whose linear solver is a Riccati recursion over the stages, so its cost grows
+        linearly with the maneuver's length; same problem, same tolerance. Measured on the 60-s
+        737 turbulence (0.1-s grid): see ``benchmarks/bench_optimal.py``.
+    compile : bool
+        Compile the regular interval's gradient, Jacobian and Hessian to machine code with the
+        system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``), cached on disk by a hash of the
+        generated source (:func:`compiled_cache_directory`), instead of CasADi's virtual machine:
+        about 4x faster derivatives, for a compile of 10-40 s the first time a problem of that
+        shape is built. Without a compiler: a warning, and the virtual machine.
 
     Notes
     -----
@@ -279,7 +298,8 @@ class OptimalProblem:
                  stroke_margin: float | None = None, speed_margin: float | None = None,
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
-                 max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1):
+                 max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
+                 compile: bool = False):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -305,6 +325,11 @@ class OptimalProblem:
         if hessian not in ("gauss-newton", "exact"):
             raise InputError(f"hessian: expected 'gauss-newton' or 'exact', got {hessian!r}")
         self.hessian = hessian
+        if solver not in ("ipopt", "fatrop"):
+            raise InputError(f"solver: expected 'ipopt' or 'fatrop', got {solver!r}")
+        self.solver = solver
+        self.compile = bool(compile)
+        self.compiled = False
         self.threads = max(1, int(threads))
         self.parallelization = "thread" if self.threads > 1 else "serial"
         self._pilot_model()
@@ -400,51 +425,102 @@ class OptimalProblem:
         legf = ca.Function("legs", [q, qd, qdd], [ca.vertcat(L, Ld, Ldd)])
         return felt, legf
 
-    def _interval_function(self, ca, felt, legf, M: int, last: bool):
-        """Constraints and objective of one interval from its local variables X = [w_k; w_{k+1}].
+    def _interval_function(self, ca, felt, legf, M: int):
+        """Constraints and objective of one interval from its local variables X = [x_k; u_k; x_{k+1}].
 
-        ``c`` = continuity (q, q', z at the interval's end), legs at the midpoint, legs at node k;
-        ``obj`` = its share of the perception cost (+ the last sample's for the last interval) and
-        of the regularisation.
+        ``x = [q, q', q'', z]`` is the stage state, ``u`` the jerk over the interval. ``c`` = the
+        gap-closing rows ``x_{k+1} - F(x_k, u_k)`` (pose, rate, acceleration and the pilot's state at
+        the interval's end), then the legs at the midpoint and at node k; ``obj`` = its share of the
+        perception cost and of the regularisation. Only ``x_{k+1}`` enters linearly, so the Hessian
+        lives in the stage's own ``[x_k, u_k]`` block (what a Riccati-based solver needs).
         """
         h = M * self.dt
-        ny, nx, nw = self.n_channels, self.n_pilot_states, self._nw
+        nw = self._nw
         Phi, Gam, Az, Bz = self._interval_maps(M)
-        X = ca.SX.sym("X", 2 * nw)
-        p, v, a0, z = X[0:6], X[6:12], X[12:18], X[18:nw]
-        p1, v1, a1, z1 = X[nw:nw + 6], X[nw + 6:nw + 12], X[nw + 12:nw + 18], X[nw + 18:]
-        n_ref = ny * (M + 1 if last else M)
-        yref = ca.SX.sym("yref", n_ref)
+        X = ca.SX.sym("X", 2 * nw + 6)
+        p, v, a0, z, jerk = X[0:6], X[6:12], X[12:18], X[18:nw], X[nw:nw + 6]
+        x1 = X[nw + 6:]
+        a1 = a0 + h * jerk
+        yref = ca.SX.sym("yref", self.n_channels * M)
+        # 1 / samples and 1 / duration as inputs, not constants: the same code for every maneuver
+        # length (a compiled library is reused).
+        scales = ca.SX.sym("scales", 2)
         us = []
         for j in range(M):
             pose, rate, acc = _cubic(p, v, a0, a1, h, j * self.dt)
             us.append(felt(pose, rate, acc))
         U = ca.vertcat(*us)
         Y = ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U)
-        if last:  # the last sample: neutral at rest with zero acceleration, so u = 0 and y = C x_N
-            Y = ca.vertcat(Y, ca.mtimes(ca.DM(self._Cd * self._S), z1))
-        perception = ca.sumsqr(Y - yref) / self.n_samples
+        perception = ca.sumsqr(Y - yref) * scales[0]
         z_next = ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
         p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
         mid = legf(*_cubic(p, v, a0, a1, h, h / 2))
         node = legf(p, v, a0)
         ea, ej = self.regularisation
-        duration = (self.n_samples - 1) * self.dt
-        reg = (ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * ca.sumsqr(a1 - a0) / h) / duration
-        c = ca.vertcat(p_next - p1, v_next - v1, z_next - z1, mid, node)
+        reg = (ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * h * ca.sumsqr(jerk)) * scales[1]
+        c = ca.vertcat(x1 - ca.vertcat(p_next, v_next, a1, z_next), mid, node)
         obj = perception + reg
+        return self._functions(ca, X, yref, scales, c, obj, perception, Y)
+
+    def _terminal_function(self, ca):
+        """The last sample's perception from the last node alone (neutral at rest, zero
+        acceleration: u = 0 and y = C x_N), X = x_N."""
+        X = ca.SX.sym("X", self._nw)
+        yref = ca.SX.sym("yref", self.n_channels)
+        scales = ca.SX.sym("scales", 2)
+        Y = ca.mtimes(ca.DM(self._Cd * self._S), X[18:])
+        perception = ca.sumsqr(Y - yref) * scales[0]
+        return self._functions(ca, X, yref, scales, ca.SX(0, 1), perception, perception, Y)
+
+    def _functions(self, ca, X, yref, scales, c, obj, perception, Y):
         lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", c.numel())
         if self.hessian == "exact":
             H = ca.triu(ca.hessian(lam_f * obj + ca.dot(lam, c), X)[0])
         else:  # Gauss-Newton: the perception residuals' J^T J, no constraint curvature (PSD)
             K = ca.jacobian(Y, X)
-            H = ca.triu(lam_f * (2.0 / self.n_samples * ca.mtimes(K.T, K) + ca.hessian(reg, X)[0]))
+            H = ca.triu(lam_f * (2.0 * scales[0] * ca.mtimes(K.T, K) + ca.hessian(obj - perception, X)[0]))
         return dict(
-            value=ca.Function("interval_value", [X, yref], [c, obj, perception]),
-            grad=ca.Function("interval_grad", [X, yref], [ca.gradient(obj, X)]),
-            jac=ca.Function("interval_jac", [X, yref], [ca.jacobian(c, X)]),
-            hess=ca.Function("interval_hess", [X, yref, lam_f, lam], [H]),
+            value=ca.Function("interval_value", [X, yref, scales], [c, obj, perception]),
+            grad=ca.Function("interval_grad", [X, yref, scales], [ca.gradient(obj, X)]),
+            jac=ca.Function("interval_jac", [X, yref, scales], [ca.jacobian(c, X)]),
+            hess=ca.Function("interval_hess", [X, yref, scales, lam_f, lam], [H]),
             n_c=c.numel())
+
+    def _compiled(self, ca, functions: dict) -> dict:
+        """``functions`` with grad, jac and hess compiled (see ``compile``); ``value`` stays
+        symbolic (the solvers' f and g are built from it)."""
+        compiler = next((path for path in (shutil.which(os.environ.get("CC", "")) if os.environ.get("CC") else None,
+                                           shutil.which("gcc"), shutil.which("cc")) if path), None)
+        if compiler is None:
+            warnings.warn("optimal_motion: compile=True but no C compiler ($CC, gcc, cc) was found; the "
+                          "derivatives run on CasADi's virtual machine", stacklevel=3)
+            return functions
+        directory = compiled_cache_directory()
+        directory.mkdir(parents=True, exist_ok=True)
+        out = dict(functions)
+        flags = ["-O1", "-fPIC", "-shared"]
+        for name in ("grad", "jac", "hess"):
+            function = functions[name]
+            with tempfile.TemporaryDirectory(dir=directory) as tmp:
+                generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+                generator.add(function)
+                generator.generate(tmp + os.sep)
+                source = Path(tmp, f"{function.name()}.c")
+                text = source.read_bytes()
+                key = hashlib.sha256(text + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:24]
+                library = directory / f"{function.name()}-{key}.so"
+                if not library.exists():
+                    built = Path(tmp, library.name)
+                    run = subprocess.run([compiler, *flags, str(source), "-o", str(built)], capture_output=True,
+                                         text=True)
+                    if run.returncode != 0:
+                        warnings.warn(f"optimal_motion: compiling {function.name()} failed ({run.stderr[-300:]}); "
+                                      "the derivatives run on CasADi's virtual machine", stacklevel=3)
+                        return functions
+                    os.replace(built, library)  # atomic: a parallel build sees the whole file or none
+            out[name] = ca.external(function.name(), str(library))
+        self.compiled = True
+        return out
 
     def _build(self):
         import casadi as ca
@@ -455,45 +531,51 @@ class OptimalProblem:
         felt, legf = self._symbolic(ca)
         ny, nx = self.n_channels, self.n_pilot_states
         nw = self._nw = 18 + nx
+        stride = self._stride = nw + 6         # x_k then u_k
         T, M = self.n_samples, self.M
         N = self.N = -(-(T - 1) // M)          # intervals; the last one has M_L <= M samples
         self.M_last = (T - 1) - (N - 1) * M
         self.n_full = N - 1
-        nX = 2 * nw
-        n_x = nw * (N + 1)
+        nX = stride + nw
+        n_x = stride * N + nw
         x = ca.MX.sym("x", n_x)
         par = ca.MX.sym("yref", ny * T)
         lam_f = ca.MX.sym("lam_f")
-        reg_f = self._interval_function(ca, felt, legf, M, last=False) if N > 1 else None
-        last_f = self._interval_function(ca, felt, legf, self.M_last, last=True)
+        reg_f = self._interval_function(ca, felt, legf, M) if N > 1 else None
+        if reg_f is not None and self.compile:
+            reg_f = self._compiled(ca, reg_f)
+        last_f = self._interval_function(ca, felt, legf, self.M_last)
+        end_f = self._terminal_function(ca)
         n_c = last_f["n_c"]
         n_g = n_c * N
         lam_g = ca.MX.sym("lam_g", n_g)
         n_reg = N - 1
-        # Local variables of interval k: x[nw k : nw k + 2 nw] (nodes k and k+1, contiguous in x).
+        # Local variables of interval k: x[stride k : stride k + nX] (x_k, u_k, x_{k+1}, contiguous).
         parts = []  # (functions, X, yref, lam, first interval, count)
         if n_reg:
-            index = (nw * np.arange(n_reg)[None, :] + np.arange(nX)[:, None]).ravel(order="F")
+            index = (stride * np.arange(n_reg)[None, :] + np.arange(nX)[:, None]).ravel(order="F")
             Xr = ca.reshape(x[index.tolist()], nX, n_reg)
             Yr = ca.reshape(par[:ny * M * n_reg], ny * M, n_reg)
             Lr = ca.reshape(lam_g[:n_c * n_reg], n_c, n_reg)
             parts.append((reg_f, Xr, Yr, Lr, 0, n_reg))
         k = N - 1
-        parts.append((last_f, x[nw * k:nw * k + nX], par[ny * M * k:], lam_g[n_c * k:], k, 1))
+        parts.append((last_f, x[stride * k:stride * k + nX], par[ny * M * k:ny * (T - 1)], lam_g[n_c * k:], k, 1))
+        terminal = (end_f, x[stride * N:], par[ny * (T - 1):], ca.MX(0, 1), N, 1)
 
         def call(fs, name, *args, count):
             fn = fs[name] if count == 1 else fs[name].map(count, self.parallelization, self.threads)
             return fn(*args)
 
-        values = [call(fs, "value", X, Y, count=n) for fs, X, Y, L, k0, n in parts]
-        g = ca.vertcat(*[ca.vec(v[0]) for v in values])
+        scales = ca.DM([1.0 / T, 1.0 / ((T - 1) * self.dt)])
+        values = [call(fs, "value", X, Y, scales, count=n) for fs, X, Y, L, k0, n in parts + [terminal]]
+        g = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])
         f = sum(ca.sum2(v[1]) for v in values)
         perception = sum(ca.sum2(v[2]) for v in values)
 
         def scatter(pieces, rows_of, cols_of, shape):
             """Global sparse matrix from per-interval blocks: (MX nonzeros, Sparsity)."""
             nz, grows, gcols = [], [], []
-            for (fs, X, Y, L, k0, n), (block, sparsity) in zip(parts, pieces):
+            for (fs, X, Y, L, k0, n), (block, sparsity) in pieces:
                 r, c = (np.asarray(a) for a in sparsity.get_triplet())
                 ks = k0 + np.arange(n)
                 grows.append((rows_of(ks)[:, None] + r[None, :]).ravel())
@@ -514,56 +596,73 @@ class OptimalProblem:
                                            (unique // shape[0]).tolist())
             return ca.MX(sparsity, values_)
 
-        node = lambda ks: nw * ks
+        node = lambda ks: stride * ks
         cons = lambda ks: n_c * ks
         zero = lambda ks: 0 * ks
-        grads = [(call(fs, "grad", X, Y, count=n), fs["grad"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
-        grad = scatter(grads, node, zero, (n_x, 1))
-        jacs = [(call(fs, "jac", X, Y, count=n), fs["jac"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
-        jac = scatter(jacs, cons, node, (n_g, n_x))
-        hesss = [(call(fs, "hess", X, Y, lam_f, L, count=n), fs["hess"].sparsity_out(0)) for fs, X, Y, L, k0, n in parts]
-        hess = scatter(hesss, node, node, (n_x, n_x))
+        pieces = lambda name, *extra, with_terminal=True: [
+            (part, (call(part[0], name, part[1], part[2], scales, *[e(part) for e in extra], count=part[5]),
+                    part[0][name].sparsity_out(0))) for part in parts + ([terminal] if with_terminal else [])]
+        grad = scatter(pieces("grad"), node, zero, (n_x, 1))
+        jac = scatter(pieces("jac", with_terminal=False), cons, node, (n_g, n_x))
+        hess = scatter(pieces("hess", lambda part: lam_f, lambda part: part[3]), node, node, (n_x, n_x))
         self._perception = ca.Function("perception", [x, par], [perception])
-        opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                "ipopt.linear_solver": "mumps", "ipopt.tol": self.options["tol"],
-                "ipopt.acceptable_tol": max(1e-4, 100 * self.options["tol"]),
-                "ipopt.compl_inf_tol": self.options["tol"], "ipopt.dual_inf_tol": 10 * self.options["tol"],
-                "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_constr_viol_tol": 1e-6,
-                "ipopt.max_iter": self.options["max_iter"], "ipopt.max_cpu_time": self.options["max_cpu_time"],
-                # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
-                # near the bounds only where the maneuver drives the legs): 86 iterations on the
-                # 60-s 737 turbulence against 94 with the adaptive strategy, 35 against 50 on 15 s.
-                "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
-                "grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
-                "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
-                "hess_lag": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess])}
-        self._solver = ca.nlpsol("optimal_motion", "ipopt", {"x": x, "p": par, "f": f, "g": g}, opts)
-        # The retry after a 100-Hz violation starts from the previous solution and its multipliers
-        # (the margins only move a little): an interior-point warm start with a small barrier.
-        warm = dict(opts)
-        warm.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
-                     "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
-                     "ipopt.warm_start_mult_bound_push": 1e-6})
-        self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", {"x": x, "p": par, "f": f, "g": g}, warm)
+        functions = {"grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
+                     "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
+                     "hess_lag": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess])}
+        nlp = {"x": x, "p": par, "f": f, "g": g}
+        tol = self.options["tol"]
+        if self.solver == "fatrop":
+            # The stage structure: x_k (nw), u_k (6), gap-closing rows then the 36 leg rows per stage.
+            # Its oracle functions (the function cache): the gradient alone, the Jacobian with g, and
+            # the Lagrangian's gradient with its full symmetric Hessian.
+            cache = {"nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
+                     "nlp_jac_g": functions["jac_g"],
+                     "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
+                                               [lam_f * grad + ca.mtimes(jac.T, lam_g), ca.triu2symm(hess)])}
+            opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1), "nu": [6] * N + [0],
+                    "ng": [36] * N + [0], "print_time": False, "cache": cache,
+                    "fatrop": {"print_level": 0, "tol": tol,
+                               "max_iter": self.options["max_iter"], "mu_init": 1e-2}}
+            self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
+            self._warm_solver = None
+        else:
+            opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                    "ipopt.linear_solver": "mumps", "ipopt.tol": tol,
+                    "ipopt.acceptable_tol": max(1e-4, 100 * tol),
+                    "ipopt.compl_inf_tol": tol, "ipopt.dual_inf_tol": 10 * tol,
+                    "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_constr_viol_tol": 1e-6,
+                    "ipopt.max_iter": self.options["max_iter"], "ipopt.max_cpu_time": self.options["max_cpu_time"],
+                    # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
+                    # near the bounds only where the maneuver drives the legs): 86 iterations on the
+                    # 60-s 737 turbulence against 94 with the adaptive strategy, 35 against 50 on 15 s.
+                    "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2, **functions}
+            self._solver = ca.nlpsol("optimal_motion", "ipopt", nlp, opts)
+            # The retry after a 100-Hz violation starts from the previous solution and its multipliers
+            # (the margins only move a little): an interior-point warm start with a small barrier.
+            warm = dict(opts)
+            warm.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+                         "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
+                         "ipopt.warm_start_mult_bound_push": 1e-6})
+            self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
         self.n_variables = n_x
         self.n_constraints = n_g
         self._n_c = n_c
         self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
-        P, N, nw = self.platform, self.N, self._nw
-        lbx = np.full((nw, N + 1), -np.inf)
-        ubx = np.full((nw, N + 1), np.inf)
-        for k in (0, N):  # neutral at rest at both ends (and the pilot at rest at the start)
-            lbx[:18, k] = ubx[:18, k] = 0.0
-        lbx[18:, 0] = ubx[18:, 0] = 0.0
+        P, N, nw, stride = self.platform, self.N, self._nw, self._stride
+        lbx = np.full(stride * N + nw, -np.inf)
+        ubx = np.full(stride * N + nw, np.inf)
+        # Neutral at rest at both ends (and the pilot at rest at the start).
+        lbx[:nw] = ubx[:nw] = 0.0
+        lbx[stride * N:stride * N + 18] = ubx[stride * N:stride * N + 18] = 0.0
         lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
                              np.full(6, -P.leg_accel_max * (1 - accel_margin))])
         hi = np.concatenate([np.full(6, P.leg_max - stroke_margin), -lo[6:]])
         if lo[0] >= hi[0]:
             raise InputError(f"stroke_margin: expected less than half the stroke, got {stroke_margin!r} m")
         n_eq = self._n_c - 36
-        self._lbx, self._ubx = lbx.ravel(order="F"), ubx.ravel(order="F")
+        self._lbx, self._ubx = lbx, ubx
         self._lbg = np.tile(np.concatenate([np.zeros(n_eq), lo, lo]), N)
         self._ubg = np.tile(np.concatenate([np.zeros(n_eq), hi, hi]), N)
 
@@ -584,8 +683,10 @@ class OptimalProblem:
 
     def trajectory(self, w: np.ndarray, t: np.ndarray) -> PoseTrajectory:
         """The 100-Hz trajectory of a solution vector: the piecewise cubic, sampled exactly."""
-        W = np.asarray(w).reshape((self._nw, self.N + 1), order="F")
-        P, V, A = W[0:6].T, W[6:12].T, W[12:18].T
+        w = np.asarray(w).ravel()
+        nodes = self._stride * np.arange(self.N + 1)
+        W = w[nodes[:, None] + np.arange(18)[None, :]]   # (N + 1, 18): q, q', q'' at every node
+        P, V, A = W[:, 0:6], W[:, 6:12], W[:, 12:18]
         T = self.n_samples
         k = np.minimum(np.arange(T) // self.M, self.N - 1)
         tau = (np.arange(T) - k * self.M)[:, None] * self.dt
@@ -617,7 +718,7 @@ class OptimalProblem:
                 self._bounds(*margins)
                 bounds = dict(p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
                 tries = [(self._solver, dict(x0=x0))]
-                if previous is not None:  # warm start first; cold from the previous x if it fails
+                if previous is not None and self._warm_solver is not None:  # warm first; cold if it fails
                     tries.insert(0, (self._warm_solver, dict(x0=previous["x"], lam_x0=previous["lam_x"],
                                                              lam_g0=previous["lam_g"])))
                 for solver, start_point in tries:
@@ -626,6 +727,8 @@ class OptimalProblem:
                     solve_time += time.perf_counter() - start
                     stats = solver.stats()
                     status = str(stats.get("return_status", "unknown"))
+                    if self.solver == "fatrop" and stats.get("success"):
+                        status = "Solve_Succeeded"
                     iterations += int(stats.get("iter_count", 0))
                     if status in SOLVED_STATUSES:
                         break
@@ -656,6 +759,15 @@ class OptimalProblem:
                              n_constraints=self.n_constraints, evaluation=evaluation)
 
 
+def compiled_cache_directory() -> Path:
+    """Where compiled derivative libraries are kept: ``$CUEING_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/cueing/casadi``, else ``~/.cache/cueing/casadi``."""
+    if os.environ.get("CUEING_CACHE_DIR"):
+        return Path(os.environ["CUEING_CACHE_DIR"])
+    base = Path(os.environ["XDG_CACHE_HOME"]) if os.environ.get("XDG_CACHE_HOME") else Path.home() / ".cache"
+    return base / "cueing" / "casadi"
+
+
 def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *,
                    head_position=None, interval: float = 0.1, **options) -> OptimalResult:
     """The offline optimal platform motion for a whole maneuver (the bound for causal filters).
@@ -676,7 +788,7 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
         Grid interval [s] (default 0.1 s: 10 samples at 100 Hz).
     **options
         Passed to :class:`OptimalProblem` (margins, regularisation, ``tol``, ``max_iter``,
-        ``max_cpu_time``, ``hessian``, ``threads``).
+        ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``).
 
     Returns
     -------

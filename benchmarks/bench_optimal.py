@@ -3,7 +3,11 @@ cost(filter) / cost(optimum) per maneuver for the default classical, the tuned c
 default ``tune()``), the MPC (causal) and the MPC with preview: the table of
 :func:`cueing.tuning.optimum.ratio_table`, the same as ``cueing tune --optimum`` writes.
 
-The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives.
+The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives, with
+each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
+IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
+the library is cached on disk), and Fatrop with stages of 5 intervals. The figure against the
+target is build + solve, what a user waits for a maneuver of a new length.
 The table uses a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) to keep the run to about 15 minutes on two
 cores: a coarser grid only makes the optimum's cost higher (a looser bound); every cost is the
 evaluate() cost (thresholded perception) of a trajectory that passed the platform check. The
@@ -20,7 +24,7 @@ from timing import Result
 from cueing import maneuvers
 from cueing.tuning import tune
 from cueing.tuning.optimum import FILTERS, ratio_table
-from cueing.washout.optimal import optimal_motion
+from cueing.washout.optimal import OptimalProblem, optimal_motion
 from platforms import load_platform
 
 CACHE = Path(__file__).resolve().parent / "results" / "optimum-cache.json"
@@ -30,12 +34,22 @@ def run() -> list[Result]:
     platform = load_platform("hexapod-1.2m")
     results = []
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
-    start = time.perf_counter()
-    r = optimal_motion(motion, platform, threads=2)  # the per-interval derivatives on both cores
-    total = time.perf_counter() - start
-    results.append(Result("optimal_motion 60 s 6 DOF (737 turbulence, 0.1-s grid)", total, "s", 20.0,
-                          f"build {r.build_time_s:.2f} s, IPOPT {r.solve_time_s:.2f} s, {r.iterations} it, "
-                          f"{r.attempts} attempt(s), {r.n_variables} var, {r.n_constraints} con, {r.status}"))
+    configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
+                      "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5}}
+    for label, options in configurations.items():
+        compile_s = 0.0
+        if options.get("compile"):  # the first build compiles (or finds the cached library): apart
+            start = time.perf_counter()
+            OptimalProblem(len(motion), motion.dt, platform, threads=2, **options)
+            compile_s = time.perf_counter() - start
+        start = time.perf_counter()
+        r = optimal_motion(motion, platform, threads=2, **options)  # the derivatives on both cores
+        total = time.perf_counter() - start
+        results.append(Result(f"optimal_motion 60 s 6 DOF (737 turbulence, 0.1-s grid), {label}", total, "s", 20.0,
+                              f"build {r.build_time_s:.2f} s, solve {r.solve_time_s:.2f} s, {r.iterations} it, "
+                              f"cost {r.cost.total:.4g}, {r.attempts} attempt(s), {r.n_variables} var, "
+                              f"{r.n_constraints} con, {r.status}"
+                              + (f"; first build with the compile {compile_s:.1f} s" if compile_s else "")))
 
     tuned = tune(progress=False)
     names = list(tuned.tuning) + list(tuned.held_out)

@@ -128,3 +128,59 @@ def test_retry_with_widened_margins_is_warm_started_and_feasible():
     assert PLATFORM.check(result.trajectory).ok
     classical = evaluate(ClassicalWashout(platform=PLATFORM), motion, PLATFORM)
     assert result.cost.total <= classical.cost.total
+
+
+# -- the solvers and the compiled derivatives: the same optimum ---------------------------------
+
+@pytest.mark.slow
+def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path, monkeypatch):
+    import os
+
+    from cueing.washout.optimal import OptimalProblem, compiled_cache_directory
+
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
+    assert compiled_cache_directory() == tmp_path
+    motion = _head("jsbsim-c172x-dutch-roll", 4.0)
+    kw = dict(interval=0.05)  # 5 samples per interval: a small library to compile
+    reference = optimal_motion(motion, PLATFORM, **kw)
+    others = {"ipopt, stages of 3 intervals": dict(stage_intervals=3),
+              "fatrop": dict(solver="fatrop", stage_intervals=1),
+              "fatrop, stages of 4 intervals": dict(solver="fatrop", stage_intervals=4),
+              "fatrop, compiled": dict(solver="fatrop", compile=True)}
+    for label, options in others.items():
+        result = optimal_motion(motion, PLATFORM, **kw, **options)
+        assert result.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), label
+        assert result.envelope.ok, label
+        # The same problem: the same optimum, to the solvers' tolerance (tol 1e-3 on the KKT error).
+        assert result.objective == pytest.approx(reference.objective, rel=3e-3), label
+        np.testing.assert_allclose(result.trajectory.pose[-1], 0.0, atol=1e-9)
+    libraries = sorted(tmp_path.glob("*.so"))
+    assert [p.name.split("-")[0] for p in libraries] == ["interval_grad", "interval_hess", "interval_jac"]
+    stamps = [os.stat(p).st_mtime_ns for p in libraries]
+    # Built again (another maneuver length, the same interval): the compiled libraries are reused.
+    problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
+    assert problem.compiled and sorted(tmp_path.glob("*.so")) == libraries
+    assert [os.stat(p).st_mtime_ns for p in libraries] == stamps
+
+
+def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypatch, tmp_path):
+    import cueing.washout.optimal as optimal
+
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(optimal.shutil, "which", lambda name: None)
+    with pytest.warns(UserWarning, match="no C compiler"):
+        problem = optimal.OptimalProblem(101, 0.01, PLATFORM, interval=0.05, compile=True)
+    assert not problem.compiled and not list(tmp_path.glob("*.so"))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(solver="snopt"), "solver: expected 'ipopt' or 'fatrop'"),
+    (dict(stage_intervals=0), "stage_intervals: expected a whole number >= 1"),
+    (dict(stage_intervals=2, compile=True), "stage_intervals: expected 1 with compile=True"),
+])
+def test_bad_solver_options_are_input_errors(kwargs, match):
+    from cueing.errors import InputError
+    from cueing.washout.optimal import OptimalProblem
+
+    with pytest.raises(InputError, match=match):
+        OptimalProblem(101, 0.01, PLATFORM, **kwargs)

@@ -21,11 +21,15 @@ Formulation (see :class:`OptimalProblem` for the equations)
 ------------------------------------------------------------
 - Grid: nodes every ``interval`` (default 0.1 s = 10 maneuver samples); the last interval is
   shorter when the maneuver's length is not a multiple of it.
-- States at each node: pose q (6), pose rates q' (6, Euler-angle rates), pose accelerations q''
-  (6), and the pilot's discretised linear states (only those that reach a channel with a nonzero
-  weight). The pose acceleration is piecewise *linear* between nodes (piecewise-constant jerk), so
-  the pose is a piecewise cubic, integrated exactly; the 100-Hz trajectory handed back is that
-  cubic sampled with its analytic velocity and acceleration.
+- Stages (an optimal-control layout, ``x_0, u_0, x_1, u_1, ..., x_N``): the state at a stage's
+  first node is the pose q (6), pose rates q' (6, Euler-angle rates), pose accelerations q'' (6)
+  and the pilot's discretised linear states (only those that reach a channel with a nonzero
+  weight); its controls are the change of q'' over each of its grid intervals (one interval per
+  stage by default). The pose acceleration is piecewise *linear* between nodes (piecewise-constant
+  jerk), so the pose is a piecewise cubic, integrated exactly; the 100-Hz trajectory handed back is
+  that cubic sampled with its analytic velocity and acceleration.
+- Solvers: IPOPT with MUMPS (default), or Fatrop (``solver="fatrop"``), whose Riccati recursion
+  uses the stage structure; the derivatives can be compiled to machine code (``compile=True``).
 - Felt motion: *exact* (CasADi symbolic rotation, the equations of :mod:`cueing.felt_motion`), at
   every maneuver sample (100 Hz) inside every interval. The small-angle linearisation would make
   the problem a QP in the perception, but its error (tilt of 10-15 deg: 1-3 % of the tilt cue, plus
@@ -76,6 +80,9 @@ __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError",
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 _REST = np.array([REST[name] for name in CHANNELS])
+#: Grid intervals per Fatrop stage: CasADi's Fatrop interface builds its block structure in a time
+#: quadratic in the number of stages (48 s for 600 stages), so stages of several intervals.
+_FATROP_STAGE_INTERVALS = 5
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
@@ -256,12 +263,21 @@ class OptimalProblem:
         the felt motion's and the legs' curvature and needs about ten times more iterations).
     threads : int
         Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
+    stage_intervals : int, optional
+        Grid intervals per stage (default 1 with IPOPT or ``compile``, else 5 with Fatrop): the
+        nodes inside a stage are eliminated (computed from its controls), the same problem with
+        fewer, larger stages.
+        CasADi's Fatrop interface sets up its block structure in a time quadratic in the stages
+        (27 s for the 600 of a 60-s maneuver, 7 s for 120); compiling a stage of several intervals
+        takes gcc too long (over 10 minutes for 5), so ``compile`` pays with one interval per stage.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
         search) whose linear solver is a Riccati recursion over the stages, so its cost grows
-        linearly with the maneuver's length; same problem, same tolerance. Measured on the 60-s
-        737 turbulence (0.1-s grid): see ``benchmarks/bench_optimal.py``.
+        linearly with the maneuver's length; same problem, same tolerance. Measured (build +
+        solve, 0.1-s grid, two threads): 80-s seed otolith doublet 27 s against IPOPT's 43 s, 30-s
+        c172x Dutch roll 9.3 s against 7.9 s, 40-s 737 speed brake 8.9 s against 7.4 s; the 60-s
+        737 turbulence: ``benchmarks/bench_optimal.py``.
     compile : bool
         Compile the regular interval's gradient, Jacobian and Hessian to machine code with the
         system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``), cached on disk by a hash of the
@@ -299,7 +315,7 @@ class OptimalProblem:
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
-                 compile: bool = False):
+                 compile: bool = False, stage_intervals: int | None = None):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -330,6 +346,14 @@ class OptimalProblem:
         self.solver = solver
         self.compile = bool(compile)
         self.compiled = False
+        if stage_intervals is None:
+            stage_intervals = _FATROP_STAGE_INTERVALS if solver == "fatrop" and not compile else 1
+        if isinstance(stage_intervals, bool) or not isinstance(stage_intervals, (int, np.integer)) or stage_intervals < 1:
+            raise InputError(f"stage_intervals: expected a whole number >= 1, got {stage_intervals!r}")
+        if compile and stage_intervals > 1:
+            raise InputError(f"stage_intervals: expected 1 with compile=True (gcc needs minutes for a stage of "
+                             f"several intervals), got {stage_intervals!r}")
+        self.stage_intervals = int(stage_intervals)
         self.threads = max(1, int(threads))
         self.parallelization = "thread" if self.threads > 1 else "serial"
         self._pilot_model()
@@ -425,41 +449,43 @@ class OptimalProblem:
         legf = ca.Function("legs", [q, qd, qdd], [ca.vertcat(L, Ld, Ldd)])
         return felt, legf
 
-    def _interval_function(self, ca, felt, legf, M: int):
-        """Constraints and objective of one interval from its local variables X = [x_k; u_k; x_{k+1}].
+    def _stage_function(self, ca, felt, legf, lengths):
+        """Constraints and objective of one stage from its local variables X = [x_k; u_k; x_{k+1}].
 
-        ``x = [q, q', q'', z]`` is the stage state, ``u`` the jerk over the interval. ``c`` = the
-        gap-closing rows ``x_{k+1} - F(x_k, u_k)`` (pose, rate, acceleration and the pilot's state at
-        the interval's end), then the legs at the midpoint and at node k; ``obj`` = its share of the
-        perception cost and of the regularisation. Only ``x_{k+1}`` enters linearly, so the Hessian
-        lives in the stage's own ``[x_k, u_k]`` block (what a Riccati-based solver needs).
+        A stage is ``len(lengths)`` grid intervals of ``lengths[i]`` samples each. ``x = [q, q',
+        q'', z]`` is the state at the stage's first node, ``u`` the change of acceleration over
+        each of its intervals (the jerk times the interval: scaled like the accelerations, which
+        IPOPT's iterations are sensitive to); the nodes inside the stage follow from them. ``c`` = the gap-closing rows ``x_{k+1} -
+        F(x_k, u_k)`` (pose, rate, acceleration and the pilot's state at the stage's end), then for
+        each interval the legs at its midpoint and at its first node; ``obj`` = the stage's share
+        of the perception cost and of the regularisation. Only ``x_{k+1}`` enters linearly, so the
+        Hessian lives in the stage's own ``[x_k, u_k]`` block (what a Riccati-based solver needs).
         """
-        h = M * self.dt
-        nw = self._nw
-        Phi, Gam, Az, Bz = self._interval_maps(M)
-        X = ca.SX.sym("X", 2 * nw + 6)
-        p, v, a0, z, jerk = X[0:6], X[6:12], X[12:18], X[18:nw], X[nw:nw + 6]
-        x1 = X[nw + 6:]
-        a1 = a0 + h * jerk
-        yref = ca.SX.sym("yref", self.n_channels * M)
+        nw, n_int = self._nw, len(lengths)
+        X = ca.SX.sym("X", 2 * nw + 6 * n_int)
+        p, v, a0, z = X[0:6], X[6:12], X[12:18], X[18:nw]
+        x1 = X[nw + 6 * n_int:]
+        yref = ca.SX.sym("yref", self.n_channels * int(sum(lengths)))
         # 1 / samples and 1 / duration as inputs, not constants: the same code for every maneuver
         # length (a compiled library is reused).
         scales = ca.SX.sym("scales", 2)
-        us = []
-        for j in range(M):
-            pose, rate, acc = _cubic(p, v, a0, a1, h, j * self.dt)
-            us.append(felt(pose, rate, acc))
-        U = ca.vertcat(*us)
-        Y = ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U)
-        perception = ca.sumsqr(Y - yref) * scales[0]
-        z_next = ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
-        p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
-        mid = legf(*_cubic(p, v, a0, a1, h, h / 2))
-        node = legf(p, v, a0)
         ea, ej = self.regularisation
-        reg = (ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * h * ca.sumsqr(jerk)) * scales[1]
-        c = ca.vertcat(x1 - ca.vertcat(p_next, v_next, a1, z_next), mid, node)
-        obj = perception + reg
+        Ys, legs, reg = [], [], 0
+        for i, M in enumerate(lengths):
+            h = M * self.dt
+            Phi, Gam, Az, Bz = self._interval_maps(M)
+            step = X[nw + 6 * i:nw + 6 * i + 6]   # the acceleration's change over the interval
+            a1 = a0 + step
+            U = ca.vertcat(*[felt(*_cubic(p, v, a0, a1, h, j * self.dt)) for j in range(M)])
+            Ys.append(ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U))
+            legs += [legf(*_cubic(p, v, a0, a1, h, h / 2)), legf(p, v, a0)]
+            reg += ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * ca.sumsqr(step) / h
+            p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
+            p, v, a0, z = p_next, v_next, a1, ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
+        Y = ca.vertcat(*Ys)
+        perception = ca.sumsqr(Y - yref) * scales[0]
+        c = ca.vertcat(x1 - ca.vertcat(p, v, a0, z), *legs)
+        obj = perception + reg * scales[1]
         return self._functions(ca, X, yref, scales, c, obj, perception, Y)
 
     def _terminal_function(self, ca):
@@ -531,55 +557,61 @@ class OptimalProblem:
         felt, legf = self._symbolic(ca)
         ny, nx = self.n_channels, self.n_pilot_states
         nw = self._nw = 18 + nx
-        stride = self._stride = nw + 6         # x_k then u_k
-        T, M = self.n_samples, self.M
-        N = self.N = -(-(T - 1) // M)          # intervals; the last one has M_L <= M samples
-        self.M_last = (T - 1) - (N - 1) * M
-        self.n_full = N - 1
-        nX = stride + nw
-        n_x = stride * N + nw
+        T, M, G = self.n_samples, self.M, self.stage_intervals
+        n_int = -(-(T - 1) // M)               # intervals; the last one has M_L <= M samples
+        self.M_last = (T - 1) - (n_int - 1) * M
+        N = self.N = -(-n_int // G)            # stages of G intervals; the last one has G_L <= G
+        self.G_last = n_int - (N - 1) * G
+        self.n_intervals = n_int
+        stride = self._stride = nw + 6 * G     # x_k then u_k, for every stage but the last
+        last_lengths = [M] * (self.G_last - 1) + [self.M_last]
+        n_x = stride * (N - 1) + nw + 6 * self.G_last + nw
         x = ca.MX.sym("x", n_x)
         par = ca.MX.sym("yref", ny * T)
         lam_f = ca.MX.sym("lam_f")
-        reg_f = self._interval_function(ca, felt, legf, M) if N > 1 else None
+        reg_f = self._stage_function(ca, felt, legf, [M] * G) if N > 1 else None
         if reg_f is not None and self.compile:
             reg_f = self._compiled(ca, reg_f)
-        last_f = self._interval_function(ca, felt, legf, self.M_last)
+        last_f = self._stage_function(ca, felt, legf, last_lengths)
         end_f = self._terminal_function(ca)
-        n_c = last_f["n_c"]
-        n_g = n_c * N
+        n_c, n_c_last = nw + 36 * G, last_f["n_c"]
+        n_g = n_c * (N - 1) + n_c_last
         lam_g = ca.MX.sym("lam_g", n_g)
         n_reg = N - 1
-        # Local variables of interval k: x[stride k : stride k + nX] (x_k, u_k, x_{k+1}, contiguous).
-        parts = []  # (functions, X, yref, lam, first interval, count)
+        # parts: (functions, X, yref, lam, first row, first column, row step, column step, count);
+        # the local variables of stage k are x_k, u_k, x_{k+1}: contiguous in x.
+        parts = []
         if n_reg:
+            nX = stride + nw
             index = (stride * np.arange(n_reg)[None, :] + np.arange(nX)[:, None]).ravel(order="F")
             Xr = ca.reshape(x[index.tolist()], nX, n_reg)
-            Yr = ca.reshape(par[:ny * M * n_reg], ny * M, n_reg)
+            Yr = ca.reshape(par[:ny * M * G * n_reg], ny * M * G, n_reg)
             Lr = ca.reshape(lam_g[:n_c * n_reg], n_c, n_reg)
-            parts.append((reg_f, Xr, Yr, Lr, 0, n_reg))
-        k = N - 1
-        parts.append((last_f, x[stride * k:stride * k + nX], par[ny * M * k:ny * (T - 1)], lam_g[n_c * k:], k, 1))
-        terminal = (end_f, x[stride * N:], par[ny * (T - 1):], ca.MX(0, 1), N, 1)
+            parts.append((reg_f, Xr, Yr, Lr, 0, 0, n_c, stride, n_reg))
+        col = stride * n_reg
+        parts.append((last_f, x[col:], par[ny * M * G * n_reg:ny * (T - 1)], lam_g[n_c * n_reg:], n_c * n_reg, col,
+                      0, 0, 1))
+        self._last_node = col + nw + 6 * self.G_last
+        terminal = (end_f, x[self._last_node:], par[ny * (T - 1):], ca.MX(0, 1), n_g, self._last_node, 0, 0, 1)
 
         def call(fs, name, *args, count):
             fn = fs[name] if count == 1 else fs[name].map(count, self.parallelization, self.threads)
             return fn(*args)
 
         scales = ca.DM([1.0 / T, 1.0 / ((T - 1) * self.dt)])
-        values = [call(fs, "value", X, Y, scales, count=n) for fs, X, Y, L, k0, n in parts + [terminal]]
+        values = [call(part[0], "value", part[1], part[2], scales, count=part[-1]) for part in parts + [terminal]]
         g = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])
         f = sum(ca.sum2(v[1]) for v in values)
         perception = sum(ca.sum2(v[2]) for v in values)
 
         def scatter(pieces, rows_of, cols_of, shape):
-            """Global sparse matrix from per-interval blocks: (MX nonzeros, Sparsity)."""
+            """Global sparse matrix from per-stage blocks: (MX nonzeros, Sparsity); ``rows_of`` and
+            ``cols_of`` give a part's offsets of its stages' blocks."""
             nz, grows, gcols = [], [], []
-            for (fs, X, Y, L, k0, n), (block, sparsity) in pieces:
+            for part, (block, sparsity) in pieces:
                 r, c = (np.asarray(a) for a in sparsity.get_triplet())
-                ks = k0 + np.arange(n)
-                grows.append((rows_of(ks)[:, None] + r[None, :]).ravel())
-                gcols.append((cols_of(ks)[:, None] + c[None, :]).ravel())
+                grows.append((rows_of(part)[:, None] + r[None, :]).ravel())
+                gcols.append((cols_of(part)[:, None] + c[None, :]).ravel())
                 nz.append(block.nz[:])
             grows, gcols = np.concatenate(grows), np.concatenate(gcols)
             lin = gcols.astype(np.int64) * shape[0] + grows
@@ -596,11 +628,11 @@ class OptimalProblem:
                                            (unique // shape[0]).tolist())
             return ca.MX(sparsity, values_)
 
-        node = lambda ks: stride * ks
-        cons = lambda ks: n_c * ks
-        zero = lambda ks: 0 * ks
+        node = lambda part: part[5] + part[7] * np.arange(part[8])
+        cons = lambda part: part[4] + part[6] * np.arange(part[8])
+        zero = lambda part: np.zeros(part[8], dtype=int)
         pieces = lambda name, *extra, with_terminal=True: [
-            (part, (call(part[0], name, part[1], part[2], scales, *[e(part) for e in extra], count=part[5]),
+            (part, (call(part[0], name, part[1], part[2], scales, *[e(part) for e in extra], count=part[8]),
                     part[0][name].sparsity_out(0))) for part in parts + ([terminal] if with_terminal else [])]
         grad = scatter(pieces("grad"), node, zero, (n_x, 1))
         jac = scatter(pieces("jac", with_terminal=False), cons, node, (n_g, n_x))
@@ -612,15 +644,17 @@ class OptimalProblem:
         nlp = {"x": x, "p": par, "f": f, "g": g}
         tol = self.options["tol"]
         if self.solver == "fatrop":
-            # The stage structure: x_k (nw), u_k (6), gap-closing rows then the 36 leg rows per stage.
+            # The stage structure: x_k (nw), u_k (6 per interval), the gap-closing rows, then the
+            # 36 leg rows per interval.
             # Its oracle functions (the function cache): the gradient alone, the Jacobian with g, and
             # the Lagrangian's gradient with its full symmetric Hessian.
             cache = {"nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
                      "nlp_jac_g": functions["jac_g"],
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
                                                [lam_f * grad + ca.mtimes(jac.T, lam_g), ca.triu2symm(hess)])}
-            opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1), "nu": [6] * N + [0],
-                    "ng": [36] * N + [0], "print_time": False, "cache": cache,
+            opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
+                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0], "ng": [36 * G] * (N - 1) + [36 * self.G_last, 0],
+                    "print_time": False, "cache": cache,
                     "fatrop": {"print_level": 0, "tol": tol,
                                "max_iter": self.options["max_iter"], "mu_init": 1e-2}}
             self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
@@ -650,21 +684,21 @@ class OptimalProblem:
         self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
-        P, N, nw, stride = self.platform, self.N, self._nw, self._stride
-        lbx = np.full(stride * N + nw, -np.inf)
-        ubx = np.full(stride * N + nw, np.inf)
+        P, nw = self.platform, self._nw
+        lbx = np.full(self.n_variables, -np.inf)
+        ubx = np.full(self.n_variables, np.inf)
         # Neutral at rest at both ends (and the pilot at rest at the start).
         lbx[:nw] = ubx[:nw] = 0.0
-        lbx[stride * N:stride * N + 18] = ubx[stride * N:stride * N + 18] = 0.0
+        lbx[self._last_node:self._last_node + 18] = ubx[self._last_node:self._last_node + 18] = 0.0
         lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
                              np.full(6, -P.leg_accel_max * (1 - accel_margin))])
         hi = np.concatenate([np.full(6, P.leg_max - stroke_margin), -lo[6:]])
         if lo[0] >= hi[0]:
             raise InputError(f"stroke_margin: expected less than half the stroke, got {stroke_margin!r} m")
-        n_eq = self._n_c - 36
         self._lbx, self._ubx = lbx, ubx
-        self._lbg = np.tile(np.concatenate([np.zeros(n_eq), lo, lo]), N)
-        self._ubg = np.tile(np.concatenate([np.zeros(n_eq), hi, hi]), N)
+        stages = [self.stage_intervals] * (self.N - 1) + [self.G_last]
+        self._lbg = np.concatenate([np.concatenate([np.zeros(nw), np.tile(lo, 2 * n)]) for n in stages])
+        self._ubg = np.concatenate([np.concatenate([np.zeros(nw), np.tile(hi, 2 * n)]) for n in stages])
 
     # ----------------------------------------------------------------- solving
     def reference(self, motion: HeadMotion):
@@ -681,16 +715,34 @@ class OptimalProblem:
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"motion: expected dt = {self.dt} s (the problem's), got {motion.dt} s")
 
+    def nodes(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose, rate and acceleration (n_intervals + 1, 6) at every grid node of a solution vector:
+        the stages' first nodes as stored, the nodes inside a stage integrated from its acceleration steps."""
+        w = np.asarray(w, dtype=float).ravel()
+        nw, G, M, dt = self._nw, self.stage_intervals, self.M, self.dt
+        P, V, A = (np.empty((self.n_intervals + 1, 6)) for _ in range(3))
+        k = 0
+        for stage in range(self.N):
+            start = self._stride * stage
+            p, v, a = w[start:start + 6], w[start + 6:start + 12], w[start + 12:start + 18]
+            for i in range(G if stage < self.N - 1 else self.G_last):
+                P[k], V[k], A[k] = p, v, a
+                h = (M if k < self.n_intervals - 1 else self.M_last) * dt
+                a1 = a + w[start + nw + 6 * i:start + nw + 6 * i + 6]
+                p, v, _ = _cubic(p, v, a, a1, h, h)
+                a = a1
+                k += 1
+        end = self._last_node
+        P[k], V[k], A[k] = w[end:end + 6], w[end + 6:end + 12], w[end + 12:end + 18]
+        return P, V, A
+
     def trajectory(self, w: np.ndarray, t: np.ndarray) -> PoseTrajectory:
         """The 100-Hz trajectory of a solution vector: the piecewise cubic, sampled exactly."""
-        w = np.asarray(w).ravel()
-        nodes = self._stride * np.arange(self.N + 1)
-        W = w[nodes[:, None] + np.arange(18)[None, :]]   # (N + 1, 18): q, q', q'' at every node
-        P, V, A = W[:, 0:6], W[:, 6:12], W[:, 12:18]
-        T = self.n_samples
-        k = np.minimum(np.arange(T) // self.M, self.N - 1)
+        P, V, A = self.nodes(w)
+        T, n_int = self.n_samples, self.n_intervals
+        k = np.minimum(np.arange(T) // self.M, n_int - 1)
         tau = (np.arange(T) - k * self.M)[:, None] * self.dt
-        h = np.where(k < self.N - 1, self.M, self.M_last)[:, None] * self.dt
+        h = np.where(k < n_int - 1, self.M, self.M_last)[:, None] * self.dt
         pose, rate, acc = _cubic(P[k], V[k], A[k], A[k + 1], h, tau)
         pose[-1], rate[-1], acc[-1] = P[-1], V[-1], A[-1]
         return PoseTrajectory(t, pose, rate, acc)

@@ -1,6 +1,5 @@
 import control
 import numpy as np
-import pytest
 
 from cueing.perception.blocks import Delay, LinearPart, Threshold, velocity_input
 

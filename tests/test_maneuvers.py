@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cueing import STANDARD_GRAVITY, InputError, Pilot, maneuvers, seed_report
-from cueing.maneuvers import flights, seed
+from cueing.maneuvers import flights
 
 JSBSIM = [n for n in maneuvers.names() if n.startswith("jsbsim-")]
 SEED = [n for n in maneuvers.names() if n.startswith("seed-")]

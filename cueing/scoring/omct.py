@@ -573,7 +573,7 @@ class OMCTResult:
         (``distortion > DISTORTION_TOL``) without touching a platform limit.
         """
         head = f"{'test':<13}{'':<6}" + "".join(f"{w:>9.3g}" for w in self.frequencies)
-        lines = [f"OMCT gain [-] and phase [deg] against frequency [rad/s]"
+        lines = ["OMCT gain [-] and phase [deg] against frequency [rad/s]"
                  + (f" ({self.info.get('filter', '')} on {self.info.get('platform', '')})" if self.info else ""),
                  head]
         for test in self.tests:

@@ -30,7 +30,7 @@ import numpy as np
 from cueing import toml_io, validation
 from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
-from cueing.washout.discrete import DiscreteFilter, high_pass_2, low_pass_2, series
+from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 

@@ -61,7 +61,7 @@ def run() -> list[Result]:
         if "cost" not in opt:
             results.append(Result(f"{name}: optimum FAILED", float("nan"), "", None, opt["error"][:120]))
             continue
-        detail = (f"optimum {opt['cost']:.4g} (linear {opt['linear_objective']:.4g}, {opt['iterations']} it, "
+        detail = (f"optimum {opt['cost']:.4g} (linear {opt['linear_objective']:.4g}, {opt.get('solver', 'ipopt')}, {opt['iterations']} it, "
                   f"{opt['solve_s']:.0f} s{', cached' if opt['from_cache'] else ''}); "
                   + ", ".join(f"{f} {entry[f]['cost']:.4g} = {entry[f]['ratio']:.3g}x"
                               + ("" if entry[f]["envelope_ok"] else " ENVELOPE") for f in FILTERS if f in entry))

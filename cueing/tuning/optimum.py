@@ -15,7 +15,8 @@ on the same vehicle perception as the optimum):
 - ``tuned mpc``: with the tuned weights (after an MPC tune);
 - ``mpc preview``: the MPC of the ``mpc`` column with the known future of the maneuver over its horizon.
 
-Caveats, stated in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
+The optimum is solved with Fatrop, or IPOPT where Fatrop fails (:data:`SOLVERS`). Caveats, stated
+in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
 a looser bound than the 0.1-s default, its trajectory still checked at every sample; where a filter
 comes out below it, it is solved again on half the interval), it minimises the linear perception
 error while the table scores the thresholded one, and it drives no sustained-force seat while the
@@ -47,6 +48,11 @@ DEFAULT_INTERVAL = 0.2
 MPC_TIME_LIMIT = 1.0
 
 FILTERS = ("default classical", "tuned classical", "mpc", "tuned mpc", "mpc preview")
+
+#: Solvers tried for the optimum, in order: Fatrop first (its Riccati recursion is several times
+#: faster on the long sustained maneuvers: the 737 roll into turn on the 0.2-s grid in 56 s and
+#: 177 iterations against IPOPT's 279 s and 685), IPOPT if it fails. The same problem and tolerance.
+SOLVERS = ("fatrop", "ipopt")
 
 
 def _platform_key(platform) -> str:
@@ -120,17 +126,21 @@ def _solve(motion, platform, interval, vehicle, cached) -> dict:
 
     if cached is not None and "cost" in cached:
         return dict(cached, from_cache=True, grid_s=interval)
-    optimal = OptimalMotion(platform, interval=interval)
     started = time.perf_counter()
-    try:
-        best = evaluate(optimal, motion, platform, vehicle=vehicle)
-    except CueingError as error:
-        return {"error": f"{type(error).__name__}: {str(error)[:300]}", "interval_s": interval}
-    result = optimal.last_result
-    return {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
-            "status": result.status, "iterations": int(result.iterations),
-            "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval, "grid_s": interval,
-            "from_cache": False}
+    failures = []
+    for solver in SOLVERS:
+        optimal = OptimalMotion(platform, interval=interval, solver=solver)
+        try:
+            best = evaluate(optimal, motion, platform, vehicle=vehicle)
+        except CueingError as error:
+            failures.append(f"{solver}: {type(error).__name__}: {str(error)[:200]}")
+            continue
+        result = optimal.last_result
+        return {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
+                "status": result.status, "iterations": int(result.iterations), "solver": solver,
+                "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval,
+                "grid_s": interval, "from_cache": False, "failed_first": failures or None}
+    return {"error": "; ".join(failures), "interval_s": interval}
 
 
 def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEFAULT_INTERVAL, cache=None,

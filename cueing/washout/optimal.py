@@ -80,9 +80,10 @@ __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError",
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 _REST = np.array([REST[name] for name in CHANNELS])
-#: Grid intervals per Fatrop stage: CasADi's Fatrop interface builds its block structure in a time
-#: quadratic in the number of stages (48 s for 600 stages), so stages of several intervals.
-_FATROP_STAGE_INTERVALS = 5
+#: Duration of a Fatrop stage [s]: CasADi's Fatrop interface builds its block structure in a time
+#: quadratic in the number of stages (27 s for 600), so stages of several grid intervals, but not
+#: of many samples (a stage's symbolic Hessian grows with them: 2.3 min for one of 0.8 s x 5).
+_FATROP_STAGE_S = 0.5
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
@@ -264,10 +265,9 @@ class OptimalProblem:
     threads : int
         Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
     stage_intervals : int, optional
-        Grid intervals per stage (default 1 with IPOPT or ``compile``, else 5 with Fatrop): the
-        nodes inside a stage are eliminated (computed from its controls), the same problem with
-        fewer, larger stages.
-        CasADi's Fatrop interface sets up its block structure in a time quadratic in the stages
+        Grid intervals per stage (default 1 with IPOPT or ``compile``, else about 0.5 s of them
+        with Fatrop: 5 on the 0.1-s grid): the nodes inside a stage are eliminated (computed from
+        its controls), the same problem with fewer, larger stages. CasADi's Fatrop interface sets up its block structure in a time quadratic in the stages
         (27 s for the 600 of a 60-s maneuver, 7 s for 120); compiling a stage of several intervals
         takes gcc too long (over 10 minutes for 5), so ``compile`` pays with one interval per stage.
     solver : {"ipopt", "fatrop"}
@@ -347,7 +347,8 @@ class OptimalProblem:
         self.compile = bool(compile)
         self.compiled = False
         if stage_intervals is None:
-            stage_intervals = _FATROP_STAGE_INTERVALS if solver == "fatrop" and not compile else 1
+            fatrop = solver == "fatrop" and not compile
+            stage_intervals = max(1, int(round(_FATROP_STAGE_S / self.interval))) if fatrop else 1
         if isinstance(stage_intervals, bool) or not isinstance(stage_intervals, (int, np.integer)) or stage_intervals < 1:
             raise InputError(f"stage_intervals: expected a whole number >= 1, got {stage_intervals!r}")
         if compile and stage_intervals > 1:

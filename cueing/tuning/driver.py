@@ -56,8 +56,10 @@ DEFAULT_POLISH = 0.25
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per
-#: sample; ~25 s over the default tuning maneuvers on one core), so the budget is small: the seven
+#: sample; 30-40 s over the default tuning maneuvers on one core), so the budget is small: the seven
 #: washout weights of :data:`cueing.tuning.space.MPC_CATALOGUE` (log scale), a population of 8.
+#: Measured: the default ``tune(filter="mpc")`` took 858 s on two cores (tuning mean cut 1.7 %
+#: against the default weights, held-out 1.0 %).
 MPC_DEFAULT_BUDGET = 40
 MPC_DEFAULT_POPSIZE = 8
 

@@ -71,9 +71,9 @@ def test_another_rate_with_dropped_samples_and_an_offset_is_resampled(logs, tmp_
     a = score.alignment
     assert a.resampled and a.gaps == 2 and a.start_s == pytest.approx(3.0) and a.end_s <= 38.0
     assert "Resampled" in a.note and "60" in a.note
-    # The spline reproduces the smooth motion: the delay is zero and the error small.
+    # The spline reproduces the smooth motion: the delay is zero and the error small (the same
+    # pose at 100 Hz scores exactly zero: test_a_simulator_that_reproduces_the_vehicle_scores_zero).
     assert score.delay_s == 0.0
-    exact = score_logs(logs / "vehicle.csv", logs / "pose.csv", PLATFORM, HEAD)
     assert score.evaluation.cost.channels["otolith_x"].rms < 0.2
 
 

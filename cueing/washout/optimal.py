@@ -287,18 +287,23 @@ class OptimalProblem:
 
     Notes
     -----
-    Nodes ``t_k = k h`` (k = 0..N), each with pose q_k, rate v_k, acceleration a_k and the pilot's
-    scaled discrete state z_k (x = S z). In interval k, with tau in [0, h_k):
+    Grid nodes ``t_k = k h``, each with pose q_k, rate v_k, acceleration a_k and the pilot's scaled
+    discrete state z_k (x = S z); the control of interval k is the acceleration step
+    ``d_k = a_{k+1} - a_k``. In interval k, with tau in [0, h_k):
 
     .. math::
 
-        q(t_k + tau) = q_k + v_k tau + a_k tau^2/2 + (a_{k+1} - a_k) tau^3 / (6 h_k)
+        q(t_k + tau) = q_k + v_k tau + a_k tau^2/2 + d_k tau^3 / (6 h_k)
 
     and its derivatives. At each maneuver sample j in the interval the exact felt motion
     u_j = (f - f_rest, omega)(q, q', q'') feeds the Tustin-discretised pilot
     x_{j+1} = A x_j + B u_j, y_j = C x_j + D u_j, whose M steps are stacked into one linear map per
-    interval; the continuity constraints are q, v at the interval's end and x_{k+1} = A^M x_k +
-    sum_j A^{M-1-j} B u_j. The reference y_veh is ``Pilot.perceive(vehicle).linear``. Objective:
+    interval. The decision vector is stage-wise, ``[w_0, d_0 ... d_{G-1}, w_G, ...]`` with
+    ``w = (q, v, a, z)`` at each stage's first node (G = ``stage_intervals``; the nodes inside a
+    stage follow from its steps), and each stage's first rows close the gap to the next stage:
+    ``w_{k+G} - F(w_k, d)`` with F the cubic's end values and z_{k+1} = A^M z_k +
+    sum_j A^{M-1-j} B u_j chained over the stage's intervals. The reference y_veh is
+    ``Pilot.perceive(vehicle).linear``. Objective:
 
     .. math::
 
@@ -307,6 +312,8 @@ class OptimalProblem:
 
     Leg constraints at every node and interval midpoint: ``L`` within ``[leg_min + m, leg_max - m]``,
     ``|J q'|`` and ``|J q'' + (dJ/dt) q'|`` within the (margined) speed and acceleration limits.
+    The last sample's perception (neutral at rest: u = 0) is a term of the last node alone, so the
+    Lagrangian's Hessian is block diagonal over the stages, as Fatrop requires.
     """
 
     def __init__(self, n_samples: int, dt: float, platform="hexapod-1.2m", pilot: Pilot | None = None,

@@ -148,8 +148,7 @@ def tune_command(args) -> int:
             return 130
     result.save(out)
     report = write_report(result, out, platform=args.platform)
-    what = "MPC washout's weights" if result.filter == "mpc" else "Classical washout"
-    print(f"{what} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
+    print(f"{result.title} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
           f"{result.elapsed_s:.0f} s, seed {result.seed}")
     print(result.table())
     if result.optimum:

@@ -63,11 +63,9 @@ DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None
 MPC_DEFAULT_BUDGET = 40
 MPC_DEFAULT_POPSIZE = 8
 
-
-def default_budget(filter: str = "classical") -> tuple[int, int]:
-    """(budget, population) a tune of ``filter`` uses by default."""
-    return (MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE) if family_named(filter) is MPC else (DEFAULT_BUDGET,
-                                                                                         DEFAULT_POPSIZE)
+#: (budget, population, envelope margin) a tune of each filter uses unless told otherwise.
+_DEFAULTS = {CLASSICAL.name: (DEFAULT_BUDGET, DEFAULT_POPSIZE, DEFAULT_MARGIN),
+             MPC.name: (MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE, MPC_MARGIN)}
 
 
 def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | None = None,
@@ -280,9 +278,9 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     if not isinstance(start, family.params_type):
         raise InputError(f"start: expected {family.params_type.__name__} for filter {family.name!r}, got "
                          f"{type(start).__name__}")
-    default_budget_, default_popsize = default_budget(family.name)
-    budget = default_budget_ if budget is None else budget
-    margin = (MPC_MARGIN if family is MPC else DEFAULT_MARGIN) if margin is None else margin
+    default_budget, default_popsize, default_margin = _DEFAULTS[family.name]
+    budget = default_budget if budget is None else budget
+    margin = default_margin if margin is None else margin
     pilot = Pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")

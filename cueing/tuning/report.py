@@ -115,8 +115,7 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
 
     f = result.figures()
     lines = [f"# Washout tune for {platform.name}", ""]
-    what = "MPC washout's weights" if result.filter == "mpc" else "Classical washout"
-    lines += [f"{what} tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
+    lines += [f"{result.title} tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
               f"{result.evaluations} evaluations in {result.generations} DE generations and a polish, "
               f"seed {result.seed}, {result.elapsed_s:.0f} s ({result.options.get('backend', '')}). "
               f"Status: {result.status}; tuned parameters {'feasible' if result.feasible else 'NOT feasible'}.", ""]

@@ -95,6 +95,11 @@ class TuneResult:
     optimum: dict | None = None
     filter: str = "classical"
 
+    @property
+    def title(self) -> str:
+        """What was tuned, for a heading: "Classical washout" or "MPC washout's weights"."""
+        return "MPC washout's weights" if self.filter == "mpc" else "Classical washout"
+
     # ------------------------------------------------------------------ figures
     def totals(self, names, which: str) -> float:
         table = self.before if which == "before" else self.after

@@ -288,6 +288,8 @@ class ParameterSpace:
         except InputError as error:
             raise InputError(f"fixed: {error}") from None
         self._log = np.array([n in family.log_scaled for n in self.free], dtype=bool)
+        # The bounds on the search's scale (log10 for the log-scaled parameters).
+        self._search_lower, self._search_upper = self._to_search(self.lower), self._to_search(self.upper)
         # The fixed-by-default tilt rate (when it is neither bounded nor fixed) must obey the constraint.
         if family is CLASSICAL and "tilt.rate_limit" not in self.free and "tilt.rate_limit" not in fixed:
             self.start = with_values(self.start, {"tilt.rate_limit": min(get(start, "tilt.rate_limit"),
@@ -343,25 +345,20 @@ class ParameterSpace:
                 out.append(lo)
         return np.array(out)
 
-    def _coordinates(self, x) -> tuple:
-        """(x, lower, upper) with the log-scaled parameters as log10."""
+    def _to_search(self, x) -> np.ndarray:
+        """``x`` on the search's scale: log10 for the log-scaled parameters (which are positive)."""
         x = np.asarray(x, dtype=float)
-        if not self._log.any():
-            return x, self.lower, self.upper
-        log = lambda a: np.where(self._log, np.log10(np.where(self._log, np.maximum(a, 1e-300), 1.0)), a)
-        return log(x), log(self.lower), log(self.upper)
+        return np.where(self._log, np.log10(np.where(self._log, x, 1.0)), x)
 
     def unit(self, x) -> np.ndarray:
         """``x`` scaled to the unit cube (fixed-width parameters map to 0; log-scaled ones by log10)."""
-        x, lower, upper = self._coordinates(x)
-        span = upper - lower
-        return np.where(span > 0, (x - lower) / np.where(span > 0, span, 1.0), 0.0)
+        lower, span = self._search_lower, self._search_upper - self._search_lower
+        return np.where(span > 0, (self._to_search(x) - lower) / np.where(span > 0, span, 1.0), 0.0)
 
     def scale(self, u) -> np.ndarray:
         """The inverse of :meth:`unit`."""
-        _, lower, upper = self._coordinates(self.lower)
-        x = lower + np.asarray(u, dtype=float) * (upper - lower)
-        return np.where(self._log, 10.0 ** np.where(self._log, x, 0.0), x) if self._log.any() else x
+        s = self._search_lower + np.asarray(u, dtype=float) * (self._search_upper - self._search_lower)
+        return np.where(self._log, 10.0 ** np.where(self._log, s, 0.0), s)
 
     def as_dict(self) -> dict:
         return {"filter": self.family.name,

@@ -61,6 +61,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.signal import cont2discrete
@@ -143,6 +144,26 @@ class OptimalResult:
     n_variables: int
     n_constraints: int
     evaluation: object
+
+
+class _Part(NamedTuple):
+    """Stages of the NLP that share one set of stage functions (CasADi ``map`` over ``count``)."""
+
+    functions: dict
+    X: object        # local variables, one column per stage (MX)
+    yref: object     # their reference samples (MX)
+    lam: object      # their constraints' multipliers (MX)
+    row: int         # first constraint row of the first stage
+    col: int         # first variable of the first stage
+    row_step: int    # rows from one stage to the next
+    col_step: int    # variables from one stage to the next
+    count: int
+
+    def rows(self) -> np.ndarray:
+        return self.row + self.row_step * np.arange(self.count)
+
+    def cols(self) -> np.ndarray:
+        return self.col + self.col_step * np.arange(self.count)
 
 
 class _Fixed:
@@ -523,8 +544,8 @@ class OptimalProblem:
     def _compiled(self, ca, functions: dict) -> dict:
         """``functions`` with grad, jac and hess compiled (see ``compile``); ``value`` stays
         symbolic (the solvers' f and g are built from it)."""
-        compiler = next((path for path in (shutil.which(os.environ.get("CC", "")) if os.environ.get("CC") else None,
-                                           shutil.which("gcc"), shutil.which("cc")) if path), None)
+        candidates = ([os.environ["CC"]] if os.environ.get("CC") else []) + ["gcc", "cc"]
+        compiler = next((path for path in map(shutil.which, candidates) if path), None)
         if compiler is None:
             warnings.warn("optimal_motion: compile=True but no C compiler ($CC, gcc, cc) was found; the "
                           "derivatives run on CasADi's virtual machine", stacklevel=3)
@@ -586,8 +607,7 @@ class OptimalProblem:
         n_g = n_c * (N - 1) + n_c_last
         lam_g = ca.MX.sym("lam_g", n_g)
         n_reg = N - 1
-        # parts: (functions, X, yref, lam, first row, first column, row step, column step, count);
-        # the local variables of stage k are x_k, u_k, x_{k+1}: contiguous in x.
+        # The local variables of stage k are x_k, u_k, x_{k+1}: contiguous in x.
         parts = []
         if n_reg:
             nX = stride + nw
@@ -595,26 +615,27 @@ class OptimalProblem:
             Xr = ca.reshape(x[index.tolist()], nX, n_reg)
             Yr = ca.reshape(par[:ny * M * G * n_reg], ny * M * G, n_reg)
             Lr = ca.reshape(lam_g[:n_c * n_reg], n_c, n_reg)
-            parts.append((reg_f, Xr, Yr, Lr, 0, 0, n_c, stride, n_reg))
+            parts.append(_Part(reg_f, Xr, Yr, Lr, 0, 0, n_c, stride, n_reg))
         col = stride * n_reg
-        parts.append((last_f, x[col:], par[ny * M * G * n_reg:ny * (T - 1)], lam_g[n_c * n_reg:], n_c * n_reg, col,
-                      0, 0, 1))
+        parts.append(_Part(last_f, x[col:], par[ny * M * G * n_reg:ny * (T - 1)], lam_g[n_c * n_reg:], n_c * n_reg,
+                           col, 0, 0, 1))
         self._last_node = col + nw + 6 * self.G_last
-        terminal = (end_f, x[self._last_node:], par[ny * (T - 1):], ca.MX(0, 1), n_g, self._last_node, 0, 0, 1)
+        terminal = _Part(end_f, x[self._last_node:], par[ny * (T - 1):], ca.MX(0, 1), n_g, self._last_node, 0, 0, 1)
 
         def call(fs, name, *args, count):
             fn = fs[name] if count == 1 else fs[name].map(count, self.parallelization, self.threads)
             return fn(*args)
 
         scales = ca.DM([1.0 / T, 1.0 / ((T - 1) * self.dt)])
-        values = [call(part[0], "value", part[1], part[2], scales, count=part[-1]) for part in parts + [terminal]]
+        values = [call(part.functions, "value", part.X, part.yref, scales, count=part.count)
+                  for part in parts + [terminal]]
         g = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])
         f = sum(ca.sum2(v[1]) for v in values)
         perception = sum(ca.sum2(v[2]) for v in values)
 
         def scatter(pieces, rows_of, cols_of, shape):
             """Global sparse matrix from per-stage blocks: (MX nonzeros, Sparsity); ``rows_of`` and
-            ``cols_of`` give a part's offsets of its stages' blocks."""
+            ``cols_of`` give the offsets of a part's stage blocks."""
             nz, grows, gcols = [], [], []
             for part, (block, sparsity) in pieces:
                 r, c = (np.asarray(a) for a in sparsity.get_triplet())
@@ -636,15 +657,13 @@ class OptimalProblem:
                                            (unique // shape[0]).tolist())
             return ca.MX(sparsity, values_)
 
-        node = lambda part: part[5] + part[7] * np.arange(part[8])
-        cons = lambda part: part[4] + part[6] * np.arange(part[8])
-        zero = lambda part: np.zeros(part[8], dtype=int)
+        zero = lambda part: np.zeros(part.count, dtype=int)
         pieces = lambda name, *extra, with_terminal=True: [
-            (part, (call(part[0], name, part[1], part[2], scales, *[e(part) for e in extra], count=part[8]),
-                    part[0][name].sparsity_out(0))) for part in parts + ([terminal] if with_terminal else [])]
-        grad = scatter(pieces("grad"), node, zero, (n_x, 1))
-        jac = scatter(pieces("jac", with_terminal=False), cons, node, (n_g, n_x))
-        hess = scatter(pieces("hess", lambda part: lam_f, lambda part: part[3]), node, node, (n_x, n_x))
+            (part, (call(part.functions, name, part.X, part.yref, scales, *[e(part) for e in extra], count=part.count),
+                    part.functions[name].sparsity_out(0))) for part in parts + ([terminal] if with_terminal else [])]
+        grad = scatter(pieces("grad"), _Part.cols, zero, (n_x, 1))
+        jac = scatter(pieces("jac", with_terminal=False), _Part.rows, _Part.cols, (n_g, n_x))
+        hess = scatter(pieces("hess", lambda part: lam_f, lambda part: part.lam), _Part.cols, _Part.cols, (n_x, n_x))
         self._perception = ca.Function("perception", [x, par], [perception])
         functions = {"grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
                      "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
@@ -688,7 +707,6 @@ class OptimalProblem:
             self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
         self.n_variables = n_x
         self.n_constraints = n_g
-        self._n_c = n_c
         self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):

@@ -184,3 +184,56 @@ def test_bad_solver_options_are_input_errors(kwargs, match):
 
     with pytest.raises(InputError, match=match):
         OptimalProblem(101, 0.01, PLATFORM, **kwargs)
+
+
+# -- the tilt-rate rule and a start point -----------------------------------------------------------
+
+def test_tilt_rate_rule_holds_the_roll_and_pitch_rates_at_the_grid_nodes():
+    # The rule of the MPC and the tuned classical: no roll or pitch rate beyond the vehicle's
+    # (widened to include zero) by more than the canal threshold. Checked at the grid nodes
+    # (samples k M) against the maneuver itself, not against the bounds the problem built.
+    motion, free = _solve("jsbsim")
+    ruled = optimal_motion(motion, PLATFORM, tilt_rate_rule=True)
+    th = np.array([Pilot().thresholds[name][0] for name in ("canal_roll", "canal_pitch")])
+    w = motion.angular_velocity[:, :2]
+
+    def excess(result):
+        rates = result.trajectory.velocity[:, 3:5]
+        return np.maximum(rates - (np.maximum(0.0, w) + th), (np.minimum(0.0, w) - th) - rates)
+
+    nodes = np.arange(0, len(motion), int(round(ruled.interval / motion.dt)))
+    assert excess(free).max() > 0.05          # without the rule the optimum rotates faster (rad/s)
+    assert excess(ruled)[nodes].max() <= 1e-6
+    assert ruled.envelope.ok
+    # A constraint more: the objective cannot go down (to the solver's tolerance).
+    assert ruled.objective >= free.objective * (1 - 3e-3)
+
+
+def test_initial_guess_of_a_solution_is_that_solution():
+    from cueing.washout.optimal import OptimalProblem
+
+    motion = _head("jsbsim-c172x-dutch-roll", 3.0)
+    for stages in (1, 3):
+        problem = OptimalProblem(len(motion), motion.dt, PLATFORM, stage_intervals=stages)
+        result = problem.solve(motion)
+        w = problem.initial_guess(result.trajectory)
+        _, yref = problem.reference(motion)
+        # Nodes, acceleration steps and the pilot's states rebuilt from the 100-Hz trajectory give
+        # the solution's own perception objective.
+        assert float(problem._perception(w, yref.ravel(order="F"))) == pytest.approx(result.perception_objective,
+                                                                                     rel=1e-9)
+        again = problem.solve(motion, initial=result.trajectory)
+        assert again.objective == pytest.approx(result.objective, rel=3e-3)
+
+
+def test_initial_guess_of_the_wrong_length_is_an_input_error():
+    from cueing.errors import InputError
+    from cueing.washout.optimal import OptimalProblem
+
+    motion = _head("jsbsim-c172x-dutch-roll", 2.0)
+    problem = OptimalProblem(len(motion), motion.dt, PLATFORM)
+    other = evaluate(ClassicalWashout(platform=PLATFORM), _head("jsbsim-c172x-dutch-roll", 1.0), PLATFORM).trajectory
+    with pytest.raises(InputError, match="initial: expected 201 samples"):
+        problem.solve(motion, initial=other)
+    with pytest.raises(InputError, match="initial: expected a PoseTrajectory"):
+        problem.solve(motion, initial=np.zeros((201, 6)))

@@ -18,7 +18,11 @@ on the same vehicle perception as the optimum):
 The optimum is solved with Fatrop, or IPOPT where Fatrop fails (:data:`SOLVERS`). Caveats, stated
 in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
 a looser bound than the 0.1-s default, its trajectory still checked at every sample; where a filter
-comes out below it, it is solved again on half the interval), it minimises the linear perception
+comes out below it, it is solved again on half the interval). How much looser depends on the
+maneuver: measured (Fatrop), the c172x Dutch roll 71.3 / 71.3 / 71.0 and the 737 speed brake
+93.8 / 93.1 on 0.2 / 0.1 / 0.05-s grids and the 737 turbulence 104.7 / 104.8 on 0.2 / 0.1 s, but
+the 737 Dutch roll 16.97 / 4.69 / 1.54 (its small cost is in content a coarse grid cannot follow):
+a ratio is a lower bound of the ratio to the finest-grid optimum. It minimises the linear perception
 error while the table scores the thresholded one, and it drives no sustained-force seat while the
 filters drive theirs; a ratio still below 1 is flagged, not hidden.
 
@@ -253,8 +257,10 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
              "cost(filter) / cost(optimum) per maneuver: 1 = as good as any filter can be on this platform. "
              "The optimum knows the whole maneuver, is solved on a "
              f"{max(grids, default=DEFAULT_INTERVAL):.2g}-s "
-             "grid (a looser bound than a finer grid; where a filter came out below it, solved again on half "
-             "the interval) and drives no seat, while the filters drive theirs: a ratio still below 1 is "
+             "grid (a looser bound than a finer grid, by up to 11x: the 737 Dutch roll's optimum is 16.97 on "
+             "0.2 s, 1.54 on 0.05 s, while most maneuvers change by under 1 %; where a filter came out below "
+             "it, solved again on half the interval) and drives no seat, while the filters drive theirs: a "
+             "ratio still below 1 is "
              "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
              "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
              "| maneuver | set | optimum cost | " + " | ".join(_TITLES[f] for f in columns) + " |",

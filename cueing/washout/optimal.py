@@ -256,7 +256,9 @@ class OptimalProblem:
     head_position : array_like, shape (3,), optional
         Pilot's head in the platform frame [m]; default ``cueing.evaluation.DEFAULT_HEAD_POSITION``.
     interval : float
-        Grid interval [s]; rounded to a whole number of samples (default 0.1 s).
+        Grid interval [s]; rounded to a whole number of samples (default 0.1 s). The cost is not
+        always converged in it: most built-in maneuvers change by under 1 % from 0.2 to 0.05 s, the
+        737 Dutch roll goes 16.97 / 4.69 / 1.54 on 0.2 / 0.1 / 0.05 s (Fatrop).
     stroke_margin : float, optional
         Kept from each end of the stroke at the constraint points [m]. Default
         ``leg_accel_max (interval / 2)^2 / 8 + 0.5 mm``: the most a leg with that acceleration can
@@ -305,6 +307,14 @@ class OptimalProblem:
         generated source (:func:`compiled_cache_directory`), instead of CasADi's virtual machine:
         about 4x faster derivatives, for a compile of 10-40 s the first time a problem of that
         shape is built. Without a compiler: a warning, and the virtual machine.
+    tilt_rate_rule : bool
+        Hold the platform's roll and pitch rates (Euler rates) at every node and interval midpoint
+        within ``[min(0, w_v) - th, max(0, w_v) + th]``, with ``w_v`` the vehicle's roll or pitch
+        rate there and ``th`` the pilot's canal threshold: the rule the MPC (at 0.9 th) and the
+        tuned classical washout obey (issues 6 and 7: no rotation the vehicle does not make above
+        the threshold). Default False: the bound of *any* filter, which may rotate the platform
+        as the perception cost sees fit (on the 737 Dutch roll the optimum pitches at up to
+        0.5 rad/s, the vehicle not at all). True: the bound of the filters that keep that rule.
 
     Notes
     -----
@@ -343,7 +353,7 @@ class OptimalProblem:
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
-                 compile: bool = False, stage_intervals: int | None = None):
+                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -383,6 +393,11 @@ class OptimalProblem:
             raise InputError(f"stage_intervals: expected 1 with compile=True (gcc needs minutes for a stage of "
                              f"several intervals), got {stage_intervals!r}")
         self.stage_intervals = int(stage_intervals)
+        self.tilt_rate_rule = bool(tilt_rate_rule)
+        # Constraint rows per grid interval: the legs (L, L', L'') at its midpoint and first node,
+        # then with the rule the roll and pitch rates there.
+        self._rows_per_interval = 36 + (4 if self.tilt_rate_rule else 0)
+        self._rate_bounds = None   # (lo, hi) of the rate rows, (n_intervals, 4), while solving
         self.threads = max(1, int(threads))
         self.parallelization = "thread" if self.threads > 1 else "serial"
         self._pilot_model()
@@ -507,7 +522,10 @@ class OptimalProblem:
             a1 = a0 + step
             U = ca.vertcat(*[felt(*_cubic(p, v, a0, a1, h, j * self.dt)) for j in range(M)])
             Ys.append(ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U))
-            legs += [legf(*_cubic(p, v, a0, a1, h, h / 2)), legf(p, v, a0)]
+            mid = _cubic(p, v, a0, a1, h, h / 2)
+            legs += [legf(*mid), legf(p, v, a0)]
+            if self.tilt_rate_rule:
+                legs += [mid[1][3:5], v[3:5]]
             reg += ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * ca.sumsqr(step) / h
             p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
             p, v, a0, z = p_next, v_next, a1, ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
@@ -603,7 +621,7 @@ class OptimalProblem:
             reg_f = self._compiled(ca, reg_f)
         last_f = self._stage_function(ca, felt, legf, last_lengths)
         end_f = self._terminal_function(ca)
-        n_c, n_c_last = nw + 36 * G, last_f["n_c"]
+        n_c, n_c_last = nw + self._rows_per_interval * G, last_f["n_c"]
         n_g = n_c * (N - 1) + n_c_last
         lam_g = ca.MX.sym("lam_g", n_g)
         n_reg = N - 1
@@ -680,7 +698,7 @@ class OptimalProblem:
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
                                                [lam_f * grad + ca.mtimes(jac.T, lam_g), ca.triu2symm(hess)])}
             opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
-                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0], "ng": [36 * G] * (N - 1) + [36 * self.G_last, 0],
+                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0], "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
                     "print_time": False, "cache": cache,
                     "fatrop": {"print_level": 0, "tol": tol,
                                "max_iter": self.options["max_iter"], "mu_init": 1e-2}}
@@ -722,9 +740,29 @@ class OptimalProblem:
         if lo[0] >= hi[0]:
             raise InputError(f"stroke_margin: expected less than half the stroke, got {stroke_margin!r} m")
         self._lbx, self._ubx = lbx, ubx
-        stages = [self.stage_intervals] * (self.N - 1) + [self.G_last]
-        self._lbg = np.concatenate([np.concatenate([np.zeros(nw), np.tile(lo, 2 * n)]) for n in stages])
-        self._ubg = np.concatenate([np.concatenate([np.zeros(nw), np.tile(hi, 2 * n)]) for n in stages])
+        # Each interval's rows (legs at its midpoint and node, then the rates), each stage's gap rows first.
+        n_int = self.n_intervals
+        lo_rows, hi_rows = np.tile(lo, (n_int, 2)), np.tile(hi, (n_int, 2))
+        if self.tilt_rate_rule:
+            rate_lo, rate_hi = self._rate_bounds or (np.full((n_int, 4), -np.inf), np.full((n_int, 4), np.inf))
+            lo_rows, hi_rows = np.hstack([lo_rows, rate_lo]), np.hstack([hi_rows, rate_hi])
+        starts = self.stage_intervals * np.arange(self.N)
+        gap = np.zeros(nw)
+        self._lbg = np.concatenate([np.concatenate([gap, lo_rows[k:k + self.stage_intervals].ravel()]) for k in starts])
+        self._ubg = np.concatenate([np.concatenate([gap, hi_rows[k:k + self.stage_intervals].ravel()]) for k in starts])
+
+    def _tilt_rate_bounds(self, motion: HeadMotion) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds (n_intervals, 4) of the roll and pitch rates at each interval's midpoint and first
+        node: the vehicle's rate there widened to include zero, plus or minus the canal threshold."""
+        k = np.arange(self.n_intervals)
+        h = np.where(k < self.n_intervals - 1, self.M, self.M_last) * self.dt
+        node = motion.t[0] + k * self.M * self.dt
+        times = np.stack([node + h / 2, node], axis=1)                         # (n_int, 2)
+        th = np.array([self.pilot.thresholds[name][0] for name in ("canal_roll", "canal_pitch")])
+        w = np.stack([np.interp(times, motion.t, motion.angular_velocity[:, axis]) for axis in (0, 1)], axis=2)
+        lo = (np.minimum(0.0, w) - th).reshape(self.n_intervals, 4)           # (mid roll, mid pitch, node roll, node pitch)
+        hi = (np.maximum(0.0, w) + th).reshape(self.n_intervals, 4)
+        return lo, hi
 
     # ----------------------------------------------------------------- solving
     def reference(self, motion: HeadMotion):
@@ -773,8 +811,55 @@ class OptimalProblem:
         pose[-1], rate[-1], acc[-1] = P[-1], V[-1], A[-1]
         return PoseTrajectory(t, pose, rate, acc)
 
-    def solve(self, motion: HeadMotion, max_attempts: int = 3) -> OptimalResult:
+    def initial_guess(self, trajectory: PoseTrajectory) -> np.ndarray:
+        """A decision vector from a platform trajectory on the problem's time base (a start point).
+
+        The pose, rate and acceleration at the stages' first nodes and the acceleration steps
+        between nodes are the trajectory's samples there; the pilot's states are its linear model
+        driven by the trajectory's exact felt motion. A trajectory that is not a piecewise cubic
+        on the grid leaves small gaps, which the solver closes.
+        """
+        from cueing.felt_motion import felt_motion
+
+        if not isinstance(trajectory, PoseTrajectory):
+            raise InputError(f"initial: expected a PoseTrajectory, got {type(trajectory).__name__}")
+        if len(trajectory.t) != self.n_samples or abs(trajectory.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"initial: expected {self.n_samples} samples at dt = {self.dt} s (the problem's), "
+                             f"got {len(trajectory.t)} at {trajectory.dt} s")
+        felt = felt_motion(trajectory, self.head_position)
+        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity])
+        # The pilot's state at every sample (x_n after n inputs), in the NLP's scaling.
+        x = np.zeros((self.n_samples, self.n_pilot_states))
+        for n in range(1, self.n_samples):
+            x[n] = self._Ad @ x[n - 1] + self._Bd @ u[n - 1]
+        z = x / self._S
+        node = np.minimum(np.arange(self.n_intervals + 1) * self.M, self.n_samples - 1)
+        A = trajectory.acceleration[node]
+        w = np.zeros(self.n_variables)
+        nw, G = self._nw, self.stage_intervals
+        for stage in range(self.N + 1):
+            k = min(stage * G, self.n_intervals)
+            start = self._stride * stage if stage < self.N else self._last_node
+            n = node[k]
+            w[start:start + nw] = np.concatenate([trajectory.pose[n], trajectory.velocity[n], A[k], z[n]])
+            if stage < self.N:
+                steps = A[k + 1:min(k + G, self.n_intervals) + 1] - A[k:min(k + G, self.n_intervals)]
+                w[start + nw:start + nw + steps.size] = steps.ravel()
+        return w
+
+    def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None) -> OptimalResult:
         """The optimum for ``motion`` (a HeadMotion of ``n_samples`` samples at ``dt``).
+
+        Parameters
+        ----------
+        motion : HeadMotion
+        max_attempts : int
+            Solves with widening margins before giving up on a 100-Hz envelope violation.
+        initial : PoseTrajectory, optional
+            Start point (see :meth:`initial_guess`), e.g. a filter's trajectory: the solver then
+            looks for a local optimum near it (the problem is not convex; from neutral at rest,
+            the default, it may end in another). Starting from a filter that keeps the problem's
+            constraints makes the optimum's cost at most that filter's, up to the solver's tolerance.
 
         Raises
         ------
@@ -787,10 +872,12 @@ class OptimalProblem:
         self._check_motion(motion)
         vehicle, yref = self.reference(motion)
         p = yref.ravel(order="F")
-        x0 = np.zeros(self.n_variables)
+        x0 = np.zeros(self.n_variables) if initial is None else self.initial_guess(initial)
         iterations, solve_time = 0, 0.0
         margins = (self.stroke_margin, self.speed_margin, self.accel_margin)
         previous = None
+        if self.tilt_rate_rule:
+            self._rate_bounds = self._tilt_rate_bounds(motion)
         try:
             for attempt in range(1, max_attempts + 1):
                 self._bounds(*margins)
@@ -825,6 +912,7 @@ class OptimalProblem:
                                   f"grid's constraint points after {max_attempts} attempts with widened margins: "
                                   f"{envelope.violations[0]}")
         finally:
+            self._rate_bounds = None
             self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
         objective = float(sol["f"])
         perception = float(self._perception(w, p))
@@ -847,7 +935,8 @@ def compiled_cache_directory() -> Path:
 
 
 def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *,
-                   head_position=None, interval: float = 0.1, **options) -> OptimalResult:
+                   head_position=None, interval: float = 0.1, initial: PoseTrajectory | None = None,
+                   **options) -> OptimalResult:
     """The offline optimal platform motion for a whole maneuver (the bound for causal filters).
 
     Parameters
@@ -864,9 +953,12 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
         Pilot's head in the platform frame [m]; default as in :func:`cueing.evaluation.evaluate`.
     interval : float
         Grid interval [s] (default 0.1 s: 10 samples at 100 Hz).
+    initial : PoseTrajectory, optional
+        Start point of the solver, e.g. a filter's trajectory (:meth:`OptimalProblem.solve`);
+        default neutral at rest.
     **options
         Passed to :class:`OptimalProblem` (margins, regularisation, ``tol``, ``max_iter``,
-        ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``).
+        ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``, ``tilt_rate_rule``).
 
     Returns
     -------
@@ -882,7 +974,7 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
     motion = _motion(maneuver)
     pilot, weights = _pilot_and_weights(pilot, cost)
     problem = OptimalProblem(len(motion), motion.dt, platform, pilot, weights, head_position, interval, **options)
-    result = problem.solve(motion)
+    result = problem.solve(motion, initial=initial)
     return _with_build_time(result, problem.build_time_s)
 
 

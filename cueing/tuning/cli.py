@@ -91,7 +91,8 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
                              "cost(optimum) for the default and tuned classical and the MPC (about 6 minutes "
                              "for the built-in maneuvers on two cores; cached in OUT/optimum-cache.json)")
     parser.add_argument("--optimum-interval", type=float, default=0.2, metavar="SECONDS",
-                        help="grid of the offline optimum (default 0.2 s)")
+                        help="first grid of the offline optimum (default 0.2 s; halved while that lowers its "
+                             "cost by more than 5 %% or a filter costs less, down to 0.05 s)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 

@@ -16,15 +16,16 @@ on the same vehicle perception as the optimum):
 - ``mpc preview``: the MPC of the ``mpc`` column with the known future of the maneuver over its horizon.
 
 The optimum is solved with Fatrop, or IPOPT where Fatrop fails (:data:`SOLVERS`). Caveats, stated
-in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s:
-a looser bound than the 0.1-s default, its trajectory still checked at every sample; where a filter
-comes out below it, it is solved again on half the interval). How much looser depends on the
-maneuver: measured (Fatrop), the c172x Dutch roll 71.3 / 71.3 / 71.0 and the 737 speed brake
-93.8 / 93.1 on 0.2 / 0.1 / 0.05-s grids and the 737 turbulence 104.7 / 104.8 on 0.2 / 0.1 s, but
-the 737 Dutch roll 16.97 / 4.69 / 1.54 (its small cost is in content a coarse grid cannot follow):
-a ratio is a lower bound of the ratio to the finest-grid optimum. It minimises the linear perception
-error while the table scores the thresholded one, and it drives no sustained-force seat while the
-filters drive theirs; a ratio still below 1 is flagged, not hidden.
+in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 s), then on half
+the interval while that lowers its cost by more than :data:`GRID_TOLERANCE` or a filter still costs
+less, down to :data:`FINEST_INTERVAL` (its trajectory checked at every sample on every grid). A
+coarse grid can be a much looser bound, by how much depends on the maneuver: measured (Fatrop), the
+c172x Dutch roll 72.1 / 71.3 / 71.0 and the 737 speed brake 93.8 / 93.1 on 0.2 / 0.1 / 0.05-s grids,
+but the 737 turbulence 143.4 / 104.7 and the c172x turbulence 326.5 / 215.9 on 0.2 / 0.1 s, and the
+737 Dutch roll 16.97 / 4.69 / 1.54 (its small cost is in content a coarse grid cannot follow). The
+optimum minimises the linear perception error while the table scores the thresholded one, and it
+drives no sustained-force seat while the filters drive theirs; a ratio still below 1 is flagged,
+not hidden.
 
 The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform and the
 grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
@@ -42,9 +43,14 @@ from pathlib import Path
 
 from cueing.errors import CueingError
 
-#: Grid of the optimum in the ratio table [s] (coarser than the solver's default 0.1 s: about 4x
-#: faster, and a coarser grid only loosens the bound).
+#: Grid of the optimum in the ratio table [s], the first of the refinement (coarser than the
+#: solver's default 0.1 s: about 4x faster, and a coarser grid only loosens the bound).
 DEFAULT_INTERVAL = 0.2
+#: The refinement halves the grid while that lowers the optimum's cost by more than this share (or
+#: a filter still costs less than it), down to :data:`FINEST_INTERVAL`.
+GRID_TOLERANCE = 0.05
+#: Finest grid of the refinement [s] (5 samples at 100 Hz).
+FINEST_INTERVAL = 0.05
 
 #: OSQP time budget per MPC sample in the table [s]: far above any solve, so the figures are those
 #: of the MPC's formulation, the same on a loaded machine (OSQP's limit is wall-clock); the
@@ -85,6 +91,7 @@ def _one(task) -> dict:
     entry = {"maneuver": name}
     vehicle = Pilot().perceive(motion)
     entry["optimum"] = _solve(motion, platform, interval, vehicle, cached)
+    entry["solves"] = [entry["optimum"]]
     if "cost" not in entry["optimum"]:
         return entry
     classical = ClassicalParams.from_dict(start) if kind == "classical" else ClassicalParams()
@@ -104,16 +111,36 @@ def _one(task) -> dict:
         ev = evaluate(washouts[label], motion, platform, vehicle=vehicle)
         entry[label] = {"cost": float(ev.cost.total), "envelope_ok": bool(ev.envelope.ok)}
     _ratios(entry)
-    # A filter below the optimum means the grid was too coarse to follow the maneuver (the seat,
-    # which the optimum does not drive, can also do it): solve once more on half the interval.
-    lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
-    if lowest < entry["optimum"]["cost"] and refine is not None:
-        finer = _solve(motion, platform, interval / 2, vehicle, refine)
-        if "cost" in finer and finer["cost"] < entry["optimum"]["cost"]:
-            finer["coarse"] = entry["optimum"]
-            entry["optimum"] = finer
-            _ratios(entry)
+    if refine is not None:
+        _refine(entry, motion, platform, vehicle, interval, refine)
+        _ratios(entry)
     return entry
+
+
+def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dict) -> None:
+    """Halve the optimum's grid while that lowers its cost by more than GRID_TOLERANCE or a filter
+    still costs less than it (a grid too coarse to follow the maneuver; the seat, which the
+    optimum does not drive, can also do it), down to FINEST_INTERVAL; keep the lowest cost.
+    ``entry["optimum"]`` becomes that solve, with ``coarse`` (the first solve) and ``grids``
+    ([grid, cost] of every solve); ``entry["solves"]`` lists them all (for the cache)."""
+    first = best = entry["optimum"]
+    lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
+    grid, previous = interval, first["cost"]
+    while grid / 2 >= FINEST_INTERVAL * (1 - 1e-9):
+        grid /= 2
+        finer = _solve(motion, platform, grid, vehicle, cached.get(grid))
+        if "cost" not in finer:
+            break
+        entry["solves"].append(finer)
+        if finer["cost"] < best["cost"]:
+            best = finer
+        if finer["cost"] >= previous * (1 - GRID_TOLERANCE) and lowest >= best["cost"]:
+            break
+        previous = finer["cost"]
+    best = dict(best, grids=[[s["grid_s"], s["cost"]] for s in entry["solves"]])
+    if best["grid_s"] != first["grid_s"]:
+        best["coarse"] = first
+    entry["optimum"] = best
 
 
 def _ratios(entry: dict) -> None:
@@ -167,9 +194,11 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     progress : bool
         One line per finished maneuver on stderr.
     refine : bool
-        Where a filter costs less than the optimum (the grid too coarse for the maneuver, e.g.
-        turbulence on 0.2 s), solve once more on half the interval and keep the lower cost
-        (``optimum["coarse"]`` keeps the first).
+        Solve again on half the interval while that lowers the optimum's cost by more than
+        :data:`GRID_TOLERANCE` or a filter costs less than it (the grid too coarse for the
+        maneuver: the 737 Dutch roll's optimum is 16.97 on 0.2 s, 1.54 on 0.05 s), down to
+        :data:`FINEST_INTERVAL`; keep the lowest cost (``optimum["coarse"]`` keeps the first solve,
+        ``optimum["grids"]`` every grid and cost).
 
     Notes
     -----
@@ -197,8 +226,13 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
         raise CueingError(f"tuned: expected parameters of the {kind} washout, as start, got {type(tuned).__name__}")
     start_d = (kind, start.to_dict())
     tuned_d = None if tuned is None else tuned.to_dict()
+    finer = []
+    grid = interval
+    while grid / 2 >= FINEST_INTERVAL * (1 - 1e-9):
+        grid /= 2
+        finer.append(grid)
     tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(key(name, interval)),
-              stored.get(key(name, interval / 2), {}) if refine else None) for name, m in maneuvers]
+              {g: stored.get(key(name, g)) for g in finer} if refine else None) for name, m in maneuvers]
     workers = max(1, min(len(tasks), workers or os.cpu_count() or 1))
     out = {}
     t0 = time.perf_counter()
@@ -206,10 +240,10 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     def done(entry):
         out[entry["maneuver"]] = entry
         opt = entry["optimum"]
-        for solved in (opt, opt.get("coarse", {})):
+        for solved in entry.pop("solves", [opt]):
             if "cost" in solved and not solved.get("from_cache"):
                 stored[key(entry["maneuver"], solved["grid_s"])] = {
-                    k: v for k, v in solved.items() if k not in ("from_cache", "coarse", "grid_s")}
+                    k: v for k, v in solved.items() if k not in ("from_cache", "coarse", "grid_s", "grids")}
         if cache_path is not None:  # after every maneuver: an interruption loses no solve
             cache_path.parent.mkdir(parents=True, exist_ok=True)
             tmp = cache_path.with_name(cache_path.name + ".tmp")
@@ -257,10 +291,10 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
              "cost(filter) / cost(optimum) per maneuver: 1 = as good as any filter can be on this platform. "
              "The optimum knows the whole maneuver, is solved on a "
              f"{max(grids, default=DEFAULT_INTERVAL):.2g}-s "
-             "grid (a looser bound than a finer grid, by up to 11x: the 737 Dutch roll's optimum is 16.97 on "
-             "0.2 s, 1.54 on 0.05 s, while most maneuvers change by under 1 %; where a filter came out below "
-             "it, solved again on half the interval) and drives no seat, while the filters drive theirs: a "
-             "ratio still below 1 is "
+             f"grid, then on half the interval while that lowers its cost by more than {100 * GRID_TOLERANCE:.0f} % "
+             f"or a filter still costs less, down to {FINEST_INTERVAL:g} s (a coarse grid can be a much looser "
+             "bound: the 737 Dutch roll's optimum is 16.97 on 0.2 s, 1.54 on 0.05 s), and drives no seat, "
+             "while the filters drive theirs: a ratio still below 1 is "
              "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
              "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
              "| maneuver | set | optimum cost | " + " | ".join(_TITLES[f] for f in columns) + " |",
@@ -270,7 +304,8 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
         if "cost" not in opt:
             lines.append(f"| {name} | {sets.get(name, '')} | failed: {opt['error'][:80]} |" + " |" * len(columns))
             continue
-        grid = f" ({opt['interval_s']:.2g}-s grid; {opt['coarse']['cost']:.4g} on the coarser)" if "coarse" in opt else ""
+        grid = (f" ({opt['interval_s']:.2g}-s grid; {opt['coarse']['cost']:.4g} on {opt['coarse']['interval_s']:.2g} s)"
+                if "coarse" in opt else "")
         lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g}{grid} | "
                      + " | ".join(_ratio_cell(entry, f) for f in columns) + " |")
     return lines + [""]

@@ -257,8 +257,9 @@ class OptimalProblem:
         Pilot's head in the platform frame [m]; default ``cueing.evaluation.DEFAULT_HEAD_POSITION``.
     interval : float
         Grid interval [s]; rounded to a whole number of samples (default 0.1 s). The cost is not
-        always converged in it: most built-in maneuvers change by under 1 % from 0.2 to 0.05 s, the
-        737 Dutch roll goes 16.97 / 4.69 / 1.54 on 0.2 / 0.1 / 0.05 s (Fatrop).
+        always converged in it (Fatrop, 0.2 / 0.1 / 0.05 s): the c172x Dutch roll 72.1 / 71.3 / 71.0,
+        the 737 speed brake 93.8 / 93.1 / -, the 737 turbulence 143.4 / 104.7 / -, the 737 Dutch roll
+        16.97 / 4.69 / 1.54.
     stroke_margin : float, optional
         Kept from each end of the stroke at the constraint points [m]. Default
         ``leg_accel_max (interval / 2)^2 / 8 + 0.5 mm``: the most a leg with that acceleration can

@@ -8,8 +8,9 @@ each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IP
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
 the library is cached on disk), and Fatrop with stages of 5 intervals. The figure against the
 target is build + solve, what a user waits for a maneuver of a new length.
-The table uses a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) to keep the run to about 15 minutes on two
-cores: a coarser grid only makes the optimum's cost higher (a looser bound); every cost is the
+The table starts on a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) and halves it while that lowers the
+optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coarser grid only makes
+the optimum's cost higher, a looser bound, by up to 11x on the 737 Dutch roll); every cost is the
 evaluate() cost (thresholded perception) of a trajectory that passed the platform check. The
 optimum's figures are cached in ``benchmarks/results/optimum-cache.json`` (delete it to re-solve).
 Targets (issue 7): MPC at most 1.3 x the optimum on the JSBSim maneuvers.
@@ -61,7 +62,8 @@ def run() -> list[Result]:
         if "cost" not in opt:
             results.append(Result(f"{name}: optimum FAILED", float("nan"), "", None, opt["error"][:120]))
             continue
-        detail = (f"optimum {opt['cost']:.4g} (linear {opt['linear_objective']:.4g}, {opt.get('solver', 'ipopt')}, {opt['iterations']} it, "
+        grids = " / ".join(f"{c:.4g} on {g:g} s" for g, c in opt.get("grids", []))
+        detail = (f"optimum {opt['cost']:.4g} ({grids}; linear {opt['linear_objective']:.4g}, {opt.get('solver', 'ipopt')}, {opt['iterations']} it, "
                   f"{opt['solve_s']:.0f} s{', cached' if opt['from_cache'] else ''}); "
                   + ", ".join(f"{f} {entry[f]['cost']:.4g} = {entry[f]['ratio']:.3g}x"
                               + ("" if entry[f]["envelope_ok"] else " ENVELOPE") for f in FILTERS if f in entry))

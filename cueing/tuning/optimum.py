@@ -203,7 +203,8 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     Notes
     -----
     The solves dominate: from a few seconds (seed maneuvers) to minutes (a sustained turn on the
-    0.2-s grid) per maneuver.
+    0.2-s grid) per maneuver; with the refinement about 30 minutes for the 16 built-in maneuvers on
+    two cores (the F-16 pull-up alone 12 minutes on the 0.1-s grid).
     """
     from cueing.tuning.driver import _motion_hash
 

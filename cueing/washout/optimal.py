@@ -79,6 +79,8 @@ __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError",
 
 #: IPOPT return statuses accepted as a solution.
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: The solvers' names in messages.
+_SOLVER_NAMES = {"ipopt": "IPOPT", "fatrop": "Fatrop"}
 
 _REST = np.array([REST[name] for name in CHANNELS])
 #: Duration of a Fatrop stage [s]: CasADi's Fatrop interface builds its block structure in a time
@@ -899,7 +901,7 @@ class OptimalProblem:
                     if status in SOLVED_STATUSES:
                         break
                 if status not in SOLVED_STATUSES:
-                    raise SolverError(f"optimal_motion: IPOPT did not solve the problem: status {status} "
+                    raise SolverError(f"optimal_motion: {_SOLVER_NAMES[self.solver]} did not solve the problem: status {status} "
                                       f"after {stats.get('iter_count', '?')} iterations")
                 w = np.asarray(sol["x"]).ravel()
                 trajectory = self.trajectory(w, motion.t)

@@ -67,8 +67,8 @@ class Receiver:
 class Running:
     """A MotionServer run in a thread (stopped and joined on exit)."""
 
-    def __init__(self, config, duration=30.0):
-        self.server = MotionServer(config)
+    def __init__(self, config, duration=30.0, washout=None):
+        self.server = MotionServer(config, washout)
         self.address = self.server.input_address
         self.error = None
         self.thread = threading.Thread(target=self._run, args=(duration,), daemon=True)
@@ -179,6 +179,49 @@ def _send_motion(tx, address, t_start, seconds, seq0, rate=100.0, scale=1.0):
         if delay > 0:
             time.sleep(delay)
     return seq0 + n
+
+
+class _SlowWashout:
+    """The classical washout, but every 25th step takes 35 ms: the loop falls behind and must skip."""
+
+    def __init__(self):
+        from cueing.washout import ClassicalWashout
+
+        self.inner = ClassicalWashout(platform=PLATFORM, dt=0.01)
+        self.dt, self.platform, self.calls = self.inner.dt, PLATFORM, 0
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, t, f, w):
+        self.calls += 1
+        if self.calls % 25 == 0:
+            time.sleep(0.035)
+        return self.inner.step(t, f, w)
+
+
+def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_path):
+    # A filter step that overruns makes the loop skip steps (never burst through them); the
+    # session's vehicle log must still be on the filter's uniform time base, or it cannot be scored.
+    from cueing import io
+
+    rx = Receiver()
+    run = Running(_config(rx, log_dir=str(tmp_path), format="pose"), washout=_SlowWashout())
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        time.sleep(0.1)
+        _send_motion(tx, run.address, 0.0, 1.5, 0)
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
+    stats = run.server.stats
+    assert stats.skipped_steps > 0
+    vehicle = io.read_motion(tmp_path / "vehicle.csv")   # raises on a non-uniform time base
+    dt = run.server.dt_filter
+    np.testing.assert_allclose(vehicle.t, dt * np.arange(1, len(vehicle) + 1), rtol=0, atol=1e-9)
+    assert len(vehicle) == stats.filter_steps + stats.skipped_steps
+    assert f"(skipped {stats.skipped_steps})" in run.server.stats_text()
 
 
 def test_loss_fade_and_return_startup_and_shutdown(tmp_path):

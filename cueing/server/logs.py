@@ -5,7 +5,8 @@ bit for bit):
 
 - ``vehicle.csv``: the vehicle motion the filter ran on, in the :mod:`cueing.io` motion layout
   (``io.read_motion``), one row per filter step on the filter's uniform time base (session time
-  [s]); the input samples interpolated onto that base. While telemetry is lost the vehicle is
+  [s]); the input samples interpolated onto that base. A step the loop skipped (it fell behind)
+  has its row too, with the sample held at that time, so the base stays uniform. While telemetry is lost the vehicle is
   unknown and the row is the rest sample (0, 0, -9.80665, 0, 0, 0); ``inputs.csv`` says when.
 - ``pose.csv`` and ``legs.csv``: every command sent, in the :mod:`cueing.io` pose and leg-length
   layouts (``io.read_platform_log``), at the output ticks (session time [s]; a tick the loop

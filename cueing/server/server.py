@@ -202,6 +202,7 @@ class ServerStats:
     send_errors: int = 0
     late_ticks: int = 0
     filter_steps: int = 0
+    skipped_steps: int = 0
     resyncs: int = 0
     losses: int = 0
     limited: int = 0
@@ -366,7 +367,7 @@ class MotionServer:
                 steps = 0
                 while (self._k + 1) * dt_f <= now + 1e-9 * dt_f:
                     if steps >= 2:  # the loop fell behind: skip filter steps rather than burst through them
-                        self._k = int(now / dt_f)
+                        self._skip_filter_steps(now)
                         break
                     self._filter_step()
                     steps += 1
@@ -469,6 +470,20 @@ class MotionServer:
         self._latest = sample.force + sample.rates
         self._held = self._latest
         self._applied.append(arrival)
+
+    def _skip_filter_steps(self, now: float) -> None:
+        """Jump the filter to the step due at ``now`` (session time) instead of bursting through the
+        missed ones. The vehicle log keeps its uniform time base: the held sample (the newest
+        vehicle motion the server had) at every skipped step, so the session still scores."""
+        k = int(now / self.dt_filter)
+        if k <= self._k:
+            return
+        self.stats.skipped_steps += k - self._k
+        if self.log:
+            x = REST if self._lost else self._held
+            for j in range(self._k + 1, k + 1):
+                self.log.vehicle(j * self.dt_filter, x)
+        self._k = k
 
     def _filter_step(self) -> None:
         """One filter step at session time (k + 1) dt, fed the newest sample (held) through the engagement."""
@@ -599,7 +614,8 @@ class MotionServer:
         lines += [f"  dropped {k:<10} {v}" for k, v in d["dropped"].items() if v]
         lines.append(f"commands sent {d['sent']} (send errors {d['send_errors']}, late ticks {d['late_ticks']}, "
                      f"limited {d['limited']})")
-        lines.append(f"filter steps {d['filter_steps']}, telemetry losses {d['losses']}, time resyncs {d['resyncs']}")
+        lines.append(f"filter steps {d['filter_steps']} (skipped {d['skipped_steps']}), telemetry losses {d['losses']}, "
+                     f"time resyncs {d['resyncs']}")
         for key, label in (("step_time", "filter step"), ("packet_to_command", "packet in to command out")):
             p = d[key]
             if p["n"]:

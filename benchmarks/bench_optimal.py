@@ -6,7 +6,8 @@ default ``tune()``), the MPC (causal) and the MPC with preview: the table of
 The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives, with
 each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
-the library is cached on disk), and Fatrop with stages of 5 intervals. The figure against the
+the library is cached on disk), Fatrop with stages of 5 intervals, and Fatrop with compiled stages
+of 2 intervals (a compile of about 75 s once). The figure against the
 target is build + solve, what a user waits for a maneuver of a new length.
 The table starts on a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) and halves it while that lowers the
 optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coarser grid only makes
@@ -36,7 +37,9 @@ def run() -> list[Result]:
     results = []
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
     configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
-                      "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5}}
+                      "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5},
+                      "Fatrop, compiled stages of 2 intervals": {"solver": "fatrop", "stage_intervals": 2,
+                                                                 "compile": True}}
     for label, options in configurations.items():
         compile_s = 0.0
         if options.get("compile"):  # the first build compiles (or finds the cached library): apart

@@ -146,7 +146,8 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     others = {"ipopt, stages of 3 intervals": dict(stage_intervals=3),
               "fatrop": dict(solver="fatrop", stage_intervals=1),
               "fatrop, stages of 4 intervals": dict(solver="fatrop", stage_intervals=4),
-              "fatrop, compiled": dict(solver="fatrop", compile=True)}
+              "fatrop, compiled": dict(solver="fatrop", compile=True),
+              "fatrop, compiled stages of 2 intervals": dict(solver="fatrop", compile=True, stage_intervals=2)}
     for label, options in others.items():
         result = optimal_motion(motion, PLATFORM, **kw, **options)
         assert result.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), label
@@ -155,7 +156,8 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
         assert result.objective == pytest.approx(reference.objective, rel=3e-3), label
         np.testing.assert_allclose(result.trajectory.pose[-1], 0.0, atol=1e-9)
     libraries = sorted(tmp_path.glob("*.so"))
-    assert [p.name.split("-")[0] for p in libraries] == ["interval_grad", "interval_hess", "interval_jac"]
+    # One library per derivative and stage shape (1 and 2 intervals).
+    assert [p.name.split("-")[0] for p in libraries] == ["interval_grad"] * 2 + ["interval_hess"] * 2 + ["interval_jac"] * 2
     stamps = [os.stat(p).st_mtime_ns for p in libraries]
     # Built again (another maneuver length, the same interval): the compiled libraries are reused.
     problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
@@ -176,7 +178,7 @@ def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypat
 @pytest.mark.parametrize("kwargs, match", [
     (dict(solver="snopt"), "solver: expected 'ipopt' or 'fatrop'"),
     (dict(stage_intervals=0), "stage_intervals: expected a whole number >= 1"),
-    (dict(stage_intervals=2, compile=True), "stage_intervals: expected 1 with compile=True"),
+    (dict(stage_intervals=3, compile=True), "stage_intervals: expected at most 2 with compile=True"),
 ])
 def test_bad_solver_options_are_input_errors(kwargs, match):
     from cueing.errors import InputError

@@ -87,6 +87,8 @@ _REST = np.array([REST[name] for name in CHANNELS])
 #: quadratic in the number of stages (27 s for 600), so stages of several grid intervals, but not
 #: of many samples (a stage's symbolic Hessian grows with them: 2.3 min for one of 0.8 s x 5).
 _FATROP_STAGE_S = 0.5
+#: Most grid intervals per stage with compiled derivatives (gcc's time grows steeply with the stage).
+_MAX_COMPILED_STAGE = 2
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
@@ -294,8 +296,10 @@ class OptimalProblem:
         Grid intervals per stage (default 1 with IPOPT or ``compile``, else about 0.5 s of them
         with Fatrop: 5 on the 0.1-s grid): the nodes inside a stage are eliminated (computed from
         its controls), the same problem with fewer, larger stages. CasADi's Fatrop interface sets up its block structure in a time quadratic in the stages
-        (27 s for the 600 of a 60-s maneuver, 7 s for 120); compiling a stage of several intervals
-        takes gcc too long (over 10 minutes for 5), so ``compile`` pays with one interval per stage.
+        (27 s for the 600 of a 60-s maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes
+        about 75 s once for a stage of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured,
+        60-s 737 turbulence on 0.1 s, Fatrop with compiled stages of 2 intervals: build 12.8 s +
+        solve 20.0 s (80 iterations), against 33.1 + 14.8 s with one interval per stage.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -392,9 +396,9 @@ class OptimalProblem:
             stage_intervals = max(1, int(round(_FATROP_STAGE_S / self.interval))) if fatrop else 1
         if isinstance(stage_intervals, bool) or not isinstance(stage_intervals, (int, np.integer)) or stage_intervals < 1:
             raise InputError(f"stage_intervals: expected a whole number >= 1, got {stage_intervals!r}")
-        if compile and stage_intervals > 1:
-            raise InputError(f"stage_intervals: expected 1 with compile=True (gcc needs minutes for a stage of "
-                             f"several intervals), got {stage_intervals!r}")
+        if compile and stage_intervals > _MAX_COMPILED_STAGE:
+            raise InputError(f"stage_intervals: expected at most {_MAX_COMPILED_STAGE} with compile=True (gcc needs "
+                             f"over 10 minutes for a stage of 5 intervals), got {stage_intervals!r}")
         self.stage_intervals = int(stage_intervals)
         self.tilt_rate_rule = bool(tilt_rate_rule)
         # Constraint rows per grid interval: the legs (L, L', L'') at its midpoint and first node,

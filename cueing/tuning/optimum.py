@@ -22,7 +22,12 @@ less, down to :data:`FINEST_INTERVAL` (its trajectory checked at every sample on
 coarse grid can be a much looser bound, by how much depends on the maneuver: measured (Fatrop), the
 c172x Dutch roll 72.1 / 71.3 / 71.0 and the 737 speed brake 93.8 / 93.1 on 0.2 / 0.1 / 0.05-s grids,
 but the 737 turbulence 143.4 / 104.7 and the c172x turbulence 326.5 / 215.9 on 0.2 / 0.1 s, and the
-737 Dutch roll 16.97 / 4.69 / 1.54 (its small cost is in content a coarse grid cannot follow). The
+737 Dutch roll 16.97 / 4.69 / 1.54. What a finer grid buys is mostly high-frequency motion the
+perception models rate as nearly free: on the 737 Dutch roll on 0.05 s the optimum's surge, pitch
+and yaw accelerations have their median power at 6-7 Hz (rms 0.74 m/s^2, 0.71 and 0.66 rad/s^2;
+the MPC's 0.09 m/s^2, 0.03 and 0.11 rad/s^2), inside every leg limit. It is the bound of the stated
+problem (no bandwidth or effort limit beyond the legs'), not of a motion a pilot would accept;
+a ratio to it says as much about the models' blind spot above a few hertz as about the filter. The
 optimum minimises the linear perception error while the table scores the thresholded one, and it
 drives no sustained-force seat while the filters drive theirs; a ratio still below 1 is flagged,
 not hidden.

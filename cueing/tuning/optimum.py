@@ -20,7 +20,7 @@ in the table: the optimum is solved on a coarse grid (``interval``, default 0.2 
 the interval while that lowers its cost by more than :data:`GRID_TOLERANCE` or a filter still costs
 less, down to :data:`FINEST_INTERVAL` (its trajectory checked at every sample on every grid). A
 coarse grid can be a much looser bound, by how much depends on the maneuver: measured (Fatrop), the
-c172x Dutch roll 72.1 / 71.3 / 71.0 and the 737 speed brake 93.8 / 93.1 on 0.2 / 0.1 / 0.05-s grids,
+c172x Dutch roll 72.1 / 71.3 / 71.0 and the 737 speed brake 93.8 / 93.1 / 92.9 on 0.2 / 0.1 / 0.05-s grids,
 but the 737 turbulence 143.4 / 104.7 and the c172x turbulence 326.5 / 215.9 on 0.2 / 0.1 s, and the
 737 Dutch roll 16.97 / 4.69 / 1.54. What a finer grid buys is mostly high-frequency motion the
 perception models rate as nearly free: on the 737 Dutch roll on 0.05 s the optimum's surge, pitch

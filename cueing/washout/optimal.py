@@ -262,7 +262,7 @@ class OptimalProblem:
     interval : float
         Grid interval [s]; rounded to a whole number of samples (default 0.1 s). The cost is not
         always converged in it (Fatrop, 0.2 / 0.1 / 0.05 s): the c172x Dutch roll 72.1 / 71.3 / 71.0,
-        the 737 speed brake 93.8 / 93.1 / -, the 737 turbulence 143.4 / 104.7 / 99.4, the 737 Dutch
+        the 737 speed brake 93.8 / 93.1 / 92.9, the 737 turbulence 143.4 / 104.7 / 99.4, the 737 Dutch
         roll 16.97 / 4.69 / 1.54 — the last with accelerations at 6-7 Hz (median power) on 0.05 s:
         the problem has no bandwidth or effort limit beyond the legs', and the perception models
         rate such motion as nearly free.

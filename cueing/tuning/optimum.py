@@ -130,9 +130,8 @@ def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dic
     ([grid, cost] of every solve); ``entry["solves"]`` lists them all (for the cache)."""
     first = best = entry["optimum"]
     lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
-    grid, previous = interval, first["cost"]
-    while grid / 2 >= FINEST_INTERVAL * (1 - 1e-9):
-        grid /= 2
+    previous = first["cost"]
+    for grid in _finer_grids(interval):
         finer = _solve(motion, platform, grid, vehicle, cached.get(grid))
         if "cost" not in finer:
             break
@@ -146,6 +145,14 @@ def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dic
     if best["grid_s"] != first["grid_s"]:
         best["coarse"] = first
     entry["optimum"] = best
+
+
+def _finer_grids(interval: float) -> list[float]:
+    """The grids of the refinement after ``interval``: halved down to FINEST_INTERVAL [s]."""
+    grids = [interval / 2]
+    while grids[-1] >= FINEST_INTERVAL * (1 - 1e-9):
+        grids.append(grids[-1] / 2)
+    return grids[:-1]
 
 
 def _ratios(entry: dict) -> None:
@@ -232,13 +239,9 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
         raise CueingError(f"tuned: expected parameters of the {kind} washout, as start, got {type(tuned).__name__}")
     start_d = (kind, start.to_dict())
     tuned_d = None if tuned is None else tuned.to_dict()
-    finer = []
-    grid = interval
-    while grid / 2 >= FINEST_INTERVAL * (1 - 1e-9):
-        grid /= 2
-        finer.append(grid)
     tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(key(name, interval)),
-              {g: stored.get(key(name, g)) for g in finer} if refine else None) for name, m in maneuvers]
+              {g: stored.get(key(name, g)) for g in _finer_grids(interval)} if refine else None)
+             for name, m in maneuvers]
     workers = max(1, min(len(tasks), workers or os.cpu_count() or 1))
     out = {}
     t0 = time.perf_counter()

@@ -297,11 +297,12 @@ class OptimalProblem:
     stage_intervals : int, optional
         Grid intervals per stage (default 1 with IPOPT or ``compile``, else about 0.5 s of them
         with Fatrop: 5 on the 0.1-s grid): the nodes inside a stage are eliminated (computed from
-        its controls), the same problem with fewer, larger stages. CasADi's Fatrop interface sets up its block structure in a time quadratic in the stages
-        (27 s for the 600 of a 60-s maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes
-        about 75 s once for a stage of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured,
-        60-s 737 turbulence on 0.1 s, Fatrop with compiled stages of 2 intervals: build 12.8 s +
-        solve 20.0 s (80 iterations), against 33.1 + 14.8 s with one interval per stage.
+        its controls), the same problem with fewer, larger stages. CasADi's Fatrop interface sets
+        up its block structure in a time quadratic in the stages (27 s for the 600 of a 60-s
+        maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
+        of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
+        0.1 s, Fatrop with compiled stages of 2 intervals: build 12.8 s + solve 20.0 s (80
+        iterations), against 33.1 + 14.8 s with one interval per stage.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -707,7 +708,8 @@ class OptimalProblem:
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
                                                [lam_f * grad + ca.mtimes(jac.T, lam_g), ca.triu2symm(hess)])}
             opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
-                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0], "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
+                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0],
+                    "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
                     "print_time": False, "cache": cache,
                     "fatrop": {"print_level": 0, "tol": tol,
                                "max_iter": self.options["max_iter"], "mu_init": 1e-2}}

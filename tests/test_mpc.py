@@ -227,6 +227,38 @@ def test_weights_change_the_motion():
     assert np.abs(tight[:, 2]).max() < 0.5 * np.abs(loose[:, 2]).max()
 
 
+@pytest.mark.parametrize("cost_interval", [None, 0.05, DT])
+def test_the_prediction_at_the_cost_points_is_the_model_stepped_sample_by_sample(cost_interval):
+    # The condensed prediction (state at each cost point affine in the start state, the blocks'
+    # accelerations and the held disturbance) against the continuous model advanced one sample
+    # at a time with each block's acceleration: the same states at the same sample times.
+    import scipy.linalg
+
+    m = MPCWashout(platform=PLATFORM, seat=None, cost_interval=cost_interval)
+    rng = np.random.default_rng(4)
+    s0 = rng.standard_normal(m._ns) * 0.1
+    U = rng.standard_normal(m._nu) * 0.5
+    d = rng.standard_normal(6) * 0.2
+    ns, n_in = m._ns, m._Bc.shape[1]  # inputs: the acceleration u, the disturbance d
+    M = np.zeros((ns + n_in, ns + n_in))
+    M[:ns, :ns], M[:ns, ns:] = m._Ac, m._Bc
+    E = scipy.linalg.expm(M * DT)
+    block_of = np.repeat(np.arange(m.n_blocks), m.blocks)
+    s, states = s0.copy(), []
+    for k in range(int(m.blocks.sum())):
+        s = E[:ns, :ns] @ s + E[:ns, ns:] @ np.concatenate([U[6 * block_of[k]:6 * block_of[k] + 6], d])
+        states.append(s)
+    samples = m._cost_samples
+    if cost_interval is None:
+        assert np.array_equal(samples, np.cumsum(m.blocks))  # the block ends only
+    else:
+        assert np.diff(np.concatenate([[0], samples])).max() <= round(cost_interval / DT)
+        assert set(np.cumsum(m.blocks)) <= set(samples)       # every block end among them
+    predicted = (np.einsum("pij,j->pi", m._PhiC, s0) + np.einsum("pij,j->pi", m._GamC, U)
+                 + np.einsum("pij,j->pi", m._PsiC, d))
+    assert np.allclose(predicted, np.array(states)[samples - 1], rtol=1e-9, atol=1e-9)
+
+
 # -- cost ---------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("preview", [False, True])

@@ -256,6 +256,16 @@ class MPCWashout:
         (75 against 57), the otolith doublet (252 against 236) and the seat doublet (3071 against
         2928); sustained steps unchanged (throttle 475 against 473). Decaying the whole input
         instead (no split) breaks sustained steps (throttle step 6447).
+    cost_interval : float or None
+        Longest time [s] between the points where the predicted perception error and the washout
+        terms are costed: inside each longer block, points this far apart besides its end (the
+        state there is exact: the acceleration is constant over a block); the QP keeps its size,
+        only ``q``'s update grows. None (default): the block ends only. Measured over the 16
+        built-in maneuvers (no time budget), mean cost / default-classical cost, causal: 0.688
+        (None), 0.683 (0.05 s), 0.681 (0.02 s) — c172x turbulence 1016 / 973 / 919, 737 turbulence
+        347 / 337 / 329, the otolith doublet 249 / 251 / 255; with preview 0.457 (None) against
+        0.459 (0.05 s: c172x turbulence 250 -> 226, 737 Dutch roll 25.6 -> 32.0). A gain on
+        turbulence, a wash on the mean: not the default.
 
     Attributes
     ----------
@@ -295,7 +305,8 @@ class MPCWashout:
     once per block length; the predicted states at the block ends (the nodes) are affine in the
     stacked decision ``U`` (6 n_blocks): ``s_j = Phi_j s_0 + Gamma_j U + Psi_j d``.
 
-    **Cost** (a time average over the nodes, weight ``tau_j / horizon``)::
+    **Cost** (a time average over the nodes, weight ``tau_j / horizon``; with ``cost_interval`` the
+    perception and washout terms over the cost points instead, each weighted by the time it stands for)::
 
         sum_j w_j [ sum_c W_c ((y_c,j - r_c,j) / th_c)^2 + q_j' Wq q_j + q'_j' Wv q'_j + e |U_j|^2
                     + s |(U_j - U_{j-1}) / dt_j|^2 ]
@@ -386,7 +397,7 @@ class MPCWashout:
                  n_blocks: int = 12, time_limit: float = 3e-3, max_iter: int = 400,
                  osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
-                 reference_split: float | None = 0.5):
+                 reference_split: float | None = 0.5, cost_interval: float | None = None):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
         pilot = Pilot() if pilot is None else pilot
@@ -418,6 +429,7 @@ class MPCWashout:
         self.deadzone_reference = bool(deadzone_reference)
         self.reference_split = (None if reference_split is None
                                 else validation.positive(reference_split, "reference_split"))
+        self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
         horizon_samples = int(round(self.horizon / self.dt))
         self.blocks = _block_lengths(horizon_samples, int(n_blocks))
         self.n_blocks = len(self.blocks)
@@ -435,7 +447,7 @@ class MPCWashout:
         return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
                           self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                           self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
-                          self.deadzone_reference, self.reference_split)
+                          self.deadzone_reference, self.reference_split, self.cost_interval)
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -548,43 +560,69 @@ class MPCWashout:
                 s_game = Ad @ s_game
                 s_game[:, 6 * j:6 * j + 6] += Bd[:, 12:18]
             Phi[j], Gam[j], Psi[j], GamE[j] = s_phi, s_gam, s_psi, s_game
-        self._Phi, self._Gam, self._Psi = Phi, Gam, Psi
+        self._Phi, self._Gam = Phi, Gam
         # Block start offsets [samples] (the vehicle input the seat is given over each block).
         self._block_starts = self._node_samples - self.blocks
         self._Ad1, self._Bd1 = cache[1][0], cache[1][1]
+        # Cost points: every block end and, inside the longer blocks, points at most
+        # ``cost_interval`` apart: the predicted state there is exact too (u is constant over a
+        # block), so the cost sees what happens between nodes at no cost in QP size.
+        points = []  # (block j, samples m into it)
+        for j, n in enumerate(self.blocks):
+            k = 1 if self.cost_interval is None else max(1, math.ceil(n * dt / self.cost_interval - 1e-9))
+            points += [(j, int(round((i + 1) * n / k))) for i in range(k)]
+        n_pts = len(points)
+        self._cost_samples = np.array([self._block_starts[j] + m for j, m in points])  # from t_{k-1}
+        span = np.diff(np.concatenate([[0], self._cost_samples]))  # samples each point stands for
+        PhiC = np.zeros((n_pts, ns, ns))
+        GamC = np.zeros((n_pts, ns, nu))
+        PsiC = np.zeros((n_pts, ns, ne))
+        GamEC = np.zeros((n_pts, ns, nu))
+        for i, (j, m) in enumerate(points):
+            if m not in cache:
+                cache[m] = _zoh(self._Ac, self._Bc, m * dt)
+            Ad, Bd = cache[m]
+            p_phi = Ad @ Phi[j - 1] if j else Ad.copy()
+            p_gam = Ad @ Gam[j - 1] if j else np.zeros((ns, nu))
+            p_gam[:, 6 * j:6 * j + 6] += Bd[:, :6]
+            p_psi = (Ad @ Psi[j - 1] if j else 0.0) + Bd[:, 6:12]
+            p_game = Ad @ GamE[j - 1] if j else np.zeros((ns, nu))
+            if self._nsig:
+                p_game[:, 6 * j:6 * j + 6] += Bd[:, 12:18]
+            PhiC[i], GamC[i], PsiC[i], GamEC[i] = p_phi, p_gam, p_psi, p_game
+        self._PhiC, self._GamC, self._PsiC = PhiC, GamC, PsiC  # the state at the cost points
         # Vehicle reference, causal: free response of the vehicle pilot state under a held input,
-        # from t_k (node 1) on: offsets (n_j - 1) dt.
+        # from t_k (node 1) on: offsets (n - 1) dt.
         ny = len(self._channels)
         self._ny = ny
         # The held input decays as exp(-t / reference_decay) (inf: held constant): the vehicle pilot
         # augmented with the input as a state, m' = -m / tau_r.
-        Rx = np.zeros((nb, ny, npil))
-        Rm = np.zeros((nb, ny, 6))
-        Rr = np.zeros(nb)  # decay factor of the held input at each node
+        Rx = np.zeros((n_pts, ny, npil))
+        Rm = np.zeros((n_pts, ny, 6))
+        Rm_hold = np.zeros((n_pts, ny, 6))
         rate = 0.0 if math.isinf(self.reference_decay) else 1.0 / self.reference_decay
         Aa = np.zeros((npil + 6, npil + 6))
         Aa[:npil, :npil] = self._Ap
         Aa[:npil, npil:] = self._Bp
         Aa[npil:, npil:] = -rate * np.eye(6)
-        for j, n in enumerate(self._node_samples):
-            E = scipy.linalg.expm(Aa * (n - 1) * dt)
-            Rr[j] = math.exp(-rate * (n - 1) * dt)
-            Rx[j] = self._Cp @ E[:npil, :npil]
-            Rm[j] = self._Cp @ E[:npil, npil:] + Rr[j] * self._Dp
-        self._Rx, self._Rm, self._Rr = Rx.reshape(nb * ny, npil), Rm.reshape(nb * ny, 6), Rr
-        self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
         # The held (sustained) part's response, for reference_split: the same with no decay.
-        Rm_hold = np.zeros((nb, ny, 6))
         Ah = Aa.copy()
         Ah[npil:, npil:] = 0.0
-        for j, n in enumerate(self._node_samples):
+        for i, n in enumerate(self._cost_samples):
+            E = scipy.linalg.expm(Aa * (n - 1) * dt)
+            Rx[i] = self._Cp @ E[:npil, :npil]
+            Rm[i] = self._Cp @ E[:npil, npil:] + math.exp(-rate * (n - 1) * dt) * self._Dp
             E = scipy.linalg.expm(Ah * (n - 1) * dt)
-            Rm_hold[j] = self._Cp @ E[:npil, npil:] + self._Dp
-        self._Rm_hold = Rm_hold.reshape(nb * ny, 6)
-        self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), nb)
-        # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d.
+            Rm_hold[i] = self._Cp @ E[:npil, npil:] + self._Dp
+        self._Rx, self._Rm, self._Rm_hold = (R.reshape(n_pts * ny, -1) for R in (Rx, Rm, Rm_hold))
+        self._Rr = np.exp(-rate * (self._node_samples - 1) * dt)  # decay of the held rate at each node
+        self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
+        self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), n_pts)
+        # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d: per cost point the perception
+        # error and the washout terms, per block the effort and the smoothness.
         w = self.weights
-        node_w = np.sqrt(taus / taus.sum())
+        point_w = np.sqrt(span / span.sum())
+        block_w = np.sqrt(taus / taus.sum())
         Cy_s = np.zeros((ny, ns))
         Cy_s[:, 12:12 + npil] = self._Cp
         if self._nsig:
@@ -593,36 +631,39 @@ class MPCWashout:
         Cy_u = self._Dp @ self._Mu
         wq = np.sqrt(np.array([w.position] * 3 + [w.angle, w.angle, w.yaw]))
         wv = np.sqrt(np.array([w.velocity] * 3 + [w.angular_velocity] * 3))
-        per_node = ny + 6 + 6 + 6 + 6
-        nr = nb * per_node
+        per_point, per_block = ny + 12, 12
+        nr = n_pts * per_point + nb * per_block
         G = np.zeros((nr, nu))
         Hs = np.zeros((nr, ns))
-        Hy = np.zeros((nr, nb * ny))
+        Hy = np.zeros((nr, n_pts * ny))
         Hu = np.zeros((nr, 6))
         Hd = np.zeros((nr, ne))
         He = np.zeros((nr, nu))
-        for j in range(nb):
-            r0 = j * per_node
-            a = node_w[j]
+        for i, (j, _) in enumerate(points):
+            r0 = i * per_point
+            a = point_w[i]
             rows = slice(r0, r0 + ny)
             Wy = a * self._wy[:, None]
-            G[rows] = Wy * (Cy_s @ Gam[j])
+            G[rows] = Wy * (Cy_s @ GamC[i])
             G[rows, 6 * j:6 * j + 6] += Wy * Cy_u
-            Hs[rows] = Wy * (Cy_s @ Phi[j])
-            Hd[rows] = Wy * (Cy_s @ Psi[j] + self._Dp)
-            He[rows] = Wy * (Cy_s @ GamE[j])
-            Hy[rows, j * ny:(j + 1) * ny] = -np.diag(a * self._wy)
+            Hs[rows] = Wy * (Cy_s @ PhiC[i])
+            Hd[rows] = Wy * (Cy_s @ PsiC[i] + self._Dp)
+            He[rows] = Wy * (Cy_s @ GamEC[i])
+            Hy[rows, i * ny:(i + 1) * ny] = -np.diag(a * self._wy)
             rows = slice(r0 + ny, r0 + ny + 6)
-            G[rows] = (a * wq)[:, None] * Gam[j][0:6]
-            Hs[rows] = (a * wq)[:, None] * Phi[j][0:6]
-            Hd[rows] = (a * wq)[:, None] * Psi[j][0:6]
+            G[rows] = (a * wq)[:, None] * GamC[i][0:6]
+            Hs[rows] = (a * wq)[:, None] * PhiC[i][0:6]
+            Hd[rows] = (a * wq)[:, None] * PsiC[i][0:6]
             rows = slice(r0 + ny + 6, r0 + ny + 12)
-            G[rows] = (a * wv)[:, None] * Gam[j][6:12]
-            Hs[rows] = (a * wv)[:, None] * Phi[j][6:12]
-            Hd[rows] = (a * wv)[:, None] * Psi[j][6:12]
-            rows = slice(r0 + ny + 12, r0 + ny + 18)
+            G[rows] = (a * wv)[:, None] * GamC[i][6:12]
+            Hs[rows] = (a * wv)[:, None] * PhiC[i][6:12]
+            Hd[rows] = (a * wv)[:, None] * PsiC[i][6:12]
+        for j in range(nb):
+            r0 = n_pts * per_point + j * per_block
+            a = block_w[j]
+            rows = slice(r0, r0 + 6)
             G[rows, 6 * j:6 * j + 6] = a * math.sqrt(w.effort) * np.eye(6)
-            rows = slice(r0 + ny + 18, r0 + ny + 24)
+            rows = slice(r0 + 6, r0 + 12)
             gap = dt if j == 0 else 0.5 * (taus[j] + taus[j - 1])
             c = a * math.sqrt(w.smoothness) / gap
             G[rows, 6 * j:6 * j + 6] = c * np.eye(6)
@@ -637,7 +678,7 @@ class MPCWashout:
         GT2 = 2.0 * G.T
         self._Qs, self._Qu, self._Qd = GT2 @ Hs, GT2 @ Hu, GT2 @ Hd
         self._Qe = GT2 @ He  # (nu, 6 nb): the vehicle input over the blocks, for the seat
-        self._Qy = GT2 @ Hy  # (nu, nb ny)
+        self._Qy = GT2 @ Hy  # (nu, n_points ny)
         self._q = np.zeros(nz)
         # Constraint rows: stroke, leg speed, leg acceleration (6 per node each), tilt rate
         # (roll, pitch per node), terminal rest (6).
@@ -777,7 +818,7 @@ class MPCWashout:
         if not isinstance(motion, HeadMotion):
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         m = np.column_stack([motion.specific_force + np.array([0.0, 0.0, _G]), motion.angular_velocity])
-        pad = int(self._node_samples[-1]) + 1
+        pad = int(max(self._node_samples[-1], self._cost_samples[-1])) + 1
         m = np.vstack([m, np.repeat(m[-1:], pad, axis=0)])
         # The vehicle pilot state over the whole run: the same recursion as step() runs.
         n = m.shape[0]
@@ -853,9 +894,9 @@ class MPCWashout:
         nu = self._nu
         qvec[:nu] = self._Qs @ s + self._Qu @ self._u_prev + self._Qd @ d
         if self.preview and self._preview_f is not None:
-            idx = np.minimum(k + self._node_samples - 1, self._preview_y.shape[0] - 1)
-            yref = self._preview_y[idx].ravel()
-            rates = self._preview_m[idx, 3:5]  # (nb, 2)
+            last = self._preview_y.shape[0] - 1
+            yref = self._preview_y[np.minimum(k + self._cost_samples - 1, last)].ravel()
+            rates = self._preview_m[np.minimum(k + self._node_samples - 1, last), 3:5]  # (nb, 2)
             if self._nsig:  # the seat makes up the known future load
                 blocks_m = self._preview_m[np.minimum(k + self._block_starts, self._preview_m.shape[0] - 1)]
         else:

@@ -16,7 +16,7 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from platforms.stewart import rotation_matrix
 from platforms.trajectory import PoseTrajectory
 
-__all__ = ["felt_motion", "euler_rates"]
+__all__ = ["felt_motion", "felt_at_head", "euler_rates"]
 
 #: Gravity vector in the base frame (z down, so gravity points along +z) [m/s^2].
 GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
@@ -83,18 +83,34 @@ def felt_motion(trajectory: PoseTrajectory, head_position) -> HeadMotion:
     if not isinstance(trajectory, PoseTrajectory):
         raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
     r_h = _head_position(head_position)
+    f, omega, alpha = felt_at_head(trajectory.pose, trajectory.velocity, trajectory.acceleration, r_h)
+    return HeadMotion(trajectory.t, f, omega, alpha)
 
-    angles = trajectory.pose[:, 3:]
-    rates = trajectory.velocity[:, 3:]
-    accels = trajectory.acceleration[:, 3:]
-    omega, alpha = _body_rates(angles, rates, accels)
 
+def felt_at_head(pose: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                 head_position: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kinematics of :func:`felt_motion` on plain arrays, without checks (for per-sample use).
+
+    Parameters
+    ----------
+    pose, velocity, acceleration : ndarray, shape (T, 6)
+        Pose [m, rad], its rates and accelerations (Euler-angle rates), as in ``PoseTrajectory``.
+    head_position : ndarray, shape (3,)
+        Head in the platform frame [m].
+
+    Returns
+    -------
+    (specific_force, angular_velocity, angular_acceleration) : ndarrays, shape (T, 3)
+        At the head, in head axes [m/s^2, rad/s, rad/s^2].
+    """
+    angles = pose[:, 3:]
+    omega, alpha = _body_rates(angles, velocity[:, 3:], acceleration[:, 3:])
     R = rotation_matrix(angles)                                   # (T, 3, 3) platform -> base
     # Acceleration of the head relative to the platform origin, in platform axes.
-    rel = np.cross(alpha, r_h) + np.cross(omega, np.cross(omega, r_h))
+    rel = np.cross(alpha, head_position) + np.cross(omega, np.cross(omega, head_position))
     # f = R^T (p'' - g) + rel: the rotation-induced terms are already in head axes.
-    f = np.einsum("tji,tj->ti", R, trajectory.acceleration[:, :3] - GRAVITY_BASE) + rel
-    return HeadMotion(trajectory.t, f, omega, alpha)
+    f = np.einsum("tji,tj->ti", R, acceleration[:, :3] - GRAVITY_BASE) + rel
+    return f, omega, alpha
 
 
 def euler_rates(angles, angular_velocity) -> np.ndarray:

@@ -81,7 +81,9 @@ def test_sustained_load_goes_to_the_seat(washout):
     assert seat.load_g.max() == pytest.approx(span.max_load_g)  # held within the seat's range
 
 
-def test_step_and_run_agree(washout):
+@pytest.mark.parametrize("seat_drive", ["sustained", "residual"])
+def test_step_and_run_agree(seat_drive):
+    washout = ClassicalWashout(platform=PLATFORM, seat_drive=seat_drive)
     t = np.arange(0, 20, 0.01)
     rng = np.random.default_rng(3)
     f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.05
@@ -94,6 +96,49 @@ def test_step_and_run_agree(washout):
     np.testing.assert_array_equal(np.array([c.pose for c in commands]), trajectory.pose)
     np.testing.assert_array_equal(np.array([c.seat_load_g for c in commands]), seat.load_g)
     np.testing.assert_allclose(np.array([c.seat_lateral_g for c in commands]), seat.lateral_g, atol=1e-15)
+
+
+def test_residual_seat_drive_makes_up_what_the_platform_does_not_deliver():
+    t = np.arange(0, 20, 0.01)
+    dfz = np.where(t > 1, -0.1 * G, 0.0)  # a 1.1-g step, small enough for the platform's stroke
+    motion = _motion(t, dfz=dfz)
+    # No heave channel: the platform delivers nothing vertical, the seat all of it at once.
+    still = ClassicalParams(heave=TranslationalChannel(gain=0.0))
+    _, seat = ClassicalWashout(still, platform=PLATFORM, seat_drive="residual").run_with_seat(motion)
+    np.testing.assert_allclose(seat.load_g, 1.0 - dfz / G, atol=1e-9)
+    # Full heave gain: the platform delivers the onset, so the seat starts near 1 g, while the
+    # sustained law starts at 1 g whatever the platform does; both carry the whole 1.5 g once the
+    # platform has washed out.
+    full = ClassicalParams(heave=TranslationalChannel(gain=1.0, limit=10.0))
+    washout = ClassicalWashout(full, platform=PLATFORM, seat_drive="residual")
+    trajectory, seat = washout.run_with_seat(motion)
+    assert washout.limiter.limited_count == 0
+    felt = felt_motion(trajectory, (0.0, 0.0, -1.0))
+    delivered = felt.specific_force[:, 2] + G
+    onset = (t > 1.02) & (t < 1.1)
+    assert np.all(delivered[onset] < -0.06 * G)                      # the platform moves ...
+    assert np.abs(seat.load_g[onset] - 1.0).max() < 0.05              # ... so the seat need not
+    assert seat.load_g[-1] == pytest.approx(1.1, abs=1e-3)
+    # What the two deliver together is the vehicle's force (to the backward differences' lag).
+    late = t > 1.5
+    np.testing.assert_allclose(delivered[late] - (seat.load_g[late] - 1.0) * G, dfz[late], atol=0.005 * G)
+
+
+def test_seat_drive_lowers_the_perception_error_on_an_oscillation():
+    from cueing import maneuvers
+    from cueing.evaluation import evaluate
+
+    motion = maneuvers.load("jsbsim-737-dutch-roll")
+    sustained = evaluate(ClassicalWashout(platform=PLATFORM), motion)
+    residual = evaluate(ClassicalWashout(platform=PLATFORM, seat_drive="residual"), motion,
+                        vehicle=sustained.vehicle)
+    assert residual.envelope.ok
+    assert residual.cost.total < 0.8 * sustained.cost.total  # measured: 226 against 331
+
+
+def test_unknown_seat_drive_is_an_error():
+    with pytest.raises(InputError, match="seat_drive"):
+        ClassicalWashout(platform=PLATFORM, seat_drive="all")
 
 
 def test_missing_samples_are_no_motion(washout):

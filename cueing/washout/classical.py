@@ -29,6 +29,7 @@ import numpy as np
 
 from cueing import toml_io, validation
 from cueing.errors import InputError
+from cueing.felt_motion import felt_at_head
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
@@ -139,6 +140,14 @@ class TiltChannel:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
 
 
+#: Pilot's head in the platform frame [m]; the same default as ``cueing.evaluation`` (not imported
+#: from there, so that ``cueing.washout`` may export this module without an import cycle).
+DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
+
+#: What the sustained-force seat can be driven by (``ClassicalWashout(seat_drive=...)``).
+_SEAT_DRIVES = ("sustained", "residual")
+
+
 def _rotational(**kw):
     return field(default_factory=lambda: RotationalChannel(**kw))
 
@@ -224,6 +233,23 @@ class ClassicalWashout:
         Sample time [s] of ``step`` and of the maneuvers given to ``run``.
     seat : SustainedForceSeat or None
         The seat to drive (default one with the seed's parameters); None: no seat.
+    seat_drive : {"sustained", "residual"}
+        What the seat makes up. ``"sustained"`` (default): the vehicle's sustained vertical force
+        (a low-pass at the heave channel's break frequency, complementary to its high-pass) and the
+        sustained lateral force the roll tilt does not deliver. ``"residual"``: the vertical and
+        lateral specific force at the head that the platform does not deliver, the vehicle's less
+        the platform's felt (exact kinematics of the applied poses, rates and accelerations by
+        backward differences, so causal), as the MPC's seat does; so the seat also makes up what
+        the heave gain and the high-pass leave of the fast part. Measured over the 16 built-in
+        maneuvers against ``"sustained"``: lower or equal on every one; with the default
+        parameters mean cost ratio 0.928 on the default tune's tuning maneuvers and 0.851 on its
+        held-out ones (737 Dutch roll 331 -> 226, c172x turbulence 894 -> 758, lateral aircraft
+        72.1 -> 54.8), with a tune's parameters 0.925 and 0.876. Not the default yet: the tune,
+        the reports and the ratio table are measured with ``"sustained"``. A ``step`` costs about
+        150 us instead of 20 (the exact felt kinematics of one sample).
+    head_position : array_like, shape (3,)
+        Pilot's head in the platform frame [m], where ``"residual"`` takes the platform's felt
+        force (default 1 m above the joint plane, as :func:`cueing.evaluation.evaluate`).
 
     Notes
     -----
@@ -234,8 +260,13 @@ class ClassicalWashout:
     """
 
     def __init__(self, params: ClassicalParams | None = None, platform="hexapod-1.2m", dt: float = 0.01,
-                 seat: SustainedForceSeat | None = SustainedForceSeat()):
+                 seat: SustainedForceSeat | None = SustainedForceSeat(), seat_drive: str = "sustained",
+                 head_position=DEFAULT_HEAD_POSITION):
         params = ClassicalParams() if params is None else params
+        if seat_drive not in _SEAT_DRIVES:
+            raise InputError(f"seat_drive: expected one of {', '.join(map(repr, _SEAT_DRIVES))}, got {seat_drive!r}")
+        self.seat_drive = seat_drive
+        self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         if not isinstance(params, ClassicalParams):
             raise InputError(f"params: expected ClassicalParams, got {type(params).__name__}")
         if not isinstance(platform, StewartPlatform):
@@ -266,13 +297,14 @@ class ClassicalWashout:
         for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp):
             f.reset()
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
+        self._applied = np.zeros((2, 6))  # the last two applied poses (at rest at neutral before)
         self.limiter.reset()
         self.invalid_samples = 0
         self.last_desired_pose = None
 
     def with_params(self, params: ClassicalParams) -> "ClassicalWashout":
         """A fresh filter with other parameters on the same platform, seat and dt."""
-        return ClassicalWashout(params, self.platform, self.dt, self.seat)
+        return ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position)
 
     # -- the per-sample nonlinear parts, shared by step and run ------------------------------
     def _tilt_track(self, axis: int, targets: list) -> list:
@@ -322,6 +354,22 @@ class ClassicalWashout:
         delivered_y = -g * math.sin(roll_tilt)
         return load, (sustained_y - delivered_y) / g
 
+    def _platform_felt(self, poses) -> np.ndarray:
+        """Felt specific-force deviation ``f - f_rest`` [m/s^2] at the head, one row per applied
+        pose of ``poses`` after its first two (the two before: rates and accelerations by backward
+        differences, so what the platform has done so far, causally)."""
+        dt = self.dt
+        v = np.diff(poses, axis=0)[1:] / dt
+        a = np.diff(poses, n=2, axis=0) / (dt * dt)
+        f = felt_at_head(poses[2:], v, a, self.head_position)[0]
+        return f + np.array([0.0, 0.0, STANDARD_GRAVITY])
+
+    def _residual_seat(self, missing_y, missing_z):
+        """Seat load and lateral command [g] for the lateral and vertical specific force [m/s^2] the
+        platform leaves undelivered (``seat_drive="residual"``), within the seat's range."""
+        g = STANDARD_GRAVITY
+        return np.clip(1.0 - np.asarray(missing_z) / g, *self._seat_range), np.asarray(missing_y) / g
+
     # -- real time ---------------------------------------------------------------------------
     def step(self, t: float, specific_force, angular_velocity, angular_acceleration=None) -> WashoutCommand:
         """One sample of the real-time loop.
@@ -366,8 +414,14 @@ class ClassicalWashout:
         pose[4] += pitch_tilt
         sustained_y = self._sustained_lp[0].step(dev[1])
         sustained_z = self._sustained_lp[1].step(dev[2])
-        load, lateral = self._seat_command(sustained_y, sustained_z, roll_tilt)
         safe = self.limiter.step(np.array(pose))
+        if self.seat_drive == "residual" and self.seat is not None:
+            poses = np.vstack([self._applied, safe])
+            felt = self._platform_felt(poses)[0]
+            self._applied = poses[1:]
+            load, lateral = self._residual_seat(dev[1] - felt[1], dev[2] - felt[2])
+        else:
+            load, lateral = self._seat_command(sustained_y, sustained_z, roll_tilt)
         return WashoutCommand(t=float(t), pose=safe, seat_load_g=load, seat_lateral_g=lateral,
                               limited=bool(self.limiter.last_limited), valid_input=valid)
 
@@ -400,6 +454,10 @@ class ClassicalWashout:
         trajectory = PoseTrajectory(motion.t, safe)
         if self.seat is None:
             return trajectory, None
+        if self.seat_drive == "residual":
+            felt = self._platform_felt(np.vstack([np.zeros((2, 6)), safe]))
+            load, lateral = self._residual_seat(dev[:, 1] - felt[:, 1], dev[:, 2] - felt[:, 2])
+            return trajectory, SeatCommand(motion.t, load, lateral)
         sustained_y = self._sustained_lp[0].run(dev[:, 1])
         sustained_z = self._sustained_lp[1].run(dev[:, 2])
         g = STANDARD_GRAVITY

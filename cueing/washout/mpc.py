@@ -38,15 +38,12 @@ from cueing.cost import CostWeights
 from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
-from cueing.washout.classical import SeatCommand, WashoutCommand
+from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
 
-#: Pilot's head in the platform frame [m]; the same default as ``cueing.evaluation`` (not imported
-#: from there, so that ``cueing.washout`` may export this module without an import cycle).
-DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 _G = STANDARD_GRAVITY
 _DEFAULT_CHANNEL_WEIGHTS = CostWeights()

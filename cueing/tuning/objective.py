@@ -61,7 +61,7 @@ def make_washout(params, platform: StewartPlatform, dt: float, seat, pilot: Pilo
     if isinstance(params, MPCWeights):
         return MPCWashout(platform, pilot, dt, weights=params, seat=seat, head_position=head_position,
                           time_limit=MPC_TUNING_TIME_LIMIT)
-    return ClassicalWashout(params, platform, dt, seat)
+    return ClassicalWashout(params, platform, dt, seat, head_position=head_position)
 
 
 def limited_samples(washout) -> int:

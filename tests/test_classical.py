@@ -107,7 +107,7 @@ def test_residual_seat_drive_makes_up_what_the_platform_does_not_deliver():
     _, seat = ClassicalWashout(still, platform=PLATFORM, seat_drive="residual").run_with_seat(motion)
     np.testing.assert_allclose(seat.load_g, 1.0 - dfz / G, atol=1e-9)
     # Full heave gain: the platform delivers the onset, so the seat starts near 1 g, while the
-    # sustained law starts at 1 g whatever the platform does; both carry the whole 1.5 g once the
+    # sustained law starts at 1 g whatever the platform does; both carry the whole 1.1 g once the
     # platform has washed out.
     full = ClassicalParams(heave=TranslationalChannel(gain=1.0, limit=10.0))
     washout = ClassicalWashout(full, platform=PLATFORM, seat_drive="residual")

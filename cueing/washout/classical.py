@@ -412,8 +412,6 @@ class ClassicalWashout:
         pitch_tilt = self._tilt_track(1, pitch_target)[0]
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
-        sustained_y = self._sustained_lp[0].step(dev[1])
-        sustained_z = self._sustained_lp[1].step(dev[2])
         safe = self.limiter.step(np.array(pose))
         if self.seat_drive == "residual" and self.seat is not None:
             poses = np.vstack([self._applied, safe])
@@ -421,6 +419,8 @@ class ClassicalWashout:
             self._applied = poses[1:]
             load, lateral = self._residual_seat(dev[1] - felt[1], dev[2] - felt[2])
         else:
+            sustained_y = self._sustained_lp[0].step(dev[1])
+            sustained_z = self._sustained_lp[1].step(dev[2])
             load, lateral = self._seat_command(sustained_y, sustained_z, roll_tilt)
         return WashoutCommand(t=float(t), pose=safe, seat_load_g=load, seat_lateral_g=lateral,
                               limited=bool(self.limiter.last_limited), valid_input=valid)

@@ -557,10 +557,8 @@ class MPCWashout:
                 s_game = Ad @ s_game
                 s_game[:, 6 * j:6 * j + 6] += Bd[:, 12:18]
             Phi[j], Gam[j], Psi[j], GamE[j] = s_phi, s_gam, s_psi, s_game
-        self._Phi, self._Gam = Phi, Gam
         # Block start offsets [samples] (the vehicle input the seat is given over each block).
         self._block_starts = self._node_samples - self.blocks
-        self._Ad1, self._Bd1 = cache[1][0], cache[1][1]
         # Cost points: every block end and, inside the longer blocks, points at most
         # ``cost_interval`` apart: the predicted state there is exact too (u is constant over a
         # block), so the cost sees what happens between nodes at no cost in QP size.

@@ -7,8 +7,9 @@ The 60-s solve uses the default grid (0.1 s) and two threads for the per-interva
 each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
 the library is cached on disk), Fatrop with stages of 5 intervals, and Fatrop with compiled stages
-of 2 intervals (a compile of about 75 s once). The figure against the
-target is build + solve, what a user waits for a maneuver of a new length.
+of 2 intervals (a compile of about 75 s once). The figure against the target is build + solve:
+for a maneuver of a new length (the solver built afresh), and for Fatrop with compiled stages also
+for a length solved before (the built solver loaded from its disk cache, ``cache_solver``).
 The table starts on a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) and halves it while that lowers the
 optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coarser grid only makes
 the optimum's cost higher, a looser bound, by up to 11x on the 737 Dutch roll); every cost is the
@@ -36,14 +37,15 @@ def run() -> list[Result]:
     platform = load_platform("hexapod-1.2m")
     results = []
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
+    fatrop_compiled = {"solver": "fatrop", "stage_intervals": 2, "compile": True}
     configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
                       "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5},
-                      "Fatrop, compiled stages of 2 intervals": {"solver": "fatrop", "stage_intervals": 2,
-                                                                 "compile": True}}
+                      "Fatrop, compiled stages of 2 intervals, a new length": fatrop_compiled | {"cache_solver": False},
+                      "Fatrop, compiled stages of 2 intervals, a length solved before": fatrop_compiled}
     for label, options in configurations.items():
         compile_s = 0.0
-        if options.get("compile"):  # the first build compiles (or finds the cached library): apart
-            start = time.perf_counter()
+        if options.get("compile"):  # the first build compiles (or finds the cached library) and
+            start = time.perf_counter()  # caches the built solver: apart
             OptimalProblem(len(motion), motion.dt, platform, threads=2, **options)
             compile_s = time.perf_counter() - start
         start = time.perf_counter()

@@ -165,6 +165,47 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     assert [os.stat(p).st_mtime_ns for p in libraries] == stamps
 
 
+@pytest.mark.slow
+def test_the_built_fatrop_solver_is_cached_on_disk_and_reused_only_for_the_same_problem(tmp_path, monkeypatch):
+    import cueing.washout.optimal as optimal
+
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
+    motion = _head("jsbsim-c172x-dutch-roll", 4.0)
+    kw = dict(interval=0.05, solver="fatrop", compile=True)  # a small library to compile
+    first = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
+    assert first.compiled and not first.solver_from_cache
+    [cached] = tmp_path.glob("optimal_motion-*.casadi")
+    again = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
+    assert again.solver_from_cache
+    a, b = first.solve(motion), again.solve(motion)
+    # The same solver: the same iterations to the last bit.
+    assert a.iterations == b.iterations and a.perception_objective == b.perception_objective
+    np.testing.assert_array_equal(a.trajectory.pose, b.trajectory.pose)
+    # Anything the solver is built from makes another problem: another maneuver length, another
+    # head position, other solver options.
+    for other in (dict(n_samples=len(motion) - 20), dict(head_position=[0.1, 0.0, -1.0]), dict(tol=1e-4)):
+        args = dict(n_samples=len(motion), dt=motion.dt, platform=PLATFORM, **kw) | other
+        assert not optimal.OptimalProblem(**args).solver_from_cache, other
+    assert len(list(tmp_path.glob("optimal_motion-*.casadi"))) == 4
+    # Not wanted: built afresh, nothing written.
+    fresh = optimal.OptimalProblem(len(motion) - 30, motion.dt, PLATFORM, cache_solver=False, **kw)
+    assert fresh.compiled and not fresh.solver_from_cache
+    assert len(list(tmp_path.glob("optimal_motion-*.casadi"))) == 4
+    # A file cut short: a warning, the solver is built again (and cached again), the same result.
+    cached.write_bytes(cached.read_bytes()[:1000])
+    with pytest.warns(UserWarning, match="cannot be used"):
+        rebuilt = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
+    assert not rebuilt.solver_from_cache
+    assert rebuilt.solve(motion).perception_objective == a.perception_objective
+    assert optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw).solver_from_cache
+    # The cache keeps to its size, the least recently used out first: with room for one file,
+    # only the one just written stays.
+    monkeypatch.setattr(optimal, "_SOLVER_CACHE_BYTES", 1)
+    optimal.OptimalProblem(len(motion) - 40, motion.dt, PLATFORM, **kw)
+    [kept] = tmp_path.glob("optimal_motion-*.casadi")
+    assert kept != cached and not cached.exists()
+
+
 def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypatch, tmp_path):
     import cueing.washout.optimal as optimal
 

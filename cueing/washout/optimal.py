@@ -89,6 +89,9 @@ _REST = np.array([REST[name] for name in CHANNELS])
 _FATROP_STAGE_S = 0.5
 #: Most grid intervals per stage with compiled derivatives (gcc's time grows steeply with the stage).
 _MAX_COMPILED_STAGE = 2
+#: Disk space the cached built solvers may take together [bytes] (the least recently used go
+#: first): a built Fatrop solver of a 60-s maneuver on the 0.1-s grid is about 250 MB.
+_SOLVER_CACHE_BYTES = 1 << 30
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
@@ -301,8 +304,9 @@ class OptimalProblem:
         up its block structure in a time quadratic in the stages (27 s for the 600 of a 60-s
         maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
         of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
-        0.1 s, Fatrop with compiled stages of 2 intervals: build 12.8 s + solve 20.0 s (80
-        iterations), against 33.1 + 14.8 s with one interval per stage.
+        0.1 s, Fatrop with compiled stages of 2 intervals: build 13.1 s + solve 17.4 s (80
+        iterations; 1.8 + 17.4 s with the built solver from the cache), against 33.1 + 14.8 s
+        with one interval per stage.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -316,7 +320,17 @@ class OptimalProblem:
         system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``), cached on disk by a hash of the
         generated source (:func:`compiled_cache_directory`), instead of CasADi's virtual machine:
         about 4x faster derivatives, for a compile of 10-40 s the first time a problem of that
-        shape is built. Without a compiler: a warning, and the virtual machine.
+        shape is built. Without a compiler: a warning, and the virtual machine. With Fatrop, the
+        built solver is cached there too (see ``cache_solver``).
+    cache_solver : bool
+        With ``solver="fatrop"`` and ``compile``: keep the built solver on disk
+        (:func:`compiled_cache_directory`, ``optimal_motion-*.casadi``), named by a hash of
+        everything it is built from, and load it when the same problem is built again (another
+        maneuver of the same length and sample time, the same pilot, platform joints, grid and
+        options): on the 60-s 737 turbulence (0.1-s grid, stages of 2 intervals) 1.8 s against
+        a 12-s build, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
+        a file that cannot be loaded is rebuilt with a warning. Default True; False builds
+        afresh and writes nothing. ``solver_from_cache`` says which happened.
     tilt_rate_rule : bool
         Hold the platform's roll and pitch rates (Euler rates) at every node and interval midpoint
         within ``[min(0, w_v) - th, max(0, w_v) + th]``, with ``w_v`` the vehicle's roll or pitch
@@ -363,7 +377,8 @@ class OptimalProblem:
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
-                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False):
+                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False,
+                 cache_solver: bool = True):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -394,6 +409,8 @@ class OptimalProblem:
         self.solver = solver
         self.compile = bool(compile)
         self.compiled = False
+        self.cache_solver = bool(cache_solver)
+        self.solver_from_cache = False
         if stage_intervals is None:
             fatrop = solver == "fatrop" and not compile
             stage_intervals = max(1, int(round(_FATROP_STAGE_S / self.interval))) if fatrop else 1
@@ -557,16 +574,20 @@ class OptimalProblem:
 
     def _functions(self, ca, X, yref, scales, c, obj, perception, Y):
         lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", c.numel())
+        lagrangian = lam_f * obj + ca.dot(lam, c)
         if self.hessian == "exact":
-            H = ca.triu(ca.hessian(lam_f * obj + ca.dot(lam, c), X)[0])
+            H, lagrangian_grad = ca.hessian(lagrangian, X)
         else:  # Gauss-Newton: the perception residuals' J^T J, no constraint curvature (PSD)
             K = ca.jacobian(Y, X)
-            H = ca.triu(lam_f * (2.0 * scales[0] * ca.mtimes(K.T, K) + ca.hessian(obj - perception, X)[0]))
+            H = lam_f * (2.0 * scales[0] * ca.mtimes(K.T, K) + ca.hessian(obj - perception, X)[0])
+            lagrangian_grad = ca.gradient(lagrangian, X)
         return dict(
             value=ca.Function("interval_value", [X, yref, scales], [c, obj, perception]),
             grad=ca.Function("interval_grad", [X, yref, scales], [ca.gradient(obj, X)]),
             jac=ca.Function("interval_jac", [X, yref, scales], [ca.jacobian(c, X)]),
-            hess=ca.Function("interval_hess", [X, yref, scales, lam_f, lam], [H]),
+            # The Lagrangian's gradient with its Hessian: Fatrop asks for both at once, and the
+            # Hessian's reverse sweep has the gradient already.
+            hess=ca.Function("interval_hess", [X, yref, scales, lam_f, lam], [ca.triu(H), lagrangian_grad]),
             n_c=c.numel())
 
     def _compiled(self, ca, functions: dict) -> dict:
@@ -611,7 +632,6 @@ class OptimalProblem:
 
         if self.threads > 1:
             _single_threaded_blas(ca)
-        felt, legf = self._symbolic(ca)
         ny, nx = self.n_channels, self.n_pilot_states
         nw = self._nw = 18 + nx
         T, M, G = self.n_samples, self.M, self.stage_intervals
@@ -623,6 +643,19 @@ class OptimalProblem:
         stride = self._stride = nw + 6 * G     # x_k then u_k, for every stage but the last
         last_lengths = [M] * (self.G_last - 1) + [self.M_last]
         n_x = stride * (N - 1) + nw + 6 * self.G_last + nw
+        n_c, n_c_last = nw + self._rows_per_interval * G, nw + self._rows_per_interval * self.G_last
+        n_g = n_c * (N - 1) + n_c_last
+        n_reg = N - 1
+        self._last_node = stride * n_reg + nw + 6 * self.G_last
+        self.n_variables, self.n_constraints = n_x, n_g
+        # Fatrop with compiled stages: the built solver is kept on disk (its build, mostly CasADi's
+        # set-up of Fatrop's block structure, takes 12 s for a 60-s maneuver, loading it 2 s).
+        cached = self.cache_solver and self.solver == "fatrop" and self.compile and N > 1
+        solver_file = self._solver_file(ca) if cached else None
+        if solver_file is not None and self._load_solver(ca, solver_file):
+            self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+            return
+        felt, legf = self._symbolic(ca)
         x = ca.MX.sym("x", n_x)
         par = ca.MX.sym("yref", ny * T)
         lam_f = ca.MX.sym("lam_f")
@@ -631,10 +664,8 @@ class OptimalProblem:
             reg_f = self._compiled(ca, reg_f)
         last_f = self._stage_function(ca, felt, legf, last_lengths)
         end_f = self._terminal_function(ca)
-        n_c, n_c_last = nw + self._rows_per_interval * G, last_f["n_c"]
-        n_g = n_c * (N - 1) + n_c_last
+        assert last_f["n_c"] == n_c_last
         lam_g = ca.MX.sym("lam_g", n_g)
-        n_reg = N - 1
         # The local variables of stage k are x_k, u_k, x_{k+1}: contiguous in x.
         parts = []
         if n_reg:
@@ -647,7 +678,6 @@ class OptimalProblem:
         col = stride * n_reg
         parts.append(_Part(last_f, x[col:], par[ny * M * G * n_reg:ny * (T - 1)], lam_g[n_c * n_reg:], n_c * n_reg,
                            col, 0, 0, 1))
-        self._last_node = col + nw + 6 * self.G_last
         terminal = _Part(end_f, x[self._last_node:], par[ny * (T - 1):], ca.MX(0, 1), n_g, self._last_node, 0, 0, 1)
 
         def call(fs, name, *args, count):
@@ -691,7 +721,14 @@ class OptimalProblem:
                     part.functions[name].sparsity_out(0))) for part in parts + ([terminal] if with_terminal else [])]
         grad = scatter(pieces("grad"), _Part.cols, zero, (n_x, 1))
         jac = scatter(pieces("jac", with_terminal=False), _Part.rows, _Part.cols, (n_g, n_x))
-        hess = scatter(pieces("hess", lambda part: lam_f, lambda part: part.lam), _Part.cols, _Part.cols, (n_x, n_x))
+        # One call of each stage's Hessian function for both of its outputs (two calls would
+        # evaluate it twice).
+        hess_calls = [(part, call(part.functions, "hess", part.X, part.yref, scales, lam_f, part.lam,
+                                  count=part.count)) for part in parts + [terminal]]
+        hess = scatter([(part, (out[0], part.functions["hess"].sparsity_out(0))) for part, out in hess_calls],
+                       _Part.cols, _Part.cols, (n_x, n_x))
+        lagrangian_grad = scatter([(part, (out[1], part.functions["hess"].sparsity_out(1)))
+                                   for part, out in hess_calls], _Part.cols, zero, (n_x, 1))
         self._perception = ca.Function("perception", [x, par], [perception])
         functions = {"grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
                      "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
@@ -706,7 +743,7 @@ class OptimalProblem:
             cache = {"nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
                      "nlp_jac_g": functions["jac_g"],
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
-                                               [lam_f * grad + ca.mtimes(jac.T, lam_g), ca.triu2symm(hess)])}
+                                               [lagrangian_grad, ca.triu2symm(hess)])}
             opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
                     "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0],
                     "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
@@ -715,6 +752,8 @@ class OptimalProblem:
                                "max_iter": self.options["max_iter"], "mu_init": 1e-2}}
             self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
             self._warm_solver = None
+            if solver_file is not None and self.compiled:
+                self._save_solver(ca, solver_file)
         else:
             opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
                     "ipopt.linear_solver": "mumps", "ipopt.tol": tol,
@@ -734,9 +773,69 @@ class OptimalProblem:
                          "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
                          "ipopt.warm_start_mult_bound_push": 1e-6})
             self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
-        self.n_variables = n_x
-        self.n_constraints = n_g
         self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+
+    # ----------------------------------------------------------------- the built solver on disk
+    def _solver_file(self, ca) -> Path:
+        """Where the built solver of this problem is cached: named by a hash of everything it is
+        built from (this module's source, CasADi's version, the pilot's discretised model and
+        weights, the platform's joints, the head position, the grid, the stages, the solver's
+        options and threads). The leg limits and margins are bounds, set at each solve."""
+        digest = hashlib.sha256(Path(__file__).read_bytes())
+        digest.update(ca.__version__.encode())
+        P = self.platform
+        for array in (self._Ad, self._Bd, self._Cd, self._Dd, self._S, P.neutral_position, P.platform_joints,
+                      P.base_joints, self.head_position, [STANDARD_GRAVITY]):
+            digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+        digest.update(repr((self.n_samples, self.dt, self.M, self.stage_intervals, self.regularisation, self.hessian,
+                            self.tilt_rate_rule, sorted(self.options.items()), self.threads)).encode())
+        return compiled_cache_directory() / f"optimal_motion-{digest.hexdigest()[:24]}.casadi"
+
+    def _load_solver(self, ca, path: Path) -> bool:
+        """Load the built solver and the perception function from ``path``; False (and a warning
+        if the file was there) when it cannot be used, so the caller builds them."""
+        if not path.exists():
+            return False
+        try:
+            reader = ca.FileDeserializer(str(path))
+            solver, perception = reader.unpack(), reader.unpack()
+            del reader
+            if solver.size_in("x0") != (self.n_variables, 1) or solver.size_in("lbg") != (self.n_constraints, 1):
+                raise ValueError("the problem's dimensions differ")
+        except Exception as error:  # corrupt, cut short, or its compiled libraries are gone
+            warnings.warn(f"optimal_motion: the cached solver {path.name} cannot be used ({str(error)[-200:]}); "
+                          "building it again", stacklevel=4)
+            return False
+        os.utime(path)  # the most recently used: the last to be pruned
+        self._solver, self._perception, self._warm_solver = solver, perception, None
+        self.compiled = self.solver_from_cache = True
+        return True
+
+    def _save_solver(self, ca, path: Path) -> None:
+        """Write the built solver and the perception function to ``path`` (atomically), then prune
+        the cache to :data:`_SOLVER_CACHE_BYTES`, the least recently used first."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        descriptor, part = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".part")
+        os.close(descriptor)
+        try:
+            writer = ca.FileSerializer(part)
+            writer.pack(self._solver)
+            writer.pack(self._perception)
+            del writer  # closes the file
+            os.replace(part, path)
+        except Exception as error:  # a full disk, say: the solver works all the same
+            Path(part).unlink(missing_ok=True)
+            warnings.warn(f"optimal_motion: could not cache the built solver ({error}); it is built again next "
+                          "time", stacklevel=4)
+            return
+        files = sorted(path.parent.glob("optimal_motion-*.casadi"), key=lambda f: f.stat().st_mtime, reverse=True)
+        kept = 0
+        for file in files:
+            size = file.stat().st_size
+            if file != path and kept + size > _SOLVER_CACHE_BYTES:
+                file.unlink(missing_ok=True)
+            else:
+                kept += size
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
         P, nw = self.platform, self._nw

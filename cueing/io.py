@@ -203,7 +203,7 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
             continue
         cells = [c.strip() for c in line.split(",")]
         if header is None:
-            header, header_line = _header(name, number, cells, known, required), number
+            header, header_line = check_header(name, number, cells, known, required), number
             header_rules(name, number, cells)
             continue
         if len(cells) != len(header):
@@ -230,7 +230,9 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
     return _Table(name, header, np.array(rows), line_numbers)
 
 
-def _header(name: str, number: int, cells: list[str], known, required) -> list[str]:
+def check_header(name: str, number: int, cells: list[str], known, required) -> list[str]:
+    """``cells``, a CSV header's labels, if each is one of ``known``, none repeats and all of
+    ``required`` are there; else an InputError naming ``name``, the line ``number`` and the column."""
     known_set = set(known)
     for column, label in enumerate(cells, start=1):
         if label not in known_set:

@@ -327,8 +327,8 @@ def test_times_must_match_the_input_sample_for_sample(short, tmp_path):
 @pytest.mark.parametrize("mode", ["batch", "stream"])
 def test_bad_header_is_named(mode, short):
     command = (STREAM if mode == "stream" else BATCH) + ["--bad-header"]
-    with pytest.raises(InputError, match=r"column 5: expected a pose header naming the columns "
-                                         r"time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad, got 'roll_deg'"):
+    with pytest.raises(InputError, match=r"column 5: expected a column name out of "
+                                         r"time_s, x_m, y_m, z_m, roll_rad, pitch_rad, yaw_rad, got 'roll_deg'"):
         ExternalWashout(command, PLATFORM, DT, mode=mode).run(short)
 
 

@@ -497,17 +497,7 @@ def _pose_header(where: str, number: int, line: str) -> list[int]:
     """Column index of each of POSE_COLUMNS in a pose header line, or InputError."""
     cells = [c.strip() for c in line.split(",")]
     known = motion_io.POSE_COLUMNS
-    for column, label in enumerate(cells, start=1):
-        if label not in known:
-            raise InputError(f"{where}, line {number}, column {column}: expected a pose header naming the "
-                             f"columns {','.join(known)}, got {label!r}")
-        if cells.index(label) != column - 1:
-            raise InputError(f"{where}, line {number}, column {column}: expected each column once, got "
-                             f"{label!r} again (first in column {cells.index(label) + 1})")
-    missing = [c for c in known if c not in cells]
-    if missing:
-        raise InputError(f"{where}, line {number}: expected a pose header with the column(s) "
-                         f"{', '.join(missing)}, got only {','.join(cells)}")
+    motion_io.check_header(where, number, cells, known, required=known)
     return [cells.index(c) for c in known]
 
 

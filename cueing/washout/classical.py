@@ -208,6 +208,20 @@ class WashoutCommand(NamedTuple):
     valid_input: bool
 
 
+def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None:
+    """One real-time input sample as six floats ``(fx, fy, fz, wx, wy, wz)`` [m/s^2, rad/s], or None
+    when it is missing, malformed or not finite (the filters then take it as no motion and count
+    it in ``invalid_samples``)."""
+    try:
+        fx, fy, fz = specific_force
+        wx, wy, wz = angular_velocity
+        sample = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
+    except (TypeError, ValueError):
+        return None
+    # NaN and inf propagate through the sum (and so does a sum that overflows: garbage too).
+    return sample if math.isfinite(sum(sample)) else None
+
+
 @dataclass(frozen=True, eq=False)
 class SeatCommand:
     """Sustained-force seat command over a maneuver: ``t`` [s], ``load_g`` and ``lateral_g`` [g], (T,)."""
@@ -385,17 +399,12 @@ class ClassicalWashout:
         angular_acceleration : ignored
             Accepted for the washout protocol; the classical washout uses rates only.
         """
-        try:
-            fx, fy, fz = specific_force
-            wx, wy, wz = angular_velocity
-            fx, fy, fz, wx, wy, wz = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
-            # NaN and inf propagate through the sum (and so does a sum that overflows: garbage too).
-            valid = math.isfinite(fx + fy + fz + wx + wy + wz)
-        except (TypeError, ValueError):
-            valid = False
+        sample = vehicle_sample(specific_force, angular_velocity)
+        valid = sample is not None
         if not valid:
             self.invalid_samples += 1
-            fx, fy, fz, wx, wy, wz = 0.0, 0.0, -STANDARD_GRAVITY, 0.0, 0.0, 0.0
+            sample = 0.0, 0.0, -STANDARD_GRAVITY, 0.0, 0.0, 0.0
+        fx, fy, fz, wx, wy, wz = sample
         dev = (fx, fy, fz + STANDARD_GRAVITY)
         pose = [0.0] * 6
         for i in range(3):

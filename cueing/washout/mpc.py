@@ -38,7 +38,7 @@ from cueing.cost import CostWeights
 from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
-from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand
+from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, vehicle_sample
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
@@ -861,14 +861,12 @@ class MPCWashout:
         angular_acceleration : ignored
             The pilot model takes the rates (the canals in rate form).
         """
-        try:
-            fx, fy, fz = specific_force
-            wx, wy, wz = angular_velocity
-            mv = np.array([float(fx), float(fy), float(fz) + _G, float(wx), float(wy), float(wz)])
-            valid = bool(np.isfinite(mv).all())
-        except (TypeError, ValueError):
-            valid = False
-        if not valid:
+        sample = vehicle_sample(specific_force, angular_velocity)
+        valid = sample is not None
+        if valid:
+            mv = np.array(sample)
+            mv[2] += _G    # the deviation from rest
+        else:
             self.invalid_samples += 1
             self.stats.invalid_input += 1
             mv = np.zeros(6)

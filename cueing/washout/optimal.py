@@ -304,9 +304,9 @@ class OptimalProblem:
         up its block structure in a time quadratic in the stages (27 s for the 600 of a 60-s
         maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
         of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
-        0.1 s, Fatrop with compiled stages of 2 intervals: build 13.1 s + solve 17.4 s (80
-        iterations; 1.8 + 17.4 s with the built solver from the cache), against 33.1 + 14.8 s
-        with one interval per stage.
+        0.1 s, Fatrop with compiled stages of 2 intervals: build 10.4 s + solve 11.8 s (57
+        iterations; 1.8 + 11.9 s with the built solver from the cache); with one interval per
+        stage (session 4, 80 iterations) 33.1 + 14.8 s.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -328,7 +328,7 @@ class OptimalProblem:
         everything it is built from, and load it when the same problem is built again (another
         maneuver of the same length and sample time, the same pilot, platform joints, grid and
         options): on the 60-s 737 turbulence (0.1-s grid, stages of 2 intervals) 1.8 s against
-        a 12-s build, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
+        a build of 10-12 s, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
         a file that cannot be loaded is rebuilt with a warning. Default True; False builds
         afresh and writes nothing. ``solver_from_cache`` says which happened.
     tilt_rate_rule : bool
@@ -748,8 +748,14 @@ class OptimalProblem:
                     "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0],
                     "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
                     "print_time": False, "cache": cache,
+                    # The first barrier 0.1, not IPOPT's 1e-2: compiled stages of 2 intervals on
+                    # 0.1 s, iterations with 1e-2 / 0.1: 60-s 737 turbulence 80 / 57, c172x
+                    # turbulence 164 / 51, 737 roll into turn 1000 (failed) / 415, throttle step
+                    # 547 / 408, speed brake 12 / 10, c172x Dutch roll 19 / 15, 737 Dutch roll 39
+                    # / 52, otolith doublet 8 / 42 (1e-2 stopped at a cost of 0.764, 0.1 reached
+                    # 0.308); costs within 0.5 % elsewhere (c172x turbulence 3.4 % lower).
                     "fatrop": {"print_level": 0, "tol": tol,
-                               "max_iter": self.options["max_iter"], "mu_init": 1e-2}}
+                               "max_iter": self.options["max_iter"], "mu_init": 0.1}}
             self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
             self._warm_solver = None
             if solver_file is not None and self.compiled:

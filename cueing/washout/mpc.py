@@ -891,7 +891,7 @@ class MPCWashout:
             yref = self._preview_y[np.minimum(k + self._cost_samples - 1, last)].ravel()
             rates = self._preview_m[np.minimum(k + self._node_samples - 1, last), 3:5]  # (nb, 2)
             if self._nsig:  # the seat makes up the known future load
-                blocks_m = self._preview_m[np.minimum(k + self._block_starts, self._preview_m.shape[0] - 1)]
+                blocks_m = self._preview_m[np.minimum(k + self._block_starts, last)]
         else:
             if self.reference_split is None:
                 yref = self._Rx @ self._xv + self._Rm @ mv

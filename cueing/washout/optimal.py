@@ -90,7 +90,7 @@ _FATROP_STAGE_S = 0.5
 #: Most grid intervals per stage with compiled derivatives (gcc's time grows steeply with the stage).
 _MAX_COMPILED_STAGE = 2
 #: Disk space the cached built solvers may take together [bytes] (the least recently used go
-#: first): a built Fatrop solver of a 60-s maneuver on the 0.1-s grid is about 250 MB.
+#: first): a built Fatrop solver of a 60-s maneuver on the 0.1-s grid is about 240 MB.
 _SOLVER_CACHE_BYTES = 1 << 30
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
@@ -306,7 +306,7 @@ class OptimalProblem:
         of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
         0.1 s, Fatrop with compiled stages of 2 intervals: build 10.4 s + solve 11.8 s (57
         iterations; 1.8 + 11.9 s with the built solver from the cache); with one interval per
-        stage (session 4, 80 iterations) 33.1 + 14.8 s.
+        stage (measured with a first barrier of 1e-2, 80 iterations) 33.1 + 14.8 s.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -429,6 +429,7 @@ class OptimalProblem:
         self.parallelization = "thread" if self.threads > 1 else "serial"
         self._pilot_model()
         self._build()
+        self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
         self.build_time_s = time.perf_counter() - start
 
     # ----------------------------------------------------------------- the pilot, discretised
@@ -653,7 +654,6 @@ class OptimalProblem:
         cached = self.cache_solver and self.solver == "fatrop" and self.compile and N > 1
         solver_file = self._solver_file(ca) if cached else None
         if solver_file is not None and self._load_solver(ca, solver_file):
-            self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
             return
         felt, legf = self._symbolic(ca)
         x = ca.MX.sym("x", n_x)
@@ -746,7 +746,7 @@ class OptimalProblem:
                                                [lagrangian_grad, ca.triu2symm(hess)])}
             opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
                     "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0],
-                    "ng": [self._rows_per_interval * G] * (N - 1) + [self._rows_per_interval * self.G_last, 0],
+                    "ng": [n_c - nw] * (N - 1) + [n_c_last - nw, 0],
                     "print_time": False, "cache": cache,
                     # The first barrier 0.1, not IPOPT's 1e-2: compiled stages of 2 intervals on
                     # 0.1 s, iterations with 1e-2 / 0.1: 60-s 737 turbulence 80 / 57, c172x
@@ -779,7 +779,6 @@ class OptimalProblem:
                          "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
                          "ipopt.warm_start_mult_bound_push": 1e-6})
             self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
-        self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
 
     # ----------------------------------------------------------------- the built solver on disk
     def _solver_file(self, ca) -> Path:
@@ -834,14 +833,13 @@ class OptimalProblem:
             warnings.warn(f"optimal_motion: could not cache the built solver ({error}); it is built again next "
                           "time", stacklevel=4)
             return
-        files = sorted(path.parent.glob("optimal_motion-*.casadi"), key=lambda f: f.stat().st_mtime, reverse=True)
+        files = [(file.stat(), file) for file in path.parent.glob("optimal_motion-*.casadi")]
         kept = 0
-        for file in files:
-            size = file.stat().st_size
-            if file != path and kept + size > _SOLVER_CACHE_BYTES:
+        for stat, file in sorted(files, key=lambda entry: entry[0].st_mtime, reverse=True):
+            if file != path and kept + stat.st_size > _SOLVER_CACHE_BYTES:
                 file.unlink(missing_ok=True)
             else:
-                kept += size
+                kept += stat.st_size
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
         P, nw = self.platform, self._nw

@@ -156,13 +156,25 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
         assert result.objective == pytest.approx(reference.objective, rel=3e-3), label
         np.testing.assert_allclose(result.trajectory.pose[-1], 0.0, atol=1e-9)
     libraries = sorted(tmp_path.glob("*.so"))
-    # One library per derivative and stage shape (1 and 2 intervals).
-    assert [p.name.split("-")[0] for p in libraries] == ["interval_grad"] * 2 + ["interval_hess"] * 2 + ["interval_jac"] * 2
+    # One library per function (the values and the derivatives) and stage shape (1 and 2
+    # intervals), and an index of them per stage shape.
+    assert [p.name.split("-")[0] for p in libraries] == [f"interval_{name}" for name in ("grad", "hess", "jac", "value")
+                                                         for _ in range(2)]
+    assert len(list(tmp_path.glob("interval-*.json"))) == 2
     stamps = [os.stat(p).st_mtime_ns for p in libraries]
     # Built again (another maneuver length, the same interval): the compiled libraries are reused.
     problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
     assert problem.compiled and sorted(tmp_path.glob("*.so")) == libraries
     assert [os.stat(p).st_mtime_ns for p in libraries] == stamps
+    # Libraries the indexes name are gone: they are compiled again (the same source, the same
+    # names), and the solve is the same.
+    for library in libraries:
+        if library.name.startswith("interval_value"):
+            library.unlink()
+    OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, cache_solver=False, **kw)
+    again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled stages of 2 intervals"], cache_solver=False)
+    assert sorted(tmp_path.glob("*.so")) == libraries
+    assert again.objective == pytest.approx(reference.objective, rel=3e-3)
 
 
 @pytest.mark.slow

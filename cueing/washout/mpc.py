@@ -334,7 +334,10 @@ class MPCWashout:
       with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
       no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
       washout) stays below the threshold;
-    - braking: at rest at the end of the horizon, ``q'_N = 0``.
+    - braking: at rest at the end of the horizon, ``q'_N = 0``. Not needed for safety (the stopping
+      rows are), but it pays as a washout: measured over the 16 built-in maneuvers (no time
+      budget), mean cost / default-classical cost 0.688 causal, 0.457 with preview, against 0.701
+      and 0.465 without it (737 Dutch roll with preview 25.6 against 12.1 the other way).
 
     Sizes (defaults): 72 variables, 252 rows, about 7000 nonzeros in ``A``.
 

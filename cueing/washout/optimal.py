@@ -53,6 +53,7 @@ perceptions), is at most the linear objective, and it is what the ratios use.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -304,9 +305,12 @@ class OptimalProblem:
         up its block structure in a time quadratic in the stages (27 s for the 600 of a 60-s
         maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
         of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
-        0.1 s, Fatrop with compiled stages of 2 intervals: build 10.4 s + solve 11.8 s (57
-        iterations; 1.8 + 11.9 s with the built solver from the cache); with one interval per
-        stage (measured with a first barrier of 1e-2, 80 iterations) 33.1 + 14.8 s.
+        0.1 s, Fatrop with compiled stages of 2 intervals: build 9.1 s + solve 11.3 s (57
+        iterations; 1.8 + 11.9 s with the built solver from the cache; this machine's speed varies
+        by up to 25 % from hour to hour); compiled stages of 3 intervals, measured with the limit
+        lifted: a compile of 293 s, then a set-up of 6.8 s for the 200 stages but a solve of 14.5 s
+        (52 iterations), no faster in all; with one interval per stage (measured with a first
+        barrier of 1e-2, 80 iterations) 33.1 + 14.8 s.
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
@@ -316,19 +320,21 @@ class OptimalProblem:
         c172x Dutch roll 9.3 s against 7.9 s, 40-s 737 speed brake 8.9 s against 7.4 s; the 60-s
         737 turbulence: ``benchmarks/bench_optimal.py``.
     compile : bool
-        Compile the regular interval's gradient, Jacobian and Hessian to machine code with the
-        system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``), cached on disk by a hash of the
-        generated source (:func:`compiled_cache_directory`), instead of CasADi's virtual machine:
-        about 4x faster derivatives, for a compile of 10-40 s the first time a problem of that
-        shape is built. Without a compiler: a warning, and the virtual machine. With Fatrop, the
-        built solver is cached there too (see ``cache_solver``).
+        Compile the regular stage's values (its share of f and g), gradient, Jacobian and Hessian
+        to machine code with the system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``),
+        instead of CasADi's virtual machine: about 4x faster derivatives and 2-5x faster values,
+        for a compile of 10-90 s the first time a stage of that shape is built. The libraries are
+        kept on disk (:func:`compiled_cache_directory`), named by a hash of their generated source
+        and listed in an index named by a hash of what the stage is built from, so a later build
+        neither compiles nor generates them again. Without a compiler: a warning, and the virtual
+        machine. With Fatrop, the built solver is cached there too (see ``cache_solver``).
     cache_solver : bool
         With ``solver="fatrop"`` and ``compile``: keep the built solver on disk
         (:func:`compiled_cache_directory`, ``optimal_motion-*.casadi``), named by a hash of
         everything it is built from, and load it when the same problem is built again (another
         maneuver of the same length and sample time, the same pilot, platform joints, grid and
         options): on the 60-s 737 turbulence (0.1-s grid, stages of 2 intervals) 1.8 s against
-        a build of 10-12 s, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
+        a build of 9-12 s, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
         a file that cannot be loaded is rebuilt with a warning. Default True; False builds
         afresh and writes nothing. ``solver_from_cache`` says which happened.
     tilt_rate_rule : bool
@@ -521,7 +527,7 @@ class OptimalProblem:
         legf = ca.Function("legs", [q, qd, qdd], [ca.vertcat(L, Ld, Ldd)])
         return felt, legf
 
-    def _stage_function(self, ca, felt, legf, lengths):
+    def _stage_function(self, ca, felt, legf, lengths, derivatives=True):
         """Constraints and objective of one stage from its local variables X = [x_k; u_k; x_{k+1}].
 
         A stage is ``len(lengths)`` grid intervals of ``lengths[i]`` samples each. ``x = [q, q',
@@ -532,6 +538,7 @@ class OptimalProblem:
         each interval the legs at its midpoint and at its first node; ``obj`` = the stage's share
         of the perception cost and of the regularisation. Only ``x_{k+1}`` enters linearly, so the
         Hessian lives in the stage's own ``[x_k, u_k]`` block (what a Riccati-based solver needs).
+        ``derivatives=False``: ``value`` only (the derivatives come from compiled libraries).
         """
         nw, n_int = self._nw, len(lengths)
         X = ca.SX.sym("X", 2 * nw + 6 * n_int)
@@ -561,7 +568,7 @@ class OptimalProblem:
         perception = ca.sumsqr(Y - yref) * scales[0]
         c = ca.vertcat(x1 - ca.vertcat(p, v, a0, z), *legs)
         obj = perception + reg * scales[1]
-        return self._functions(ca, X, yref, scales, c, obj, perception, Y)
+        return self._functions(ca, X, yref, scales, c, obj, perception, Y, derivatives)
 
     def _terminal_function(self, ca):
         """The last sample's perception from the last node alone (neutral at rest, zero
@@ -573,7 +580,10 @@ class OptimalProblem:
         perception = ca.sumsqr(Y - yref) * scales[0]
         return self._functions(ca, X, yref, scales, ca.SX(0, 1), perception, perception, Y)
 
-    def _functions(self, ca, X, yref, scales, c, obj, perception, Y):
+    def _functions(self, ca, X, yref, scales, c, obj, perception, Y, derivatives=True):
+        value = ca.Function("interval_value", [X, yref, scales], [c, obj, perception])
+        if not derivatives:
+            return dict(value=value, n_c=c.numel())
         lam_f, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam", c.numel())
         lagrangian = lam_f * obj + ca.dot(lam, c)
         if self.hessian == "exact":
@@ -583,7 +593,7 @@ class OptimalProblem:
             H = lam_f * (2.0 * scales[0] * ca.mtimes(K.T, K) + ca.hessian(obj - perception, X)[0])
             lagrangian_grad = ca.gradient(lagrangian, X)
         return dict(
-            value=ca.Function("interval_value", [X, yref, scales], [c, obj, perception]),
+            value=value,
             grad=ca.Function("interval_grad", [X, yref, scales], [ca.gradient(obj, X)]),
             jac=ca.Function("interval_jac", [X, yref, scales], [ca.jacobian(c, X)]),
             # The Lagrangian's gradient with its Hessian: Fatrop asks for both at once, and the
@@ -591,41 +601,74 @@ class OptimalProblem:
             hess=ca.Function("interval_hess", [X, yref, scales, lam_f, lam], [ca.triu(H), lagrangian_grad]),
             n_c=c.numel())
 
-    def _compiled(self, ca, functions: dict) -> dict:
-        """``functions`` with grad, jac and hess compiled (see ``compile``); ``value`` stays
-        symbolic (the solvers' f and g are built from it)."""
+    def _compiled_stage(self, ca, felt, legf, lengths) -> dict:
+        """The stage functions of ``lengths`` (see :meth:`_stage_function`) with grad, jac and hess
+        compiled (see ``compile``), and ``value`` compiled as ``value_compiled``. ``value`` itself
+        stays symbolic: the solvers' f and g are built from it and CasADi differentiates them (a
+        library has no derivatives); the functions that evaluate f and g call the compiled one.
+
+        The libraries are named by a hash of their generated source. An index file, named by a
+        hash of what the stage is built from (:meth:`_digest`), lists them, so that a later build
+        finds them without generating the symbolic derivatives and their source again (2 s of a
+        60-s problem's build). Without a compiler: a warning, and the symbolic functions.
+        """
         candidates = ([os.environ["CC"]] if os.environ.get("CC") else []) + ["gcc", "cc"]
         compiler = next((path for path in map(shutil.which, candidates) if path), None)
         if compiler is None:
             warnings.warn("optimal_motion: compile=True but no C compiler ($CC, gcc, cc) was found; the "
-                          "derivatives run on CasADi's virtual machine", stacklevel=3)
-            return functions
+                          "derivatives run on CasADi's virtual machine", stacklevel=4)
+            return self._stage_function(ca, felt, legf, lengths)
         directory = compiled_cache_directory()
         directory.mkdir(parents=True, exist_ok=True)
-        out = dict(functions)
         flags = ["-O1", "-fPIC", "-shared"]
-        for name in ("grad", "jac", "hess"):
-            function = functions[name]
-            with tempfile.TemporaryDirectory(dir=directory) as tmp:
-                generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-                generator.add(function)
-                generator.generate(tmp + os.sep)
-                source = Path(tmp, f"{function.name()}.c")
-                text = source.read_bytes()
-                key = hashlib.sha256(text + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:24]
-                library = directory / f"{function.name()}-{key}.so"
-                if not library.exists():
-                    built = Path(tmp, library.name)
-                    run = subprocess.run([compiler, *flags, str(source), "-o", str(built)], capture_output=True,
-                                         text=True)
-                    if run.returncode != 0:
-                        warnings.warn(f"optimal_motion: compiling {function.name()} failed ({run.stderr[-300:]}); "
-                                      "the derivatives run on CasADi's virtual machine", stacklevel=3)
-                        return functions
-                    os.replace(built, library)  # atomic: a parallel build sees the whole file or none
-            out[name] = ca.external(function.name(), str(library))
+        index = directory / f"interval-{self._digest(ca, 'stage', tuple(lengths), self.dt, flags)}.json"
+        names = {"value_compiled": "interval_value", "grad": "interval_grad", "jac": "interval_jac",
+                 "hess": "interval_hess"}
+        try:
+            libraries = {key: directory / name for key, name in json.loads(index.read_text()).items()}
+            if set(libraries) != set(names) or not all(path.is_file() for path in libraries.values()):
+                raise ValueError("incomplete")
+        except (OSError, ValueError, AttributeError, TypeError):
+            libraries = None
+        if libraries is not None:
+            out = self._stage_function(ca, felt, legf, lengths, derivatives=False)
+        else:
+            out = self._stage_function(ca, felt, legf, lengths)
+            libraries = {}
+            for key in names:
+                function = out["value" if key == "value_compiled" else key]
+                library = self._compile(ca, function, compiler, flags, directory)
+                if library is None:
+                    return out
+                libraries[key] = library
+            partial = index.with_suffix(f".{os.getpid()}.tmp")
+            partial.write_text(json.dumps({key: path.name for key, path in libraries.items()}))
+            os.replace(partial, index)  # atomic: a parallel build sees the whole file or none
+        for key, name in names.items():
+            out[key] = ca.external(name, str(libraries[key]))
         self.compiled = True
         return out
+
+    @staticmethod
+    def _compile(ca, function, compiler: str, flags: list, directory: Path) -> Path | None:
+        """The library of ``function`` in ``directory``, compiled unless one of the same generated
+        source is there; None (and a warning) if the compiler fails."""
+        with tempfile.TemporaryDirectory(dir=directory) as tmp:
+            generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+            generator.add(function)
+            generator.generate(tmp + os.sep)
+            source = Path(tmp, f"{function.name()}.c")
+            key = hashlib.sha256(source.read_bytes() + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:24]
+            library = directory / f"{function.name()}-{key}.so"
+            if not library.exists():
+                built = Path(tmp, library.name)
+                run = subprocess.run([compiler, *flags, str(source), "-o", str(built)], capture_output=True, text=True)
+                if run.returncode != 0:
+                    warnings.warn(f"optimal_motion: compiling {function.name()} failed ({run.stderr[-300:]}); "
+                                  "the derivatives run on CasADi's virtual machine", stacklevel=5)
+                    return None
+                os.replace(built, library)  # atomic: a parallel build sees the whole file or none
+        return library
 
     def _build(self):
         import casadi as ca
@@ -650,7 +693,7 @@ class OptimalProblem:
         self._last_node = stride * n_reg + nw + 6 * self.G_last
         self.n_variables, self.n_constraints = n_x, n_g
         # Fatrop with compiled stages: the built solver is kept on disk (its build, mostly CasADi's
-        # set-up of Fatrop's block structure, takes 12 s for a 60-s maneuver, loading it 2 s).
+        # set-up of Fatrop's block structure, takes 9 s for a 60-s maneuver, loading it 2 s).
         cached = self.cache_solver and self.solver == "fatrop" and self.compile and N > 1
         solver_file = self._solver_file(ca) if cached else None
         if solver_file is not None and self._load_solver(ca, solver_file):
@@ -659,9 +702,10 @@ class OptimalProblem:
         x = ca.MX.sym("x", n_x)
         par = ca.MX.sym("yref", ny * T)
         lam_f = ca.MX.sym("lam_f")
-        reg_f = self._stage_function(ca, felt, legf, [M] * G) if N > 1 else None
-        if reg_f is not None and self.compile:
-            reg_f = self._compiled(ca, reg_f)
+        reg_f = None
+        if N > 1:
+            reg_f = (self._compiled_stage(ca, felt, legf, [M] * G) if self.compile
+                     else self._stage_function(ca, felt, legf, [M] * G))
         last_f = self._stage_function(ca, felt, legf, last_lengths)
         end_f = self._terminal_function(ca)
         assert last_f["n_c"] == n_c_last
@@ -689,6 +733,13 @@ class OptimalProblem:
                   for part in parts + [terminal]]
         g = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])
         f = sum(ca.sum2(v[1]) for v in values)
+        # The same from the compiled stages, for the functions the solver evaluates (with the
+        # symbolic ones, nlp_f and nlp_g took 12.5 ms each on the 60-s problem).
+        if any("value_compiled" in part.functions for part in parts):
+            values = [call(part.functions, "value_compiled" if "value_compiled" in part.functions else "value",
+                           part.X, part.yref, scales, count=part.count) for part in parts + [terminal]]
+        g_eval = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])
+        f_eval = sum(ca.sum2(v[1]) for v in values)
         perception = sum(ca.sum2(v[2]) for v in values)
 
         def scatter(pieces, rows_of, cols_of, shape):
@@ -730,17 +781,19 @@ class OptimalProblem:
         lagrangian_grad = scatter([(part, (out[1], part.functions["hess"].sparsity_out(1)))
                                    for part, out in hess_calls], _Part.cols, zero, (n_x, 1))
         self._perception = ca.Function("perception", [x, par], [perception])
-        functions = {"grad_f": ca.Function("nlp_grad_f", [x, par], [f, grad]),
-                     "jac_g": ca.Function("nlp_jac_g", [x, par], [g, jac]),
+        functions = {"grad_f": ca.Function("nlp_grad_f", [x, par], [f_eval, grad]),
+                     "jac_g": ca.Function("nlp_jac_g", [x, par], [g_eval, jac]),
                      "hess_lag": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [hess])}
+        evaluations = {"nlp_f": ca.Function("nlp_f", [x, par], [f_eval]),
+                       "nlp_g": ca.Function("nlp_g", [x, par], [g_eval])}
         nlp = {"x": x, "p": par, "f": f, "g": g}
         tol = self.options["tol"]
         if self.solver == "fatrop":
             # The stage structure: x_k (nw), u_k (6 per interval), the gap-closing rows, then the
             # 36 leg rows per interval.
-            # Its oracle functions (the function cache): the gradient alone, the Jacobian with g, and
-            # the Lagrangian's gradient with its full symmetric Hessian.
-            cache = {"nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
+            # Its oracle functions (the function cache): f and g, the gradient alone, the Jacobian
+            # with g, and the Lagrangian's gradient with its full symmetric Hessian.
+            cache = {**evaluations, "nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
                      "nlp_jac_g": functions["jac_g"],
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
                                                [lagrangian_grad, ca.triu2symm(hess)])}
@@ -770,7 +823,7 @@ class OptimalProblem:
                     # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
                     # near the bounds only where the maneuver drives the legs): 86 iterations on the
                     # 60-s 737 turbulence against 94 with the adaptive strategy, 35 against 50 on 15 s.
-                    "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2, **functions}
+                    "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2, **functions, "cache": evaluations}
             self._solver = ca.nlpsol("optimal_motion", "ipopt", nlp, opts)
             # The retry after a 100-Hz violation starts from the previous solution and its multipliers
             # (the margins only move a little): an interior-point warm start with a small barrier.
@@ -781,20 +834,26 @@ class OptimalProblem:
             self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
 
     # ----------------------------------------------------------------- the built solver on disk
-    def _solver_file(self, ca) -> Path:
-        """Where the built solver of this problem is cached: named by a hash of everything it is
-        built from (this module's source, CasADi's version, the pilot's discretised model and
-        weights, the platform's joints, the head position, the grid, the stages, the solver's
-        options and threads). The leg limits and margins are bounds, set at each solve."""
+    def _digest(self, ca, *extra) -> str:
+        """A hash of what the problem's functions are built from: this module's source, CasADi's
+        version, the pilot's discretised model and weights, the platform's joints, the head
+        position, the regularisation, the Hessian, the tilt-rate rule, and ``extra``."""
         digest = hashlib.sha256(Path(__file__).read_bytes())
         digest.update(ca.__version__.encode())
         P = self.platform
         for array in (self._Ad, self._Bd, self._Cd, self._Dd, self._S, P.neutral_position, P.platform_joints,
                       P.base_joints, self.head_position, [STANDARD_GRAVITY]):
             digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
-        digest.update(repr((self.n_samples, self.dt, self.M, self.stage_intervals, self.regularisation, self.hessian,
-                            self.tilt_rate_rule, sorted(self.options.items()), self.threads)).encode())
-        return compiled_cache_directory() / f"optimal_motion-{digest.hexdigest()[:24]}.casadi"
+        digest.update(repr((self.regularisation, self.hessian, self.tilt_rate_rule, extra)).encode())
+        return digest.hexdigest()[:24]
+
+    def _solver_file(self, ca) -> Path:
+        """Where the built solver of this problem is cached: named by :meth:`_digest` with the
+        grid, the stages, the solver's options and threads. The leg limits and margins are
+        bounds, set at each solve."""
+        key = self._digest(ca, "solver", self.n_samples, self.dt, self.M, self.stage_intervals,
+                           sorted(self.options.items()), self.threads)
+        return compiled_cache_directory() / f"optimal_motion-{key}.casadi"
 
     def _load_solver(self, ca, path: Path) -> bool:
         """Load the built solver and the perception function from ``path``; False (and a warning

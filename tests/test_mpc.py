@@ -297,7 +297,11 @@ def _gentle():
                           "Measured: finer move blocks close part of it (on a third of this maneuver 0.078 with "
                           "12 blocks, 0.012 with 30, 0.011 with 40, optimum 2e-4), a longer horizon on the same "
                           "blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the optimum "
-                          "pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest", strict=False)
+                          "pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest. Maneuvers whose optimum "
+                          "uses at most half the stroke (0.8-Hz heave, 0.5-Hz surge, sway with roll, slow sustained "
+                          "surge or sway) do no better: the optimum costs 4e-7 to 1.4e-4 there, the MPC with preview "
+                          "0.0016 to 0.17 (its rest at the horizon's end alone makes it track a 0.8-Hz heave 6 % "
+                          "high), the classical 5 to 50", strict=False)
 def test_mpc_with_preview_within_ten_percent_of_the_optimum():
     optimal = _optimal()
     motion = _gentle()

@@ -306,8 +306,8 @@ class OptimalProblem:
         maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
         of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
         0.1 s, Fatrop with compiled stages of 2 intervals: build 9.1 s + solve 11.3 s (57
-        iterations; 1.8 + 11.9 s with the built solver from the cache; this machine's speed varies
-        by up to 25 % from hour to hour); compiled stages of 3 intervals, measured with the limit
+        iterations; 1.8 + 11.9 s with the built solver from the cache; this machine's speed swings
+        by up to 40 % within minutes); compiled stages of 3 intervals, measured with the limit
         lifted: a compile of 293 s, then a set-up of 6.8 s for the 200 stages but a solve of 14.5 s
         (52 iterations), no faster in all; with one interval per stage (measured with a first
         barrier of 1e-2, 80 iterations) 33.1 + 14.8 s.
@@ -735,7 +735,7 @@ class OptimalProblem:
         f = sum(ca.sum2(v[1]) for v in values)
         # The same from the compiled stages, for the functions the solver evaluates (with the
         # symbolic ones, nlp_f and nlp_g took 12.5 ms each on the 60-s problem).
-        if any("value_compiled" in part.functions for part in parts):
+        if self.compiled:
             values = [call(part.functions, "value_compiled" if "value_compiled" in part.functions else "value",
                            part.X, part.yref, scales, count=part.count) for part in parts + [terminal]]
         g_eval = ca.vertcat(*[ca.vec(v[0]) for v in values[:-1]])

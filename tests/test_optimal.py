@@ -292,3 +292,50 @@ def test_initial_guess_of_the_wrong_length_is_an_input_error():
         problem.solve(motion, initial=other)
     with pytest.raises(InputError, match="initial: expected a PoseTrajectory"):
         problem.solve(motion, initial=np.zeros((201, 6)))
+
+
+def test_compiled_libraries_keep_to_their_budget_least_recently_used_out_first(tmp_path, monkeypatch):
+    import json
+    import os
+    import time
+
+    import cueing.washout.optimal as optimal
+
+    now = time.time()
+
+    def stage(name, libraries, age_s):
+        for library, size in libraries.items():
+            path = tmp_path / library
+            if not path.exists():
+                path.write_bytes(b"\0" * size)
+                os.utime(path, (now - 7200, now - 7200))
+        index = tmp_path / f"interval-{name}.json"
+        index.write_text(json.dumps({f"f{i}": library for i, library in enumerate(libraries)}))
+        os.utime(index, (now - age_s, now - age_s))
+        return index
+
+    old = stage("old", {"interval_hess-a.so": 100, "interval_jac-a.so": 50}, 300)
+    shared = stage("shared", {"interval_hess-b.so": 100, "interval_jac-a.so": 50}, 200)
+    recent = stage("recent", {"interval_hess-c.so": 100}, 100)
+    corrupt = tmp_path / "interval-corrupt.json"
+    corrupt.write_text("{not json")
+    young = tmp_path / "interval_value-d.so"  # compiled by a parallel build whose index is not written yet
+    young.write_bytes(b"\0" * 10)
+    new = stage("new", {"interval_hess-e.so": 100}, 0)
+    libraries = lambda: sorted(p.name[len("interval_"):-len(".so")] for p in tmp_path.glob("*.so"))
+    # From the most recently used: new 100, recent 100, shared 150, old 100 (its jac is counted
+    # with shared): 450 bytes, all within 460 (counted twice, the jac would make 500). The
+    # unreadable index goes.
+    monkeypatch.setattr(optimal, "_LIBRARY_CACHE_BYTES", 460)
+    optimal._prune_libraries(tmp_path, new)
+    assert old.exists() and not corrupt.exists() and len(libraries()) == 6
+    # Within 400 the least recently used goes, with the library that only it names.
+    monkeypatch.setattr(optimal, "_LIBRARY_CACHE_BYTES", 400)
+    optimal._prune_libraries(tmp_path, new)
+    assert not old.exists() and shared.exists() and recent.exists()
+    assert libraries() == ["hess-b", "hess-c", "hess-e", "jac-a", "value-d"]
+    # The index just written stays whatever the budget; a library no index names stays while young.
+    monkeypatch.setattr(optimal, "_LIBRARY_CACHE_BYTES", 1)
+    optimal._prune_libraries(tmp_path, new)
+    assert [p.name for p in tmp_path.glob("interval-*.json")] == ["interval-new.json"]
+    assert libraries() == ["hess-e", "value-d"]

@@ -93,6 +93,12 @@ _MAX_COMPILED_STAGE = 2
 #: Disk space the cached built solvers may take together [bytes] (the least recently used go
 #: first): a built Fatrop solver of a 60-s maneuver on the 0.1-s grid is about 240 MB.
 _SOLVER_CACHE_BYTES = 1 << 30
+#: Disk space the compiled stage libraries may take together [bytes] (the stage shapes least
+#: recently used go first): the libraries of a stage of 2 intervals on the 0.1-s grid are about 3 MB.
+_LIBRARY_CACHE_BYTES = 256 << 20
+#: A library no index names is left alone for this long [s]: a parallel build writes its index
+#: after compiling its libraries.
+_UNINDEXED_LIBRARY_AGE_S = 3600.0
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
@@ -326,8 +332,9 @@ class OptimalProblem:
         for a compile of 10-90 s the first time a stage of that shape is built. The libraries are
         kept on disk (:func:`compiled_cache_directory`), named by a hash of their generated source
         and listed in an index named by a hash of what the stage is built from, so a later build
-        neither compiles nor generates them again. Without a compiler: a warning, and the virtual
-        machine. With Fatrop, the built solver is cached there too (see ``cache_solver``).
+        neither compiles nor generates them again; they keep to 256 MB, the stage shapes least
+        recently used out first. Without a compiler: a warning, and the virtual machine. With
+        Fatrop, the built solver is cached there too (see ``cache_solver``).
     cache_solver : bool
         With ``solver="fatrop"`` and ``compile``: keep the built solver on disk
         (:func:`compiled_cache_directory`, ``optimal_motion-*.casadi``), named by a hash of
@@ -632,6 +639,7 @@ class OptimalProblem:
             libraries = None
         if libraries is not None:
             out = self._stage_function(ca, felt, legf, lengths, derivatives=False)
+            os.utime(index)  # the most recently used: the last to be pruned
         else:
             out = self._stage_function(ca, felt, legf, lengths)
             libraries = {}
@@ -644,6 +652,7 @@ class OptimalProblem:
             partial = index.with_suffix(f".{os.getpid()}.tmp")
             partial.write_text(json.dumps({key: path.name for key, path in libraries.items()}))
             os.replace(partial, index)  # atomic: a parallel build sees the whole file or none
+            _prune_libraries(directory, index)
         for key, name in names.items():
             out[key] = ca.external(name, str(libraries[key]))
         self.compiled = True
@@ -1096,6 +1105,37 @@ class OptimalProblem:
                              iterations=iterations, solve_time_s=solve_time, build_time_s=0.0,
                              attempts=attempt, interval=self.interval, n_variables=self.n_variables,
                              n_constraints=self.n_constraints, evaluation=evaluation)
+
+
+def _prune_libraries(directory: Path, keep: Path) -> None:
+    """Keep the compiled stage libraries in ``directory`` within :data:`_LIBRARY_CACHE_BYTES`.
+
+    The indexes (``interval-*.json``) count from the most recently used, each with the libraries
+    it names; an index beyond the budget is removed (never ``keep``, the one just written), and
+    then every library that no remaining index names, once it is older than
+    :data:`_UNINDEXED_LIBRARY_AGE_S`. A cached built solver that calls a removed library cannot be
+    loaded any more: it is built again, with a warning (see ``cache_solver``).
+    """
+    named, kept = set(), 0
+    indexes = [(path.stat().st_mtime, path) for path in directory.glob("interval-*.json")]
+    for _, index in sorted(indexes, key=lambda entry: entry[0], reverse=True):
+        try:
+            names = set(json.loads(index.read_text()).values())
+            size = sum((directory / name).stat().st_size for name in names - named if (directory / name).is_file())
+        except (OSError, ValueError, AttributeError, TypeError):  # unreadable: a miss anyway
+            names, size = set(), 0
+        if index != keep and (not names or kept + size > _LIBRARY_CACHE_BYTES):
+            index.unlink(missing_ok=True)
+            continue
+        named |= names
+        kept += size
+    now = time.time()
+    for library in directory.glob("interval_*.so"):
+        try:
+            if library.name not in named and now - library.stat().st_mtime > _UNINDEXED_LIBRARY_AGE_S:
+                library.unlink()
+        except OSError:  # removed by a parallel prune
+            pass
 
 
 def compiled_cache_directory() -> Path:

@@ -7,9 +7,9 @@ The 60-s solve uses the default grid (0.1 s) and two threads for the per-interva
 each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
 the library is cached on disk), Fatrop with stages of 5 intervals, and Fatrop with compiled stages
-of 2 intervals (a compile of about 75 s once). The figure against the target is build + solve:
-for a maneuver of a new length (the solver built afresh), and for Fatrop with compiled stages also
-for a length solved before (the built solver loaded from its disk cache, ``cache_solver``).
+of 2 intervals (a compile of about 75 s once), through its OCP C interface (the default) and through
+CasADi's ``nlpsol`` (the fallback, whose set-up is quadratic in the stages). The figure against the
+target is build + solve for a maneuver of a length never solved before.
 The table starts on a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) and halves it while that lowers the
 optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coarser grid only makes
 the optimum's cost higher, a looser bound, by up to 11x on the 737 Dutch roll); every cost is the
@@ -27,6 +27,7 @@ from timing import Result
 from cueing import maneuvers
 from cueing.tuning import tune
 from cueing.tuning.optimum import FILTERS, ratio_table
+from cueing.washout import optimal
 from cueing.washout.optimal import OptimalProblem, optimal_motion
 from platforms import load_platform
 
@@ -40,16 +41,21 @@ def run() -> list[Result]:
     fatrop_compiled = {"solver": "fatrop", "stage_intervals": 2, "compile": True}
     configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
                       "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5},
-                      "Fatrop, compiled stages of 2 intervals, a new length": fatrop_compiled | {"cache_solver": False},
-                      "Fatrop, compiled stages of 2 intervals, a length solved before": fatrop_compiled}
+                      "Fatrop, compiled stages of 2 intervals": fatrop_compiled,
+                      "Fatrop, compiled stages of 2 intervals, through CasADi's nlpsol": fatrop_compiled | {"nlpsol": True}}
     for label, options in configurations.items():
+        options = dict(options)
+        optimal._FATROP_OCP = not options.pop("nlpsol", False)
         compile_s = 0.0
-        if options.get("compile"):  # the first build compiles (or finds the cached library) and
-            start = time.perf_counter()  # caches the built solver: apart
+        if options.get("compile"):  # the first build compiles (or finds the cached library): apart
+            start = time.perf_counter()
             OptimalProblem(len(motion), motion.dt, platform, threads=2, **options)
             compile_s = time.perf_counter() - start
         start = time.perf_counter()
-        r = optimal_motion(motion, platform, threads=2, **options)  # the derivatives on both cores
+        try:
+            r = optimal_motion(motion, platform, threads=2, **options)  # the derivatives on both cores
+        finally:
+            optimal._FATROP_OCP = True
         total = time.perf_counter() - start
         results.append(Result(f"optimal_motion 60 s 6 DOF (737 turbulence, 0.1-s grid), {label}", total, "s", 20.0,
                               f"build {r.build_time_s:.2f} s, solve {r.solve_time_s:.2f} s, {r.iterations} it, "

@@ -155,7 +155,8 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
         # The same problem: the same optimum, to the solvers' tolerance (tol 1e-3 on the KKT error).
         assert result.objective == pytest.approx(reference.objective, rel=3e-3), label
         np.testing.assert_allclose(result.trajectory.pose[-1], 0.0, atol=1e-9)
-    libraries = sorted(tmp_path.glob("*.so"))
+    libraries = sorted(tmp_path.glob("interval_*.so"))
+    assert len(list(tmp_path.glob("fatrop_ocp-*.so"))) == 1   # Fatrop's OCP interface, compiled once
     # One library per function (the values and the derivatives) and stage shape (1 and 2
     # intervals), and an index of them per stage shape.
     assert [p.name.split("-")[0] for p in libraries] == [f"interval_{name}" for name in ("grad", "hess", "jac", "value")
@@ -164,58 +165,46 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     stamps = [os.stat(p).st_mtime_ns for p in libraries]
     # Built again (another maneuver length, the same interval): the compiled libraries are reused.
     problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
-    assert problem.compiled and sorted(tmp_path.glob("*.so")) == libraries
+    assert problem.compiled and sorted(tmp_path.glob("interval_*.so")) == libraries
     assert [os.stat(p).st_mtime_ns for p in libraries] == stamps
     # Libraries the indexes name are gone: they are compiled again (the same source, the same
     # names), and the solve is the same.
     for library in libraries:
         if library.name.startswith("interval_value"):
             library.unlink()
-    OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, cache_solver=False, **kw)
-    again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled stages of 2 intervals"], cache_solver=False)
-    assert sorted(tmp_path.glob("*.so")) == libraries
+    OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
+    again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled stages of 2 intervals"])
+    assert sorted(tmp_path.glob("interval_*.so")) == libraries
     assert again.objective == pytest.approx(reference.objective, rel=3e-3)
 
 
-@pytest.mark.slow
-def test_the_built_fatrop_solver_is_cached_on_disk_and_reused_only_for_the_same_problem(tmp_path, monkeypatch):
+def test_fatrop_through_its_ocp_interface_takes_the_iterations_of_casadis_nlpsol(tmp_path, monkeypatch):
+    import cueing.washout.fatrop_ocp as fatrop_ocp
     import cueing.washout.optimal as optimal
 
     monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
-    motion = _head("jsbsim-c172x-dutch-roll", 4.0)
-    kw = dict(interval=0.05, solver="fatrop", compile=True)  # a small library to compile
-    first = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
-    assert first.compiled and not first.solver_from_cache
-    [cached] = tmp_path.glob("optimal_motion-*.casadi")
-    again = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
-    assert again.solver_from_cache
-    a, b = first.solve(motion), again.solve(motion)
-    # The same solver: the same iterations to the last bit.
-    assert a.iterations == b.iterations and a.perception_objective == b.perception_objective
-    np.testing.assert_array_equal(a.trajectory.pose, b.trajectory.pose)
-    # Anything the solver is built from makes another problem: another maneuver length, another
-    # head position, other solver options.
-    for other in (dict(n_samples=len(motion) - 20), dict(head_position=[0.1, 0.0, -1.0]), dict(tol=1e-4)):
-        args = dict(n_samples=len(motion), dt=motion.dt, platform=PLATFORM, **kw) | other
-        assert not optimal.OptimalProblem(**args).solver_from_cache, other
-    assert len(list(tmp_path.glob("optimal_motion-*.casadi"))) == 4
-    # Not wanted: built afresh, nothing written.
-    fresh = optimal.OptimalProblem(len(motion) - 30, motion.dt, PLATFORM, cache_solver=False, **kw)
-    assert fresh.compiled and not fresh.solver_from_cache
-    assert len(list(tmp_path.glob("optimal_motion-*.casadi"))) == 4
-    # A file cut short: a warning, the solver is built again (and cached again), the same result.
-    cached.write_bytes(cached.read_bytes()[:1000])
-    with pytest.warns(UserWarning, match="cannot be used"):
-        rebuilt = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
-    assert not rebuilt.solver_from_cache
-    assert rebuilt.solve(motion).perception_objective == a.perception_objective
-    assert optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw).solver_from_cache
-    # The cache keeps to its size, the least recently used out first: with room for one file,
-    # only the one just written stays.
-    monkeypatch.setattr(optimal, "_SOLVER_CACHE_BYTES", 1)
-    optimal.OptimalProblem(len(motion) - 40, motion.dt, PLATFORM, **kw)
-    [kept] = tmp_path.glob("optimal_motion-*.casadi")
-    assert kept != cached and not cached.exists()
+    motion = _head("jsbsim-c172x-dutch-roll", 3.0)
+    kw = dict(interval=0.05, solver="fatrop", stage_intervals=2)
+
+    def solve(ocp: bool):
+        monkeypatch.setattr(optimal, "_FATROP_OCP", ocp)
+        problem = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
+        assert isinstance(problem._solver, fatrop_ocp.FatropOCP) == ocp
+        return problem.solve(motion)
+
+    direct, through_casadi = solve(True), solve(False)
+    # The same problem handed over the same way: the same iterates, to rounding.
+    assert direct.iterations == through_casadi.iterations
+    assert direct.objective == pytest.approx(through_casadi.objective, rel=1e-9)
+    np.testing.assert_allclose(direct.trajectory.pose, through_casadi.trajectory.pose, atol=1e-9)
+    assert direct.envelope.ok and direct.status == "Solve_Succeeded"
+    # Where the interface cannot be compiled: a warning, and CasADi's nlpsol, the same optimum.
+    monkeypatch.setattr(optimal, "_FATROP_OCP", True)
+    monkeypatch.setattr(fatrop_ocp, "_library", lambda compiler, directory: None)
+    with pytest.warns(UserWarning, match="using CasADi's Fatrop interface"):
+        problem = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, **kw)
+    assert not isinstance(problem._solver, fatrop_ocp.FatropOCP)
+    assert problem.solve(motion).objective == pytest.approx(through_casadi.objective, rel=1e-12)
 
 
 def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypatch, tmp_path):
@@ -339,3 +328,24 @@ def test_compiled_libraries_keep_to_their_budget_least_recently_used_out_first(t
     optimal._prune_libraries(tmp_path, new)
     assert [p.name for p in tmp_path.glob("interval-*.json")] == ["interval-new.json"]
     assert libraries() == ["hess-e", "value-d"]
+
+
+def test_an_error_inside_a_fatrop_callback_is_raised_after_the_solve(tmp_path, monkeypatch):
+    import cueing.washout.fatrop_ocp as fatrop_ocp
+    import cueing.washout.optimal as optimal
+
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
+    motion = _head("jsbsim-c172x-dutch-roll", 2.0)
+    problem = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, interval=0.05, solver="fatrop")
+    assert isinstance(problem._solver, fatrop_ocp.FatropOCP)
+
+    class Broken:
+        sparsity = problem._solver._hess.sparsity
+
+        def __call__(self):
+            raise RuntimeError("the Hessian cannot be evaluated")
+
+    problem._solver._hess = Broken()
+    # Kept while Fatrop runs (ctypes would only print it), raised once it returns.
+    with pytest.raises(RuntimeError, match="the Hessian cannot be evaluated"):
+        problem.solve(motion)

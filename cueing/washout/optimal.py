@@ -90,9 +90,9 @@ _REST = np.array([REST[name] for name in CHANNELS])
 _FATROP_STAGE_S = 0.5
 #: Most grid intervals per stage with compiled derivatives (gcc's time grows steeply with the stage).
 _MAX_COMPILED_STAGE = 2
-#: Disk space the cached built solvers may take together [bytes] (the least recently used go
-#: first): a built Fatrop solver of a 60-s maneuver on the 0.1-s grid is about 240 MB.
-_SOLVER_CACHE_BYTES = 1 << 30
+#: Fatrop through its OCP C interface (:mod:`cueing.washout.fatrop_ocp`) rather than CasADi's
+#: ``nlpsol`` (the same iterations, a set-up linear in the stages instead of quadratic).
+_FATROP_OCP = True
 #: Disk space the compiled stage libraries may take together [bytes] (the stage shapes least
 #: recently used go first): the libraries of a stage of 2 intervals on the 0.1-s grid are about 3 MB.
 _LIBRARY_CACHE_BYTES = 256 << 20
@@ -307,24 +307,24 @@ class OptimalProblem:
     stage_intervals : int, optional
         Grid intervals per stage (default 1 with IPOPT or ``compile``, else about 0.5 s of them
         with Fatrop: 5 on the 0.1-s grid): the nodes inside a stage are eliminated (computed from
-        its controls), the same problem with fewer, larger stages. CasADi's Fatrop interface sets
-        up its block structure in a time quadratic in the stages (27 s for the 600 of a 60-s
-        maneuver, 7 s for 120); with ``compile`` at most 2 (gcc takes about 75 s once for a stage
-        of 2 intervals on the 0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on
-        0.1 s, Fatrop with compiled stages of 2 intervals: build 9.1 s + solve 11.3 s (57
-        iterations; 1.8 + 11.9 s with the built solver from the cache; this machine's speed swings
-        by up to 40 % within minutes); compiled stages of 3 intervals, measured with the limit
-        lifted: a compile of 293 s, then a set-up of 6.8 s for the 200 stages but a solve of 14.5 s
-        (52 iterations), no faster in all; with one interval per stage (measured with a first
-        barrier of 1e-2, 80 iterations) 33.1 + 14.8 s.
+        its controls), the same problem with fewer, larger stages. With ``compile`` at most 2 (gcc
+        takes about 75 s once for a stage of 2 intervals on the 0.1-s grid, over 10 minutes for
+        5). Measured, 60-s 737 turbulence on 0.1 s, Fatrop with compiled stages of 2 intervals:
+        build 1.0 s + solve 11.8 s (57 iterations; this machine's speed swings by up to 40 % within
+        minutes); compiled stages of 3 intervals, measured with the limit lifted: a compile of
+        293 s, then a solve of 14.5 s (52 iterations).
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line
         search) whose linear solver is a Riccati recursion over the stages, so its cost grows
-        linearly with the maneuver's length; same problem, same tolerance. Measured (build +
-        solve, 0.1-s grid, two threads): 80-s seed otolith doublet 27 s against IPOPT's 43 s, 30-s
-        c172x Dutch roll 9.3 s against 7.9 s, 40-s 737 speed brake 8.9 s against 7.4 s; the 60-s
-        737 turbulence: ``benchmarks/bench_optimal.py``.
+        linearly with the maneuver's length; same problem, same tolerance. It is driven through
+        its OCP C interface (:mod:`cueing.washout.fatrop_ocp`, compiled once with the system's C
+        compiler), whose set-up is linear in the stages: CasADi's ``nlpsol`` interface, the
+        fallback where that cannot be compiled, builds the same solver in a time quadratic in the
+        stages (9-11 s for the 300 stages of the 60-s maneuver, against 1 s). Measured (build +
+        solve, 0.1-s grid, two threads, through ``nlpsol``): 80-s seed otolith doublet 27 s
+        against IPOPT's 43 s, 30-s c172x Dutch roll 9.3 s against 7.9 s, 40-s 737 speed brake
+        8.9 s against 7.4 s; the 60-s 737 turbulence: ``benchmarks/bench_optimal.py``.
     compile : bool
         Compile the regular stage's values (its share of f and g), gradient, Jacobian and Hessian
         to machine code with the system's C compiler (``$CC``, else ``gcc`` or ``cc``; ``-O1``),
@@ -333,17 +333,7 @@ class OptimalProblem:
         kept on disk (:func:`compiled_cache_directory`), named by a hash of their generated source
         and listed in an index named by a hash of what the stage is built from, so a later build
         neither compiles nor generates them again; they keep to 256 MB, the stage shapes least
-        recently used out first. Without a compiler: a warning, and the virtual machine. With
-        Fatrop, the built solver is cached there too (see ``cache_solver``).
-    cache_solver : bool
-        With ``solver="fatrop"`` and ``compile``: keep the built solver on disk
-        (:func:`compiled_cache_directory`, ``optimal_motion-*.casadi``), named by a hash of
-        everything it is built from, and load it when the same problem is built again (another
-        maneuver of the same length and sample time, the same pilot, platform joints, grid and
-        options): on the 60-s 737 turbulence (0.1-s grid, stages of 2 intervals) 1.8 s against
-        a build of 9-12 s, for a 240-MB file. The cache keeps to 1 GB, the least recently used out first;
-        a file that cannot be loaded is rebuilt with a warning. Default True; False builds
-        afresh and writes nothing. ``solver_from_cache`` says which happened.
+        recently used out first. Without a compiler: a warning, and the virtual machine.
     tilt_rate_rule : bool
         Hold the platform's roll and pitch rates (Euler rates) at every node and interval midpoint
         within ``[min(0, w_v) - th, max(0, w_v) + th]``, with ``w_v`` the vehicle's roll or pitch
@@ -390,8 +380,7 @@ class OptimalProblem:
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
-                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False,
-                 cache_solver: bool = True):
+                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -422,8 +411,6 @@ class OptimalProblem:
         self.solver = solver
         self.compile = bool(compile)
         self.compiled = False
-        self.cache_solver = bool(cache_solver)
-        self.solver_from_cache = False
         if stage_intervals is None:
             fatrop = solver == "fatrop" and not compile
             stage_intervals = max(1, int(round(_FATROP_STAGE_S / self.interval))) if fatrop else 1
@@ -619,8 +606,7 @@ class OptimalProblem:
         finds them without generating the symbolic derivatives and their source again (2 s of a
         60-s problem's build). Without a compiler: a warning, and the symbolic functions.
         """
-        candidates = ([os.environ["CC"]] if os.environ.get("CC") else []) + ["gcc", "cc"]
-        compiler = next((path for path in map(shutil.which, candidates) if path), None)
+        compiler = _c_compiler()
         if compiler is None:
             warnings.warn("optimal_motion: compile=True but no C compiler ($CC, gcc, cc) was found; the "
                           "derivatives run on CasADi's virtual machine", stacklevel=4)
@@ -701,12 +687,6 @@ class OptimalProblem:
         n_reg = N - 1
         self._last_node = stride * n_reg + nw + 6 * self.G_last
         self.n_variables, self.n_constraints = n_x, n_g
-        # Fatrop with compiled stages: the built solver is kept on disk (its build, mostly CasADi's
-        # set-up of Fatrop's block structure, takes 9 s for a 60-s maneuver, loading it 2 s).
-        cached = self.cache_solver and self.solver == "fatrop" and self.compile and N > 1
-        solver_file = self._solver_file(ca) if cached else None
-        if solver_file is not None and self._load_solver(ca, solver_file):
-            return
         felt, legf = self._symbolic(ca)
         x = ca.MX.sym("x", n_x)
         par = ca.MX.sym("yref", ny * T)
@@ -818,10 +798,10 @@ class OptimalProblem:
                     # 0.308); costs within 0.5 % elsewhere (c172x turbulence 3.4 % lower).
                     "fatrop": {"print_level": 0, "tol": tol,
                                "max_iter": self.options["max_iter"], "mu_init": 0.1}}
-            self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
             self._warm_solver = None
-            if solver_file is not None and self.compiled:
-                self._save_solver(ca, solver_file)
+            self._solver = self._fatrop_ocp(cache, opts["fatrop"], n_c, n_g) if _FATROP_OCP else None
+            if self._solver is None:
+                self._solver = ca.nlpsol("optimal_motion", "fatrop", nlp, opts)
         else:
             opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
                     "ipopt.linear_solver": "mumps", "ipopt.tol": tol,
@@ -842,7 +822,26 @@ class OptimalProblem:
                          "ipopt.warm_start_mult_bound_push": 1e-6})
             self._warm_solver = ca.nlpsol("optimal_motion_warm", "ipopt", nlp, warm)
 
-    # ----------------------------------------------------------------- the built solver on disk
+    def _fatrop_ocp(self, functions: dict, options: dict, n_c: int, n_g: int):
+        """Fatrop through its OCP C interface (:class:`~cueing.washout.fatrop_ocp.FatropOCP`, set up
+        in a time linear in the stages), or None where it cannot be compiled."""
+        from cueing.washout.fatrop_ocp import FatropOCP
+
+        N, nw, stride = self.N, self._nw, self._stride
+        starts = [k * stride for k in range(N)] + [self._last_node]
+        x_columns = [(a, a + nw) for a in starts]
+        u_columns = [(a + nw, b) for a, b in zip(starts[:-1], starts[1:])] + [(starts[-1] + nw,) * 2]
+        row_starts = [k * n_c for k in range(N)] + [n_g]
+        gap_rows = [(a, a + nw) for a in row_starts[:-1]]
+        other_rows = [(a + nw, b) for a, b in zip(row_starts[:-1], row_starts[1:])] + [(n_g, n_g)]
+        try:
+            return FatropOCP(functions, x_columns, u_columns, gap_rows, other_rows, options, _c_compiler(),
+                             compiled_cache_directory())
+        except SolverError as error:
+            warnings.warn(f"optimal_motion: {error}; using CasADi's Fatrop interface", stacklevel=4)
+            return None
+
+    # ----------------------------------------------------------------- the compiled stages on disk
     def _digest(self, ca, *extra) -> str:
         """A hash of what the problem's functions are built from: this module's source, CasADi's
         version, the pilot's discretised model and weights, the platform's joints, the head
@@ -855,59 +854,6 @@ class OptimalProblem:
             digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
         digest.update(repr((self.regularisation, self.hessian, self.tilt_rate_rule, extra)).encode())
         return digest.hexdigest()[:24]
-
-    def _solver_file(self, ca) -> Path:
-        """Where the built solver of this problem is cached: named by :meth:`_digest` with the
-        grid, the stages, the solver's options and threads. The leg limits and margins are
-        bounds, set at each solve."""
-        key = self._digest(ca, "solver", self.n_samples, self.dt, self.M, self.stage_intervals,
-                           sorted(self.options.items()), self.threads)
-        return compiled_cache_directory() / f"optimal_motion-{key}.casadi"
-
-    def _load_solver(self, ca, path: Path) -> bool:
-        """Load the built solver and the perception function from ``path``; False (and a warning
-        if the file was there) when it cannot be used, so the caller builds them."""
-        if not path.exists():
-            return False
-        try:
-            reader = ca.FileDeserializer(str(path))
-            solver, perception = reader.unpack(), reader.unpack()
-            del reader
-            if solver.size_in("x0") != (self.n_variables, 1) or solver.size_in("lbg") != (self.n_constraints, 1):
-                raise ValueError("the problem's dimensions differ")
-        except Exception as error:  # corrupt, cut short, or its compiled libraries are gone
-            warnings.warn(f"optimal_motion: the cached solver {path.name} cannot be used ({str(error)[-200:]}); "
-                          "building it again", stacklevel=4)
-            return False
-        os.utime(path)  # the most recently used: the last to be pruned
-        self._solver, self._perception, self._warm_solver = solver, perception, None
-        self.compiled = self.solver_from_cache = True
-        return True
-
-    def _save_solver(self, ca, path: Path) -> None:
-        """Write the built solver and the perception function to ``path`` (atomically), then prune
-        the cache to :data:`_SOLVER_CACHE_BYTES`, the least recently used first."""
-        path.parent.mkdir(parents=True, exist_ok=True)
-        descriptor, part = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".part")
-        os.close(descriptor)
-        try:
-            writer = ca.FileSerializer(part)
-            writer.pack(self._solver)
-            writer.pack(self._perception)
-            del writer  # closes the file
-            os.replace(part, path)
-        except Exception as error:  # a full disk, say: the solver works all the same
-            Path(part).unlink(missing_ok=True)
-            warnings.warn(f"optimal_motion: could not cache the built solver ({error}); it is built again next "
-                          "time", stacklevel=4)
-            return
-        files = [(file.stat(), file) for file in path.parent.glob("optimal_motion-*.casadi")]
-        kept = 0
-        for stat, file in sorted(files, key=lambda entry: entry[0].st_mtime, reverse=True):
-            if file != path and kept + stat.st_size > _SOLVER_CACHE_BYTES:
-                file.unlink(missing_ok=True)
-            else:
-                kept += stat.st_size
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
         P, nw = self.platform, self._nw
@@ -1107,14 +1053,20 @@ class OptimalProblem:
                              n_constraints=self.n_constraints, evaluation=evaluation)
 
 
+def _c_compiler() -> str | None:
+    """The system's C compiler: ``$CC``, else ``gcc`` or ``cc`` on the PATH; None if none."""
+    candidates = ([os.environ["CC"]] if os.environ.get("CC") else []) + ["gcc", "cc"]
+    return next((path for path in map(shutil.which, candidates) if path), None)
+
+
 def _prune_libraries(directory: Path, keep: Path) -> None:
     """Keep the compiled stage libraries in ``directory`` within :data:`_LIBRARY_CACHE_BYTES`.
 
     The indexes (``interval-*.json``) count from the most recently used, each with the libraries
     it names; an index beyond the budget is removed (never ``keep``, the one just written), and
     then every library that no remaining index names, once it is older than
-    :data:`_UNINDEXED_LIBRARY_AGE_S`. A cached built solver that calls a removed library cannot be
-    loaded any more: it is built again, with a warning (see ``cache_solver``).
+    :data:`_UNINDEXED_LIBRARY_AGE_S`, and the built solvers that earlier versions cached there
+    (``optimal_motion-*.casadi``, 240 MB for a 60-s maneuver; none is written any more).
     """
     named, kept = set(), 0
     indexes = [(path.stat().st_mtime, path) for path in directory.glob("interval-*.json")]
@@ -1130,6 +1082,8 @@ def _prune_libraries(directory: Path, keep: Path) -> None:
         named |= names
         kept += size
     now = time.time()
+    for solver in directory.glob("optimal_motion-*.casadi"):
+        solver.unlink(missing_ok=True)
     for library in directory.glob("interval_*.so"):
         try:
             if library.name not in named and now - library.stat().st_mtime > _UNINDEXED_LIBRARY_AGE_S:

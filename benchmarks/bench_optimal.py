@@ -6,7 +6,7 @@ default ``tune()``), the MPC (causal) and the MPC with preview: the table of
 The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives, with
 each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
-the library is cached on disk), Fatrop with stages of 5 intervals, and Fatrop with compiled stages
+the library is cached on disk), Fatrop (stages of 2 intervals), and Fatrop with compiled stages
 of 2 intervals (a compile of about 75 s once), through its OCP C interface (the default) and through
 CasADi's ``nlpsol`` (the fallback, whose set-up is quadratic in the stages). The figure against the
 target is build + solve for a maneuver of a length never solved before.
@@ -40,7 +40,7 @@ def run() -> list[Result]:
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
     fatrop_compiled = {"solver": "fatrop", "stage_intervals": 2, "compile": True}
     configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
-                      "Fatrop, stages of 5 intervals": {"solver": "fatrop", "stage_intervals": 5},
+                      "Fatrop (stages of 2 intervals, the default)": {"solver": "fatrop"},
                       "Fatrop, compiled stages of 2 intervals": fatrop_compiled,
                       "Fatrop, compiled stages of 2 intervals, through CasADi's nlpsol": fatrop_compiled | {"nlpsol": True}}
     for label, options in configurations.items():

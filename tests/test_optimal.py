@@ -146,7 +146,7 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     others = {"ipopt, stages of 3 intervals": dict(stage_intervals=3),
               "fatrop": dict(solver="fatrop", stage_intervals=1),
               "fatrop, stages of 4 intervals": dict(solver="fatrop", stage_intervals=4),
-              "fatrop, compiled": dict(solver="fatrop", compile=True),
+              "fatrop, compiled": dict(solver="fatrop", compile=True, stage_intervals=1),
               "fatrop, compiled stages of 2 intervals": dict(solver="fatrop", compile=True, stage_intervals=2)}
     for label, options in others.items():
         result = optimal_motion(motion, PLATFORM, **kw, **options)
@@ -172,7 +172,7 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     for library in libraries:
         if library.name.startswith("interval_value"):
             library.unlink()
-    OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
+    OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, stage_intervals=1, **kw)
     again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled stages of 2 intervals"])
     assert sorted(tmp_path.glob("interval_*.so")) == libraries
     assert again.objective == pytest.approx(reference.objective, rel=3e-3)

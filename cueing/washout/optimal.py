@@ -14,7 +14,8 @@ Usage::
     evaluate(OptimalMotion("hexapod-1.2m"), "jsbsim-737-dutch-roll")   # scored like any filter
 
 The problem is described once (:class:`OptimalProblem`: grid, pilot model, platform, weights) and
-built once into a CasADi ``nlpsol`` with the vehicle's perception as its parameter, then solved for
+built once into a solver (a CasADi ``nlpsol`` for IPOPT; Fatrop's own OCP interface, see
+:mod:`cueing.washout.fatrop_ocp`) with the vehicle's perception as its parameter, then solved for
 any maneuver of that length ("CasADi's Opti to a function", DESIGN.md).
 
 Formulation (see :class:`OptimalProblem` for the equations)
@@ -84,10 +85,11 @@ SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _SOLVER_NAMES = {"ipopt": "IPOPT", "fatrop": "Fatrop"}
 
 _REST = np.array([REST[name] for name in CHANNELS])
-#: Duration of a Fatrop stage [s]: CasADi's Fatrop interface builds its block structure in a time
-#: quadratic in the number of stages (27 s for 600), so stages of several grid intervals, but not
-#: of many samples (a stage's symbolic Hessian grows with them: 2.3 min for one of 0.8 s x 5).
-_FATROP_STAGE_S = 0.5
+#: Grid intervals per Fatrop stage by default. Measured through the OCP interface (build + solve,
+#: one thread), stages of 5 / 2 / 1 intervals on the 0.1-s grid: 60-s 737 turbulence 41.0 / 30.7 /
+#: 35.7 s, 40-s 737 speed brake 7.6 / 4.5 / 4.1 s, 80-s seed otolith doublet 42.8 / 33.2 / 31.3 s;
+#: on the 0.05-s grid, the 737 turbulence with 2 / 4 / 10 intervals: 47.3 / 73.4 / 59.6 s.
+_FATROP_STAGE_INTERVALS = 2
 #: Most grid intervals per stage with compiled derivatives (gcc's time grows steeply with the stage).
 _MAX_COMPILED_STAGE = 2
 #: Fatrop through its OCP C interface (:mod:`cueing.washout.fatrop_ocp`) rather than CasADi's
@@ -305,9 +307,8 @@ class OptimalProblem:
     threads : int
         Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
     stage_intervals : int, optional
-        Grid intervals per stage (default 1 with IPOPT or ``compile``, else about 0.5 s of them
-        with Fatrop: 5 on the 0.1-s grid): the nodes inside a stage are eliminated (computed from
-        its controls), the same problem with fewer, larger stages. With ``compile`` at most 2 (gcc
+        Grid intervals per stage (default 1 with IPOPT, 2 with Fatrop): the nodes inside a stage
+        are eliminated (computed from its controls), the same problem with fewer, larger stages. With ``compile`` at most 2 (gcc
         takes about 75 s once for a stage of 2 intervals on the 0.1-s grid, over 10 minutes for
         5). Measured, 60-s 737 turbulence on 0.1 s, Fatrop with compiled stages of 2 intervals:
         build 1.0 s + solve 11.8 s (57 iterations; this machine's speed swings by up to 40 % within
@@ -412,8 +413,7 @@ class OptimalProblem:
         self.compile = bool(compile)
         self.compiled = False
         if stage_intervals is None:
-            fatrop = solver == "fatrop" and not compile
-            stage_intervals = max(1, int(round(_FATROP_STAGE_S / self.interval))) if fatrop else 1
+            stage_intervals = _FATROP_STAGE_INTERVALS if solver == "fatrop" else 1
         if isinstance(stage_intervals, bool) or not isinstance(stage_intervals, (int, np.integer)) or stage_intervals < 1:
             raise InputError(f"stage_intervals: expected a whole number >= 1, got {stage_intervals!r}")
         if compile and stage_intervals > _MAX_COMPILED_STAGE:

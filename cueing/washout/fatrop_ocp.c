@@ -140,6 +140,9 @@ static fatrop_int full_hess(double scale, const double *primal, const double *la
     return 0;
 }
 
+/* sizeof(struct cueing_ocp): Python's mirror of the struct must not be smaller. */
+size_t cueing_fatrop_ocp_size(void) { return sizeof(struct cueing_ocp); }
+
 /* Fatrop's solver for the problem in *p (prints to stdout; free with fatrop_ocp_c_destroy). */
 struct FatropOcpCSolver *cueing_fatrop_create(struct cueing_ocp *p) {
     struct FatropOcpCInterface *f = &p->interface;

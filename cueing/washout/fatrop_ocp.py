@@ -84,6 +84,9 @@ def _library(compiler: str | None, directory: Path):
                 return None
             os.replace(partial, path)  # atomic: a parallel build loads the whole library or compiles its own
     library = ctypes.CDLL(str(path))
+    library.cueing_fatrop_ocp_size.restype = ctypes.c_size_t
+    if library.cueing_fatrop_ocp_size() > ctypes.sizeof(_Ocp):  # a larger FatropOcpCInterface
+        return None
     library.cueing_fatrop_create.restype = ctypes.c_void_p
     library.cueing_fatrop_create.argtypes = [ctypes.POINTER(_Ocp)]
     for name in ("cueing_fatrop_primal", "cueing_fatrop_dual"):

@@ -215,8 +215,9 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     Notes
     -----
     The solves dominate: from a few seconds (seed maneuvers) to minutes (a sustained turn on the
-    0.2-s grid) per maneuver; with the refinement about 30 minutes for the 16 built-in maneuvers on
-    two cores (the F-16 pull-up alone 12 minutes on the 0.1-s grid).
+    0.2-s grid) per maneuver; with the refinement 16.6 minutes for the 16 built-in maneuvers on
+    two cores (measured with Fatrop through its OCP interface; the c172x roll into turn alone
+    6.8 minutes, 974 iterations).
     """
     from cueing.tuning.driver import _motion_hash
 

@@ -9,15 +9,12 @@ import numpy as np
 from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import InputError
-from cueing.felt_motion import felt_motion
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion
 from cueing.motion import HeadMotion
 from cueing.perception import Perception, Pilot
 from cueing.washout.discrete import DiscreteFilter
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
-#: Pilot's head in the platform frame [m]: 1 m above the upper joint plane (z down), centred. A
-#: seated pilot's eye height over a cockpit floor mounted on the joint plane [U]; pass your own.
-DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,10 +16,14 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from platforms.stewart import rotation_matrix
 from platforms.trajectory import PoseTrajectory
 
-__all__ = ["felt_motion", "felt_at_head", "euler_rates"]
+__all__ = ["felt_motion", "felt_at_head", "euler_rates", "DEFAULT_HEAD_POSITION"]
 
 #: Gravity vector in the base frame (z down, so gravity points along +z) [m/s^2].
 GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
+
+#: Pilot's head in the platform frame [m]: 1 m above the upper joint plane (z down), centred. A
+#: seated pilot's eye height over a cockpit floor mounted on the joint plane [U]; pass your own.
+DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 #: Smallest |cos(pitch)| for which :func:`euler_rates` inverts the Euler-rate map (gimbal lock).
 GIMBAL_LOCK_COS = 1e-9

@@ -29,7 +29,7 @@ import numpy as np
 
 from cueing import toml_io, validation
 from cueing.errors import InputError
-from cueing.felt_motion import felt_at_head
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
@@ -139,10 +139,6 @@ class TiltChannel:
         if self.angle_limit >= math.pi / 2:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
 
-
-#: Pilot's head in the platform frame [m]; the same default as ``cueing.evaluation`` (not imported
-#: from there, so that ``cueing.washout`` may export this module without an import cycle).
-DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 #: What the sustained-force seat can be driven by (``ClassicalWashout(seat_drive=...)``).
 _SEAT_DRIVES = ("sustained", "residual")

@@ -140,6 +140,8 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
 
     monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
     assert compiled_cache_directory() == tmp_path
+    old_solver = tmp_path / "optimal_motion-0123456789abcdef01234567.casadi"  # an earlier version's cache
+    old_solver.write_bytes(b"\0" * 100)
     motion = _head("jsbsim-c172x-dutch-roll", 4.0)
     kw = dict(interval=0.05)  # 5 samples per interval: a small library to compile
     reference = optimal_motion(motion, PLATFORM, **kw)
@@ -156,6 +158,7 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
         assert result.objective == pytest.approx(reference.objective, rel=3e-3), label
         np.testing.assert_allclose(result.trajectory.pose[-1], 0.0, atol=1e-9)
     libraries = sorted(tmp_path.glob("interval_*.so"))
+    assert not old_solver.exists()
     assert len(list(tmp_path.glob("fatrop_ocp-*.so"))) == 1   # Fatrop's OCP interface, compiled once
     # One library per function (the values and the derivatives) and stage shape (1 and 2
     # intervals), and an index of them per stage shape.

@@ -613,6 +613,10 @@ class OptimalProblem:
             return self._stage_function(ca, felt, legf, lengths)
         directory = compiled_cache_directory()
         directory.mkdir(parents=True, exist_ok=True)
+        # The built solvers that earlier versions cached here (240 MB for a 60-s maneuver): none is
+        # written or read any more.
+        for solver in directory.glob("optimal_motion-*.casadi"):
+            solver.unlink(missing_ok=True)
         flags = ["-O1", "-fPIC", "-shared"]
         index = directory / f"interval-{self._digest(ca, 'stage', tuple(lengths), self.dt, flags)}.json"
         names = {"value_compiled": "interval_value", "grad": "interval_grad", "jac": "interval_jac",
@@ -1065,8 +1069,7 @@ def _prune_libraries(directory: Path, keep: Path) -> None:
     The indexes (``interval-*.json``) count from the most recently used, each with the libraries
     it names; an index beyond the budget is removed (never ``keep``, the one just written), and
     then every library that no remaining index names, once it is older than
-    :data:`_UNINDEXED_LIBRARY_AGE_S`, and the built solvers that earlier versions cached there
-    (``optimal_motion-*.casadi``, 240 MB for a 60-s maneuver; none is written any more).
+    :data:`_UNINDEXED_LIBRARY_AGE_S`.
     """
     named, kept = set(), 0
     indexes = [(path.stat().st_mtime, path) for path in directory.glob("interval-*.json")]
@@ -1082,8 +1085,6 @@ def _prune_libraries(directory: Path, keep: Path) -> None:
         named |= names
         kept += size
     now = time.time()
-    for solver in directory.glob("optimal_motion-*.casadi"):
-        solver.unlink(missing_ok=True)
     for library in directory.glob("interval_*.so"):
         try:
             if library.name not in named and now - library.stat().st_mtime > _UNINDEXED_LIBRARY_AGE_S:

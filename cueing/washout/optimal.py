@@ -308,12 +308,12 @@ class OptimalProblem:
         Threads for the per-interval derivative evaluations (CasADi ``map``; default 1).
     stage_intervals : int, optional
         Grid intervals per stage (default 1 with IPOPT, 2 with Fatrop): the nodes inside a stage
-        are eliminated (computed from its controls), the same problem with fewer, larger stages. With ``compile`` at most 2 (gcc
-        takes about 75 s once for a stage of 2 intervals on the 0.1-s grid, over 10 minutes for
-        5). Measured, 60-s 737 turbulence on 0.1 s, Fatrop with compiled stages of 2 intervals:
-        build 1.0 s + solve 11.8 s (57 iterations; this machine's speed swings by up to 40 % within
-        minutes); compiled stages of 3 intervals, measured with the limit lifted: a compile of
-        293 s, then a solve of 14.5 s (52 iterations).
+        are eliminated (computed from its controls), the same problem with fewer, larger stages.
+        With ``compile`` at most 2 (gcc takes about 75 s once for a stage of 2 intervals on the
+        0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on 0.1 s, Fatrop with
+        compiled stages of 2 intervals: build 1.0 s + solve 11.4 s (57 iterations; this machine's
+        speed swings by up to 40 % within minutes); compiled stages of 3 intervals, measured with
+        the limit lifted: a compile of 293 s, then a solve of 14.5 s (52 iterations).
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line

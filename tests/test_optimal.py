@@ -352,3 +352,17 @@ def test_an_error_inside_a_fatrop_callback_is_raised_after_the_solve(tmp_path, m
     # Kept while Fatrop runs (ctypes would only print it), raised once it returns.
     with pytest.raises(RuntimeError, match="the Hessian cannot be evaluated"):
         problem.solve(motion)
+
+
+def test_fatrop_without_a_writable_cache_directory_falls_back_to_nlpsol(tmp_path, monkeypatch):
+    import cueing.washout.fatrop_ocp as fatrop_ocp
+    import cueing.washout.optimal as optimal
+
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a directory")
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(blocked / "cache"))
+    motion = _head("jsbsim-c172x-dutch-roll", 2.0)
+    with pytest.warns(UserWarning, match="using CasADi's Fatrop interface"):
+        problem = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, interval=0.05, solver="fatrop")
+    assert not isinstance(problem._solver, fatrop_ocp.FatropOCP)
+    assert problem.solve(motion).status == "Solve_Succeeded"

@@ -60,7 +60,8 @@ class _Ocp(ctypes.Structure):
 
 def _library(compiler: str | None, directory: Path):
     """The compiled fatrop_ocp.c (compiled by ``compiler`` into ``directory`` the first time), or
-    None if there is no compiler, no Fatrop header in the CasADi wheel, or the compile fails."""
+    None if there is no compiler, no Fatrop header in the CasADi wheel, the compile fails or the
+    directory cannot be written."""
     import casadi
 
     casadi_dir = Path(casadi.__file__).parent
@@ -73,17 +74,20 @@ def _library(compiler: str | None, directory: Path):
     key = hashlib.sha256(source + casadi.__version__.encode() + str(casadi_dir).encode()
                          + header.read_bytes()).hexdigest()[:24]
     path = directory / f"fatrop_ocp-{key}.so"
-    if not path.is_file():
-        directory.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=directory) as tmp:
-            partial = Path(tmp) / path.name
-            command = [compiler, "-O2", "-fPIC", "-shared", str(_SOURCE), f"-I{casadi_dir / 'include'}",
-                       f"-L{casadi_dir}", f"-l:{fatrop[0].name}", f"-l:{blasfeo[0].name}",
-                       f"-Wl,-rpath,{casadi_dir}", "-o", str(partial)]
-            if subprocess.run(command, capture_output=True).returncode != 0:
-                return None
-            os.replace(partial, path)  # atomic: a parallel build loads the whole library or compiles its own
-    library = ctypes.CDLL(str(path))
+    try:
+        if not path.is_file():
+            directory.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=directory) as tmp:
+                partial = Path(tmp) / path.name
+                command = [compiler, "-O2", "-fPIC", "-shared", str(_SOURCE), f"-I{casadi_dir / 'include'}",
+                           f"-L{casadi_dir}", f"-l:{fatrop[0].name}", f"-l:{blasfeo[0].name}",
+                           f"-Wl,-rpath,{casadi_dir}", "-o", str(partial)]
+                if subprocess.run(command, capture_output=True).returncode != 0:
+                    return None
+                os.replace(partial, path)  # atomic: a parallel build loads the whole library or compiles its own
+        library = ctypes.CDLL(str(path))
+    except OSError:  # a cache directory that cannot be written, a library that cannot be loaded
+        return None
     library.cueing_fatrop_ocp_size.restype = ctypes.c_size_t
     if library.cueing_fatrop_ocp_size() > ctypes.sizeof(_Ocp):  # a larger FatropOcpCInterface
         return None

@@ -366,3 +366,10 @@ def test_fatrop_without_a_writable_cache_directory_falls_back_to_nlpsol(tmp_path
         problem = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, interval=0.05, solver="fatrop")
     assert not isinstance(problem._solver, fatrop_ocp.FatropOCP)
     assert problem.solve(motion).status == "Solve_Succeeded"
+    # Compiled stages likewise: a warning, and CasADi's virtual machine.
+    with pytest.warns(UserWarning) as records:
+        compiled = optimal.OptimalProblem(len(motion), motion.dt, PLATFORM, interval=0.05, solver="fatrop",
+                                          compile=True)
+    messages = [str(r.message) for r in records]
+    assert any("virtual machine" in m for m in messages) and any("using CasADi's Fatrop" in m for m in messages)
+    assert not compiled.compiled

@@ -178,8 +178,8 @@ class FatropOCP:
                  compiler: str | None, directory: Path):
         libraries = _library(compiler, Path(directory))
         if libraries is None:
-            raise SolverError("FatropOCP: the Fatrop OCP interface cannot be compiled here (no C compiler, or "
-                              "no Fatrop header in the CasADi wheel)")
+            raise SolverError(f"FatropOCP: the Fatrop OCP interface cannot be compiled or loaded here (no C "
+                              f"compiler, no Fatrop header in the CasADi wheel, or {directory} cannot be written)")
         self._lib, self._fatrop = libraries
         self.options = dict(options)
         self.K = len(x_columns)

@@ -612,11 +612,16 @@ class OptimalProblem:
                           "derivatives run on CasADi's virtual machine", stacklevel=4)
             return self._stage_function(ca, felt, legf, lengths)
         directory = compiled_cache_directory()
-        directory.mkdir(parents=True, exist_ok=True)
-        # The built solvers that earlier versions cached here (240 MB for a 60-s maneuver): none is
-        # written or read any more.
-        for solver in directory.glob("optimal_motion-*.casadi"):
-            solver.unlink(missing_ok=True)
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            # The built solvers that earlier versions cached here (240 MB for a 60-s maneuver): none
+            # is written or read any more.
+            for solver in directory.glob("optimal_motion-*.casadi"):
+                solver.unlink(missing_ok=True)
+        except OSError as error:
+            warnings.warn(f"optimal_motion: compile=True but the cache directory {directory} cannot be written "
+                          f"({error}); the derivatives run on CasADi's virtual machine", stacklevel=4)
+            return self._stage_function(ca, felt, legf, lengths)
         flags = ["-O1", "-fPIC", "-shared"]
         index = directory / f"interval-{self._digest(ca, 'stage', tuple(lengths), self.dt, flags)}.json"
         names = {"value_compiled": "interval_value", "grad": "interval_grad", "jac": "interval_jac",

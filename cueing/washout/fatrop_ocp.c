@@ -188,9 +188,9 @@ void cueing_fatrop_offsets(struct FatropOcpCSolver *s, int *out) {
 /* The solver's statistics: the 9 times [s], then the 8 counts and flags, as doubles. */
 void cueing_fatrop_stats(struct FatropOcpCSolver *s, double *out) {
     const struct FatropOcpCStats *t = fatrop_ocp_c_get_stats(s);
-    double v[17] = {t->compute_sd_time, t->duinf_time, t->eval_hess_time, t->eval_jac_time, t->eval_cv_time,
+    double v[16] = {t->compute_sd_time, t->duinf_time, t->eval_hess_time, t->eval_jac_time, t->eval_cv_time,
                     t->eval_grad_time, t->eval_obj_time, t->initialization_time, t->time_total,
                     t->eval_hess_count, t->eval_jac_count, t->eval_cv_count, t->eval_grad_count,
-                    t->eval_obj_count, t->iterations_count, t->return_flag, 0.0};
-    memcpy(out, v, sizeof(double) * 16);
+                    t->eval_obj_count, t->iterations_count, t->return_flag};
+    memcpy(out, v, sizeof(v));
 }

@@ -248,8 +248,7 @@ class FatropOCP:
                 a, b = self._gap_rows[k]
                 row_kind[a:b], row_node[a:b], row_col[a:b] = 0, k, np.arange(b - a)
             row_kind[eq_rows[k]], row_node[eq_rows[k]], row_col[eq_rows[k]] = 1, k, np.arange(eq_rows[k].size)
-            row_kind[ineq_rows[k]], row_node[ineq_rows[k]] = 2, k
-            row_col[ineq_rows[k]] = np.arange(ineq_rows[k].size)
+            row_kind[ineq_rows[k]], row_node[ineq_rows[k]], row_col[ineq_rows[k]] = 2, k, np.arange(ineq_rows[k].size)
         ld = n + 1   # leading dimension of every block of a node
 
         def address(kind, node, col, pos):
@@ -268,8 +267,8 @@ class FatropOCP:
         self._jac_src = np.flatnonzero(own)
         self._jac_dst = address(block_kind[own], row_node[r[own]], row_col[r[own]], self._position[c[own]])
         self._jac_sign = np.where(kind[own] == 0, -1.0, 1.0)
-        # The rows' value row (the last of each block): dynamics lbg - g = -g, equalities g - lbg,
-        # inequalities g.
+        # The rows' values (the last row of each block, and the constraint violations): dynamics
+        # lbg - g = -g, equalities g - lbg, inequalities g; the same sign for their multipliers.
         rows = np.flatnonzero(row_kind >= 0)
         self._g_rows = rows
         self._g_dst = address(np.where(row_kind[rows] == 0, 0, row_kind[rows] + 1), row_node[rows], row_col[rows],
@@ -317,18 +316,11 @@ class FatropOCP:
         ux, g_offs, g_ineq_offs, dyn = offs
         self.n_primal = int(ux[-1] + self.nu[-1] + self.nx[-1])
         self._primal_of = ux[self._node_of] + self._position       # primal index of each NLP column
-        # Dual index of each row's multiplier (and its sign in lam_g); the bound columns'.
-        kind, node, col = self._row_kind, self._row_node, self._row_col
-        dual = np.full(self.n_g, -1, dtype=np.int64)
-        dyn_rows = kind == 0
-        dual[dyn_rows] = dyn[node[dyn_rows]] + col[dyn_rows]
-        eq_rows = kind == 1
-        dual[eq_rows] = g_offs[node[eq_rows]] + col[eq_rows]
-        in_rows = kind == 2
-        dual[in_rows] = g_ineq_offs[node[in_rows]] + col[in_rows]
-        self._dual_rows = np.flatnonzero(dual >= 0)
-        self._dual_of_row = dual[self._dual_rows]
-        self._dual_sign = np.where(kind[self._dual_rows] == 0, -1.0, 1.0)
+        # Dual index of each row's multiplier (the rows of ``_g_rows``); the bound columns'.
+        rows = self._g_rows
+        kind, node, col = self._row_kind[rows], self._row_node[rows], self._row_col[rows]
+        offsets = np.stack([dyn, g_offs, g_ineq_offs])   # by row kind
+        self._dual_of_row = offsets[kind, node] + col
         self._var_dual = np.concatenate([(g_offs if kind_ == 2 else g_ineq_offs)[k] + col_
                                          for kind_, k, col_ in self._var_lam]) if self._var_lam else np.zeros(0, np.int64)
         # x_{k+1}'s columns, whose gradient Fatrop takes without the -lambda_k^T x_{k+1} term.
@@ -356,7 +348,7 @@ class FatropOCP:
         self._set_x(primal)
         [g] = self._g()
         out = np.ctypeslib.as_array(res, shape=(self.n_dual,))
-        out[self._dual_of_row] = g[self._dual_rows] * self._dual_sign - self._dual_shift
+        out[self._dual_of_row] = g[self._g_rows] * self._g_sign - self._g_shift
         if self._var_cols.size:
             out[self._var_dual] = self._x[self._var_cols] - self._var_shift
 
@@ -380,7 +372,7 @@ class FatropOCP:
         dual = np.ctypeslib.as_array(lam, shape=(self.n_dual,))
         self._lam_f[0] = scale
         self._lam_g[:] = 0.0
-        self._lam_g[self._dual_rows] = dual[self._dual_of_row] * self._dual_sign
+        self._lam_g[self._g_rows] = dual[self._dual_of_row] * self._g_sign
         grad, hess = self._hess()
         blocks = self._blocks
         blocks[self._hess_dst] = hess
@@ -419,9 +411,6 @@ class FatropOCP:
             raise SolverError("FatropOCP: Fatrop could not be created for this problem")
         try:
             self._offsets(solver)
-            # The rows' violations: dynamics lbg - g = -g, equalities g - lbg, inequalities g.
-            rows = self._dual_rows
-            self._dual_shift = np.where(self._row_kind[rows] == 1, lbg[rows], 0.0)
             for name, value in self.options.items():
                 self._set_option(solver, name, value)
             self._error = None

@@ -5,13 +5,13 @@ import pytest
 
 from cueing import maneuvers
 from cueing.errors import CueingError, SolverError
-from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate
+from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change
 from cueing.felt_motion import felt_motion
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.washout import ClassicalWashout
-from cueing.washout.optimal import NotCausalError, OptimalMotion, optimal_motion
-from platforms import load_platform
+from cueing.washout.optimal import NotCausalError, OptimalMotion, optimal_motion, seat_force_region
+from platforms import SustainedForceSeat, load_platform
 
 PLATFORM = load_platform("hexapod-1.2m")
 
@@ -224,6 +224,7 @@ def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypat
     (dict(solver="snopt"), "solver: expected 'ipopt' or 'fatrop'"),
     (dict(stage_intervals=0), "stage_intervals: expected a whole number >= 1"),
     (dict(stage_intervals=3, compile=True), "stage_intervals: expected at most 2 with compile=True"),
+    (dict(seat="seed"), "seat: expected SustainedForceSeat or None, got str"),
 ])
 def test_bad_solver_options_are_input_errors(kwargs, match):
     from cueing.errors import InputError
@@ -231,6 +232,61 @@ def test_bad_solver_options_are_input_errors(kwargs, match):
 
     with pytest.raises(InputError, match=match):
         OptimalProblem(101, 0.01, PLATFORM, **kwargs)
+
+
+# -- the optimum driving a sustained-force seat -----------------------------------------------------
+
+def _seat_command_forces(seat, command):
+    return seat.allocate(command.load_g, command.lateral_g)
+
+
+def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
+    seat = SustainedForceSeat()
+    low, high = seat_force_region(seat)
+    p = seat.params
+    largest = seat.operating_range().max_load_g * p.tuberosity_force_1g   # 550 N: the compartments' whole load
+    assert 0.0 < low <= 5.0 and largest - 25.0 <= high < largest
+    rng = np.random.default_rng(3)
+    left, right = rng.uniform(low, high - low, (2, 40000))
+    keep = left + right <= high
+    left, right = left[keep], right[keep]
+    load = (left + right) / p.tuberosity_force_1g
+    lateral = (left - right) * p.tuberosity_spacing / (2 * p.com_height * p.tuberosity_force_1g)
+    allocation = seat.allocate(load, lateral)
+    assert not allocation.clipped.any()
+    # The load and lateral force are the ones that give these block forces (the seat's equations).
+    np.testing.assert_allclose(allocation.block_forces, np.column_stack([left, right]), rtol=1e-12)
+
+
+def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
+    motion = maneuvers.load("seed-seat-doublet")
+    seat = SustainedForceSeat()
+    alone = optimal_motion(motion, PLATFORM, solver="fatrop")
+    washout = OptimalMotion(PLATFORM, seat=seat, solver="fatrop")
+    scored = evaluate(washout, motion, PLATFORM)
+    result = washout.last_result
+    assert alone.seat_command is None and result.seat_command is not None
+    assert scored.cost.total == pytest.approx(result.cost.total, rel=1e-12)
+    assert scored.envelope.ok and scored.seat_pressure is not None
+    command = result.seat_command
+    assert not _seat_command_forces(seat, command).clipped.any()
+    # At rest over the first interval (0.1 s) and on the last sample.
+    np.testing.assert_array_equal(command.load_g[:10], 1.0)
+    assert command.load_g[-1] == 1.0 and not command.lateral_g[[0, -1]].any()
+    assert command.load_g.max() > 1.5   # it is used: the doublet's sustained load
+    # The NLP's linear perception is evaluate()'s chain (the seat's lag, the pressure on the
+    # contact area, the pilot's seat-pressure models) to round-off.
+    pilot = Pilot()
+    felt = felt_motion(result.trajectory, DEFAULT_HEAD_POSITION)
+    extra = seat_pressure_change(seat, motion.t, command.load_g, command.lateral_g)
+    th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
+    numeric = np.mean(((pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th) ** 2,
+                      axis=0)
+    assert result.perception_objective == pytest.approx(numeric.sum(), rel=1e-6)
+    # The seat takes over its channels: 26.2 each without it, 0.26 with it (measured).
+    seat_cost = lambda r: r.cost.channels["seat_left"].contribution + r.cost.channels["seat_right"].contribution
+    assert seat_cost(result) < 0.05 * seat_cost(alone)
+    assert result.cost.total < alone.cost.total
 
 
 # -- the tilt-rate rule and a start point -----------------------------------------------------------

@@ -74,7 +74,8 @@ from cueing.errors import CueingError, InputError, SolverError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
-from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, load_platform
+from cueing.washout.classical import SeatCommand
+from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
            "SOLVED_STATUSES"]
@@ -103,6 +104,13 @@ _LIBRARY_CACHE_BYTES = 256 << 20
 _UNINDEXED_LIBRARY_AGE_S = 3600.0
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+#: The unit of the seat's controls in the NLP [N]: the change of a block's force from its 1-g
+#: force (87.5 N by default), so that the controls are O(1) like the accelerations.
+_SEAT_FORCE_UNIT = 100.0
+#: The seat's block-force region in the NLP keeps this far [N] inside the seat's range: each block
+#: at least this (near zero force the seat's stroke and pressures bind before the block's own
+#: limit), and their sum this below the largest the compartments allow.
+_SEAT_FORCE_MARGIN = 5.0
 
 
 class NotCausalError(CueingError, NotImplementedError):
@@ -144,6 +152,8 @@ class OptimalResult:
         Size of the NLP.
     evaluation : Evaluation
         The whole ``evaluate()`` result (felt motion, perceptions).
+    seat_command : SeatCommand or None
+        The command of the seat the optimum drives (``seat``), None without one.
     """
 
     trajectory: PoseTrajectory
@@ -160,6 +170,7 @@ class OptimalResult:
     n_variables: int
     n_constraints: int
     evaluation: object
+    seat_command: SeatCommand | None = None
 
 
 class _Part(NamedTuple):
@@ -183,14 +194,19 @@ class _Part(NamedTuple):
 
 
 class _Fixed:
-    """A washout that replays one trajectory (to score it with evaluate)."""
+    """A washout that replays one trajectory and seat command (to score them with evaluate)."""
 
-    def __init__(self, trajectory, platform):
+    def __init__(self, trajectory, platform, seat=None, seat_command=None):
         self.trajectory = trajectory
         self.platform = platform
+        self.seat = seat
+        self.seat_command = seat_command
 
     def run(self, motion):
         return self.trajectory
+
+    def run_with_seat(self, motion):
+        return self.trajectory, self.seat_command
 
 
 def _platform(platform) -> StewartPlatform:
@@ -237,6 +253,42 @@ def _cubic(p, v, a0, a1, h, tau):
     rate = v + a0 * tau + jerk * (tau**2 / 2)
     acc = a0 + jerk * tau
     return pose, rate, acc
+
+
+def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
+    """A region of the seat's two block forces inside its range of operation [N].
+
+    ``(low, high)``: every pair with ``F_left >= low``, ``F_right >= low`` and ``F_left + F_right
+    <= high`` is a command :meth:`~platforms.SustainedForceSeat.allocate` takes without clipping
+    (checked on a grid of about 2 N, from ``low`` = :data:`_SEAT_FORCE_MARGIN` and the largest sum
+    of the range of operation less that margin, lowered until the check holds). The seat's whole
+    range is not convex (near zero force a block's lateral share is limited by the stroke and the
+    compartments' pressure, near the largest sum by the compartments' load), so the offline
+    optimum keeps to this convex part of it: 5 N / 530 N by default, against 0 N / 550 N at the
+    range's corners.
+
+    Parameters
+    ----------
+    seat : SustainedForceSeat
+
+    Returns
+    -------
+    (float, float)
+        The lowest block force and the highest sum of the two [N].
+    """
+    p = seat.params
+    ft1, h, s = p.tuberosity_force_1g, p.com_height, p.tuberosity_spacing
+    low = _SEAT_FORCE_MARGIN
+    high = seat.operating_range().max_load_g * ft1 - low
+    while high > 4 * low:
+        total = np.linspace(2 * low, high, 256)[:, None]
+        share = np.linspace(-1.0, 1.0, 257)[None, :] * (total - 2 * low)   # F_left - F_right
+        total, share = np.broadcast_arrays(total, share)
+        allocation = seat.allocate(total.ravel() / ft1, share.ravel() * s / (2 * h * ft1))
+        if not allocation.clipped.any():
+            return float(low), float(high)
+        high -= low
+    raise InputError("seat: its range of operation leaves no block-force region for the offline optimum")
 
 
 def _single_threaded_blas(ca) -> None:
@@ -343,6 +395,15 @@ class OptimalProblem:
         the threshold). Default False: the bound of *any* filter, which may rotate the platform
         as the perception cost sees fit (on the 737 Dutch roll the optimum pitches at up to
         0.5 rad/s, the vehicle not at all). True: the bound of the filters that keep that rule.
+    seat : SustainedForceSeat, optional
+        A sustained-force seat for the optimum to drive as well (default None: the platform
+        alone). Its two block forces are two more controls, held over each grid interval, within
+        :func:`seat_force_region` (the largest convex part of the seat's range checked), through
+        the seat's small-signal lag to the pilot's seat-pressure models, as
+        :func:`cueing.evaluation.evaluate` applies a seat command: the bound of the filters that
+        drive that seat (the MPC's and the classical washout's default seat). The solution's
+        command is :attr:`OptimalResult.seat_command`. The seat is at rest over the first interval
+        and on the last sample, as the pose is at the ends.
 
     Notes
     -----
@@ -381,7 +442,8 @@ class OptimalProblem:
                  accel_margin: float | None = None,
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
-                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False):
+                 compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False,
+                 seat: SustainedForceSeat | None = None):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -421,9 +483,13 @@ class OptimalProblem:
                              f"over 10 minutes for a stage of 5 intervals), got {stage_intervals!r}")
         self.stage_intervals = int(stage_intervals)
         self.tilt_rate_rule = bool(tilt_rate_rule)
+        if seat is not None and not isinstance(seat, SustainedForceSeat):
+            raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
+        self.seat = seat
+        self.seat_region = None if seat is None else seat_force_region(seat)
         # Constraint rows per grid interval: the legs (L, L', L'') at its midpoint and first node,
-        # then with the rule the roll and pitch rates there.
-        self._rows_per_interval = 36 + (4 if self.tilt_rate_rule else 0)
+        # then with the rule the roll and pitch rates there, with a seat the sum of its forces.
+        self._rows_per_interval = 36 + (4 if self.tilt_rate_rule else 0) + (1 if seat is not None else 0)
         self._rate_bounds = None   # (lo, hi) of the rate rows, (n_intervals, 4), while solving
         self.threads = max(1, int(threads))
         self.parallelization = "thread" if self.threads > 1 else "serial"
@@ -434,8 +500,22 @@ class OptimalProblem:
 
     # ----------------------------------------------------------------- the pilot, discretised
     def _pilot_model(self):
-        sys = self.pilot.linear_system()
+        seat = self.seat is not None
+        sys = self.pilot.linear_system(seat_force_inputs=seat)
         A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+        typical = _TYPICAL_INPUT
+        if seat:
+            # The seat's controls: each block's force change c [_SEAT_FORCE_UNIT N] through the
+            # seat's small-signal lag, then as a pressure on the pilot's contact area: what
+            # evaluate() does with a seat command (Tustin of this cascade is the cascade of the
+            # Tustin filters it runs, so the perception is the same to round-off).
+            tau = float(self.seat.time_constant)
+            gain = self.pilot.params.seat.contact_area / (self.seat.params.tuberosity_area / 2.0)
+            n = A.shape[0]
+            A = np.block([[A, gain * B[:, 6:8]], [np.zeros((2, n)), -np.eye(2) / tau]])
+            B = np.block([[B[:, :6], np.zeros((n, 2))], [np.zeros((2, 6)), np.eye(2) * _SEAT_FORCE_UNIT / tau]])
+            C, D = np.hstack([C, gain * D[:, 6:8]]), np.hstack([D[:, :6], np.zeros((D.shape[0], 2))])
+            typical = np.concatenate([typical, [1.0, 1.0]])
         w = self.weights.as_array()
         th = np.array([self.pilot.thresholds[name][0] for name in CHANNELS])
         if (th <= 0).any():
@@ -459,30 +539,32 @@ class OptimalProblem:
         # State scaling x = S z from the steps of typical inputs, so that z is O(1).
         nx = A.shape[0]
         peak = np.zeros(nx)
-        for k in range(6):
+        for k in range(typical.size):
             x = np.zeros(nx)
             for _ in range(int(round(10.0 / self.dt))):
-                x = Ad @ x + Bd[:, k] * _TYPICAL_INPUT[k]
+                x = Ad @ x + Bd[:, k] * typical[k]
                 peak = np.maximum(peak, np.abs(x))
         S = np.where(peak > 0, peak, 1.0)
         self._out, self._scale = out, scale
         self._Ad, self._Bd, self._Cd, self._Dd, self._S = Ad, Bd, Cd, Dd, S
         self.n_pilot_states = nx
         self.n_channels = out.size
+        self._n_in = typical.size                  # the pilot's inputs per sample: felt motion, seat
+        self._nu = 6 + (typical.size - 6)          # controls per grid interval: acceleration step, seat
 
     def _interval_maps(self, M: int):
         """Stacked maps of M pilot steps: Y = Phi z + Gam U, z_next = Az z + Bz U (U = [u_0; ...])."""
         Ad, Bd, Cd, Dd, S = self._Ad, self._Bd, self._Cd, self._Dd, self._S
-        nx, ny = Ad.shape[0], Cd.shape[0]
+        nx, ny, ni = Ad.shape[0], Cd.shape[0], self._n_in
         powers = [np.eye(nx)]
         for _ in range(M):
             powers.append(Ad @ powers[-1])
         Phi = np.vstack([Cd @ powers[j] * S for j in range(M)])
-        Gam = np.zeros((ny * M, 6 * M))
+        Gam = np.zeros((ny * M, ni * M))
         for j in range(M):
-            Gam[j * ny:(j + 1) * ny, j * 6:(j + 1) * 6] = Dd
+            Gam[j * ny:(j + 1) * ny, j * ni:(j + 1) * ni] = Dd
             for i in range(j):
-                Gam[j * ny:(j + 1) * ny, i * 6:(i + 1) * 6] = Cd @ powers[j - 1 - i] @ Bd
+                Gam[j * ny:(j + 1) * ny, i * ni:(i + 1) * ni] = Cd @ powers[j - 1 - i] @ Bd
         Az = powers[M] * S / S[:, None]
         Bz = np.hstack([powers[M - 1 - i] @ Bd for i in range(M)]) / S[:, None]
         return Phi, Gam, Az, Bz
@@ -527,17 +609,20 @@ class OptimalProblem:
         A stage is ``len(lengths)`` grid intervals of ``lengths[i]`` samples each. ``x = [q, q',
         q'', z]`` is the state at the stage's first node, ``u`` the change of acceleration over
         each of its intervals (the jerk times the interval: scaled like the accelerations, which
-        IPOPT's iterations are sensitive to); the nodes inside the stage follow from them. ``c`` = the gap-closing rows ``x_{k+1} -
-        F(x_k, u_k)`` (pose, rate, acceleration and the pilot's state at the stage's end), then for
-        each interval the legs at its midpoint and at its first node; ``obj`` = the stage's share
+        IPOPT's iterations are sensitive to), with a seat followed by the seat's two block-force
+        changes held over the interval (in ``_SEAT_FORCE_UNIT``); the nodes inside the stage
+        follow from them. ``c`` = the gap-closing rows ``x_{k+1} - F(x_k, u_k)`` (pose, rate,
+        acceleration and the pilot's state at the stage's end), then for each interval the legs
+        at its midpoint and at its first node (with the rule the roll and pitch rates there, with a
+        seat the sum of its block-force changes); ``obj`` = the stage's share
         of the perception cost and of the regularisation. Only ``x_{k+1}`` enters linearly, so the
         Hessian lives in the stage's own ``[x_k, u_k]`` block (what a Riccati-based solver needs).
         ``derivatives=False``: ``value`` only (the derivatives come from compiled libraries).
         """
-        nw, n_int = self._nw, len(lengths)
-        X = ca.SX.sym("X", 2 * nw + 6 * n_int)
+        nw, nu, n_int = self._nw, self._nu, len(lengths)
+        X = ca.SX.sym("X", 2 * nw + nu * n_int)
         p, v, a0, z = X[0:6], X[6:12], X[12:18], X[18:nw]
-        x1 = X[nw + 6 * n_int:]
+        x1 = X[nw + nu * n_int:]
         yref = ca.SX.sym("yref", self.n_channels * int(sum(lengths)))
         # 1 / samples and 1 / duration as inputs, not constants: the same code for every maneuver
         # length (a compiled library is reused).
@@ -547,15 +632,18 @@ class OptimalProblem:
         for i, M in enumerate(lengths):
             h = M * self.dt
             Phi, Gam, Az, Bz = self._interval_maps(M)
-            step = X[nw + 6 * i:nw + 6 * i + 6]   # the acceleration's change over the interval
+            step = X[nw + nu * i:nw + nu * i + 6]   # the acceleration's change over the interval
+            seat = X[nw + nu * i + 6:nw + nu * (i + 1)]   # the seat's block forces (held over it)
             a1 = a0 + step
-            U = ca.vertcat(*[felt(*_cubic(p, v, a0, a1, h, j * self.dt)) for j in range(M)])
+            U = ca.vertcat(*[ca.vertcat(felt(*_cubic(p, v, a0, a1, h, j * self.dt)), seat) for j in range(M)])
             Ys.append(ca.mtimes(ca.DM(Phi), z) + ca.mtimes(ca.DM(Gam), U))
             mid = _cubic(p, v, a0, a1, h, h / 2)
             legs += [legf(*mid), legf(p, v, a0)]
             if self.tilt_rate_rule:
                 legs += [mid[1][3:5], v[3:5]]
-            reg += ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1)) / 2 + ej * ca.sumsqr(step) / h
+            if self.seat is not None:
+                legs += [ca.sum1(seat)]
+            reg += ea * h * (ca.sumsqr(a0) + ca.sumsqr(a1) + ca.sumsqr(seat)) / 2 + ej * ca.sumsqr(step) / h
             p_next, v_next, _ = _cubic(p, v, a0, a1, h, h)
             p, v, a0, z = p_next, v_next, a1, ca.mtimes(ca.DM(Az), z) + ca.mtimes(ca.DM(Bz), U)
         Y = ca.vertcat(*Ys)
@@ -688,13 +776,17 @@ class OptimalProblem:
         N = self.N = -(-n_int // G)            # stages of G intervals; the last one has G_L <= G
         self.G_last = n_int - (N - 1) * G
         self.n_intervals = n_int
-        stride = self._stride = nw + 6 * G     # x_k then u_k, for every stage but the last
+        nu = self._nu
+        stride = self._stride = nw + nu * G    # x_k then u_k, for every stage but the last
         last_lengths = [M] * (self.G_last - 1) + [self.M_last]
-        n_x = stride * (N - 1) + nw + 6 * self.G_last + nw
+        n_x = stride * (N - 1) + nw + nu * self.G_last + nw
         n_c, n_c_last = nw + self._rows_per_interval * G, nw + self._rows_per_interval * self.G_last
         n_g = n_c * (N - 1) + n_c_last
         n_reg = N - 1
-        self._last_node = stride * n_reg + nw + 6 * self.G_last
+        self._last_node = stride * n_reg + nw + nu * self.G_last
+        # Each interval's first control (its acceleration step) in the decision vector.
+        k = np.arange(n_int)
+        self._control_columns = stride * (k // G) + nw + nu * (k % G)
         self.n_variables, self.n_constraints = n_x, n_g
         felt, legf = self._symbolic(ca)
         x = ca.MX.sym("x", n_x)
@@ -787,8 +879,8 @@ class OptimalProblem:
         nlp = {"x": x, "p": par, "f": f, "g": g}
         tol = self.options["tol"]
         if self.solver == "fatrop":
-            # The stage structure: x_k (nw), u_k (6 per interval), the gap-closing rows, then the
-            # 36 leg rows per interval.
+            # The stage structure: x_k (nw), u_k (6 per interval, 8 with a seat), the gap-closing
+            # rows, then each interval's rows.
             # Its oracle functions (the function cache): f and g, the gradient alone, the Jacobian
             # with g, and the Lagrangian's gradient with its full symmetric Hessian.
             cache = {**evaluations, "nlp_grad_f": ca.Function("nlp_grad_f", [x, par], [grad]),
@@ -796,7 +888,7 @@ class OptimalProblem:
                      "nlp_hess_l": ca.Function("nlp_hess_l", [x, par, lam_f, lam_g],
                                                [lagrangian_grad, ca.triu2symm(hess)])}
             opts = {"structure_detection": "manual", "N": N, "nx": [nw] * (N + 1),
-                    "nu": [6 * G] * (N - 1) + [6 * self.G_last, 0],
+                    "nu": [nu * G] * (N - 1) + [nu * self.G_last, 0],
                     "ng": [n_c - nw] * (N - 1) + [n_c_last - nw, 0],
                     "print_time": False, "cache": cache,
                     # The first barrier 0.1, not IPOPT's 1e-2: compiled stages of 2 intervals on
@@ -853,15 +945,16 @@ class OptimalProblem:
     # ----------------------------------------------------------------- the compiled stages on disk
     def _digest(self, ca, *extra) -> str:
         """A hash of what the problem's functions are built from: this module's source, CasADi's
-        version, the pilot's discretised model and weights, the platform's joints, the head
-        position, the regularisation, the Hessian, the tilt-rate rule, and ``extra``."""
+        version, the pilot's discretised model and weights (with a seat's lag), the platform's
+        joints, the head position, the regularisation, the Hessian, the tilt-rate rule, the seat's
+        force region, and ``extra``."""
         digest = hashlib.sha256(Path(__file__).read_bytes())
         digest.update(ca.__version__.encode())
         P = self.platform
         for array in (self._Ad, self._Bd, self._Cd, self._Dd, self._S, P.neutral_position, P.platform_joints,
                       P.base_joints, self.head_position, [STANDARD_GRAVITY]):
             digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
-        digest.update(repr((self.regularisation, self.hessian, self.tilt_rate_rule, extra)).encode())
+        digest.update(repr((self.regularisation, self.hessian, self.tilt_rate_rule, self.seat_region, extra)).encode())
         return digest.hexdigest()[:24]
 
     def _bounds(self, stroke_margin, speed_margin, accel_margin):
@@ -876,13 +969,25 @@ class OptimalProblem:
         hi = np.concatenate([np.full(6, P.leg_max - stroke_margin), -lo[6:]])
         if lo[0] >= hi[0]:
             raise InputError(f"stroke_margin: expected less than half the stroke, got {stroke_margin!r} m")
-        self._lbx, self._ubx = lbx, ubx
         # Each interval's rows (legs at its midpoint and node, then the rates), each stage's gap rows first.
         n_int = self.n_intervals
         lo_rows, hi_rows = np.tile(lo, (n_int, 2)), np.tile(hi, (n_int, 2))
         if self.tilt_rate_rule:
             rate_lo, rate_hi = self._rate_bounds or (np.full((n_int, 4), -np.inf), np.full((n_int, 4), np.inf))
             lo_rows, hi_rows = np.hstack([lo_rows, rate_lo]), np.hstack([hi_rows, rate_hi])
+        if self.seat is not None:
+            # Each block's force change from its 1-g force, and their sum, within the region.
+            low, high = self.seat_region
+            rest = self.seat.allocate(1.0, 0.0).block_forces
+            columns = self._control_columns[:, None] + np.array([6, 7])
+            lbx[columns] = (low - rest) / _SEAT_FORCE_UNIT
+            ubx[columns] = (high - low - rest[::-1]) / _SEAT_FORCE_UNIT
+            # At rest over the first interval: the pilot's models start in the steady state of
+            # the first sample's input (Pilot.perceive), the NLP's at rest; the two agree then.
+            lbx[columns[0]] = ubx[columns[0]] = 0.0
+            lo_rows = np.hstack([lo_rows, np.full((n_int, 1), -np.inf)])
+            hi_rows = np.hstack([hi_rows, np.full((n_int, 1), (high - rest.sum()) / _SEAT_FORCE_UNIT)])
+        self._lbx, self._ubx = lbx, ubx
         starts = self.stage_intervals * np.arange(self.N)
         gap = np.zeros(nw)
         self._lbg = np.concatenate([np.concatenate([gap, lo_rows[k:k + self.stage_intervals].ravel()]) for k in starts])
@@ -920,7 +1025,7 @@ class OptimalProblem:
         """Pose, rate and acceleration (n_intervals + 1, 6) at every grid node of a solution vector:
         the stages' first nodes as stored, the nodes inside a stage integrated from its acceleration steps."""
         w = np.asarray(w, dtype=float).ravel()
-        nw, G, M, dt = self._nw, self.stage_intervals, self.M, self.dt
+        G, M, dt = self.stage_intervals, self.M, self.dt
         P, V, A = (np.empty((self.n_intervals + 1, 6)) for _ in range(3))
         k = 0
         for stage in range(self.N):
@@ -929,7 +1034,7 @@ class OptimalProblem:
             for i in range(G if stage < self.N - 1 else self.G_last):
                 P[k], V[k], A[k] = p, v, a
                 h = (M if k < self.n_intervals - 1 else self.M_last) * dt
-                a1 = a + w[start + nw + 6 * i:start + nw + 6 * i + 6]
+                a1 = a + w[self._control_columns[k]:self._control_columns[k] + 6]
                 p, v, _ = _cubic(p, v, a, a1, h, h)
                 a = a1
                 k += 1
@@ -948,6 +1053,23 @@ class OptimalProblem:
         pose[-1], rate[-1], acc[-1] = P[-1], V[-1], A[-1]
         return PoseTrajectory(t, pose, rate, acc)
 
+    def seat_command(self, w: np.ndarray, t: np.ndarray) -> SeatCommand | None:
+        """The seat command of a solution vector on the maneuver's time base (None without a seat):
+        each interval's block forces as the load and lateral force that
+        :meth:`~platforms.SustainedForceSeat.allocate` turns into them, at rest on the last sample."""
+        if self.seat is None:
+            return None
+        w = np.asarray(w, dtype=float).ravel()
+        columns = self._control_columns[:, None] + np.array([6, 7])
+        forces = self.seat.allocate(1.0, 0.0).block_forces + _SEAT_FORCE_UNIT * w[columns]   # (n_int, 2) [N]
+        k = np.minimum(np.arange(self.n_samples) // self.M, self.n_intervals - 1)
+        left, right = forces[k, 0], forces[k, 1]
+        p = self.seat.params
+        load = (left + right) / p.tuberosity_force_1g
+        lateral = (left - right) * p.tuberosity_spacing / (2.0 * p.com_height * p.tuberosity_force_1g)
+        load[-1], lateral[-1] = 1.0, 0.0
+        return SeatCommand(t=np.asarray(t, dtype=float), load_g=load, lateral_g=lateral)
+
     def initial_guess(self, trajectory: PoseTrajectory) -> np.ndarray:
         """A decision vector from a platform trajectory on the problem's time base (a start point).
 
@@ -964,7 +1086,8 @@ class OptimalProblem:
             raise InputError(f"initial: expected {self.n_samples} samples at dt = {self.dt} s (the problem's), "
                              f"got {len(trajectory.t)} at {trajectory.dt} s")
         felt = felt_motion(trajectory, self.head_position)
-        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity])
+        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity,
+                       np.zeros((self.n_samples, self._n_in - 6))])   # the seat (if any) at rest
         # The pilot's state at every sample (x_n after n inputs), in the NLP's scaling.
         x = np.zeros((self.n_samples, self.n_pilot_states))
         for n in range(1, self.n_samples):
@@ -979,9 +1102,8 @@ class OptimalProblem:
             start = self._stride * stage if stage < self.N else self._last_node
             n = node[k]
             w[start:start + nw] = np.concatenate([trajectory.pose[n], trajectory.velocity[n], A[k], z[n]])
-            if stage < self.N:
-                steps = A[k + 1:min(k + G, self.n_intervals) + 1] - A[k:min(k + G, self.n_intervals)]
-                w[start + nw:start + nw + steps.size] = steps.ravel()
+        steps = np.diff(A, axis=0)
+        w[self._control_columns[:, None] + np.arange(6)] = steps
         return w
 
     def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None) -> OptimalResult:
@@ -1039,6 +1161,7 @@ class OptimalProblem:
                                       f"after {stats.get('iter_count', '?')} iterations")
                 w = np.asarray(sol["x"]).ravel()
                 trajectory = self.trajectory(w, motion.t)
+                seat_command = self.seat_command(w, motion.t)
                 envelope = self.platform.check(trajectory)
                 if envelope.ok:
                     break
@@ -1053,13 +1176,13 @@ class OptimalProblem:
             self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
         objective = float(sol["f"])
         perception = float(self._perception(w, p))
-        evaluation = evaluate(_Fixed(trajectory, self.platform), motion, self.platform, self.pilot, self.weights,
-                              self.head_position, vehicle=vehicle)
+        evaluation = evaluate(_Fixed(trajectory, self.platform, self.seat, seat_command), motion, self.platform,
+                              self.pilot, self.weights, self.head_position, vehicle=vehicle)
         return OptimalResult(trajectory=trajectory, objective=objective, perception_objective=perception,
                              cost=evaluation.cost, envelope=evaluation.envelope, status=status,
                              iterations=iterations, solve_time_s=solve_time, build_time_s=0.0,
                              attempts=attempt, interval=self.interval, n_variables=self.n_variables,
-                             n_constraints=self.n_constraints, evaluation=evaluation)
+                             n_constraints=self.n_constraints, evaluation=evaluation, seat_command=seat_command)
 
 
 def _c_compiler() -> str | None:
@@ -1171,14 +1294,18 @@ class OptimalMotion:
     cost : CostWeights or PerceptionError, optional
     head_position : array_like, optional
     interval : float
+    seat : SustainedForceSeat, optional
+        A sustained-force seat for the optimum to drive too (see :class:`OptimalProblem`); default
+        None: the platform alone.
     **options
         Passed to :class:`OptimalProblem`.
     """
 
-    seat = None
-
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *, head_position=None,
-                 interval: float = 0.1, **options):
+                 interval: float = 0.1, seat: SustainedForceSeat | None = None, **options):
+        if seat is not None and not isinstance(seat, SustainedForceSeat):
+            raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
+        self.seat = seat
         self.platform = _platform(platform)
         self.pilot, self.weights = _pilot_and_weights(pilot, cost)
         self.head_position = _head(head_position)
@@ -1205,7 +1332,7 @@ class OptimalMotion:
         build = 0.0
         if problem is None:
             problem = OptimalProblem(len(motion), motion.dt, self.platform, self.pilot, self.weights,
-                                     self.head_position, self.interval, **self.options)
+                                     self.head_position, self.interval, seat=self.seat, **self.options)
             self._problems[key] = problem
             build = problem.build_time_s
         result = _with_build_time(problem.solve(motion), build)
@@ -1215,3 +1342,8 @@ class OptimalMotion:
     def run(self, motion: HeadMotion) -> PoseTrajectory:
         """The optimal trajectory for the whole maneuver."""
         return self.solve(motion).trajectory
+
+    def run_with_seat(self, motion: HeadMotion):
+        """The optimal trajectory and seat command (None without a seat) for the whole maneuver."""
+        result = self.solve(motion)
+        return result.trajectory, result.seat_command

@@ -73,8 +73,8 @@ def run() -> list[Result]:
             except Exception as error:  # report, do not stop the table
                 results.append(Result(f"optimum, {name}", float("nan"), "", None, f"failed: {error}"))
                 continue
-            mpc = MPCWashout(preview=True, seat=None)
+            mpc = MPCWashout(preview=True)
             result = evaluate(mpc, motion, vehicle=base.vehicle)
-            results.append(Result(f"MPC preview (no seat) / optimum, {name}", result.cost.total / best.cost.total,
+            results.append(Result(f"MPC preview / optimum (both with the seat), {name}", result.cost.total / best.cost.total,
                                   "x", 1.3, f"mpc {result.cost.total:.4g}, optimum {best.cost.total:.4g}"))
     return results

@@ -3,12 +3,14 @@ cost(filter) / cost(optimum) per maneuver for the default classical, the tuned c
 default ``tune()``), the MPC (causal) and the MPC with preview: the table of
 :func:`cueing.tuning.optimum.ratio_table`, the same as ``cueing tune --optimum`` writes.
 
-The 60-s solve uses the default grid (0.1 s) and two threads for the per-interval derivatives, with
+The 60-s solve uses the default grid (0.1 s), the default seat (the seed's sustained-force seat,
+driven by the optimum too) and two threads for the per-interval derivatives, with
 each solver configuration of :class:`~cueing.washout.optimal.OptimalProblem`: IPOPT (the default),
 IPOPT with compiled derivatives (the compile, once per problem shape and machine, reported apart:
 the library is cached on disk), Fatrop (stages of 2 intervals), and Fatrop with compiled stages
 of 2 intervals (a compile of about 75 s once), through its OCP C interface (the default) and through
-CasADi's ``nlpsol`` (the fallback, whose set-up is quadratic in the stages). The figure against the
+CasADi's ``nlpsol`` (the fallback, whose set-up is quadratic in the stages); and the last without
+the seat (``seat=None``, the problem before the seat was added). The figure against the
 target is build + solve for a maneuver of a length never solved before.
 The table starts on a 0.2-s grid (``BENCH_OPTIMAL_INTERVAL``) and halves it while that lowers the
 optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coarser grid only makes
@@ -42,7 +44,8 @@ def run() -> list[Result]:
     configurations = {"IPOPT": {}, "IPOPT, compiled derivatives": {"compile": True},
                       "Fatrop (stages of 2 intervals, the default)": {"solver": "fatrop"},
                       "Fatrop, compiled stages of 2 intervals": fatrop_compiled,
-                      "Fatrop, compiled stages of 2 intervals, through CasADi's nlpsol": fatrop_compiled | {"nlpsol": True}}
+                      "Fatrop, compiled stages of 2 intervals, through CasADi's nlpsol": fatrop_compiled | {"nlpsol": True},
+                      "Fatrop, compiled stages of 2 intervals, the platform alone (no seat)": fatrop_compiled | {"seat": None}}
     for label, options in configurations.items():
         options = dict(options)
         optimal._FATROP_OCP = not options.pop("nlpsol", False)

@@ -306,9 +306,8 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
     optimal = _optimal()
     motion = _gentle()
     best = evaluate(optimal.OptimalMotion(PLATFORM), motion)
-    # The optimum drives no seat: compare on the platform alone.
-    mpc = evaluate(MPCWashout(platform=PLATFORM, preview=True, seat=None, time_limit=NO_BUDGET), motion,
-                   vehicle=best.vehicle)
+    # Both drive the seed's sustained-force seat (their default).
+    mpc = evaluate(MPCWashout(platform=PLATFORM, preview=True, time_limit=NO_BUDGET), motion, vehicle=best.vehicle)
     assert mpc.envelope.ok
     assert mpc.cost.total <= 1.1 * best.cost.total + 1e-3
 
@@ -318,8 +317,10 @@ def test_the_optimum_is_at_or_below_the_mpc_and_the_classical():
     optimal = _optimal()
     motion = _gentle()
     best = evaluate(optimal.OptimalMotion(PLATFORM), motion)
-    for washout in (MPCWashout(platform=PLATFORM, seat=None), MPCWashout(platform=PLATFORM, seat=None, preview=True),
-                    ClassicalWashout(platform=PLATFORM, seat=None)):
+    # The optimum drives the seed's seat, the filters' default: the bound of the filters with it
+    # and of the platform alone.
+    for washout in (MPCWashout(platform=PLATFORM), MPCWashout(platform=PLATFORM, preview=True),
+                    ClassicalWashout(platform=PLATFORM), MPCWashout(platform=PLATFORM, seat=None, preview=True)):
         other = evaluate(washout, motion, vehicle=best.vehicle)
         assert best.cost.total <= other.cost.total * (1 + 1e-6) + 1e-9, type(washout).__name__
 

@@ -85,11 +85,14 @@ def test_objective_matches_numeric_linear_perception_cost():
     motion, result = _solve("jsbsim")
     pilot = Pilot()
     felt = felt_motion(result.trajectory, DEFAULT_HEAD_POSITION)
-    sim = pilot.perceive(felt).linear
+    # The seat the optimum drives (the default one), as evaluate() applies its command.
+    seat = SustainedForceSeat()
+    extra = seat_pressure_change(seat, motion.t, result.seat_command.load_g, result.seat_command.lateral_g)
+    sim = pilot.perceive(felt, seat_pressure=extra).linear
     veh = pilot.perceive(motion).linear
     th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
     numeric = float(np.sum(np.mean(((sim - veh) / th) ** 2, axis=0)))
-    assert result.perception_objective == pytest.approx(numeric, rel=0.02)
+    assert result.perception_objective == pytest.approx(numeric, rel=1e-6)
     assert result.objective >= result.perception_objective
     # The thresholded cost is at most the linear one (the dead zone is 1-Lipschitz).
     assert result.cost.total <= numeric * (1 + 1e-9)
@@ -102,7 +105,11 @@ def test_no_motion_gives_neutral_and_zero_cost():
     # Neutral to a micrometre (IPOPT stops at tol = 1e-3; the interior point leaves ~1e-9 m).
     np.testing.assert_allclose(result.trajectory.pose, 0.0, atol=1e-6)
     assert result.cost.total == pytest.approx(0.0, abs=1e-12)
-    assert result.objective == pytest.approx(0.0, abs=1e-9)
+    # The seat at its 1-g forces to 0.01 N (the interior point leaves 3 mN after its 3 iterations).
+    tuberosity_force_1g = 175.0
+    np.testing.assert_allclose(result.seat_command.load_g, 1.0, atol=0.01 / tuberosity_force_1g)
+    np.testing.assert_allclose(result.seat_command.lateral_g, 0.0, atol=0.01 / tuberosity_force_1g)
+    assert result.objective == pytest.approx(0.0, abs=1e-7)
 
 
 def test_forced_ipopt_failure_raises_solver_error():
@@ -261,7 +268,7 @@ def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
 def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     motion = maneuvers.load("seed-seat-doublet")
     seat = SustainedForceSeat()
-    alone = optimal_motion(motion, PLATFORM, solver="fatrop")
+    alone = optimal_motion(motion, PLATFORM, solver="fatrop", seat=None)
     washout = OptimalMotion(PLATFORM, seat=seat, solver="fatrop")
     scored = evaluate(washout, motion, PLATFORM)
     result = washout.last_result
@@ -319,13 +326,17 @@ def test_initial_guess_of_a_solution_is_that_solution():
     for stages in (1, 3):
         problem = OptimalProblem(len(motion), motion.dt, PLATFORM, stage_intervals=stages)
         result = problem.solve(motion)
-        w = problem.initial_guess(result.trajectory)
+        w = problem.initial_guess(result.trajectory, result.seat_command)
         _, yref = problem.reference(motion)
-        # Nodes, acceleration steps and the pilot's states rebuilt from the 100-Hz trajectory give
-        # the solution's own perception objective.
+        # Nodes, acceleration steps, the seat's forces and the pilot's states rebuilt from the
+        # 100-Hz trajectory and seat command give the solution's own perception objective.
         assert float(problem._perception(w, yref.ravel(order="F"))) == pytest.approx(result.perception_objective,
                                                                                      rel=1e-9)
-        again = problem.solve(motion, initial=result.trajectory)
+        # Without the seat command: the seat at its 1-g forces, another objective.
+        w_rest = problem.initial_guess(result.trajectory)
+        assert float(problem._perception(w_rest, yref.ravel(order="F"))) != pytest.approx(result.perception_objective,
+                                                                                          rel=1e-3)
+        again = problem.solve(motion, initial=result.trajectory, initial_seat=result.seat_command)
         assert again.objective == pytest.approx(result.objective, rel=3e-3)
 
 
@@ -340,6 +351,11 @@ def test_initial_guess_of_the_wrong_length_is_an_input_error():
         problem.solve(motion, initial=other)
     with pytest.raises(InputError, match="initial: expected a PoseTrajectory"):
         problem.solve(motion, initial=np.zeros((201, 6)))
+    mine = problem.solve(motion)
+    with pytest.raises(InputError, match="initial_seat: expected a SeatCommand, got ndarray"):
+        problem.solve(motion, initial=mine.trajectory, initial_seat=np.ones(201))
+    with pytest.raises(InputError, match="initial_seat: expected it only with initial"):
+        problem.solve(motion, initial_seat=mine.seat_command)
 
 
 def test_compiled_libraries_keep_to_their_budget_least_recently_used_out_first(tmp_path, monkeypatch):

@@ -25,7 +25,7 @@ def test_the_optimum_bounds_every_filter_and_is_cached(tmp_path):
     assert not entry["optimum"]["from_cache"]
     assert [f for f in FILTERS if f in entry] == ["default classical", "tuned classical", "mpc", "mpc preview"]
     for label in FILTERS[:3] + FILTERS[4:]:
-        # The optimum drives no seat and this maneuver has no sustained g: it must be the lowest.
+        # The optimum drives the filters' seat too: it must be the lowest.
         assert entry[label]["ratio"] >= 1.0, label
         assert entry[label]["cost"] == pytest.approx(entry[label]["ratio"] * entry["optimum"]["cost"])
         assert entry[label]["envelope_ok"], label

@@ -29,11 +29,12 @@ the MPC's 0.09 m/s^2, 0.03 and 0.11 rad/s^2), inside every leg limit. It is the 
 problem (no bandwidth or effort limit beyond the legs'), not of a motion a pilot would accept;
 a ratio to it says as much about the models' blind spot above a few hertz as about the filter. The
 optimum minimises the linear perception error while the table scores the thresholded one, and it
-drives no sustained-force seat while the filters drive theirs; a ratio still below 1 is flagged,
-not hidden.
+is a local solution; a ratio still below 1 is flagged, not hidden. The optimum drives the same
+sustained-force seat as the filters (the seed's, their default; :class:`~cueing.washout.optimal.OptimalProblem`'s
+``seat``).
 
-The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform and the
-grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
+The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform, the
+seat and the grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
 not solve again what it has solved.
 """
 
@@ -124,8 +125,8 @@ def _one(task) -> dict:
 
 def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dict) -> None:
     """Halve the optimum's grid while that lowers its cost by more than GRID_TOLERANCE or a filter
-    still costs less than it (a grid too coarse to follow the maneuver; the seat, which the
-    optimum does not drive, can also do it), down to FINEST_INTERVAL; keep the lowest cost.
+    still costs less than it (a grid too coarse to follow the maneuver, or a local optimum), down
+    to FINEST_INTERVAL; keep the lowest cost.
     ``entry["optimum"]`` becomes that solve, with ``coarse`` (the first solve) and ``grids``
     ([grid, cost] of every solve); ``entry["solves"]`` lists them all (for the cache)."""
     first = best = entry["optimum"]
@@ -231,7 +232,9 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     hashes = {name: _motion_hash(m) for name, m in maneuvers}
 
     def key(name, grid):
-        return f"{hashes[name]}|{_platform_key(platform)}|{grid}"
+        # "seat": the optimum drives the seed's seat (the filters' default); entries without it
+        # (before the optimum had a seat) are not read.
+        return f"{hashes[name]}|{_platform_key(platform)}|seat|{grid}"
 
     from cueing.tuning.space import family_of
 
@@ -303,8 +306,8 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
              f"{max(grids, default=DEFAULT_INTERVAL):.2g}-s "
              f"grid, then on half the interval while that lowers its cost by more than {100 * GRID_TOLERANCE:.0f} % "
              f"or a filter still costs less, down to {FINEST_INTERVAL:g} s (a coarse grid can be a much looser "
-             "bound: the 737 Dutch roll's optimum is 16.97 on 0.2 s, 1.54 on 0.05 s), and drives no seat, "
-             "while the filters drive theirs: a ratio still below 1 is "
+             "bound: the 737 Dutch roll's optimum is 16.97 on 0.2 s, 1.54 on 0.05 s), drives the same "
+             "sustained-force seat as the filters, and is a local solution: a ratio still below 1 is "
              "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
              "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
              "| maneuver | set | optimum cost | " + " | ".join(_TITLES[f] for f in columns) + " |",

@@ -44,6 +44,10 @@ Formulation (see :class:`OptimalProblem` for the equations)
   acceleration ``J q'' + (dJ/dt) q'`` (CasADi forward derivatives), bounded at every node and
   every interval midpoint, with margins for what happens between them.
 - From neutral to neutral: q = q' = q'' = 0 at the first and last node; the pilot starts at rest.
+- Seat (default: the seed's sustained-force seat, the filters' default; ``seat=None`` for the
+  platform alone): its two block forces are two more controls per interval, inside a convex part
+  of its range (:func:`seat_force_region`), through its small-signal lag to the pilot's
+  seat-pressure models, exactly as :func:`cueing.evaluation.evaluate` applies a seat command.
 
 The thresholds' dead zones are not smooth, so they are not in the objective. The dead zone is
 1-Lipschitz, so the thresholded error of every sample is at most the linear one: the true cost,
@@ -78,7 +82,7 @@ from cueing.washout.classical import SeatCommand
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
-           "SOLVED_STATUSES"]
+           "seat_force_region", "SOLVED_STATUSES"]
 
 #: IPOPT return statuses accepted as a solution.
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -395,13 +399,18 @@ class OptimalProblem:
         the threshold). Default False: the bound of *any* filter, which may rotate the platform
         as the perception cost sees fit (on the 737 Dutch roll the optimum pitches at up to
         0.5 rad/s, the vehicle not at all). True: the bound of the filters that keep that rule.
-    seat : SustainedForceSeat, optional
-        A sustained-force seat for the optimum to drive as well (default None: the platform
-        alone). Its two block forces are two more controls, held over each grid interval, within
+    seat : SustainedForceSeat or None
+        The sustained-force seat the optimum drives as well (default one with the seed's
+        parameters, the seat the MPC and the classical washout drive by default); None: the
+        platform alone. Its two block forces are two more controls, held over each grid interval, within
         :func:`seat_force_region` (the largest convex part of the seat's range checked), through
         the seat's small-signal lag to the pilot's seat-pressure models, as
         :func:`cueing.evaluation.evaluate` applies a seat command: the bound of the filters that
-        drive that seat (the MPC's and the classical washout's default seat). The solution's
+        drive that seat; without it the MPC with preview came below the optimum on the seed's seat
+        doublet. Measured on the 16 built-in maneuvers (0.1-s grid, Fatrop): the optimum with the
+        seat costs 0.46-0.79x the one without on the seed's lateral and otolith maneuvers, 0.75x
+        on the 737 Dutch roll, 0.91-0.93x on the turbulence, 0.98-1.0x elsewhere, in a solve
+        time within the spread of the machine's. The solution's
         command is :attr:`OptimalResult.seat_command`. The seat is at rest over the first interval
         and on the last sample, as the pose is at the ends.
 
@@ -443,7 +452,7 @@ class OptimalProblem:
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
                  compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False,
-                 seat: SustainedForceSeat | None = None):
+                 seat: SustainedForceSeat | None = SustainedForceSeat()):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -1070,13 +1079,16 @@ class OptimalProblem:
         load[-1], lateral[-1] = 1.0, 0.0
         return SeatCommand(t=np.asarray(t, dtype=float), load_g=load, lateral_g=lateral)
 
-    def initial_guess(self, trajectory: PoseTrajectory) -> np.ndarray:
+    def initial_guess(self, trajectory: PoseTrajectory, seat_command: SeatCommand | None = None) -> np.ndarray:
         """A decision vector from a platform trajectory on the problem's time base (a start point).
 
         The pose, rate and acceleration at the stages' first nodes and the acceleration steps
         between nodes are the trajectory's samples there; the pilot's states are its linear model
-        driven by the trajectory's exact felt motion. A trajectory that is not a piecewise cubic
-        on the grid leaves small gaps, which the solver closes.
+        driven by the trajectory's exact felt motion and the seat's forces. A trajectory that is
+        not a piecewise cubic on the grid leaves small gaps, which the solver closes.
+
+        With a seat, each interval's block forces are those of ``seat_command`` (as allocated,
+        averaged over the interval, within the problem's bounds), or the 1-g forces without one.
         """
         from cueing.felt_motion import felt_motion
 
@@ -1085,9 +1097,12 @@ class OptimalProblem:
         if len(trajectory.t) != self.n_samples or abs(trajectory.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"initial: expected {self.n_samples} samples at dt = {self.dt} s (the problem's), "
                              f"got {len(trajectory.t)} at {trajectory.dt} s")
+        seat = self._seat_guess(seat_command)                     # (n_intervals, 0 or 2)
+        k = np.minimum(np.arange(self.n_samples) // self.M, self.n_intervals - 1)
+        held = seat[k]
+        held[-1] = 0.0                                            # the last sample at rest
         felt = felt_motion(trajectory, self.head_position)
-        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity,
-                       np.zeros((self.n_samples, self._n_in - 6))])   # the seat (if any) at rest
+        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity, held])
         # The pilot's state at every sample (x_n after n inputs), in the NLP's scaling.
         x = np.zeros((self.n_samples, self.n_pilot_states))
         for n in range(1, self.n_samples):
@@ -1104,9 +1119,32 @@ class OptimalProblem:
             w[start:start + nw] = np.concatenate([trajectory.pose[n], trajectory.velocity[n], A[k], z[n]])
         steps = np.diff(A, axis=0)
         w[self._control_columns[:, None] + np.arange(6)] = steps
+        w[self._control_columns[:, None] + np.arange(6, self._nu)] = seat
         return w
 
-    def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None) -> OptimalResult:
+    def _seat_guess(self, seat_command: SeatCommand | None) -> np.ndarray:
+        """Each interval's seat controls (n_intervals, 2; (n_intervals, 0) without a seat) from a
+        seat command: its allocated block forces' change, averaged over the interval, in bounds."""
+        if self.seat is None or seat_command is None:
+            if seat_command is not None and not isinstance(seat_command, SeatCommand):
+                raise InputError(f"initial_seat: expected a SeatCommand, got {type(seat_command).__name__}")
+            return np.zeros((self.n_intervals, self._nu - 6))
+        if not isinstance(seat_command, SeatCommand):
+            raise InputError(f"initial_seat: expected a SeatCommand, got {type(seat_command).__name__}")
+        if np.shape(seat_command.load_g) != (self.n_samples,):
+            raise InputError(f"initial_seat: expected {self.n_samples} samples (the problem's), "
+                             f"got {np.shape(seat_command.load_g)}")
+        forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
+        change = (forces - self.seat.allocate(1.0, 0.0).block_forces) / _SEAT_FORCE_UNIT
+        # The intervals' samples (the last sample is the last node's, at rest).
+        k = np.minimum(np.arange(self.n_samples - 1) // self.M, self.n_intervals - 1)
+        mean = np.stack([np.bincount(k, change[:-1, j], self.n_intervals) for j in range(2)], axis=1)
+        mean /= np.bincount(k, minlength=self.n_intervals)[:, None]
+        columns = self._control_columns[:, None] + np.array([6, 7])
+        return np.clip(mean, self._lbx[columns], self._ubx[columns])
+
+    def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None,
+              initial_seat: SeatCommand | None = None) -> OptimalResult:
         """The optimum for ``motion`` (a HeadMotion of ``n_samples`` samples at ``dt``).
 
         Parameters
@@ -1119,6 +1157,9 @@ class OptimalProblem:
             looks for a local optimum near it (the problem is not convex; from neutral at rest,
             the default, it may end in another). Starting from a filter that keeps the problem's
             constraints makes the optimum's cost at most that filter's, up to the solver's tolerance.
+        initial_seat : SeatCommand, optional
+            With ``initial``, the seat command of the start point (e.g. the filter's), for a
+            problem with a seat.
 
         Raises
         ------
@@ -1131,7 +1172,9 @@ class OptimalProblem:
         self._check_motion(motion)
         vehicle, yref = self.reference(motion)
         p = yref.ravel(order="F")
-        x0 = np.zeros(self.n_variables) if initial is None else self.initial_guess(initial)
+        if initial is None and initial_seat is not None:
+            raise InputError("initial_seat: expected it only with initial (the start point's trajectory)")
+        x0 = np.zeros(self.n_variables) if initial is None else self.initial_guess(initial, initial_seat)
         iterations, solve_time = 0, 0.0
         margins = (self.stroke_margin, self.speed_margin, self.accel_margin)
         previous = None
@@ -1232,7 +1275,7 @@ def compiled_cache_directory() -> Path:
 
 def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *,
                    head_position=None, interval: float = 0.1, initial: PoseTrajectory | None = None,
-                   **options) -> OptimalResult:
+                   initial_seat: SeatCommand | None = None, **options) -> OptimalResult:
     """The offline optimal platform motion for a whole maneuver (the bound for causal filters).
 
     Parameters
@@ -1252,9 +1295,12 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
     initial : PoseTrajectory, optional
         Start point of the solver, e.g. a filter's trajectory (:meth:`OptimalProblem.solve`);
         default neutral at rest.
+    initial_seat : SeatCommand, optional
+        The start point's seat command (with ``initial``), e.g. the filter's.
     **options
         Passed to :class:`OptimalProblem` (margins, regularisation, ``tol``, ``max_iter``,
-        ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``, ``tilt_rate_rule``).
+        ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``, ``tilt_rate_rule``,
+        ``seat``: the seed's seat by default, None for the platform alone).
 
     Returns
     -------
@@ -1270,7 +1316,7 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
     motion = _motion(maneuver)
     pilot, weights = _pilot_and_weights(pilot, cost)
     problem = OptimalProblem(len(motion), motion.dt, platform, pilot, weights, head_position, interval, **options)
-    result = problem.solve(motion, initial=initial)
+    result = problem.solve(motion, initial=initial, initial_seat=initial_seat)
     return _with_build_time(result, problem.build_time_s)
 
 
@@ -1294,15 +1340,15 @@ class OptimalMotion:
     cost : CostWeights or PerceptionError, optional
     head_position : array_like, optional
     interval : float
-    seat : SustainedForceSeat, optional
-        A sustained-force seat for the optimum to drive too (see :class:`OptimalProblem`); default
-        None: the platform alone.
+    seat : SustainedForceSeat or None
+        The sustained-force seat the optimum drives too (see :class:`OptimalProblem`; default one
+        with the seed's parameters); None: the platform alone.
     **options
         Passed to :class:`OptimalProblem`.
     """
 
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *, head_position=None,
-                 interval: float = 0.1, seat: SustainedForceSeat | None = None, **options):
+                 interval: float = 0.1, seat: SustainedForceSeat | None = SustainedForceSeat(), **options):
         if seat is not None and not isinstance(seat, SustainedForceSeat):
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.seat = seat

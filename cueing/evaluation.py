@@ -35,6 +35,8 @@ class Evaluation:
         What the pilot perceives in the vehicle and in the simulator.
     seat_pressure : ndarray (T, 2) or None
         Pressure change the sustained-force seat applies on the left and right tuberosity [Pa].
+    seat_command : SeatCommand or None
+        The washout's seat command (``run_with_seat``), None without one.
     """
 
     cost: CostReport
@@ -44,6 +46,7 @@ class Evaluation:
     vehicle: Perception
     simulator: Perception
     seat_pressure: np.ndarray | None
+    seat_command: object = None
 
 
 def seat_pressure_change(seat: SustainedForceSeat, t: np.ndarray, load_g: np.ndarray,
@@ -117,4 +120,4 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     simulator = pilot.perceive(felt, seat_pressure=extra)
     cost = PerceptionError(pilot, weights)(vehicle, simulator)
     return Evaluation(cost=cost, envelope=envelope, trajectory=trajectory, felt=felt, vehicle=vehicle,
-                      simulator=simulator, seat_pressure=extra)
+                      simulator=simulator, seat_pressure=extra, seat_command=seat_command)

@@ -94,7 +94,7 @@ def test_a_filter_below_a_coarse_optimum_triggers_finer_solves_until_the_grid_co
     converged = last >= before * (1 - GRID_TOLERANCE) and min(refined[f]["cost"] for f in FILTERS if f in refined) >= optimum["cost"]
     assert converged or grids[-1][0] == pytest.approx(FINEST_INTERVAL)
     cached = json.loads((tmp_path / "c.json").read_text())
-    assert len(cached) == len(grids)  # every grid kept
+    assert len(cached) == len(grids) + ("warm_start" in optimum)  # every grid kept, and a solve from a filter
     again = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False,
                         cache=tmp_path / "c.json")["seed-lateral-aircraft"]
     assert again["optimum"]["from_cache"] and again["optimum"]["cost"] == optimum["cost"]
@@ -126,3 +126,32 @@ def test_ctrl_c_during_the_optimum_keeps_the_tune_and_the_solved_optima(tmp_path
     assert "interrupted during the optimum" in rest and "Traceback" not in rest
     assert (out / "result.json").exists() and (out / "report.md").exists()
     assert len(json.loads((out / "optimum-cache.json").read_text())) >= 2
+
+
+def test_a_filter_still_below_the_optimum_is_the_start_of_one_more_solve(tmp_path):
+    # The grid refinement cannot go on (the table's finest grid given as the interval) and the MPC
+    # with preview is below the 0.8-s optimum: one more solve on that grid from the lowest
+    # filter's motion and seat command, kept in the solves (for the cache) and as the optimum if
+    # it costs less. On 0.8 s the MPC's motion is not a piecewise cubic on the grid: this start
+    # finds the optimum found from rest (measured 10.1379 both).
+    from cueing.evaluation import evaluate
+    from cueing.perception import Pilot
+    from cueing.tuning.optimum import FINEST_INTERVAL, _one, _refine
+    from cueing.washout.mpc import MPCWashout
+
+    name = "seed-lateral-aircraft"
+    motion = maneuvers.load(name)
+    entry = _one((name, motion, PLATFORM, ("classical", ClassicalParams().to_dict()), None, 0.8, None, None))
+    vehicle = Pilot().perceive(motion)
+    mpc = evaluate(MPCWashout(PLATFORM, preview=True, time_limit=1.0), motion, PLATFORM, vehicle=vehicle)
+    assert mpc.cost.total == pytest.approx(entry["mpc preview"]["cost"])
+    lowest = min((f for f in FILTERS if f in entry), key=lambda f: entry[f]["cost"])
+    assert lowest == "mpc preview" and entry[lowest]["cost"] < entry["optimum"]["cost"]  # the premise
+    coarse = entry["optimum"]["cost"]
+    _refine(entry, motion, PLATFORM, vehicle, FINEST_INTERVAL, {}, {lowest: (mpc.trajectory, mpc.seat_command)})
+    label, grid, cost = entry["optimum"]["warm_start"]
+    assert (label, grid) == ("mpc preview", 0.8)
+    warm = entry["solves"][-1]
+    assert warm["start"] == "mpc preview" and warm["cache_suffix"].startswith("0.8|from ")
+    assert warm["cost"] == cost and entry["optimum"]["cost"] == min(coarse, cost)
+    assert entry["optimum"]["grids"] == [[0.8, coarse]]

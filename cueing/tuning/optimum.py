@@ -40,12 +40,15 @@ not solve again what it has solved.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import os
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from cueing.errors import CueingError
 
@@ -111,24 +114,33 @@ def _one(task) -> dict:
     elif tuned is not None:
         washouts["tuned mpc"] = MPCWashout(platform, dt=motion.dt, weights=MPCWeights.from_dict(tuned),
                                            time_limit=MPC_TIME_LIMIT)
+    starts = {}  # the filters' motions inside the envelope: start points for the optimum
     for label in FILTERS:
         if label not in washouts:
             continue
         ev = evaluate(washouts[label], motion, platform, vehicle=vehicle)
         entry[label] = {"cost": float(ev.cost.total), "envelope_ok": bool(ev.envelope.ok)}
+        if ev.envelope.ok:
+            starts[label] = (ev.trajectory, ev.seat_command)
     _ratios(entry)
     if refine is not None:
-        _refine(entry, motion, platform, vehicle, interval, refine)
+        _refine(entry, motion, platform, vehicle, interval, refine, starts)
         _ratios(entry)
     return entry
 
 
-def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dict) -> None:
+def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dict, starts: dict | None = None) -> None:
     """Halve the optimum's grid while that lowers its cost by more than GRID_TOLERANCE or a filter
     still costs less than it (a grid too coarse to follow the maneuver, or a local optimum), down
-    to FINEST_INTERVAL; keep the lowest cost.
-    ``entry["optimum"]`` becomes that solve, with ``coarse`` (the first solve) and ``grids``
-    ([grid, cost] of every solve); ``entry["solves"]`` lists them all (for the cache)."""
+    to FINEST_INTERVAL; keep the lowest cost. If a filter still costs less, solve once more on the
+    grid of the lowest cost from that filter's motion and seat command (``starts``, label ->
+    (trajectory, seat command)): on a grid fine enough for that motion, a local optimum near it
+    costs at most about what the filter does (the seed's seat doublet on 0.1 s, measured: IPOPT
+    from the MPC with preview's motion 2568, the MPC 2621, Fatrop from rest 2676); on a grid too
+    coarse for it, the solver finds what it finds from rest. ``entry["optimum"]`` becomes the lowest-cost solve, with ``coarse`` (the
+    first solve), ``grids`` ([grid, cost] of every solve from rest) and, after a solve from a
+    filter, ``warm_start`` ([filter, grid, cost]); ``entry["solves"]`` lists them all (for the
+    cache)."""
     first = best = entry["optimum"]
     lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
     previous = first["cost"]
@@ -142,7 +154,18 @@ def _refine(entry: dict, motion, platform, vehicle, interval: float, cached: dic
         if finer["cost"] >= previous * (1 - GRID_TOLERANCE) and lowest >= best["cost"]:
             break
         previous = finer["cost"]
-    best = dict(best, grids=[[s["grid_s"], s["cost"]] for s in entry["solves"]])
+    below = [f for f in FILTERS if f in entry and f in (starts or {}) and entry[f]["cost"] < best["cost"]]
+    if below:
+        label = min(below, key=lambda f: entry[f]["cost"])
+        suffix = f"{best['grid_s']}|from {_start_digest(*starts[label])}"
+        warm = _solve(motion, platform, best["grid_s"], vehicle, cached.get(suffix), start=starts[label])
+        if "cost" in warm:
+            warm.update(start=label, cache_suffix=suffix)
+            entry["solves"].append(warm)
+            if warm["cost"] < best["cost"]:
+                best = warm
+    best = dict(best, grids=[[s["grid_s"], s["cost"]] for s in entry["solves"] if "start" not in s])
+    best.update({"warm_start": [s["start"], s["grid_s"], s["cost"]] for s in entry["solves"] if "start" in s})
     if best["grid_s"] != first["grid_s"]:
         best["coarse"] = first
     entry["optimum"] = best
@@ -163,23 +186,37 @@ def _ratios(entry: dict) -> None:
             entry[f]["ratio"] = entry[f]["cost"] / opt if opt > 0 else float("inf")
 
 
-def _solve(motion, platform, interval, vehicle, cached) -> dict:
-    """The optimum's figures on one grid (from the cache when there)."""
+def _start_digest(trajectory, seat_command) -> str:
+    """A short hash of a start point (a filter's motion and seat command), for the cache key."""
+    digest = hashlib.sha256(np.ascontiguousarray(trajectory.pose).tobytes())
+    if seat_command is not None:
+        digest.update(np.ascontiguousarray([seat_command.load_g, seat_command.lateral_g]).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def _solve(motion, platform, interval, vehicle, cached, start=None) -> dict:
+    """The optimum's figures on one grid (from the cache when there), from neutral at rest or from
+    ``start`` (a trajectory and seat command)."""
     from cueing.evaluation import evaluate
-    from cueing.washout.optimal import OptimalMotion
+    from cueing.washout.optimal import OptimalMotion, optimal_motion
 
     if cached is not None and "cost" in cached:
         return dict(cached, from_cache=True, grid_s=interval)
     started = time.perf_counter()
     failures = []
     for solver in SOLVERS:
-        optimal = OptimalMotion(platform, interval=interval, solver=solver)
         try:
-            best = evaluate(optimal, motion, platform, vehicle=vehicle)
+            if start is None:
+                optimal = OptimalMotion(platform, interval=interval, solver=solver)
+                best = evaluate(optimal, motion, platform, vehicle=vehicle)
+                result = optimal.last_result
+            else:
+                result = optimal_motion(motion, platform, interval=interval, solver=solver, initial=start[0],
+                                        initial_seat=start[1])
+                best = result.evaluation
         except CueingError as error:
             failures.append(f"{solver}: {type(error).__name__}: {str(error)[:200]}")
             continue
-        result = optimal.last_result
         return {"cost": float(best.cost.total), "linear_objective": float(result.perception_objective),
                 "status": result.status, "iterations": int(result.iterations), "solver": solver,
                 "solve_s": round(time.perf_counter() - started, 2), "interval_s": result.interval,
@@ -243,8 +280,13 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
         raise CueingError(f"tuned: expected parameters of the {kind} washout, as start, got {type(tuned).__name__}")
     start_d = (kind, start.to_dict())
     tuned_d = None if tuned is None else tuned.to_dict()
+    def warm_starts(name):
+        """The cached solves of ``name`` from a filter's start point, by their key's suffix."""
+        prefix = key(name, "")
+        return {k[len(prefix):]: v for k, v in stored.items() if k.startswith(prefix) and "|from " in k}
+
     tasks = [(name, m, platform, start_d, tuned_d, interval, stored.get(key(name, interval)),
-              {g: stored.get(key(name, g)) for g in _finer_grids(interval)} if refine else None)
+              {g: stored.get(key(name, g)) for g in _finer_grids(interval)} | warm_starts(name) if refine else None)
              for name, m in maneuvers]
     workers = max(1, min(len(tasks), workers or os.cpu_count() or 1))
     out = {}
@@ -255,7 +297,7 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
         opt = entry["optimum"]
         for solved in entry.pop("solves", [opt]):
             if "cost" in solved and not solved.get("from_cache"):
-                stored[key(entry["maneuver"], solved["grid_s"])] = {
+                stored[key(entry["maneuver"], solved.get("cache_suffix", solved["grid_s"]))] = {
                     k: v for k, v in solved.items() if k not in ("from_cache", "coarse", "grid_s", "grids")}
         if cache_path is not None:  # after every maneuver: an interruption loses no solve
             cache_path.parent.mkdir(parents=True, exist_ok=True)
@@ -319,6 +361,8 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
             continue
         grid = (f" ({opt['interval_s']:.2g}-s grid; {opt['coarse']['cost']:.4g} on {opt['coarse']['interval_s']:.2g} s)"
                 if "coarse" in opt else "")
+        if "start" in opt:
+            grid += f" (solved from the {_TITLES[opt['start']]}'s motion)"
         lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g}{grid} | "
                      + " | ".join(_ratio_cell(entry, f) for f in columns) + " |")
     return lines + [""]

@@ -292,8 +292,9 @@ def _gentle():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: on this maneuver the optimum costs 0.0099 (it uses 98 % of the stroke and "
-                          "pre-positions seconds ahead), the MPC with preview 3.2 (the default classical 645). "
+@pytest.mark.xfail(reason="not reached: on this maneuver the optimum costs 0.0088 with the seat, 0.0100 without it "
+                          "(it uses 98 % of the stroke and pre-positions seconds ahead), the MPC with preview 3.98 "
+                          "with the seat, 3.16 without it (the default classical 645). "
                           "Measured: finer move blocks close part of it (on a third of this maneuver 0.078 with "
                           "12 blocks, 0.012 with 30, 0.011 with 40, optimum 2e-4), a longer horizon on the same "
                           "blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the optimum "

@@ -253,9 +253,10 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     Notes
     -----
     The solves dominate: from a few seconds (seed maneuvers) to minutes (a sustained turn on the
-    0.2-s grid) per maneuver; with the refinement 16.6 minutes for the 16 built-in maneuvers on
-    two cores (measured with Fatrop through its OCP interface; the c172x roll into turn alone
-    6.8 minutes, 974 iterations).
+    0.2-s grid) per maneuver; with the refinement 19.7 minutes for the 16 built-in maneuvers on
+    two cores (measured with Fatrop through its OCP interface and the seat; the seed's seat
+    doublet alone 8.4 minutes, by IPOPT on the 0.05-s grid where Fatrop failed, the c172x roll
+    into turn 5.5 minutes, 884 iterations).
     """
     from cueing.tuning.driver import _motion_hash
 

@@ -367,9 +367,10 @@ class OptimalProblem:
         are eliminated (computed from its controls), the same problem with fewer, larger stages.
         With ``compile`` at most 2 (gcc takes about 75 s once for a stage of 2 intervals on the
         0.1-s grid, over 10 minutes for 5). Measured, 60-s 737 turbulence on 0.1 s, Fatrop with
-        compiled stages of 2 intervals: build 1.0 s + solve 11.4 s (57 iterations; this machine's
-        speed swings by up to 40 % within minutes); compiled stages of 3 intervals, measured with
-        the limit lifted: a compile of 293 s, then a solve of 14.5 s (52 iterations).
+        compiled stages of 2 intervals: build 0.95 s + solve 7.9 s with the seat (35 iterations),
+        0.9 s + 11.1 s without it (57; this machine's speed swings by up to 40 % within minutes);
+        compiled stages of 3 intervals, without the seat, measured with the limit lifted: a
+        compile of 293 s, then a solve of 14.5 s (52 iterations).
     solver : {"ipopt", "fatrop"}
         ``"ipopt"`` (default): IPOPT with MUMPS on the whole sparse KKT system. ``"fatrop"``: Fatrop
         (also in the CasADi wheel), an interior-point method of the same family (filter line

@@ -167,10 +167,14 @@ def test_jsbsim_flightgear_client_end_to_end(tmp_path):
     # a jump. Inside the envelope everywhere else, and everywhere when every tick was on time.
     assert math.isfinite(score.total_cost)
     dt_out = run.server.dt_out
-    gaps = pose_log.t[1:][np.diff(pose_log.t) > 1.5 * dt_out]
-    assert (len(gaps) > 0) == (stats.late_ticks > 0)
+    missed = np.diff(pose_log.t) > 1.5 * dt_out
+    gap_start, gap_end = pose_log.t[:-1][missed], pose_log.t[1:][missed]   # the samples either side
+    assert (len(gap_start) > 0) == (stats.late_ticks > 0)
     for violation in score.evaluation.envelope.violations:
-        assert np.abs(gaps - violation.time).min() <= 3 * dt_out, violation
+        # Distance to the nearest gap, taken as the interval between its two samples (the spline
+        # bends on both sides of it), to within round-off of the times.
+        distance = np.maximum.reduce([gap_start - violation.time, violation.time - gap_end, np.zeros(len(gap_start))])
+        assert distance.min() <= 3 * dt_out + 1e-9, violation
 
 
 # ------------------------------------------------------------------ loss, return, start-up, shutdown

@@ -348,7 +348,8 @@ class OptimalProblem:
         needs a margin.
     regularisation : (float, float)
         Weights of ``mean(|q''|^2)`` and ``mean(|q'''|^2)`` in the objective (defaults 1e-6, 1e-8):
-        only to make the optimum unique where the perception does not care.
+        only to make the optimum unique where the perception does not care. The first also
+        weighs the seat's controls (block-force changes in units of 100 N).
     tol, max_iter, max_cpu_time : float, int, float
         IPOPT's ``tol`` (also its complementarity tolerance; the dual infeasibility tolerance is
         ``10 tol``), ``max_iter`` and ``max_cpu_time`` [s]. The constraints are held to 1e-8
@@ -410,8 +411,8 @@ class OptimalProblem:
         drive that seat; without it the MPC with preview came below the optimum on the seed's seat
         doublet. Measured on the 16 built-in maneuvers (0.1-s grid, Fatrop): the optimum with the
         seat costs 0.46-0.79x the one without on the seed's lateral and otolith maneuvers, 0.75x
-        on the 737 Dutch roll, 0.91-0.93x on the turbulence, 0.98-1.0x elsewhere, in a solve
-        time within the spread of the machine's. The solution's
+        on the 737 Dutch roll, 0.91-0.93x on the turbulence, 0.98-1.0x elsewhere; the 60-s 737
+        turbulence takes 35 iterations with it, 57 without. The solution's
         command is :attr:`OptimalResult.seat_command`. The seat is at rest over the first interval
         and on the last sample, as the pose is at the ends.
 
@@ -559,8 +560,8 @@ class OptimalProblem:
         self._Ad, self._Bd, self._Cd, self._Dd, self._S = Ad, Bd, Cd, Dd, S
         self.n_pilot_states = nx
         self.n_channels = out.size
-        self._n_in = typical.size                  # the pilot's inputs per sample: felt motion, seat
-        self._nu = 6 + (typical.size - 6)          # controls per grid interval: acceleration step, seat
+        self._n_in = typical.size                  # the pilot's inputs per sample: felt motion (6), seat (2)
+        self._nu = 6 + (2 if seat else 0)          # controls per grid interval: acceleration step, seat
 
     def _interval_maps(self, M: int):
         """Stacked maps of M pilot steps: Y = Phi z + Gam U, z_next = Az z + Bz U (U = [u_0; ...])."""
@@ -1126,12 +1127,10 @@ class OptimalProblem:
     def _seat_guess(self, seat_command: SeatCommand | None) -> np.ndarray:
         """Each interval's seat controls (n_intervals, 2; (n_intervals, 0) without a seat) from a
         seat command: its allocated block forces' change, averaged over the interval, in bounds."""
-        if self.seat is None or seat_command is None:
-            if seat_command is not None and not isinstance(seat_command, SeatCommand):
-                raise InputError(f"initial_seat: expected a SeatCommand, got {type(seat_command).__name__}")
-            return np.zeros((self.n_intervals, self._nu - 6))
-        if not isinstance(seat_command, SeatCommand):
+        if seat_command is not None and not isinstance(seat_command, SeatCommand):
             raise InputError(f"initial_seat: expected a SeatCommand, got {type(seat_command).__name__}")
+        if self.seat is None or seat_command is None:
+            return np.zeros((self.n_intervals, self._nu - 6))
         if np.shape(seat_command.load_g) != (self.n_samples,):
             raise InputError(f"initial_seat: expected {self.n_samples} samples (the problem's), "
                              f"got {np.shape(seat_command.load_g)}")

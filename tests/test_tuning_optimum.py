@@ -155,3 +155,6 @@ def test_a_filter_still_below_the_optimum_is_the_start_of_one_more_solve(tmp_pat
     assert warm["start"] == "mpc preview" and warm["cache_suffix"].startswith("0.8|from ")
     assert warm["cost"] == cost and entry["optimum"]["cost"] == min(coarse, cost)
     assert entry["optimum"]["grids"] == [[0.8, coarse]]
+    # An optimum found from a filter's motion says so in the report.
+    from_filter = dict(entry, optimum=dict(entry["optimum"], **{k: warm[k] for k in ("start", "cost")}))
+    assert "solved from the MPC preview's motion" in "\n".join(markdown({name: from_filter}))

@@ -243,10 +243,6 @@ def test_bad_solver_options_are_input_errors(kwargs, match):
 
 # -- the optimum driving a sustained-force seat -----------------------------------------------------
 
-def _seat_command_forces(seat, command):
-    return seat.allocate(command.load_g, command.lateral_g)
-
-
 def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
     seat = SustainedForceSeat()
     low, high = seat_force_region(seat)
@@ -276,7 +272,7 @@ def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     assert scored.cost.total == pytest.approx(result.cost.total, rel=1e-12)
     assert scored.envelope.ok and scored.seat_pressure is not None
     command = result.seat_command
-    assert not _seat_command_forces(seat, command).clipped.any()
+    assert not seat.allocate(command.load_g, command.lateral_g).clipped.any()
     # At rest over the first interval (0.1 s) and on the last sample.
     np.testing.assert_array_equal(command.load_g[:10], 1.0)
     assert command.load_g[-1] == 1.0 and not command.lateral_g[[0, -1]].any()

@@ -75,6 +75,7 @@ from scipy.signal import cont2discrete
 from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import CueingError, InputError, SolverError
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
@@ -243,8 +244,6 @@ def _motion(maneuver) -> HeadMotion:
 
 def _head(head_position) -> np.ndarray:
     if head_position is None:
-        from cueing.evaluation import DEFAULT_HEAD_POSITION
-
         head_position = DEFAULT_HEAD_POSITION
     return np.array(validation.signal(head_position, 3, None, "head_position"), dtype=float)
 
@@ -257,6 +256,15 @@ def _cubic(p, v, a0, a1, h, tau):
     rate = v + a0 * tau + jerk * (tau**2 / 2)
     acc = a0 + jerk * tau
     return pose, rate, acc
+
+
+def _seat_load(seat: SustainedForceSeat, left, right) -> tuple[np.ndarray, np.ndarray]:
+    """The load and lateral force [g] that the seat's static allocation turns into these block
+    forces [N] (its block-force equations, inverted)."""
+    p = seat.params
+    load = (left + right) / p.tuberosity_force_1g
+    lateral = (left - right) * p.tuberosity_spacing / (2.0 * p.com_height * p.tuberosity_force_1g)
+    return load, lateral
 
 
 def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
@@ -280,15 +288,13 @@ def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
     (float, float)
         The lowest block force and the highest sum of the two [N].
     """
-    p = seat.params
-    ft1, h, s = p.tuberosity_force_1g, p.com_height, p.tuberosity_spacing
     low = _SEAT_FORCE_MARGIN
-    high = seat.operating_range().max_load_g * ft1 - low
+    high = seat.operating_range().max_load_g * seat.params.tuberosity_force_1g - low
     while high > 4 * low:
         total = np.linspace(2 * low, high, 256)[:, None]
         share = np.linspace(-1.0, 1.0, 257)[None, :] * (total - 2 * low)   # F_left - F_right
-        total, share = np.broadcast_arrays(total, share)
-        allocation = seat.allocate(total.ravel() / ft1, share.ravel() * s / (2 * h * ft1))
+        total, share = (a.ravel() for a in np.broadcast_arrays(total, share))
+        allocation = seat.allocate(*_seat_load(seat, (total + share) / 2, (total - share) / 2))
         if not allocation.clipped.any():
             return float(low), float(high)
         high -= low
@@ -498,6 +504,7 @@ class OptimalProblem:
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.seat = seat
         self.seat_region = None if seat is None else seat_force_region(seat)
+        self._seat_rest = None if seat is None else seat.allocate(1.0, 0.0).block_forces   # 1-g forces [N]
         # Constraint rows per grid interval: the legs (L, L', L'') at its midpoint and first node,
         # then with the rule the roll and pitch rates there, with a seat the sum of its forces.
         self._rows_per_interval = 36 + (4 if self.tilt_rate_rule else 0) + (1 if seat is not None else 0)
@@ -798,6 +805,9 @@ class OptimalProblem:
         # Each interval's first control (its acceleration step) in the decision vector.
         k = np.arange(n_int)
         self._control_columns = stride * (k // G) + nw + nu * (k % G)
+        self._seat_columns = self._control_columns[:, None] + np.arange(6, nu)   # (n_int, 0 or 2)
+        # The interval of each maneuver sample (the last sample is the last interval's end).
+        self._sample_interval = np.minimum(np.arange(T) // M, n_int - 1)
         self.n_variables, self.n_constraints = n_x, n_g
         felt, legf = self._symbolic(ca)
         x = ca.MX.sym("x", n_x)
@@ -989,8 +999,7 @@ class OptimalProblem:
         if self.seat is not None:
             # Each block's force change from its 1-g force, and their sum, within the region.
             low, high = self.seat_region
-            rest = self.seat.allocate(1.0, 0.0).block_forces
-            columns = self._control_columns[:, None] + np.array([6, 7])
+            rest, columns = self._seat_rest, self._seat_columns
             lbx[columns] = (low - rest) / _SEAT_FORCE_UNIT
             ubx[columns] = (high - low - rest[::-1]) / _SEAT_FORCE_UNIT
             # At rest over the first interval: the pilot's models start in the steady state of
@@ -1057,7 +1066,7 @@ class OptimalProblem:
         """The 100-Hz trajectory of a solution vector: the piecewise cubic, sampled exactly."""
         P, V, A = self.nodes(w)
         T, n_int = self.n_samples, self.n_intervals
-        k = np.minimum(np.arange(T) // self.M, n_int - 1)
+        k = self._sample_interval
         tau = (np.arange(T) - k * self.M)[:, None] * self.dt
         h = np.where(k < n_int - 1, self.M, self.M_last)[:, None] * self.dt
         pose, rate, acc = _cubic(P[k], V[k], A[k], A[k + 1], h, tau)
@@ -1071,13 +1080,9 @@ class OptimalProblem:
         if self.seat is None:
             return None
         w = np.asarray(w, dtype=float).ravel()
-        columns = self._control_columns[:, None] + np.array([6, 7])
-        forces = self.seat.allocate(1.0, 0.0).block_forces + _SEAT_FORCE_UNIT * w[columns]   # (n_int, 2) [N]
-        k = np.minimum(np.arange(self.n_samples) // self.M, self.n_intervals - 1)
-        left, right = forces[k, 0], forces[k, 1]
-        p = self.seat.params
-        load = (left + right) / p.tuberosity_force_1g
-        lateral = (left - right) * p.tuberosity_spacing / (2.0 * p.com_height * p.tuberosity_force_1g)
+        forces = self._seat_rest + _SEAT_FORCE_UNIT * w[self._seat_columns]   # (n_int, 2) [N]
+        held = forces[self._sample_interval]
+        load, lateral = _seat_load(self.seat, held[:, 0], held[:, 1])
         load[-1], lateral[-1] = 1.0, 0.0
         return SeatCommand(t=np.asarray(t, dtype=float), load_g=load, lateral_g=lateral)
 
@@ -1092,16 +1097,13 @@ class OptimalProblem:
         With a seat, each interval's block forces are those of ``seat_command`` (as allocated,
         averaged over the interval, within the problem's bounds), or the 1-g forces without one.
         """
-        from cueing.felt_motion import felt_motion
-
         if not isinstance(trajectory, PoseTrajectory):
             raise InputError(f"initial: expected a PoseTrajectory, got {type(trajectory).__name__}")
         if len(trajectory.t) != self.n_samples or abs(trajectory.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"initial: expected {self.n_samples} samples at dt = {self.dt} s (the problem's), "
                              f"got {len(trajectory.t)} at {trajectory.dt} s")
         seat = self._seat_guess(seat_command)                     # (n_intervals, 0 or 2)
-        k = np.minimum(np.arange(self.n_samples) // self.M, self.n_intervals - 1)
-        held = seat[k]
+        held = seat[self._sample_interval]
         held[-1] = 0.0                                            # the last sample at rest
         felt = felt_motion(trajectory, self.head_position)
         u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity, held])
@@ -1121,7 +1123,7 @@ class OptimalProblem:
             w[start:start + nw] = np.concatenate([trajectory.pose[n], trajectory.velocity[n], A[k], z[n]])
         steps = np.diff(A, axis=0)
         w[self._control_columns[:, None] + np.arange(6)] = steps
-        w[self._control_columns[:, None] + np.arange(6, self._nu)] = seat
+        w[self._seat_columns] = seat
         return w
 
     def _seat_guess(self, seat_command: SeatCommand | None) -> np.ndarray:
@@ -1130,18 +1132,17 @@ class OptimalProblem:
         if seat_command is not None and not isinstance(seat_command, SeatCommand):
             raise InputError(f"initial_seat: expected a SeatCommand, got {type(seat_command).__name__}")
         if self.seat is None or seat_command is None:
-            return np.zeros((self.n_intervals, self._nu - 6))
+            return np.zeros(self._seat_columns.shape)
         if np.shape(seat_command.load_g) != (self.n_samples,):
             raise InputError(f"initial_seat: expected {self.n_samples} samples (the problem's), "
                              f"got {np.shape(seat_command.load_g)}")
         forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
-        change = (forces - self.seat.allocate(1.0, 0.0).block_forces) / _SEAT_FORCE_UNIT
+        change = (forces - self._seat_rest) / _SEAT_FORCE_UNIT
         # The intervals' samples (the last sample is the last node's, at rest).
-        k = np.minimum(np.arange(self.n_samples - 1) // self.M, self.n_intervals - 1)
+        k = self._sample_interval[:-1]
         mean = np.stack([np.bincount(k, change[:-1, j], self.n_intervals) for j in range(2)], axis=1)
         mean /= np.bincount(k, minlength=self.n_intervals)[:, None]
-        columns = self._control_columns[:, None] + np.array([6, 7])
-        return np.clip(mean, self._lbx[columns], self._ubx[columns])
+        return np.clip(mean, self._lbx[self._seat_columns], self._ubx[self._seat_columns])
 
     def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None,
               initial_seat: SeatCommand | None = None) -> OptimalResult:

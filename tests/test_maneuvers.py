@@ -125,6 +125,30 @@ def test_flight_time_base_and_level_start(records, name):
     assert np.abs(m.angular_velocity[0]).max() < 1e-3
 
 
+@pytest.mark.parametrize("name", JSBSIM)
+def test_the_flight_holds_its_trim_until_the_onset_and_leaves_it_then(records, name):
+    # The causal bound rests the platform until onset_s: nothing a filter could answer comes earlier.
+    flight = records[name].flight
+    m = records[name].motion
+    k = int(round(flight.onset_s / m.dt))
+    assert 0 < k < len(m) // 2
+    df = np.abs(m.specific_force - m.specific_force[0]).max(axis=1)
+    dw = np.abs(m.angular_velocity - m.angular_velocity[0]).max(axis=1)
+    assert df[:k].max() < 5e-3 and dw[:k].max() < 5e-5            # JSBSim's trim residual (m/s^2, rad/s)
+    assert df[k:k + 50].max() > 0.1 or dw[k:k + 50].max() > 0.01  # within 0.5 s of it
+
+
+def test_onset_is_the_first_input_that_leaves_the_trim():
+    level = flights.FlightCondition("c172x", 1000.0, 50.0)
+    holds = (flights.BankHold(0.0, 0.5), flights.AltitudeHold(0.0))
+    assert flights.Flight("jsbsim-x-level", "held level", level, 20.0, holds).onset_s == 20.0
+    bank = flights.Flight("jsbsim-x-turn", "turn", level, 20.0, holds + (flights.BankHold(0.3, 4.0),))
+    assert bank.onset_s == 4.0
+    gusts = flights.Flight("jsbsim-x-gusts", "turbulence", level, 20.0, holds + (flights.Schedule(
+        "fcs/rudder-cmd-norm", "pulse", 0.1, 7.0),), flights.TURBULENCE, 3.0)
+    assert gusts.onset_s == 3.0
+
+
 def test_pilot_acceleration_sign_and_frame_match_jsbsim_forces():
     """a-pilot is a specific force in body axes (no sign flip) and one frame late (pair k + 1 with k)."""
     import jsbsim

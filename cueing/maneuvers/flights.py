@@ -260,6 +260,20 @@ class Flight:
         if not 20.0 <= d <= 60.0:
             raise InputError(f"duration_s: expected 20-60 s, got {d!r}")
 
+    @property
+    def onset_s(self) -> float:
+        """When the flight leaves its trim [s]: the first scheduled input, bank hold to a bank
+        other than level, or environment. Holds that keep the trim (wings level, altitude) do not
+        leave it; before the onset the record is the trimmed flight (to JSBSim's trim residual:
+        on the built-in flights at most 1.3e-3 m/s^2 and 1.2e-5 rad/s). ``duration_s`` if nothing
+        leaves it. A filter cannot know what comes before it does (the causal bound:
+        :class:`cueing.washout.optimal.OptimalProblem`'s ``onset``)."""
+        starts = [law.start_s for law in self.pilot
+                  if isinstance(law, Schedule) or (isinstance(law, BankHold) and law.bank_rad != 0.0)]
+        if self.environment:
+            starts.append(self.environment_start_s)
+        return min(starts, default=self.duration_s)
+
 
 @dataclass(frozen=True, eq=False)
 class FlightRecord:

@@ -315,6 +315,80 @@ def test_tilt_rate_rule_holds_the_roll_and_pitch_rates_at_the_grid_nodes():
     assert ruled.objective >= free.objective * (1 - 3e-3)
 
 
+def _surge_pulse(trim=0.6):
+    """A trimmed surge specific force (trim, m/s^2) until 2 s, then 1.2 m/s^2 more for 2 s (0.4-s
+    ramps), then the trim again until 9 s: the trim is what a 737 at low speed flies in (0.6)."""
+    t = np.arange(0.0, 9.0 + 1e-9, 0.01)
+    fx = trim + 1.2 * (np.clip((t - 2.0) / 0.4, 0.0, 1.0) - np.clip((t - 4.0) / 0.4, 0.0, 1.0))
+    return HeadMotion(t, np.column_stack([fx, 0 * t, -STANDARD_GRAVITY + 0 * t]), np.zeros((t.size, 3)))
+
+
+@pytest.mark.slow
+def test_after_a_filters_motion_until_the_onset_the_optimum_is_its_causal_bound():
+    # The MPC tilts to the trim before the pulse comes; until then that is all any causal filter
+    # like it can do. The optimum after the MPC's motion, with the MPC's tilt-rate rule, is its bound.
+    from cueing.washout.mpc import MPCWashout
+    from cueing.washout.optimal import optimal_after
+
+    motion = _surge_pulse()
+    k = 200   # the onset, 2 s
+    mpc = evaluate(MPCWashout(platform=PLATFORM, time_limit=1.0), motion)
+    assert np.abs(mpc.trajectory.pose[:k, 4]).max() > np.radians(2.0)   # it answers the trim (rad)
+    knowing = optimal_motion(motion, PLATFORM, tilt_rate_rule=True)
+    bound = optimal_after(motion, 2.0, mpc.trajectory, mpc.seat_command, PLATFORM, tilt_rate_rule=True)
+    resting = optimal_after(motion, 2.0, platform=PLATFORM, tilt_rate_rule=True)
+    # Until the onset, and at it, the filter's motion and seat command exactly (neutral at rest by default).
+    for name in ("pose", "velocity", "acceleration"):
+        np.testing.assert_array_equal(getattr(bound.trajectory, name)[:k + 1], getattr(mpc.trajectory, name)[:k + 1])
+        assert np.abs(getattr(resting.trajectory, name)[:k + 1]).max() == 0.0
+    np.testing.assert_array_equal(bound.seat_command.load_g[:k], mpc.seat_command.load_g[:k])
+    np.testing.assert_array_equal(resting.seat_command.load_g[:k], 1.0)
+    assert bound.envelope.ok and resting.envelope.ok
+    # The NLP starts from the pilot's state after the MPC's motion and seat: its linear perception
+    # objective is that of the joined motion from the onset on, as evaluate()'s chain gives it.
+    pilot, seat = Pilot(), SustainedForceSeat()
+    felt = felt_motion(bound.trajectory, DEFAULT_HEAD_POSITION)
+    extra = seat_pressure_change(seat, motion.t, bound.seat_command.load_g, bound.seat_command.lateral_g)
+    th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
+    error = (pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th
+    # (To 6e-6 measured: the NLP takes the rate the MPC reports at the onset, evaluate() its integrated
+    # angular acceleration.)
+    assert bound.perception_objective == pytest.approx(np.mean(error[k:] ** 2, axis=0).sum(), rel=2e-4)
+    # The bound of the filter: at or below it, above the optimum that sees the pulse coming.
+    assert knowing.cost.total < bound.cost.total <= mpc.cost.total
+    # It is the filter's: at rest until the onset the tilt to the trim is still to be made, and
+    # that optimum costs more than the MPC itself.
+    assert resting.cost.total > mpc.cost.total
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(onset=0.0), "onset: expected"),
+    (dict(onset=2.005), r"onset: expected a sample time \(a multiple of dt = 0.01 s\)"),
+    (dict(onset=8.99), "onset: expected a time inside the maneuver's 9 s"),
+    (dict(onset=2.0, trajectory="mpc"), "trajectory: expected a PoseTrajectory, got str"),
+    (dict(onset=2.0, seat_command=np.ones(901)), "seat_command: expected a SeatCommand, got ndarray"),
+])
+def test_bad_arguments_of_the_optimum_after_a_filter_are_input_errors(kwargs, match):
+    from cueing.errors import InputError
+    from cueing.washout.optimal import optimal_after
+
+    with pytest.raises(InputError, match=match):
+        optimal_after(_surge_pulse(), platform=PLATFORM, **kwargs)
+
+
+def test_a_filter_outside_the_envelope_before_the_onset_is_an_input_error():
+    from cueing.errors import InputError
+    from cueing.washout.optimal import optimal_after
+    from platforms import PoseTrajectory
+
+    motion = _surge_pulse()
+    pose = np.zeros((len(motion), 6))
+    pose[:, 0] = 1.0   # a metre forward: past every leg's stroke
+    away = PoseTrajectory(motion.t, pose, np.zeros_like(pose), np.zeros_like(pose))
+    with pytest.raises(InputError, match="trajectory: expected a motion inside the platform's envelope before the onset"):
+        optimal_after(motion, 2.0, away, platform=PLATFORM)
+
+
 def test_initial_guess_of_a_solution_is_that_solution():
     from cueing.washout.optimal import OptimalProblem
 

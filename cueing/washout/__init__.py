@@ -10,9 +10,10 @@ from cueing.washout.classical import (ClassicalParams, ClassicalWashout, Rotatio
                                       TiltChannel, TranslationalChannel, WashoutCommand)
 from cueing.washout.limiter import SafetyLimiter
 from cueing.washout.mpc import MPCStats, MPCWashout, MPCWeights
-from cueing.washout.optimal import NotCausalError, OptimalMotion, OptimalProblem, OptimalResult, optimal_motion
+from cueing.washout.optimal import (NotCausalError, OptimalMotion, OptimalProblem, OptimalResult, optimal_after,
+                                    optimal_motion)
 
 __all__ = ["ClassicalParams", "ClassicalWashout", "MPCStats", "MPCWashout", "MPCWeights", "NotCausalError",
            "OptimalMotion", "OptimalProblem", "OptimalResult", "RotationalChannel", "SafetyLimiter", "SeatCommand",
-           "optimal_motion",
+           "optimal_after", "optimal_motion",
            "TiltChannel", "TranslationalChannel", "WashoutCommand"]

@@ -13,6 +13,14 @@ Usage::
     result.cost.total, result.status, result.solve_time_s
     evaluate(OptimalMotion("hexapod-1.2m"), "jsbsim-737-dutch-roll")   # scored like any filter
 
+The causal bound of a filter (:func:`optimal_after`): the optimum that moves as the filter did
+until the maneuver leaves its trim, keeps the MPC's tilt-rate rule and knows the rest. A causal
+filter cannot know what is coming before it comes, so this bound says how much of a filter's
+distance to the optimum is the price of not knowing the future, and how much is its own::
+
+    mpc = evaluate(MPCWashout("hexapod-1.2m"), "jsbsim-737-speed-brake")
+    optimal_after("jsbsim-737-speed-brake", 2.0, mpc.trajectory, mpc.seat_command, tilt_rate_rule=True)
+
 The problem is described once (:class:`OptimalProblem`: grid, pilot model, platform, weights) and
 built once into a solver (a CasADi ``nlpsol`` for IPOPT; Fatrop's own OCP interface, see
 :mod:`cueing.washout.fatrop_ocp`) with the vehicle's perception as its parameter, then solved for
@@ -509,6 +517,7 @@ class OptimalProblem:
         # then with the rule the roll and pitch rates there, with a seat the sum of its forces.
         self._rows_per_interval = 36 + (4 if self.tilt_rate_rule else 0) + (1 if seat is not None else 0)
         self._rate_bounds = None   # (lo, hi) of the rate rows, (n_intervals, 4), while solving
+        self._first_node = None    # the first node's (q, v, a, z) while solving after a filter (solve_after)
         self.threads = max(1, int(threads))
         self.parallelization = "thread" if self.threads > 1 else "serial"
         self._pilot_model()
@@ -982,8 +991,8 @@ class OptimalProblem:
         P, nw = self.platform, self._nw
         lbx = np.full(self.n_variables, -np.inf)
         ubx = np.full(self.n_variables, np.inf)
-        # Neutral at rest at both ends (and the pilot at rest at the start).
-        lbx[:nw] = ubx[:nw] = 0.0
+        # Neutral at rest at both ends (and the pilot at rest at the start), or from a filter's state.
+        lbx[:nw] = ubx[:nw] = 0.0 if self._first_node is None else self._first_node
         lbx[self._last_node:self._last_node + 18] = ubx[self._last_node:self._last_node + 18] = 0.0
         lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
                              np.full(6, -P.leg_accel_max * (1 - accel_margin))])
@@ -1004,9 +1013,17 @@ class OptimalProblem:
             ubx[columns] = (high - low - rest[::-1]) / _SEAT_FORCE_UNIT
             # At rest over the first interval: the pilot's models start in the steady state of
             # the first sample's input (Pilot.perceive), the NLP's at rest; the two agree then.
-            lbx[columns[0]] = ubx[columns[0]] = 0.0
+            if self._first_node is None:
+                lbx[columns[0]] = ubx[columns[0]] = 0.0
             lo_rows = np.hstack([lo_rows, np.full((n_int, 1), -np.inf)])
             hi_rows = np.hstack([hi_rows, np.full((n_int, 1), (high - rest.sum()) / _SEAT_FORCE_UNIT)])
+        if self._first_node is not None:
+            # The first node is the filter's state: its rows (legs, and rates with the rule) are
+            # what the filter did, not a choice; the midpoint's rows after it hold as everywhere.
+            lo_rows[0, 18:36] = -np.inf
+            hi_rows[0, 18:36] = np.inf
+            if self.tilt_rate_rule:
+                lo_rows[0, 38:40], hi_rows[0, 38:40] = -np.inf, np.inf
         self._lbx, self._ubx = lbx, ubx
         starts = self.stage_intervals * np.arange(self.N)
         gap = np.zeros(nw)
@@ -1105,13 +1122,7 @@ class OptimalProblem:
         seat = self._seat_guess(seat_command)                     # (n_intervals, 0 or 2)
         held = seat[self._sample_interval]
         held[-1] = 0.0                                            # the last sample at rest
-        felt = felt_motion(trajectory, self.head_position)
-        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), felt.angular_velocity, held])
-        # The pilot's state at every sample (x_n after n inputs), in the NLP's scaling.
-        x = np.zeros((self.n_samples, self.n_pilot_states))
-        for n in range(1, self.n_samples):
-            x[n] = self._Ad @ x[n - 1] + self._Bd @ u[n - 1]
-        z = x / self._S
+        z = self._pilot_states(trajectory, held)
         node = np.minimum(np.arange(self.n_intervals + 1) * self.M, self.n_samples - 1)
         A = trajectory.acceleration[node]
         w = np.zeros(self.n_variables)
@@ -1125,6 +1136,33 @@ class OptimalProblem:
         w[self._control_columns[:, None] + np.arange(6)] = steps
         w[self._seat_columns] = seat
         return w
+
+    def _pilot_states(self, trajectory: PoseTrajectory, seat_inputs: np.ndarray, as_evaluated: bool = False) -> np.ndarray:
+        """The pilot model's state at every sample of ``trajectory`` (x_n after n inputs), in the
+        NLP's scaling, driven by its exact felt motion and the seat's controls per sample (T, 0 or
+        2; block-force changes in units of 100 N). It starts, as :meth:`Pilot.perceive` does, in
+        the steady state of the first sample's input (at rest for a trajectory from neutral at rest;
+        a filter's first command may already move).
+
+        ``as_evaluated``: the angular velocity the canals and the neck of :meth:`Pilot.perceive`
+        see, which take the angular acceleration through Tustin, from a steady past of none: the
+        felt angular acceleration integrated by the trapezoidal rule, after a steady rate of
+        ``omega_0 - alpha_0 dt / 2``. For a filter's trajectory, whose rates and accelerations
+        need not agree that way (the MPC's are Euler steps per sample, and its first sample
+        already accelerates: with the rates as they are, the cost after its motion was 0.3 % off)."""
+        felt = felt_motion(trajectory, self.head_position)
+        omega, past = felt.angular_velocity, felt.angular_velocity[0]
+        if as_evaluated:
+            alpha = felt.angular_acceleration
+            omega = omega[0] + np.vstack([np.zeros((1, 3)), np.cumsum((alpha[1:] + alpha[:-1]) * (self.dt / 2), axis=0)])
+            past = omega[0] - alpha[0] * (self.dt / 2)
+        u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), omega, seat_inputs])
+        steady = np.concatenate([u[0, :3], past, u[0, 6:]])
+        x = np.zeros((len(u), self.n_pilot_states))
+        x[0] = np.linalg.solve(np.eye(self.n_pilot_states) - self._Ad, self._Bd @ steady)
+        for n in range(1, len(u)):
+            x[n] = self._Ad @ x[n - 1] + self._Bd @ u[n - 1]
+        return x / self._S
 
     def _seat_guess(self, seat_command: SeatCommand | None) -> np.ndarray:
         """Each interval's seat controls (n_intervals, 2; (n_intervals, 0) without a seat) from a
@@ -1168,19 +1206,125 @@ class OptimalProblem:
             IPOPT did not succeed (the message names its status), or the solution still violates
             the 100-Hz envelope check after ``max_attempts`` solves with widening margins.
         """
-        from cueing.evaluation import evaluate
-
         self._check_motion(motion)
-        vehicle, yref = self.reference(motion)
-        p = yref.ravel(order="F")
         if initial is None and initial_seat is not None:
             raise InputError("initial_seat: expected it only with initial (the start point's trajectory)")
         x0 = np.zeros(self.n_variables) if initial is None else self.initial_guess(initial, initial_seat)
+        return self._solve(motion, x0, max_attempts)
+
+    def solve_after(self, motion: HeadMotion, trajectory: PoseTrajectory, seat_command: SeatCommand | None = None,
+                    max_attempts: int = 3) -> OptimalResult:
+        """The optimum that moves as a filter did until the onset and knows the whole maneuver from then on.
+
+        The problem is that of the last ``n_samples`` samples of ``motion``: the onset is sample
+        ``k = len(motion) - n_samples``. Its first node is the filter's state there: the pose,
+        rate and acceleration of ``trajectory[k]`` and the pilot's models driven by the filter's
+        felt motion and seat force until then; its reference is the vehicle's perception of the
+        whole maneuver from sample ``k`` on. What the filter did before the onset is what any
+        causal filter with its structure does on the input so far, whatever follows; so with
+        ``tilt_rate_rule`` this is the filter's causal bound, if it keeps the rule: with its motion
+        before the onset, no filter that keeps the rule does better after it (up to the grid and
+        the solver's local optimum). A bound, not a cost a causal filter can reach.
+
+        Parameters
+        ----------
+        motion : HeadMotion
+            The whole maneuver (``k + n_samples`` samples at ``dt``).
+        trajectory : PoseTrajectory
+            The filter's motion over the whole maneuver (the part from the onset on is the start
+            point of the solver).
+        seat_command : SeatCommand, optional
+            The filter's seat command, for a problem with a seat (default: the seat at rest, 1 g).
+
+        Returns
+        -------
+        OptimalResult
+            Over the whole maneuver: ``trajectory`` and ``seat_command`` the filter's until the
+            onset and the optimum's after it, ``cost`` and ``envelope`` of the two joined
+            (:func:`cueing.evaluation.evaluate`); ``objective`` and ``perception_objective`` those
+            of the problem from the onset on.
+
+        Raises
+        ------
+        InputError
+            ``motion``, ``trajectory`` or ``seat_command`` of the wrong type, length or sample time.
+        SolverError
+            As :meth:`solve`.
+        """
+        if not isinstance(motion, HeadMotion):
+            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        k = len(motion) - self.n_samples
+        if k < 1:
+            raise InputError(f"motion: expected more than the problem's {self.n_samples} samples (the onset is "
+                             f"its length less them), got {len(motion)}")
+        if not isinstance(trajectory, PoseTrajectory):
+            raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
+        if len(trajectory.t) != len(motion) or abs(trajectory.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"trajectory: expected {len(motion)} samples at dt = {self.dt} s (the motion's), "
+                             f"got {len(trajectory.t)} at {trajectory.dt} s")
+        if seat_command is not None and not isinstance(seat_command, SeatCommand):
+            raise InputError(f"seat_command: expected a SeatCommand, got {type(seat_command).__name__}")
+        if seat_command is not None and np.shape(seat_command.load_g) != (len(motion),):
+            raise InputError(f"seat_command: expected {len(motion)} samples (the motion's), "
+                             f"got {np.shape(seat_command.load_g)}")
+        if self.seat is not None and seat_command is None:
+            seat_command = SeatCommand(t=trajectory.t, load_g=np.ones(len(motion)), lateral_g=np.zeros(len(motion)))
+        seat_inputs = np.zeros((len(motion), 0))
+        if self.seat is not None:
+            forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
+            seat_inputs = (forces - self._seat_rest) / _SEAT_FORCE_UNIT
+        before = self.platform.check(PoseTrajectory(trajectory.t[:k + 1], trajectory.pose[:k + 1],
+                                                    trajectory.velocity[:k + 1], trajectory.acceleration[:k + 1]))
+        if not before.ok:
+            raise InputError(f"trajectory: expected a motion inside the platform's envelope before the onset, "
+                             f"got {before.violations[0]}")
+        z = self._pilot_states(trajectory, seat_inputs, as_evaluated=True)
+        first_node = np.concatenate([trajectory.pose[k], trajectory.velocity[k], trajectory.acceleration[k], z[k]])
+        # The filter's own motion after the onset is the solver's start point.
+        segment = PoseTrajectory(trajectory.t[k:], trajectory.pose[k:], trajectory.velocity[k:],
+                                 trajectory.acceleration[k:])
+        seat_after = None if self.seat is None else SeatCommand(seat_command.t[k:], seat_command.load_g[k:],
+                                                                 seat_command.lateral_g[k:])
+        x0 = self.initial_guess(segment, seat_after)
+        x0[:self._nw] = first_node
+        prefix = (k, trajectory, seat_command)
+        self._first_node = first_node
+        try:
+            return self._solve(motion, x0, max_attempts, prefix)
+        finally:
+            self._first_node = None
+            self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+
+    def _solve(self, motion: HeadMotion, x0: np.ndarray, max_attempts: int, prefix=None) -> OptimalResult:
+        """Solve from ``x0``, widening the margins until the 100-Hz check passes; ``prefix``
+        ``(k, trajectory, seat_command)``: the problem is the part of ``motion`` from sample k on,
+        after a filter's motion (:meth:`solve_after`)."""
+        from cueing.evaluation import evaluate
+
+        vehicle, yref = self.reference(motion)
+        k = 0 if prefix is None else prefix[0]
+        part = motion if prefix is None else HeadMotion(motion.t[k:], motion.specific_force[k:],
+                                                         motion.angular_velocity[k:], motion.angular_acceleration[k:])
+        p = yref[:, k:].ravel(order="F")
+
+        def joined(w):
+            """The trajectory and seat command of a solution over the whole maneuver."""
+            trajectory, seat_command = self.trajectory(w, part.t), self.seat_command(w, part.t)
+            if prefix is None:
+                return trajectory, seat_command
+            _, before, seat_before = prefix
+            trajectory = PoseTrajectory(motion.t, *(np.concatenate([getattr(before, name)[:k], getattr(trajectory, name)])
+                                                    for name in ("pose", "velocity", "acceleration")))
+            if seat_command is not None:
+                seat_command = SeatCommand(motion.t, np.concatenate([seat_before.load_g[:k], seat_command.load_g]),
+                                           np.concatenate([seat_before.lateral_g[:k], seat_command.lateral_g]))
+            return trajectory, seat_command
+
         iterations, solve_time = 0, 0.0
         margins = (self.stroke_margin, self.speed_margin, self.accel_margin)
         previous = None
         if self.tilt_rate_rule:
-            self._rate_bounds = self._tilt_rate_bounds(motion)
+            self._rate_bounds = self._tilt_rate_bounds(part)
         try:
             for attempt in range(1, max_attempts + 1):
                 self._bounds(*margins)
@@ -1204,8 +1348,7 @@ class OptimalProblem:
                     raise SolverError(f"optimal_motion: {_SOLVER_NAMES[self.solver]} did not solve the problem: status {status} "
                                       f"after {stats.get('iter_count', '?')} iterations")
                 w = np.asarray(sol["x"]).ravel()
-                trajectory = self.trajectory(w, motion.t)
-                seat_command = self.seat_command(w, motion.t)
+                trajectory, seat_command = joined(w)
                 envelope = self.platform.check(trajectory)
                 if envelope.ok:
                     break
@@ -1318,6 +1461,63 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
     pilot, weights = _pilot_and_weights(pilot, cost)
     problem = OptimalProblem(len(motion), motion.dt, platform, pilot, weights, head_position, interval, **options)
     result = problem.solve(motion, initial=initial, initial_seat=initial_seat)
+    return _with_build_time(result, problem.build_time_s)
+
+
+def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = None,
+                  seat_command: SeatCommand | None = None, platform="hexapod-1.2m", pilot: Pilot | None = None,
+                  cost=None, *, head_position=None, interval: float = 0.1, **options) -> OptimalResult:
+    """The optimum that moves as a filter did until ``onset`` and knows the whole maneuver from then on.
+
+    With ``tilt_rate_rule=True`` and ``onset`` the time the maneuver leaves its trim (the built-in
+    flights' :attr:`~cueing.maneuvers.flights.Flight.onset_s`), the causal bound of that filter:
+    a causal filter knows nothing of what is coming before it comes, and what it did until then
+    is fixed by the input so far; with that motion before the onset, no filter that keeps the MPC's
+    tilt-rate rule does better after it (:meth:`OptimalProblem.solve_after`). Measured on the
+    737 speed brake (0.1-s grid, onset 2 s): the optimum 92.9, with the rule 100.5, the causal
+    bound after the MPC's motion 167 — the causal MPC 228.
+
+    Parameters
+    ----------
+    maneuver : HeadMotion or str
+        The vehicle motion at the pilot's head, or a built-in maneuver name.
+    onset : float
+        When the optimum takes over [s after the first sample]: a sample time, from the second
+        sample to the third from the end.
+    trajectory : PoseTrajectory, optional
+        The filter's motion over the whole maneuver (default: neutral at rest, a filter that does
+        not answer the trim).
+    seat_command : SeatCommand, optional
+        The filter's seat command (default: the seat at rest).
+    platform, pilot, cost, head_position, interval, **options
+        As :func:`optimal_motion`.
+
+    Returns
+    -------
+    OptimalResult
+        Over the whole maneuver: the filter's motion and seat until the onset, the optimum's after.
+
+    Raises
+    ------
+    InputError
+        ``onset`` not on a sample inside the maneuver, or a trajectory or seat command that does
+        not match it.
+    SolverError
+        As :func:`optimal_motion`.
+    """
+    motion = _motion(maneuver)
+    validation.positive(onset, "onset")
+    k = int(round(onset / motion.dt))
+    if abs(k * motion.dt - onset) > 1e-6 * motion.dt:
+        raise InputError(f"onset: expected a sample time (a multiple of dt = {motion.dt} s), got {onset!r}")
+    if not 1 <= k <= len(motion) - 3:
+        raise InputError(f"onset: expected a time inside the maneuver's {motion.duration:g} s, got {onset!r}")
+    if trajectory is None:
+        zeros = np.zeros((len(motion), 6))
+        trajectory = PoseTrajectory(motion.t, zeros, zeros, zeros)
+    pilot, weights = _pilot_and_weights(pilot, cost)
+    problem = OptimalProblem(len(motion) - k, motion.dt, platform, pilot, weights, head_position, interval, **options)
+    result = problem.solve_after(motion, trajectory, seat_command)
     return _with_build_time(result, problem.build_time_s)
 
 

@@ -1474,8 +1474,15 @@ def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = No
     a causal filter knows nothing of what is coming before it comes, and what it did until then
     is fixed by the input so far; with that motion before the onset, no filter that keeps the MPC's
     tilt-rate rule does better after it (:meth:`OptimalProblem.solve_after`). Measured on the
-    737 speed brake (0.1-s grid, onset 2 s): the optimum 92.9, with the rule 100.5, the causal
-    bound after the MPC's motion 167 — the causal MPC 228.
+    737 speed brake (0.1-s grid, onset 2 s, ``benchmarks/bench_causal_bound.py``): the optimum
+    92.9, with the rule 100.5, the causal bound after the MPC's motion 186.2 (its linear cost
+    195.7) — the causal MPC 228 (236.3).
+
+    Like the optimum, it minimises the linear perception error (a filter's thresholded cost can
+    come below the bound's; its linear cost cannot, up to the grid and the solver's local optimum)
+    and ends at neutral at rest: on a maneuver whose sustained input lasts to its end it pays a
+    return to neutral that a filter need not make (the 737 throttle step: 596.5 against the MPC's
+    464.4, which ends tilted 11.3 deg; over the first 35 s 446.6 against 451.1).
 
     Parameters
     ----------

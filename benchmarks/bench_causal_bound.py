@@ -11,12 +11,12 @@ did until then was its answer to the trim alone. The MPC's *causal bound*
 the MPC's motion before it, up to the grid and the solver's local optimum: a lower bound, not a
 cost a causal filter can reach (it still knows the whole future from the onset on).
 
-Two caveats, both the offline optimum's too: it minimises the *linear* perception error (no dead
-zones; every motion's thresholded cost is at most its linear one), so the bound is one of the
-linear cost, and a filter's thresholded cost can come below the bound's (the linear costs are in
-the detail); and it ends at neutral at rest, so on a flight whose sustained input lasts to its end
-(the 737 throttle step: the MPC ends tilted 11 deg) the bound pays a return to neutral under the
-rule that the MPC does not, and is no bound there.
+Like the offline optimum it minimises the *linear* perception error (no dead zones; every
+motion's thresholded cost is at most its linear one), so it bounds the linear cost, and a filter's
+thresholded cost could come below the bound's (the linear costs are in the detail). Unlike the
+optimum it ends at rest but not at neutral, as a filter may: on the 737 throttle step the MPC ends
+tilted 11 deg into the still sustained acceleration, and a bound held to neutral at the end was
+596.5 against the MPC's 464.4.
 
 Each row: MPC (causal, no time budget) / its causal bound, with the free optimum, the MPC / optimum
 ratio of the issue's target (1.3) and bound / optimum in the detail. All on the 0.1-s grid, with the

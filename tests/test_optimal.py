@@ -344,6 +344,10 @@ def test_after_a_filters_motion_until_the_onset_the_optimum_is_its_causal_bound(
     np.testing.assert_array_equal(bound.seat_command.load_g[:k], mpc.seat_command.load_g[:k])
     np.testing.assert_array_equal(resting.seat_command.load_g[:k], 1.0)
     assert bound.envelope.ok and resting.envelope.ok
+    # At rest at the end, not at neutral: it keeps part of the tilt the trim asks for (3.5 deg), as the MPC does.
+    for result in (bound, resting):
+        assert np.degrees(result.trajectory.pose[-1, 4]) > 1.0
+        assert np.abs(result.trajectory.velocity[-1]).max() < 1e-9 and np.abs(result.trajectory.acceleration[-1]).max() < 1e-9
     # The NLP starts from the pilot's state after the MPC's motion and seat: its linear perception
     # objective is that of the joined motion from the onset on, as evaluate()'s chain gives it.
     pilot, seat = Pilot(), SustainedForceSeat()

@@ -991,9 +991,12 @@ class OptimalProblem:
         P, nw = self.platform, self._nw
         lbx = np.full(self.n_variables, -np.inf)
         ubx = np.full(self.n_variables, np.inf)
-        # Neutral at rest at both ends (and the pilot at rest at the start), or from a filter's state.
+        # Neutral at rest at both ends (and the pilot at rest at the start); after a filter, from
+        # its state, and at rest at the end but not at neutral (a filter need not end there: it
+        # may hold a tilt); the last node has no rows, the margins cover it as between nodes.
         lbx[:nw] = ubx[:nw] = 0.0 if self._first_node is None else self._first_node
-        lbx[self._last_node:self._last_node + 18] = ubx[self._last_node:self._last_node + 18] = 0.0
+        end = self._last_node + (0 if self._first_node is None else 6)
+        lbx[end:self._last_node + 18] = ubx[end:self._last_node + 18] = 0.0
         lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
                              np.full(6, -P.leg_accel_max * (1 - accel_margin))])
         hi = np.concatenate([np.full(6, P.leg_max - stroke_margin), -lo[6:]])
@@ -1224,7 +1227,9 @@ class OptimalProblem:
         causal filter with its structure does on the input so far, whatever follows; so with
         ``tilt_rate_rule`` this is the filter's causal bound, if it keeps the rule: with its motion
         before the onset, no filter that keeps the rule does better after it (up to the grid and
-        the solver's local optimum). A bound, not a cost a causal filter can reach.
+        the solver's local optimum). A bound, not a cost a causal filter can reach. It ends at rest
+        but not at neutral, as a filter may (holding a tilt); the last sample's perception is still
+        taken at neutral, one sample of the objective, and the seat is at rest on it.
 
         Parameters
         ----------
@@ -1475,14 +1480,12 @@ def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = No
     is fixed by the input so far; with that motion before the onset, no filter that keeps the MPC's
     tilt-rate rule does better after it (:meth:`OptimalProblem.solve_after`). Measured on the
     737 speed brake (0.1-s grid, onset 2 s, ``benchmarks/bench_causal_bound.py``): the optimum
-    92.9, with the rule 100.5, the causal bound after the MPC's motion 186.2 (its linear cost
-    195.7) — the causal MPC 228 (236.3).
+    92.9, with the rule 100.5, the causal bound after the MPC's motion 185.5 (its linear cost
+    194.1) — the causal MPC 228.0 (236.3).
 
-    Like the optimum, it minimises the linear perception error (a filter's thresholded cost can
-    come below the bound's; its linear cost cannot, up to the grid and the solver's local optimum)
-    and ends at neutral at rest: on a maneuver whose sustained input lasts to its end it pays a
-    return to neutral that a filter need not make (the 737 throttle step: 596.5 against the MPC's
-    464.4, which ends tilted 11.3 deg; over the first 35 s 446.6 against 451.1).
+    Like the optimum, it minimises the linear perception error: a filter's thresholded cost can
+    come below the bound's; its linear cost cannot, up to the grid and the solver's local optimum.
+    Unlike the optimum it need not end at neutral, only at rest, as a filter may.
 
     Parameters
     ----------

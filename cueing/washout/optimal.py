@@ -1140,22 +1140,23 @@ class OptimalProblem:
         w[self._seat_columns] = seat
         return w
 
-    def _pilot_states(self, trajectory: PoseTrajectory, seat_inputs: np.ndarray, as_evaluated: bool = False) -> np.ndarray:
+    def _pilot_states(self, trajectory: PoseTrajectory, seat_inputs: np.ndarray,
+                      rates_from_acceleration: bool = False) -> np.ndarray:
         """The pilot model's state at every sample of ``trajectory`` (x_n after n inputs), in the
         NLP's scaling, driven by its exact felt motion and the seat's controls per sample (T, 0 or
         2; block-force changes in units of 100 N). It starts, as :meth:`Pilot.perceive` does, in
         the steady state of the first sample's input (at rest for a trajectory from neutral at rest;
         a filter's first command may already move).
 
-        ``as_evaluated``: the angular velocity the canals and the neck of :meth:`Pilot.perceive`
-        see, which take the angular acceleration through Tustin, from a steady past of none: the
+        ``rates_from_acceleration``: the angular velocity the canals and the neck of
+        :meth:`Pilot.perceive` see, which take the angular acceleration through Tustin, from a steady past of none: the
         felt angular acceleration integrated by the trapezoidal rule, after a steady rate of
         ``omega_0 - alpha_0 dt / 2``. For a filter's trajectory, whose rates and accelerations
         need not agree that way (the MPC's are Euler steps per sample, and its first sample
         already accelerates: with the rates as they are, the cost after its motion was 0.3 % off)."""
         felt = felt_motion(trajectory, self.head_position)
         omega, past = felt.angular_velocity, felt.angular_velocity[0]
-        if as_evaluated:
+        if rates_from_acceleration:
             alpha = felt.angular_acceleration
             omega = omega[0] + np.vstack([np.zeros((1, 3)), np.cumsum((alpha[1:] + alpha[:-1]) * (self.dt / 2), axis=0)])
             past = omega[0] - alpha[0] * (self.dt / 2)
@@ -1283,7 +1284,7 @@ class OptimalProblem:
         if not before.ok:
             raise InputError(f"trajectory: expected a motion inside the platform's envelope before the onset, "
                              f"got {before.violations[0]}")
-        z = self._pilot_states(trajectory, seat_inputs, as_evaluated=True)
+        z = self._pilot_states(trajectory, seat_inputs, rates_from_acceleration=True)
         first_node = np.concatenate([trajectory.pose[k], trajectory.velocity[k], trajectory.acceleration[k], z[k]])
         # The filter's own motion after the onset is the solver's start point.
         segment = PoseTrajectory(trajectory.t[k:], trajectory.pose[k:], trajectory.velocity[k:],
@@ -1310,6 +1311,7 @@ class OptimalProblem:
         k = 0 if prefix is None else prefix[0]
         part = motion if prefix is None else HeadMotion(motion.t[k:], motion.specific_force[k:],
                                                          motion.angular_velocity[k:], motion.angular_acceleration[k:])
+        self._check_motion(part)
         p = yref[:, k:].ravel(order="F")
 
         def joined(w):

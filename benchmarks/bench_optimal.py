@@ -17,7 +17,8 @@ optimum's cost by more than 5 % or a filter is below it, down to 0.05 s (a coars
 the optimum's cost higher, a looser bound, by up to 11x on the 737 Dutch roll); every cost is the
 evaluate() cost (thresholded perception) of a trajectory that passed the platform check. The
 optimum's figures are cached in ``benchmarks/results/optimum-cache.json`` (delete it to re-solve).
-Targets (issue 7): MPC at most 1.3 x the optimum on the JSBSim maneuvers.
+Targets (issue 7): MPC at most 1.3 x the optimum on the JSBSim maneuvers. How much of the MPC's
+distance to the optimum is the price of not knowing the future: ``bench_causal_bound.py``.
 """
 
 import os

@@ -1178,13 +1178,18 @@ class OptimalProblem:
         if np.shape(seat_command.load_g) != (self.n_samples,):
             raise InputError(f"initial_seat: expected {self.n_samples} samples (the problem's), "
                              f"got {np.shape(seat_command.load_g)}")
-        forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
-        change = (forces - self._seat_rest) / _SEAT_FORCE_UNIT
+        change = self._seat_controls(seat_command)
         # The intervals' samples (the last sample is the last node's, at rest).
         k = self._sample_interval[:-1]
         mean = np.stack([np.bincount(k, change[:-1, j], self.n_intervals) for j in range(2)], axis=1)
         mean /= np.bincount(k, minlength=self.n_intervals)[:, None]
         return np.clip(mean, self._lbx[self._seat_columns], self._ubx[self._seat_columns])
+
+    def _seat_controls(self, seat_command: SeatCommand) -> np.ndarray:
+        """The seat's controls at every sample of a seat command (T, 2): its allocated block
+        forces' change from their 1-g forces, in units of 100 N."""
+        forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
+        return (forces - self._seat_rest) / _SEAT_FORCE_UNIT
 
     def solve(self, motion: HeadMotion, max_attempts: int = 3, initial: PoseTrajectory | None = None,
               initial_seat: SeatCommand | None = None) -> OptimalResult:
@@ -1275,10 +1280,7 @@ class OptimalProblem:
                              f"got {np.shape(seat_command.load_g)}")
         if self.seat is not None and seat_command is None:
             seat_command = SeatCommand(t=trajectory.t, load_g=np.ones(len(motion)), lateral_g=np.zeros(len(motion)))
-        seat_inputs = np.zeros((len(motion), 0))
-        if self.seat is not None:
-            forces = self.seat.allocate(seat_command.load_g, seat_command.lateral_g).block_forces
-            seat_inputs = (forces - self._seat_rest) / _SEAT_FORCE_UNIT
+        seat_inputs = np.zeros((len(motion), 0)) if self.seat is None else self._seat_controls(seat_command)
         before = self.platform.check(PoseTrajectory(trajectory.t[:k + 1], trajectory.pose[:k + 1],
                                                     trajectory.velocity[:k + 1], trajectory.acceleration[:k + 1]))
         if not before.ok:
@@ -1293,18 +1295,12 @@ class OptimalProblem:
                                                                  seat_command.lateral_g[k:])
         x0 = self.initial_guess(segment, seat_after)
         x0[:self._nw] = first_node
-        prefix = (k, trajectory, seat_command)
-        self._first_node = first_node
-        try:
-            return self._solve(motion, x0, max_attempts, prefix)
-        finally:
-            self._first_node = None
-            self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
+        return self._solve(motion, x0, max_attempts, (k, trajectory, seat_command, first_node))
 
     def _solve(self, motion: HeadMotion, x0: np.ndarray, max_attempts: int, prefix=None) -> OptimalResult:
         """Solve from ``x0``, widening the margins until the 100-Hz check passes; ``prefix``
-        ``(k, trajectory, seat_command)``: the problem is the part of ``motion`` from sample k on,
-        after a filter's motion (:meth:`solve_after`)."""
+        ``(k, trajectory, seat_command, first_node)``: the problem is the part of ``motion`` from
+        sample k on, after a filter's motion (:meth:`solve_after`)."""
         from cueing.evaluation import evaluate
 
         vehicle, yref = self.reference(motion)
@@ -1319,7 +1315,7 @@ class OptimalProblem:
             trajectory, seat_command = self.trajectory(w, part.t), self.seat_command(w, part.t)
             if prefix is None:
                 return trajectory, seat_command
-            _, before, seat_before = prefix
+            _, before, seat_before, _ = prefix
             trajectory = PoseTrajectory(motion.t, *(np.concatenate([getattr(before, name)[:k], getattr(trajectory, name)])
                                                     for name in ("pose", "velocity", "acceleration")))
             if seat_command is not None:
@@ -1332,6 +1328,7 @@ class OptimalProblem:
         previous = None
         if self.tilt_rate_rule:
             self._rate_bounds = self._tilt_rate_bounds(part)
+        self._first_node = None if prefix is None else prefix[3]
         try:
             for attempt in range(1, max_attempts + 1):
                 self._bounds(*margins)
@@ -1366,7 +1363,7 @@ class OptimalProblem:
                                   f"grid's constraint points after {max_attempts} attempts with widened margins: "
                                   f"{envelope.violations[0]}")
         finally:
-            self._rate_bounds = None
+            self._rate_bounds = self._first_node = None
             self._bounds(self.stroke_margin, self.speed_margin, self.accel_margin)
         objective = float(sol["f"])
         perception = float(self._perception(w, p))

@@ -165,3 +165,18 @@ def test_a_filter_still_below_the_optimum_is_the_start_of_one_more_solve(tmp_pat
     # An optimum found from a filter's motion says so in the report.
     from_filter = dict(entry, optimum=dict(entry["optimum"], **{k: warm[k] for k in ("start", "cost")}))
     assert "solved from the MPC preview's motion" in "\n".join(markdown({name: from_filter}))
+
+
+def test_the_cache_key_changes_with_the_pilot_model(monkeypatch):
+    """A cache solved under another sensor model (say a changed seat-pressure area) is not read."""
+    import dataclasses
+
+    import cueing.perception as perception
+    from cueing.perception import PilotParams, SeatPressureParams
+    from cueing.tuning.optimum import _model_key
+
+    before = _model_key()
+    assert _model_key() == before  # deterministic: the same model, the same key
+    changed = PilotParams(seat=dataclasses.replace(SeatPressureParams(), contact_area=0.01))
+    monkeypatch.setattr(perception, "PilotParams", lambda: changed)
+    assert _model_key() != before

@@ -34,7 +34,7 @@ sustained-force seat as the filters (the seed's, their default; :class:`~cueing.
 ``seat``).
 
 The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform, the
-seat and the grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
+seat, the pilot model and the grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
 not solve again what it has solved.
 """
 
@@ -77,6 +77,18 @@ SOLVERS = ("fatrop", "ipopt")
 def _platform_key(platform) -> str:
     return "|".join(str(v) for v in (platform.name, platform.leg_min, platform.leg_max, platform.leg_speed_max,
                                       platform.leg_accel_max))
+
+
+def _model_key() -> str:
+    """A short hash of what the table's costs depend on besides the maneuver, the platform and the
+    grid: the pilot's parameters, the cost's weights and the seat's parameters (all defaults here),
+    so a cache written under another sensor model is not read."""
+    from cueing.cost import CostWeights
+    from cueing.perception import PilotParams
+    from platforms import SustainedForceSeat
+
+    text = "|".join(repr(x) for x in (PilotParams(), CostWeights(), SustainedForceSeat().params))
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 def _ignore_interrupt() -> None:
@@ -269,10 +281,12 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             stored = {}  # an unreadable cache is only a slower run
     hashes = {name: _motion_hash(m) for name, m in maneuvers}
 
+    model = _model_key()
+
     def key(name, grid):
         # "seat": the optimum drives the seed's seat (the filters' default); entries without it
-        # (before the optimum had a seat) are not read.
-        return f"{hashes[name]}|{_platform_key(platform)}|seat|{grid}"
+        # (before the optimum had a seat) or under another pilot model are not read.
+        return f"{hashes[name]}|{_platform_key(platform)}|{model}|seat|{grid}"
 
     from cueing.tuning.space import family_of
 

@@ -133,7 +133,13 @@ def test_seat_drive_lowers_the_perception_error_on_an_oscillation():
     residual = evaluate(ClassicalWashout(platform=PLATFORM, seat_drive="residual"), motion,
                         vehicle=sustained.vehicle)
     assert residual.envelope.ok
-    assert residual.cost.total < 0.8 * sustained.cost.total  # measured: 226 against 331
+    # The residual law makes up in the seat what the platform's heave and sway leave out, so the
+    # seat channels' error falls most (measured: 3.4 against 18.4) and the total with it (140.5
+    # against 155.5); the sustained law feeds the seat the vehicle's low-passed load whatever the
+    # platform delivers.
+    seat = lambda e: e.cost.channels["seat_left"].contribution + e.cost.channels["seat_right"].contribution
+    assert seat(residual) < 0.5 * seat(sustained)
+    assert residual.cost.total < sustained.cost.total
 
 
 def test_unknown_seat_drive_is_an_error():

@@ -346,7 +346,7 @@ def test_the_seat_in_the_prediction_model_is_the_seat_the_evaluation_sees():
     seat = m.seat
     span = seat.operating_range()
     assert span.min_load_g < min(load) and max(load) < span.max_load_g  # inside the range: linear
-    force = seat_pressure_change(seat, t, np.array(load), np.array(lateral)) * m.pilot.params.seat.contact_area
+    force = seat_pressure_change(seat, t, np.array(load), np.array(lateral)) * m.pilot.params.seat.load_area
     scale = np.abs(force).max()
     assert scale > 50.0  # the seat works here (N)
     # The model's state is one sample ahead of the evaluation's filter (it includes this sample).

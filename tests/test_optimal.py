@@ -129,7 +129,7 @@ def test_retry_with_widened_margins_is_warm_started_and_feasible():
     # No margins: the solution overshoots between the constraint points, so a retry (warm-started
     # from the first solution and its multipliers) must widen them and end inside the envelope.
     # A tight tol presses the solution onto the bounds (at the default 1e-3 it may stop short).
-    motion = maneuvers.load("seed-common-lateral-force")
+    motion = maneuvers.load("seed-lateral-aircraft")  # its first solve overshoots (measured: 2 attempts)
     result = optimal_motion(motion, PLATFORM, stroke_margin=0.0, speed_margin=0.0, accel_margin=0.0, tol=1e-6)
     assert result.attempts >= 2
     assert PLATFORM.check(result.trajectory).ok
@@ -264,8 +264,9 @@ def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
 def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     motion = maneuvers.load("seed-seat-doublet")
     seat = SustainedForceSeat()
-    alone = optimal_motion(motion, PLATFORM, solver="fatrop", seat=None)
-    washout = OptimalMotion(PLATFORM, seat=seat, solver="fatrop")
+    # The 0.2-s grid: 14 Fatrop iterations (on 0.1 s it takes 1156 and 283 s, in two attempts).
+    alone = optimal_motion(motion, PLATFORM, solver="fatrop", seat=None, interval=0.2)
+    washout = OptimalMotion(PLATFORM, seat=seat, solver="fatrop", interval=0.2)
     scored = evaluate(washout, motion, PLATFORM)
     result = washout.last_result
     assert alone.seat_command is None and result.seat_command is not None
@@ -273,10 +274,13 @@ def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     assert scored.envelope.ok and scored.seat_pressure is not None
     command = result.seat_command
     assert not seat.allocate(command.load_g, command.lateral_g).clipped.any()
-    # At rest over the first interval (0.1 s) and on the last sample.
-    np.testing.assert_array_equal(command.load_g[:10], 1.0)
+    # At rest over the first interval (0.2 s) and on the last sample.
+    np.testing.assert_array_equal(command.load_g[:20], 1.0)
     assert command.load_g[-1] == 1.0 and not command.lateral_g[[0, -1]].any()
-    assert command.load_g.max() > 1.5   # it is used: the doublet's sustained load
+    # It carries the doublet: +-50 N on the half body's 28 kg is +-0.18 g, and a seat g feels as
+    # a vehicle g does.
+    doublet_g = 50.0 / (28.0 * STANDARD_GRAVITY)
+    assert 1.0 + 0.8 * doublet_g < command.load_g.max() < 1.0 + 1.5 * doublet_g
     # The NLP's linear perception is evaluate()'s chain (the seat's lag, the pressure on the
     # contact area, the pilot's seat-pressure models) to round-off.
     pilot = Pilot()
@@ -286,10 +290,16 @@ def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     numeric = np.mean(((pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th) ** 2,
                       axis=0)
     assert result.perception_objective == pytest.approx(numeric.sum(), rel=1e-6)
-    # The seat takes over its channels: 26.2 each without it, 0.26 with it (measured).
+    # The seat takes over its channels: 4.36 for both without it, 0.38 with it (measured).
     seat_cost = lambda r: r.cost.channels["seat_left"].contribution + r.cost.channels["seat_right"].contribution
-    assert seat_cost(result) < 0.05 * seat_cost(alone)
-    assert result.cost.total < alone.cost.total
+    assert seat_cost(result) < 0.2 * seat_cost(alone)
+    # The problem with a seat holds the one without (the seat idle at 1 g), so from the seatless
+    # optimum it can only go down. Both are local: the cold solves above reach 2714 with the seat
+    # and 2664 without (the seatless one found a tilt that lightens the load), the otolith's
+    # error dominating both.
+    warm = optimal_motion(motion, PLATFORM, solver="fatrop", seat=seat, interval=0.2, initial=alone.trajectory)
+    assert warm.perception_objective < alone.perception_objective  # measured: 2655.8 against 2663.8
+    assert seat_cost(warm) < 0.2 * seat_cost(alone) and warm.cost.total < alone.cost.total
 
 
 # -- the tilt-rate rule and a start point -----------------------------------------------------------

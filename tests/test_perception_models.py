@@ -87,16 +87,57 @@ def test_seat_pressure_statics():
     assert dc[1] == pytest.approx(1 / p.cushion_stiffness)
     assert dc[2] == pytest.approx(1 / p.flesh_stiffness)
     assert dc[0] == pytest.approx(1 / p.cushion_stiffness + 1 / p.flesh_stiffness)
-    assert dc[3] == pytest.approx(1 / p.contact_area)
+    assert dc[3] == pytest.approx(1 / p.load_area)
     assert dc[4] == pytest.approx(0.0, abs=1e-9)
     assert seat.threshold == pytest.approx((0.034 * 13.7e3, 0.065 * 13.7e3))
+
+
+def test_the_body_model_at_1_g_and_3_g_gives_appendix_c_tuberosity_pressures():
+    """Appendix C's table: 13.7 kPa on the tuberosities at 1 g, 41.1 kPa at 3 g, the reference of
+    the relative thresholds. The half body's weight M_b g through the body model must give the
+    same (a model that loads the whole half body on the contact area gives 42.9 kPa at 1 g)."""
+    seat = SeatPressure()
+    p = seat.params
+    t = np.arange(0, 20, 0.01)
+    weight = p.body_mass * STANDARD_GRAVITY
+    for load_g, seed_pa in ((1.0, 13.7e3), (3.0, 41.1e3)):
+        pressure = seat.simulate(t, np.full(t.size, load_g * weight)).pressure
+        assert pressure[-1] == pytest.approx(seed_pa, rel=0.01)
+    assert p.seated_pressure == pytest.approx(weight / p.load_area, rel=0.01)
+    with pytest.raises(InputError, match="tuberosity_share: expected"):
+        SeatPressureParams(tuberosity_share=1.5)
+
+
+def test_a_seat_g_and_a_vehicle_g_feel_the_same_on_the_tuberosities():
+    """The sustained-force seat imitates load factor by tuberosity pressure (Appendix C: 13.7 kPa
+    per g). Its +0.3 g must feel as the vehicle's +0.3 g does in the seat channels: same load
+    change per g in the body model and in the applied pressure."""
+    from platforms import SustainedForceSeat
+
+    pilot = Pilot()
+    t = np.arange(0, 6, 0.01)
+    step = t > 1.0
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -STANDARD_GRAVITY * np.where(step, 1.3, 1.0)
+    by_vehicle = pilot.perceive(HeadMotion(t, f, np.zeros_like(f)))
+    seat = SustainedForceSeat()
+    per_side = (seat.allocate(1.3, 0.0).block_forces - seat.allocate(1.0, 0.0).block_forces) / (
+        seat.params.tuberosity_area / 2.0)
+    extra = np.where(step[:, None], per_side, 0.0)
+    by_seat = pilot.perceive(HeadMotion.at_rest(t), seat_pressure=extra)
+    for channel in ("seat_left", "seat_right"):
+        peak_vehicle, peak_seat = by_vehicle.linear[:, CHANNELS.index(channel)].max(), \
+            by_seat.linear[:, CHANNELS.index(channel)].max()
+        # 0.3 g on the seated 13.7 kPa is 4.1 kPa before adaptation: well above the 3.4 % threshold.
+        assert peak_vehicle > 0.1 * pilot.params.seat.seated_pressure
+        assert peak_seat == pytest.approx(peak_vehicle, rel=0.02)
 
 
 def test_seat_threshold_favours_stressing():
     seat = SeatPressure()
     t = np.arange(0, 10, 0.01)
     # A load change just above the stressing threshold and the same size of destressing.
-    force = 0.05 * seat.params.seated_pressure * seat.params.contact_area
+    force = 0.05 * seat.params.seated_pressure * seat.params.load_area
     up = seat.simulate(t, np.where(t > 1, force, 0.0)).perceived_pressure
     down = seat.simulate(t, np.where(t > 1, -force, 0.0)).perceived_pressure
     assert up.max() > 0          # 5 % stressing is felt
@@ -141,7 +182,7 @@ def test_pilot_linear_system_reproduces_perceive_linear(preset):
 
 
 def test_pilot_linear_system_seat_force_inputs_reproduce_an_applied_seat_pressure():
-    # The two extra inputs are the force an applied pressure exerts on the contact area: the same
+    # The two extra inputs are the load change an applied pressure stands for (x load_area): the same
     # seat channels as perceive(seat_pressure=...), and nothing else moves.
     pilot = Pilot()
     t = np.arange(0, 20, 0.01)
@@ -153,7 +194,7 @@ def test_pilot_linear_system_seat_force_inputs_reproduce_an_applied_seat_pressur
     sys = pilot.linear_system(seat_force_inputs=True)
     assert list(sys.input_labels) == list(MOTION_INPUTS) + ["seat_force_left", "seat_force_right"]
     u = np.column_stack([motion.specific_force + [0, 0, STANDARD_GRAVITY], motion.angular_velocity,
-                         pressure * pilot.params.seat.contact_area])
+                         pressure * pilot.params.seat.load_area])
     reference = np.asarray(control.forced_response(sys, t, u.T).outputs).T
     linear = with_seat.linear - with_seat.linear[0]
     scale = np.abs(reference).max(axis=0)

@@ -216,8 +216,8 @@ class Pilot:
         extra = None
         if seat_pressure is not None:
             extra = validation.signal(seat_pressure, n, 2, "seat_pressure")
-            # An applied pressure acts like the force it takes on the contact area.
-            forces = forces + extra * self.params.seat.contact_area
+            # An applied tuberosity pressure acts like the load change that would cause it.
+            forces = forces + extra * self.params.seat.load_area
         for k in range(2):
             linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(forces[:, k], dt)
         return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds))
@@ -233,7 +233,7 @@ class Pilot:
 
         With ``seat_force_inputs`` two more inputs, ``SEAT_FORCE_INPUTS``: an extra force [N] on the
         left and right seat-pressure models (what an applied pressure does through
-        :meth:`perceive`'s ``seat_pressure``, times the contact area).
+        :meth:`perceive`'s ``seat_pressure``, times :attr:`SeatPressureParams.load_area`).
         """
         width = 8 if seat_force_inputs else 6
         parts = []  # (A, B over the inputs, C row, D row)

@@ -30,11 +30,16 @@ class SeatPressureParams:
     cushion_damping : float
         B_s [N s/m]. Gum 1973: 1680.
     contact_area : float
-        Area carrying the force under one tuberosity [m^2]. Gum 1973 Appendix C: 0.0128 m^2 for
-        both tuberosities, so 0.0064.
+        Area under one tuberosity [m^2]. Gum 1973 Appendix C: 0.0128 m^2 for both tuberosities,
+        so 0.0064.
+    tuberosity_share : float
+        Share of the half body's load, and of every change of it, that the tuberosity carries [-].
+        Gum 1973 Appendix C: 175 of the 550-N seat weight at 1 g, and in proportion to the load
+        factor (525 N at 3 g, 90 N at 0.51 g); the rest of the buttocks carries the remainder.
     seated_pressure : float
         Tuberosity pressure of the pilot sitting at 1 g [Pa]. Gum 1973 Appendix C: 13.7e3
-        (175 N on 0.0128 m^2); the reference of the relative thresholds.
+        (175 N on 0.0128 m^2); the reference of the relative thresholds. The body model gives
+        the same: ``body_mass * g / load_area`` = 13.65e3.
     delay : float
         Perception latency [s]. Gum 1973 (after Strughold): 35-100 ms; default 0.07 s, mid-range.
     adaptation_time_constant : float
@@ -51,6 +56,7 @@ class SeatPressureParams:
     cushion_stiffness: float = 1.21e4
     cushion_damping: float = 1680.0
     contact_area: float = 0.0128 / 2.0
+    tuberosity_share: float = 175.0 / 550.0
     seated_pressure: float = 13.7e3
     delay: float = 0.07
     adaptation_time_constant: float = 1.0
@@ -66,6 +72,21 @@ class SeatPressureParams:
             value = validation.positive(getattr(self, name), name, allow_zero=True)
             if value >= 1.0:
                 raise InputError(f"{name}: expected a fraction of the seated load below 1, got {value!r}")
+        share = validation.positive(self.tuberosity_share, "tuberosity_share")
+        if share > 1.0:
+            raise InputError(f"tuberosity_share: expected a fraction of the half body's load, at most 1, "
+                             f"got {share!r}")
+
+    @property
+    def load_area(self) -> float:
+        """Area that turns a change of the half body's load into tuberosity pressure [m^2]:
+        ``contact_area / tuberosity_share`` (0.0201 m^2 for the seed), so pressure = load / load_area.
+
+        It is also what converts an applied tuberosity pressure (a sustained-force seat) into the
+        load change it stands for: the seat's 13.7 kPa per g (Appendix C) then reads as the 1 g of
+        body weight it imitates, against the thresholds relative to the same seated pressure.
+        """
+        return self.contact_area / self.tuberosity_share
 
     @property
     def thresholds(self) -> tuple[float, float]:
@@ -107,8 +128,9 @@ class SeatPressure:
         0 = -K_b (X_b - X_s) + K_s X_s - B_b (X_b' - X_s') + B_s X_s'
 
     the seat node is massless, so X_s is a first-order state. The pressure is the force the flesh
-    passes to the seat, K_b (X_b - X_s) + B_b (X_b' - X_s') = K_s X_s + B_s X_s', over the contact
-    area. Perception: delay, adaptation tau s / (tau s + 1), then the offset threshold favouring
+    passes to the seat, K_b (X_b - X_s) + B_b (X_b' - X_s') = K_s X_s + B_s X_s'; the tuberosity
+    carries its share of it (Appendix C: 175 of 550 N) on its contact area, so the pressure is that
+    force over :attr:`SeatPressureParams.load_area`. Perception: delay, adaptation tau s / (tau s + 1), then the offset threshold favouring
     stressing (a dead zone of 3.4 % of the seated pressure upward and 6.5 % downward).
 
     References
@@ -137,7 +159,7 @@ class SeatPressure:
         """
         p = self.params
         mb, kb, bb, ks, bs = p.body_mass, p.flesh_stiffness, p.flesh_damping, p.cushion_stiffness, p.cushion_damping
-        tau, area = p.adaptation_time_constant, p.contact_area
+        tau, area = p.adaptation_time_constant, p.load_area
         # X_s' = (K_b X_b + B_b X_b' - (K_b + K_s) X_s) / (B_b + B_s), a row over [X_b, X_b', X_s].
         xs_dot = np.array([kb, bb, -(kb + ks)]) / (bb + bs)
         # Transmitted force K_s X_s + B_s X_s'.

@@ -252,10 +252,12 @@ class ClassicalWashout:
         vehicle's sustained vertical force (a low-pass at the heave channel's break frequency,
         complementary to its high-pass) and the sustained lateral force the roll tilt does not
         deliver. Measured over the 16 built-in maneuvers with the default parameters, residual
-        against sustained: lower or equal on every one, mean cost ratio 0.913 (737 Dutch roll 331
-        -> 226, c172x Dutch roll 271 -> 209, c172x turbulence 894 -> 757, lateral aircraft 72.1 ->
-        54.8; the sustained steps unchanged, throttle step 879.5 both). A ``step`` costs about 5 us
-        more (the exact felt kinematics of one sample on plain floats,
+        against sustained: lower or equal on every one, mean cost ratio 0.982; the seat channels'
+        error 4-12x lower (737 Dutch roll 18.4 -> 3.4 of a total 155.5 -> 140.5, c172x
+        turbulence 29.1 -> 6.5 of 593 -> 571, common lateral force 14.7 -> 2.0 of 498.5 -> 485.9;
+        the sustained steps unchanged, throttle step 879.5 both). (Under the seat-pressure model
+        before ``SeatPressureParams.tuberosity_share``, with the body's load 3.1x too perceptible,
+        the mean ratio was 0.913.) A ``step`` costs about 5 us more (the exact felt kinematics of one sample on plain floats,
         :func:`cueing.felt_motion.felt_sample`; 737 turbulence, median 37 us against 32 us).
     head_position : array_like, shape (3,)
         Pilot's head in the platform frame [m], where ``"residual"`` takes the platform's felt

@@ -18,7 +18,11 @@ applied; the next sample solves again (receding horizon).
 
 The measured figures in this module's docstrings quote "mean cost / default-classical cost": the
 classical washout with its default parameters and the seat law it had by default when they were
-measured, ``seat_drive="sustained"`` (the default is ``"residual"`` since December 2026).
+measured, ``seat_drive="sustained"`` (the default is ``"residual"`` since December 2026). They
+were also measured under the seat-pressure model before
+:attr:`~cueing.perception.SeatPressureParams.tuberosity_share` (December 2026), which made the
+body's load changes 3.1x too perceptible in the seat channels against the thresholds and the
+seat's pressures; the MPC's seat gain is derived from the pilot's models and follows the change.
 
 References
 ----------
@@ -752,13 +756,13 @@ class MPCWashout:
         self._seat_range = (span.min_load_g, span.max_load_g)
         # Pilot body model: load change on (left, right) = -M_b df_z +- transfer f_y [N].
         pp = self.pilot.params
-        area_ratio = pp.seat.contact_area / (seat.params.tuberosity_area / 2.0)
+        area_ratio = pp.seat.load_area / (seat.params.tuberosity_area / 2.0)
         self._seat_dn = (-pp.seat.body_mass) / (0.5 * (dn[0] + dn[1]) * area_ratio)  # g per m/s^2 of df_z
         self._seat_dy = pp.seat_lateral_transfer / (0.5 * (dy[0] - dy[1]) * area_ratio)  # g per m/s^2 of df_y
         self._seat_alloc = (rest, dn, dy, area_ratio)
 
     def _seat_force(self, load: float, lateral: float) -> np.ndarray:
-        """Force-equivalent [N] (pressure change x contact area) of a seat command on (left, right).
+        """Force-equivalent [N] (pressure change x the pilot's load area) of a seat command on (left, right).
 
         The allocation linearised at 1 g, with what a block cannot do: push below zero (the other
         side then carries the whole load, as :meth:`SustainedForceSeat.allocate` does); 1000x

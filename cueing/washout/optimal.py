@@ -423,7 +423,9 @@ class OptimalProblem:
         the seat's small-signal lag to the pilot's seat-pressure models, as
         :func:`cueing.evaluation.evaluate` applies a seat command: the bound of the filters that
         drive that seat; without it the MPC with preview came below the optimum on the seed's seat
-        doublet. Measured on the 16 built-in maneuvers (0.1-s grid, Fatrop): the optimum with the
+        doublet. Measured on the 16 built-in maneuvers (0.1-s grid, Fatrop), under the
+        seat-pressure model before :attr:`~cueing.perception.SeatPressureParams.tuberosity_share`
+        (which made the seat channels 3.1x too sensitive to the body's load): the optimum with the
         seat costs 0.46-0.79x the one without on the seed's lateral and otolith maneuvers, 0.75x
         on the 737 Dutch roll, 0.91-0.93x on the turbulence, 0.98-1.0x elsewhere; the 60-s 737
         turbulence takes 35 iterations with it, 57 without. The solution's
@@ -533,11 +535,11 @@ class OptimalProblem:
         typical = _TYPICAL_INPUT
         if seat:
             # The seat's controls: each block's force change c [_SEAT_FORCE_UNIT N] through the
-            # seat's small-signal lag, then as a pressure on the pilot's contact area: what
+            # seat's small-signal lag, then as a pressure on the pilot's tuberosity (times its load area): what
             # evaluate() does with a seat command (Tustin of this cascade is the cascade of the
             # Tustin filters it runs, so the perception is the same to round-off).
             tau = float(self.seat.time_constant)
-            gain = self.pilot.params.seat.contact_area / (self.seat.params.tuberosity_area / 2.0)
+            gain = self.pilot.params.seat.load_area / (self.seat.params.tuberosity_area / 2.0)
             n = A.shape[0]
             A = np.block([[A, gain * B[:, 6:8]], [np.zeros((2, n)), -np.eye(2) / tau]])
             B = np.block([[B[:, :6], np.zeros((n, 2))], [np.zeros((2, 6)), np.eye(2) * _SEAT_FORCE_UNIT / tau]])

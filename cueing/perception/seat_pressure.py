@@ -36,6 +36,9 @@ class SeatPressureParams:
         Share of the half body's load, and of every change of it, that the tuberosity carries [-].
         Gum 1973 Appendix C: 175 of the 550-N seat weight at 1 g, and in proportion to the load
         factor (525 N at 3 g, 90 N at 0.51 g); the rest of the buttocks carries the remainder.
+        (Section II's "over forty times the average buttocks pressure of approximately 700 N/m^2",
+        above 28 kPa, does not agree with the table's 13.7 kPa; the table is used, as the
+        thresholds' reference and the seat's pressures come from it.)
     seated_pressure : float
         Tuberosity pressure of the pilot sitting at 1 g [Pa]. Gum 1973 Appendix C: 13.7e3
         (175 N on 0.0128 m^2); the reference of the relative thresholds. The body model gives

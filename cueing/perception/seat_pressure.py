@@ -133,8 +133,9 @@ class SeatPressure:
     the seat node is massless, so X_s is a first-order state. The pressure is the force the flesh
     passes to the seat, K_b (X_b - X_s) + B_b (X_b' - X_s') = K_s X_s + B_s X_s'; the tuberosity
     carries its share of it (Appendix C: 175 of 550 N) on its contact area, so the pressure is that
-    force over :attr:`SeatPressureParams.load_area`. Perception: delay, adaptation tau s / (tau s + 1), then the offset threshold favouring
-    stressing (a dead zone of 3.4 % of the seated pressure upward and 6.5 % downward).
+    force over :attr:`SeatPressureParams.load_area`. Perception: delay, adaptation
+    tau s / (tau s + 1), then the offset threshold favouring stressing (a dead zone of 3.4 % of
+    the seated pressure upward and 6.5 % downward).
 
     References
     ----------

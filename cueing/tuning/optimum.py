@@ -34,8 +34,8 @@ sustained-force seat as the filters (the seed's, their default; :class:`~cueing.
 ``seat``).
 
 The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform, the
-seat, the pilot model and the grid, written after every maneuver, so an interrupted or repeated ``cueing tune --optimum`` does
-not solve again what it has solved.
+seat, the pilot model and the grid, written after every maneuver, so an interrupted or repeated
+``cueing tune --optimum`` does not solve again what it has solved.
 """
 
 from __future__ import annotations

@@ -535,9 +535,9 @@ class OptimalProblem:
         typical = _TYPICAL_INPUT
         if seat:
             # The seat's controls: each block's force change c [_SEAT_FORCE_UNIT N] through the
-            # seat's small-signal lag, then as a pressure on the pilot's tuberosity (times its load area): what
-            # evaluate() does with a seat command (Tustin of this cascade is the cascade of the
-            # Tustin filters it runs, so the perception is the same to round-off).
+            # seat's small-signal lag, then as a pressure on the pilot's tuberosity (times its load
+            # area): what evaluate() does with a seat command (Tustin of this cascade is the
+            # cascade of the Tustin filters it runs, so the perception is the same to round-off).
             tau = float(self.seat.time_constant)
             gain = self.pilot.params.seat.load_area / (self.seat.params.tuberosity_area / 2.0)
             n = A.shape[0]

@@ -89,6 +89,19 @@ def test_envelope_never_violated_on_adversarial_motion(mpc, axis, amplitude, per
     assert report.ok, report.summary()
 
 
+@pytest.mark.parametrize("axis", ["fx", "dfz", "wz"])
+def test_without_the_terminal_rest_the_stopping_rows_still_hold_the_stroke(axis):
+    # terminal_rest=False drops q'_N = 0, a washout, not a safety row: a sustained step far beyond
+    # the envelope still ends inside, without the limiter.
+    t = np.arange(0, 6.0, DT)
+    step = np.where(t > 0.5, 1.0, 0.0) * (0.5 if axis == "wz" else 8.0)
+    mpc = MPCWashout(platform=PLATFORM, terminal_rest=False, time_limit=NO_BUDGET)
+    trajectory = mpc.run(_motion(t, **{axis: step}))
+    assert PLATFORM.check(trajectory).ok
+    assert mpc.limiter.limited_count == 0
+    assert np.isinf(mpc._l[mpc._rows["terminal"]]).all() and np.isinf(mpc._u[mpc._rows["terminal"]]).all()
+
+
 def test_limiter_stays_inactive_on_a_recorded_flight(mpc):
     motion = _head(maneuvers.load("jsbsim-737-roll-into-turn"), 15.0)
     trajectory = mpc.run(motion)
@@ -291,19 +304,71 @@ def _gentle():
     return _motion(t, fx=fx, fy=fy)
 
 
+def _tracking_mpc(**options):
+    """An MPC with preview on the perception cost alone: no washout terms, no rest at the horizon's
+    end, no dead zone on the reference, OSQP solved to 1e-7, finer move blocks. What is left to set
+    it apart from the optimum, on a maneuver the platform can follow, is its model and its timing."""
+    weights = MPCWeights(position=0.0, angle=0.0, yaw=0.0, velocity=0.0, angular_velocity=0.0,
+                         effort=1e-6, smoothness=1e-6)
+    return MPCWashout(platform=PLATFORM, preview=True, weights=weights, terminal_rest=False,
+                      deadzone_reference=False, time_limit=NO_BUDGET, max_iter=20000,
+                      osqp_settings={"eps_abs": 1e-7, "eps_rel": 1e-7}, **options)
+
+
+def _inside():
+    """A maneuver the platform can follow 1:1 with under half its stroke: a 0.5-Hz surge, a 0.8-Hz
+    heave and a 0.4-Hz yaw, swelling and fading over 8 s."""
+    t = np.arange(0, 8.0, DT)
+    swell = np.sin(np.pi * t / 8.0) ** 2
+    return _motion(t, fx=0.6 * np.sin(2 * np.pi * 0.5 * t) * swell, dfz=1.0 * np.sin(2 * np.pi * 0.8 * t) * swell,
+                   wz=0.05 * np.sin(2 * np.pi * 0.4 * t) * swell)
+
+
+def test_the_platform_input_is_centred_on_the_vehicle_sample():
+    # The MPC returns the pose one sample on and evaluate() differentiates sampled poses centrally,
+    # so a vehicle model driven by a zero-order hold of the samples put the felt motion half a
+    # sample ahead of the vehicle's (measured 0.51 samples before the fix). Fit the felt heave as
+    # gain * (v + lead * v'): v(t + lead) to first order.
+    t = np.arange(0, 8.0, DT)
+    v = np.sin(2 * np.pi * 0.8 * t) * np.sin(np.pi * t / 8.0) ** 2
+    motion = _motion(t, dfz=v)
+    result = evaluate(_tracking_mpc(seat=None, n_blocks=12), motion)
+    felt = result.felt.specific_force[:, 2] + G
+    inner = slice(50, -50)
+    X = np.column_stack([v, np.gradient(v, t)])[inner]
+    gain, gain_lead = np.linalg.lstsq(X, felt[inner], rcond=None)[0]
+    assert abs(gain - 1.0) < 0.02
+    assert abs(gain_lead / gain) < 0.1 * DT
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: on this maneuver the optimum costs 0.0088 with the seat, 0.0100 without it "
-                          "(it uses 98 % of the stroke and pre-positions seconds ahead), the MPC with preview 3.98 "
-                          "with the seat, 3.16 without it (the default classical 645). "
-                          "Measured: finer move blocks close part of it (on a third of this maneuver 0.078 with "
-                          "12 blocks, 0.012 with 30, 0.011 with 40, optimum 2e-4), a longer horizon on the same "
-                          "blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the optimum "
-                          "pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest. Maneuvers whose optimum "
-                          "uses at most half the stroke (0.8-Hz heave, 0.5-Hz surge, sway with roll, slow sustained "
-                          "surge or sway) do no better: the optimum costs 4e-7 to 1.4e-4 there, the MPC with preview "
-                          "0.0016 to 0.17 (its rest at the horizon's end alone makes it track a 0.8-Hz heave 6 % "
-                          "high), the classical 5 to 50", strict=False)
 def test_mpc_with_preview_within_ten_percent_of_the_optimum():
+    # Well inside the envelope (the optimum uses under half of every leg's stroke), the MPC with
+    # preview on the perception cost alone does what the optimum does. Both without the seat: the
+    # platform alone reproduces this motion. Measured: optimum 2.8e-4 (the floor of its 0.1-s
+    # grid), MPC 2.9e-5 with 20 blocks, 1.0e-3 with 12; with the timing fixed above undone, 2.5e-2
+    # on the heave alone.
+    optimal = _optimal()
+    motion = _inside()
+    best = evaluate(optimal.OptimalMotion(PLATFORM, seat=None), motion)
+    assert best.envelope.ok and best.envelope.stroke_use.max() < 0.5
+    mpc = evaluate(_tracking_mpc(seat=None, n_blocks=20), motion, vehicle=best.vehicle)
+    assert mpc.envelope.ok
+    assert mpc.cost.total <= 1.1 * best.cost.total
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="not reached with the default weights. On this maneuver, which fills the stroke, the optimum "
+                          "costs 0.0084 with the seat, 0.0086 without it (it uses 98 % of the stroke and pre-positions "
+                          "seconds ahead), the MPC with preview 2.33 with the seat, 2.21 without it (the default "
+                          "classical 645). Measured before the timing fix: finer move blocks close part of it (on a "
+                          "third of this maneuver 0.078 with 12 blocks, 0.012 with 30, optimum 2e-4), a longer horizon "
+                          "on the same blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the "
+                          "optimum pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest. Well inside the "
+                          "envelope the defaults cost too: on _inside(), without the seat, optimum 2.9e-4, the MPC "
+                          "with preview 1.27, 0.056 without the rest at the horizon's end (the classical 49.5); on the "
+                          "perception cost alone it is within 10 % (the test above)", strict=False)
+def test_mpc_with_preview_and_default_weights_within_ten_percent_of_the_optimum():
     optimal = _optimal()
     motion = _gentle()
     best = evaluate(optimal.OptimalMotion(PLATFORM), motion)

@@ -183,6 +183,12 @@ def _block_lengths(horizon_samples: int, n_blocks: int) -> np.ndarray:
     return np.concatenate([[1], lengths])
 
 
+def _interval_means(m: np.ndarray) -> np.ndarray:
+    """(T, n) inputs over the interval ending at each sample: the mean of its two end samples
+    (the first sample, with no interval before it, as is)."""
+    return np.vstack([m[:1], 0.5 * (m[1:] + m[:-1])])
+
+
 def _zoh(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of (A, B) over ``tau`` seconds."""
     n, m = B.shape
@@ -271,6 +277,9 @@ class MPCWashout:
         347 / 337 / 329, the otolith doublet 249 / 251 / 255; with preview 0.457 (None) against
         0.459 (0.05 s: c172x turbulence 250 -> 226, 737 Dutch roll 25.6 -> 32.0). A gain on
         turbulence, a wash on the mean: not the default.
+    terminal_rest : bool
+        Keep the braking row ``q'_N = 0`` at the horizon's end (default True; see the Notes,
+        **Constraints**). False leaves the end free: the stopping rows still hold.
 
     Attributes
     ----------
@@ -333,6 +342,18 @@ class MPCWashout:
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
 
+    **Timing.** The pose returned for sample ``k`` is the state one sample on (the first block's
+    acceleration applied), and :func:`cueing.evaluation.evaluate` differentiates the sampled poses
+    by central differences: the acceleration it sees at ``k`` is the mean of the first two blocks',
+    centred on the end of the first block. The vehicle's pilot model is therefore driven over each
+    sample interval by the mean of the interval's two end samples, not by its last sample (a
+    zero-order hold, half a sample late), so that the reference and the platform's input are
+    centred on the same instant. Measured on a 0.8-Hz heave that the platform follows 1:1 (the
+    cost on the perception channels only, no terminal rest, no dead zone): the felt heave led the
+    vehicle's by 0.51 samples with the hold and by 0.01 with the mean; cost 0.038 -> 0.016, and at
+    OSQP tolerances of 1e-7 0.025 -> 0.001. Over the 16 built-in maneuvers (no time budget), mean
+    cost / default-classical cost 0.7804 -> 0.7790 causal, 0.4923 -> 0.4921 with preview.
+
     **Constraints**, with ``J`` the leg Jacobian at the current pose ``q0`` (refreshed when it has
     moved by more than ``jacobian_tol``; refreshing means an update of ``A``, i.e. a new KKT
     factorisation) and ``L0`` the exact current legs, ``L_j = L0 + J (q_j - q0)``, ``v_j = J q'_j``:
@@ -345,8 +366,8 @@ class MPCWashout:
       with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
       no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
       washout) stays below the threshold;
-    - braking: at rest at the end of the horizon, ``q'_N = 0``. Not needed for safety (the stopping
-      rows are), but it pays as a washout: measured over the 16 built-in maneuvers (no time
+    - braking (``terminal_rest``): at rest at the end of the horizon, ``q'_N = 0``. Not needed for
+      safety (the stopping rows are), but it pays as a washout: measured over the 16 built-in maneuvers (no time
       budget), mean cost / default-classical cost 0.688 causal, 0.457 with preview, against 0.701
       and 0.465 without it (737 Dutch roll with preview 25.6 against 12.1 the other way).
 
@@ -408,7 +429,8 @@ class MPCWashout:
                  n_blocks: int = 12, time_limit: float = 3e-3, max_iter: int = 400,
                  osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
-                 reference_split: float | None = 0.5, cost_interval: float | None = None):
+                 reference_split: float | None = 0.5, cost_interval: float | None = None,
+                 terminal_rest: bool = True):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
         pilot = Pilot() if pilot is None else pilot
@@ -441,6 +463,7 @@ class MPCWashout:
         self.reference_split = (None if reference_split is None
                                 else validation.positive(reference_split, "reference_split"))
         self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
+        self.terminal_rest = bool(terminal_rest)
         horizon_samples = int(round(self.horizon / self.dt))
         self.blocks = _block_lengths(horizon_samples, int(n_blocks))
         self.n_blocks = len(self.blocks)
@@ -458,7 +481,7 @@ class MPCWashout:
         return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
                           self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                           self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
-                          self.deadzone_reference, self.reference_split, self.cost_interval)
+                          self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest)
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -809,6 +832,7 @@ class MPCWashout:
         self.invalid_samples = 0
         self.last_desired_pose = None
         self._m_sustained = None
+        self._mv_prev = np.zeros(6)
         self._split_gain = 0.0 if self.reference_split is None else 1.0 - math.exp(-self.reference_split * self.dt)
         # A fresh solver (its step size rho adapts during a run): the same samples after a reset
         # give the same commands.
@@ -834,7 +858,7 @@ class MPCWashout:
         Y = np.empty((n, self._ny))
         x = -self._Ap_inv_Bp @ m[0]
         Ad, Bd, Cp, Dp = self._Ad_p, self._Bd_p, self._Cp, self._Dp
-        BM = m @ Bd.T
+        BM = _interval_means(m) @ Bd.T
         for k in range(n):
             x = Ad @ x + BM[k] if k else x
             Y[k] = Cp @ x + Dp @ m[k]
@@ -886,12 +910,14 @@ class MPCWashout:
             mv = np.zeros(6)
         k = self._k
         self._k += 1
-        # Vehicle pilot state after this sample.
+        # Vehicle pilot state after this sample, driven over the interval since the last sample
+        # by the mean of its two ends (see the class Notes, **Timing**).
         if not self._started:
             self._xv = -self._Ap_inv_Bp @ mv
+            self._mv_prev = mv
             self._started = True
         else:
-            self._xv = self._Ad_p @ self._xv + self._Bd_p @ mv
+            self._xv = self._Ad_p @ self._xv + self._Bd_p @ (0.5 * (mv + self._mv_prev))
         s = self._s
         q0, qd0 = s[0:6], s[6:12]
         # The exact-minus-linear felt motion at the current state, held over the horizon.
@@ -951,6 +977,7 @@ class MPCWashout:
             xs = self._Ad_p @ s[12:] + self._Bd_p @ m_sim
         self._s = np.concatenate([q1, qd1, xs])
         self._u_prev = u0
+        self._mv_prev = mv
         self.stats.steps += 1
         return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
                               seat_lateral_g=lateral, limited=limited, valid_input=valid)
@@ -1010,9 +1037,10 @@ class MPCWashout:
         th = self._tilt_th
         hi[r["tilt"]] = (np.maximum(rates, 0.0) + th - free_r).ravel()
         lo[r["tilt"]] = (np.minimum(rates, 0.0) - th - free_r).ravel()
-        term = -(self._Pv[-1] @ s)
-        lo[r["terminal"]] = term
-        hi[r["terminal"]] = term
+        if self.terminal_rest:
+            term = -(self._Pv[-1] @ s)
+            lo[r["terminal"]] = term
+            hi[r["terminal"]] = term
         # Widen what the braking plan needs.
         Ub = self._braking_plan(J, s[6:12]).ravel()
         val = A @ Ub

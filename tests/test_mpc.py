@@ -344,15 +344,16 @@ def test_the_platform_input_is_centred_on_the_vehicle_sample():
 @pytest.mark.slow
 def test_mpc_with_preview_within_ten_percent_of_the_optimum():
     # Well inside the envelope (the optimum uses under half of every leg's stroke), the MPC with
-    # preview on the perception cost alone does what the optimum does. Both without the seat: the
-    # platform alone reproduces this motion. Measured: optimum 2.8e-4 (the floor of its 0.1-s
-    # grid), MPC 2.9e-5 with 20 blocks, 1.0e-3 with 12; with the timing fixed above undone, 2.5e-2
-    # on the heave alone.
+    # preview on the perception cost alone does what the optimum does; both drive the seat (their
+    # default). Measured: optimum 2.83e-4 (the floor of its 0.1-s grid), MPC 2.54e-4 with 20
+    # blocks. With the timing of the test above in the pilot model but not in the seat's command
+    # and model, 2.2e-3 (the seat made up a half-sample difference); without the seat, optimum
+    # 2.9e-4 and MPC 2.9e-5; on the heave alone with the old timing, 2.5e-2.
     optimal = _optimal()
     motion = _inside()
-    best = evaluate(optimal.OptimalMotion(PLATFORM, seat=None), motion)
+    best = evaluate(optimal.OptimalMotion(PLATFORM), motion)
     assert best.envelope.ok and best.envelope.stroke_use.max() < 0.5
-    mpc = evaluate(_tracking_mpc(seat=None, n_blocks=20), motion, vehicle=best.vehicle)
+    mpc = evaluate(_tracking_mpc(n_blocks=20), motion, vehicle=best.vehicle)
     assert mpc.envelope.ok
     assert mpc.cost.total <= 1.1 * best.cost.total
 
@@ -364,7 +365,9 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
                           "classical 645). Measured before the timing fix: finer move blocks close part of it (on a "
                           "third of this maneuver 0.078 with 12 blocks, 0.012 with 30, optimum 2e-4), a longer horizon "
                           "on the same blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the "
-                          "optimum pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest. Well inside the "
+                          "optimum pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest; on the perception cost "
+                          "alone (_tracking_mpc, no seat) 24.0 with a 2-s horizon and 20 blocks, 0.93 with 4 s and "
+                          "30, 2.43 with 6 s and 40 (the optimum 0.0086 there). Well inside the "
                           "envelope the defaults cost too: on _inside(), without the seat, optimum 2.9e-4, the MPC "
                           "with preview 1.27, 0.056 without the rest at the horizon's end (the classical 49.5); on the "
                           "perception cost alone it is within 10 % (the test above)", strict=False)

@@ -348,11 +348,15 @@ class MPCWashout:
     centred on the end of the first block. The vehicle's pilot model is therefore driven over each
     sample interval by the mean of the interval's two end samples, not by its last sample (a
     zero-order hold, half a sample late), so that the reference and the platform's input are
-    centred on the same instant. Measured on a 0.8-Hz heave that the platform follows 1:1 (the
+    centred on the same instant; so is the seat's command, and with preview the seat's model is
+    given each block's mean vehicle input. Measured on a 0.8-Hz heave that the platform follows 1:1 (the
     cost on the perception channels only, no terminal rest, no dead zone): the felt heave led the
     vehicle's by 0.51 samples with the hold and by 0.01 with the mean; cost 0.038 -> 0.016, and at
-    OSQP tolerances of 1e-7 0.025 -> 0.001. Over the 16 built-in maneuvers (no time budget), mean
-    cost / default-classical cost 0.7804 -> 0.7790 causal, 0.4923 -> 0.4921 with preview.
+    OSQP tolerances of 1e-7 0.025 -> 0.001. With the seat, on a surge, heave and yaw the platform
+    follows 1:1, the seat channels' error fell from 4e-4 to 4e-6 (a seat commanded to make up a
+    half-sample difference). Over the 16 built-in maneuvers (no time budget), mean cost /
+    default-classical cost 0.7804 -> 0.7795 causal, 0.4923 -> 0.4922 with preview: a consistency,
+    not a gain there.
 
     **Constraints**, with ``J`` the leg Jacobian at the current pose ``q0`` (refreshed when it has
     moved by more than ``jacobian_tol``; refreshing means an update of ``A``, i.e. a new KKT
@@ -367,9 +371,12 @@ class MPCWashout:
       no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
       washout) stays below the threshold;
     - braking (``terminal_rest``): at rest at the end of the horizon, ``q'_N = 0``. Not needed for
-      safety (the stopping rows are), but it pays as a washout: measured over the 16 built-in maneuvers (no time
-      budget), mean cost / default-classical cost 0.688 causal, 0.457 with preview, against 0.701
-      and 0.465 without it (737 Dutch roll with preview 25.6 against 12.1 the other way).
+      safety (the stopping rows are), but it pays as a washout: measured over the 16 built-in
+      maneuvers (no time budget, with the **Timing** above), mean cost / default-classical cost
+      0.779 causal, 0.4921 with preview, against 0.797 and 0.4932 without it. With preview it is
+      mixed: without it the 737 Dutch roll costs 8.9 against 29.3, the otolith impulse 2.95
+      against 5.7, the seat doublet 2550 against 2631, but the common lateral force 88 against 48
+      and the speed brake 140 against 127.
 
     Sizes (defaults): 72 variables, 252 rows, about 7000 nonzeros in ``A``.
 
@@ -863,6 +870,8 @@ class MPCWashout:
             x = Ad @ x + BM[k] if k else x
             Y[k] = Cp @ x + Dp @ m[k]
         self._preview_m = m
+        # Running sums of the interval means: the seat is given each block's mean vehicle input.
+        self._preview_sums = np.vstack([np.zeros((1, 6)), np.cumsum(_interval_means(m), axis=0)])
         self._preview_y = Y
         self._preview_f = True
 
@@ -931,7 +940,10 @@ class MPCWashout:
             yref = self._preview_y[np.minimum(k + self._cost_samples - 1, last)].ravel()
             rates = self._preview_m[np.minimum(k + self._node_samples - 1, last), 3:5]  # (nb, 2)
             if self._nsig:  # the seat makes up the known future load
-                blocks_m = self._preview_m[np.minimum(k + self._block_starts, last)]
+                start = np.minimum(k + self._block_starts, last)
+                end = np.minimum(k + self._node_samples, last + 1)
+                sums = self._preview_sums
+                blocks_m = (sums[end] - sums[start]) / (end - start)[:, None]
         else:
             if self.reference_split is None:
                 yref = self._Rx @ self._xv + self._Rm @ mv
@@ -970,7 +982,7 @@ class MPCWashout:
             u0 = 2.0 * (q1 - q0 - dt * qd0) / (dt * dt)
         # Simulator pilot state, driven by the exact felt motion of what was applied.
         m_sim = self._felt(q1, qd1, u0)
-        load, lateral = self._seat_command(mv, m_sim)
+        load, lateral = self._seat_command(0.5 * (mv + self._mv_prev), m_sim)
         if self._nsig:  # the seat as commanded (its range and blocks included), not as predicted
             xs = self._Ad_s @ s[12:] + self._Bd_s @ np.concatenate([m_sim, self._seat_force(load, lateral)])
         else:

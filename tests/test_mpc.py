@@ -345,15 +345,16 @@ def test_the_platform_input_is_centred_on_the_vehicle_sample():
 def test_mpc_with_preview_within_ten_percent_of_the_optimum():
     # Well inside the envelope (the optimum uses under half of every leg's stroke), the MPC with
     # preview on the perception cost alone does what the optimum does; both drive the seat (their
-    # default). Measured: optimum 2.83e-4 (the floor of its 0.1-s grid), MPC 2.54e-4 with 20
-    # blocks. With the timing of the test above in the pilot model but not in the seat's command
-    # and model, 2.2e-3 (the seat made up a half-sample difference); without the seat, optimum
-    # 2.9e-4 and MPC 2.9e-5; on the heave alone with the old timing, 2.5e-2.
+    # default). The optimum on a 0.05-s grid: at these costs its grid is its floor (2.83e-4 on the
+    # default 0.1 s, 2.03e-4 on 0.05 s). Measured: MPC 2.54e-4 with 20 blocks, 1.48e-4 with 30,
+    # 1.08e-4 with 40. With 20 blocks and the timing of the test above in the pilot model but not
+    # in the seat's command and model, 2.2e-3 (the seat made up a half-sample difference); without
+    # the seat, optimum 2.9e-4 (0.1 s) and MPC 2.9e-5; on the heave alone with the old timing, 2.5e-2.
     optimal = _optimal()
     motion = _inside()
-    best = evaluate(optimal.OptimalMotion(PLATFORM), motion)
+    best = evaluate(optimal.OptimalMotion(PLATFORM, interval=0.05), motion)
     assert best.envelope.ok and best.envelope.stroke_use.max() < 0.5
-    mpc = evaluate(_tracking_mpc(n_blocks=20), motion, vehicle=best.vehicle)
+    mpc = evaluate(_tracking_mpc(n_blocks=30), motion, vehicle=best.vehicle)
     assert mpc.envelope.ok
     assert mpc.cost.total <= 1.1 * best.cost.total
 

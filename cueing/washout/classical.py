@@ -258,7 +258,8 @@ class ClassicalWashout:
         the sustained steps unchanged, throttle step 879.5 both). (Under the seat-pressure model
         before ``SeatPressureParams.tuberosity_share``, with the body's load 3.1x too perceptible,
         the mean ratio was 0.913.) A ``step`` costs about 5 us more (the exact felt kinematics of
-        one sample on plain floats, :func:`cueing.felt_motion.felt_sample`; 737 turbulence, median 37 us against 32 us).
+        one sample on plain floats, :func:`cueing.felt_motion.felt_sample`; 737 turbulence, median
+        37 us against 32 us).
     head_position : array_like, shape (3,)
         Pilot's head in the platform frame [m], where ``"residual"`` takes the platform's felt
         force (default 1 m above the joint plane, as :func:`cueing.evaluation.evaluate`).

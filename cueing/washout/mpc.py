@@ -867,13 +867,14 @@ class MPCWashout:
         Y = np.empty((n, self._ny))
         x = -self._Ap_inv_Bp @ m[0]
         Ad, Bd, Cp, Dp = self._Ad_p, self._Bd_p, self._Cp, self._Dp
-        BM = _interval_means(m) @ Bd.T
+        means = _interval_means(m)
+        BM = means @ Bd.T
         for k in range(n):
             x = Ad @ x + BM[k] if k else x
             Y[k] = Cp @ x + Dp @ m[k]
         self._preview_m = m
         # Running sums of the interval means: the seat is given each block's mean vehicle input.
-        self._preview_sums = np.vstack([np.zeros((1, 6)), np.cumsum(_interval_means(m), axis=0)])
+        self._preview_sums = np.vstack([np.zeros((1, 6)), np.cumsum(means, axis=0)])
         self._preview_y = Y
         self._preview_f = True
 
@@ -925,10 +926,11 @@ class MPCWashout:
         # by the mean of its two ends (see the class Notes, **Timing**).
         if not self._started:
             self._xv = -self._Ap_inv_Bp @ mv
-            self._mv_prev = mv
             self._started = True
+            mv_mean = mv
         else:
-            self._xv = self._Ad_p @ self._xv + self._Bd_p @ (0.5 * (mv + self._mv_prev))
+            mv_mean = 0.5 * (mv + self._mv_prev)
+            self._xv = self._Ad_p @ self._xv + self._Bd_p @ mv_mean
         s = self._s
         q0, qd0 = s[0:6], s[6:12]
         # The exact-minus-linear felt motion at the current state, held over the horizon.
@@ -984,7 +986,7 @@ class MPCWashout:
             u0 = 2.0 * (q1 - q0 - dt * qd0) / (dt * dt)
         # Simulator pilot state, driven by the exact felt motion of what was applied.
         m_sim = self._felt(q1, qd1, u0)
-        load, lateral = self._seat_command(0.5 * (mv + self._mv_prev), m_sim)
+        load, lateral = self._seat_command(mv_mean, m_sim)
         if self._nsig:  # the seat as commanded (its range and blocks included), not as predicted
             xs = self._Ad_s @ s[12:] + self._Bd_s @ np.concatenate([m_sim, self._seat_force(load, lateral)])
         else:

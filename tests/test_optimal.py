@@ -137,6 +137,31 @@ def test_retry_with_widened_margins_is_warm_started_and_feasible():
     assert result.cost.total <= classical.cost.total
 
 
+def test_stage_functions_are_reused_for_the_same_model_only():
+    # A problem on a grid already built in this process takes its stage functions from there
+    # (another length, the same stages); another model (here, the weights) builds its own, and
+    # each solves as a fresh build does.
+    from cueing.cost import CostWeights
+    from cueing.washout import optimal
+
+    motion = _head("jsbsim-c172x-dutch-roll", 2.0)
+    heavy = CostWeights(otolith_y=4.0)
+    optimal._STAGE_FUNCTIONS.clear()
+    fresh = {w: optimal_motion(motion, PLATFORM, cost=w, interval=0.2).objective for w in (None, heavy)}
+    optimal._STAGE_FUNCTIONS.clear()
+    optimal.OptimalProblem(len(motion) + 40, motion.dt, PLATFORM, interval=0.2)
+    built = dict(optimal._STAGE_FUNCTIONS)
+    assert len(built) == 1   # one stage shape: 0.2 s divides both lengths, the last stage is a regular one
+    reused = optimal_motion(motion, PLATFORM, interval=0.2)
+    assert optimal._STAGE_FUNCTIONS.keys() == built.keys()
+    assert all(optimal._STAGE_FUNCTIONS[k] is built[k] for k in built)
+    other = optimal_motion(motion, PLATFORM, cost=heavy, interval=0.2)
+    assert len(optimal._STAGE_FUNCTIONS) == 2
+    assert reused.objective == pytest.approx(fresh[None], rel=1e-9)
+    assert other.objective == pytest.approx(fresh[heavy], rel=1e-9)
+    assert other.objective > 1.01 * reused.objective
+
+
 # -- the solvers and the compiled derivatives: the same optimum ---------------------------------
 
 @pytest.mark.slow
@@ -262,9 +287,18 @@ def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
 
 
 def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
-    motion = maneuvers.load("seed-seat-doublet")
+    # The seed's seat doublet (Fig. 37, 50 N per tuberosity) with lobes of 2 s instead of 4: on
+    # the seed's 14-s maneuver the seatless optimum takes 331 Fatrop iterations and 80 s on the
+    # 0.2-s grid (the problems with the seat, 5 s), here 10 s.
+    from cueing import signals
+    from cueing.perception import SeatPressureParams
+    from cueing.seed_report import SEAT_DOUBLET_FORCE
+
+    t = np.arange(701) * 0.01
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -STANDARD_GRAVITY - signals.doublet(t, SEAT_DOUBLET_FORCE, 1.0, 4.0) / SeatPressureParams().body_mass
+    motion = HeadMotion(t, f, np.zeros((t.size, 3)))
     seat = SustainedForceSeat()
-    # The 0.2-s grid: 14 Fatrop iterations (on 0.1 s it takes 1156 and 283 s, in two attempts).
     alone = optimal_motion(motion, PLATFORM, solver="fatrop", seat=None, interval=0.2)
     washout = OptimalMotion(PLATFORM, seat=seat, solver="fatrop", interval=0.2)
     scored = evaluate(washout, motion, PLATFORM)
@@ -290,15 +324,15 @@ def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     numeric = np.mean(((pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th) ** 2,
                       axis=0)
     assert result.perception_objective == pytest.approx(numeric.sum(), rel=1e-6)
-    # The seat takes over its channels: 4.36 for both without it, 0.38 with it (measured).
+    # The seat takes over its channels: 6.86 for both without it, 0.92 with it (measured).
     seat_cost = lambda r: r.cost.channels["seat_left"].contribution + r.cost.channels["seat_right"].contribution
     assert seat_cost(result) < 0.2 * seat_cost(alone)
     # The problem with a seat holds the one without (the seat idle at 1 g), so from the seatless
-    # optimum it can only go down. Both are local: the cold solves above reach 2714 with the seat
-    # and 2664 without (the seatless one found a tilt that lightens the load), the otolith's
-    # error dominating both.
+    # optimum it can only go down. Both are local (on the seed's 14-s doublet the cold solves
+    # reach 2714 with the seat and 2664 without: the seatless one found a tilt that lightens the
+    # load), the otolith's error dominating both.
     warm = optimal_motion(motion, PLATFORM, solver="fatrop", seat=seat, interval=0.2, initial=alone.trajectory)
-    assert warm.perception_objective < alone.perception_objective  # measured: 2655.8 against 2663.8
+    assert warm.perception_objective < alone.perception_objective  # measured: 1682.7 against 1695.8
     assert seat_cost(warm) < 0.2 * seat_cost(alone) and warm.cost.total < alone.cost.total
 
 

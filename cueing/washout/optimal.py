@@ -71,6 +71,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -115,6 +116,14 @@ _LIBRARY_CACHE_BYTES = 256 << 20
 #: A library no index names is left alone for this long [s]: a parallel build writes its index
 #: after compiling its libraries.
 _UNINDEXED_LIBRARY_AGE_S = 3600.0
+#: The stage functions built in this process, by :meth:`OptimalProblem._digest` of what they are
+#: built from (the most recent last): another problem on the same grid (another maneuver, the next
+#: solve of a grid refinement) reuses them instead of differentiating the same expressions again.
+#: Measured, a 12-s maneuver on the 0.8-s grid: build 17 s, of which 12 s are the symbolic Hessians.
+_STAGE_FUNCTIONS: dict[str, dict] = {}
+_STAGE_FUNCTIONS_LOCK = threading.Lock()   # a Dask worker may build problems in threads
+#: How many stage shapes :data:`_STAGE_FUNCTIONS` keeps.
+_STAGE_FUNCTIONS_KEPT = 8
 #: Typical input magnitudes [m/s^2, rad/s] used to scale the pilot's states to O(1).
 _TYPICAL_INPUT = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 #: The unit of the seat's controls in the NLP [N]: the change of a block's force from its 1-g
@@ -633,6 +642,21 @@ class OptimalProblem:
         return felt, legf
 
     def _stage_function(self, ca, felt, legf, lengths, derivatives=True):
+        """Constraints and objective of one stage from its local variables X = [x_k; u_k; x_{k+1}]
+        (built by :meth:`_build_stage_function`, or the same functions built before in this
+        process: :data:`_STAGE_FUNCTIONS`)."""
+        key = self._digest(ca, "stage functions", tuple(int(n) for n in lengths), self.dt, bool(derivatives))
+        with _STAGE_FUNCTIONS_LOCK:
+            functions = _STAGE_FUNCTIONS.pop(key, None)
+        if functions is None:
+            functions = self._build_stage_function(ca, felt, legf, lengths, derivatives)
+        with _STAGE_FUNCTIONS_LOCK:
+            _STAGE_FUNCTIONS[key] = functions   # the most recently used last
+            while len(_STAGE_FUNCTIONS) > _STAGE_FUNCTIONS_KEPT:
+                del _STAGE_FUNCTIONS[next(iter(_STAGE_FUNCTIONS))]
+        return dict(functions)
+
+    def _build_stage_function(self, ca, felt, legf, lengths, derivatives=True):
         """Constraints and objective of one stage from its local variables X = [x_k; u_k; x_{k+1}].
 
         A stage is ``len(lengths)`` grid intervals of ``lengths[i]`` samples each. ``x = [q, q',

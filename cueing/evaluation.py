@@ -10,10 +10,11 @@ from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import InputError
 from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion
-from cueing.motion import HeadMotion
+from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import Perception, Pilot
 from cueing.washout.discrete import DiscreteFilter
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+from platforms.stewart import rotation_matrix
 
 
 
@@ -67,6 +68,33 @@ def seat_pressure_change(seat: SustainedForceSeat, t: np.ndarray, load_g: np.nda
     return np.column_stack([lag.run(change[:, k]) for k in range(2)])
 
 
+def simulator_perception(pilot: Pilot, felt: HeadMotion, trajectory: PoseTrajectory,
+                         seat_pressure=None) -> Perception:
+    """What the pilot perceives in the simulator, every model starting at the platform's rest.
+
+    ``pilot.perceive(felt, seat_pressure)`` from the steady state of a platform at rest at the
+    trajectory's first pose (gravity in that attitude, no rotation, the seat idle), not from that
+    of the first sample's felt motion as for the vehicle in trim: the platform was at rest before
+    the record, so a filter's first command is a change from rest, not a steady past. From the
+    first sample instead, whatever the first command does (and the one-sided differences of the
+    poses there) would be taken as sustained forever, and the otolith's slow adaptation carries it
+    for tens of seconds. Measured, the MPC with preview on the 737 Dutch roll, whose first samples
+    start a roll (0.7 m/s^2 lateral at the head): 29.8 from the first sample, 2.40 from rest.
+
+    Parameters
+    ----------
+    pilot : Pilot
+    felt : HeadMotion
+        The felt motion of ``trajectory`` at the head (:func:`cueing.felt_motion.felt_motion`).
+    trajectory : PoseTrajectory
+        The platform's poses (the first one is the rest pose).
+    seat_pressure : ndarray (T, 2), optional
+        The seat's own pressure change [Pa] (:func:`seat_pressure_change`).
+    """
+    rest = rotation_matrix(trajectory.pose[0, 3:]).T @ np.array([0.0, 0.0, -STANDARD_GRAVITY])
+    return pilot.perceive(felt, seat_pressure=seat_pressure, past_specific_force=rest)
+
+
 def _maneuver(maneuver) -> HeadMotion:
     if isinstance(maneuver, HeadMotion):
         return maneuver
@@ -117,7 +145,7 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     if seat_command is not None and seat is not None:
         extra = seat_pressure_change(seat, motion.t, seat_command.load_g, seat_command.lateral_g)
     vehicle = pilot.perceive(motion) if vehicle is None else vehicle
-    simulator = pilot.perceive(felt, seat_pressure=extra)
+    simulator = simulator_perception(pilot, felt, trajectory, seat_pressure=extra)
     cost = PerceptionError(pilot, weights)(vehicle, simulator)
     return Evaluation(cost=cost, envelope=envelope, trajectory=trajectory, felt=felt, vehicle=vehicle,
                       simulator=simulator, seat_pressure=extra, seat_command=seat_command)

@@ -60,3 +60,44 @@ def test_platform_is_taken_from_the_washout():
     big = load_platform("hexapod-24in")
     ev = evaluate(ClassicalWashout(platform=big), "seed-lateral-aircraft")
     assert ev.envelope.ok and ev.trajectory.pose.shape[1] == 6
+
+
+class _Lurch:
+    """A washout whose first command is a 40-ms lateral lurch of 1 m/s^2 (then it coasts and stops),
+    from a platform tilted 2 deg in roll at rest."""
+
+    def run(self, motion):
+        t = motion.t
+        acc = np.where(t < 0.04, 1.0, 0.0) - np.where((t >= 0.5) & (t < 0.54), 1.0, 0.0)
+        vel = np.cumsum(acc) * motion.dt
+        pose = np.zeros((len(t), 6))
+        pose[:, 1] = np.cumsum(vel) * motion.dt
+        pose[:, 3] = np.radians(2.0)
+        return PoseTrajectory(t, pose)
+
+
+def test_the_simulator_pilot_starts_at_the_platform_rest_not_at_its_first_command():
+    # The platform was at rest before the record: a first command that moves is a change from
+    # rest. The simulator's perception equals the pilot's models run on the record with one sample
+    # of rest (gravity in the first pose's attitude, no rotation) before it.
+    from cueing.evaluation import simulator_perception
+    from cueing.perception import Pilot
+
+    t = np.arange(0, 12, 0.01)
+    ev = evaluate(_Lurch(), HeadMotion.at_rest(t), platform="hexapod-1.2m")
+    felt = ev.felt
+    tilt = np.radians(2.0)
+    rest = np.array([0.0, -STANDARD_GRAVITY * np.sin(tilt), -STANDARD_GRAVITY * np.cos(tilt)])  # rolled right
+    np.testing.assert_allclose(felt.specific_force[-1], rest, atol=1e-9)   # at rest again, at the same tilt
+    padded = HeadMotion(np.concatenate([[-felt.dt], t]), np.vstack([rest, felt.specific_force]),
+                        np.vstack([np.zeros(3), felt.angular_velocity]), np.vstack([np.zeros(3), felt.angular_acceleration]))
+    expected = Pilot().perceive(padded).linear[1:]
+    np.testing.assert_allclose(ev.simulator.linear, expected, rtol=1e-7, atol=1e-9)   # the filters' round-off
+    assert np.array_equal(simulator_perception(Pilot(), felt, ev.trajectory).linear, ev.simulator.linear)
+    # Long after the lurch the otoliths are back at the tilt's steady state. Started from the
+    # first sample's felt motion (the lurch taken as sustained), they would still be adapting.
+    y = CHANNELS.index("otolith_y")
+    steady = Pilot().perceive(HeadMotion(t, np.tile(rest, (t.size, 1)), np.zeros((t.size, 3)))).linear[:, y]
+    assert abs(ev.simulator.linear[-1, y] - steady[-1]) < 2e-3
+    from_first = Pilot().perceive(felt).linear[:, y]
+    assert abs(from_first[-1] - steady[-1]) > 10 * abs(ev.simulator.linear[-1, y] - steady[-1])

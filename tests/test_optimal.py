@@ -5,7 +5,7 @@ import pytest
 
 from cueing import maneuvers
 from cueing.errors import CueingError, SolverError
-from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change
+from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change, simulator_perception
 from cueing.felt_motion import felt_motion
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
@@ -88,7 +88,7 @@ def test_objective_matches_numeric_linear_perception_cost():
     # The seat the optimum drives (the default one), as evaluate() applies its command.
     seat = SustainedForceSeat()
     extra = seat_pressure_change(seat, motion.t, result.seat_command.load_g, result.seat_command.lateral_g)
-    sim = pilot.perceive(felt, seat_pressure=extra).linear
+    sim = simulator_perception(pilot, felt, result.trajectory, seat_pressure=extra).linear
     veh = pilot.perceive(motion).linear
     th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
     numeric = float(np.sum(np.mean(((sim - veh) / th) ** 2, axis=0)))
@@ -321,8 +321,8 @@ def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     felt = felt_motion(result.trajectory, DEFAULT_HEAD_POSITION)
     extra = seat_pressure_change(seat, motion.t, command.load_g, command.lateral_g)
     th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
-    numeric = np.mean(((pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th) ** 2,
-                      axis=0)
+    sim = simulator_perception(pilot, felt, result.trajectory, seat_pressure=extra).linear
+    numeric = np.mean(((sim - pilot.perceive(motion).linear) / th) ** 2, axis=0)
     assert result.perception_objective == pytest.approx(numeric.sum(), rel=1e-6)
     # The seat takes over its channels: 6.86 for both without it, 0.92 with it (measured).
     seat_cost = lambda r: r.cost.channels["seat_left"].contribution + r.cost.channels["seat_right"].contribution
@@ -398,7 +398,8 @@ def test_after_a_filters_motion_until_the_onset_the_optimum_is_its_causal_bound(
     felt = felt_motion(bound.trajectory, DEFAULT_HEAD_POSITION)
     extra = seat_pressure_change(seat, motion.t, bound.seat_command.load_g, bound.seat_command.lateral_g)
     th = np.array([pilot.thresholds[c][0] for c in CHANNELS])
-    error = (pilot.perceive(felt, seat_pressure=extra).linear - pilot.perceive(motion).linear) / th
+    error = (simulator_perception(pilot, felt, bound.trajectory, seat_pressure=extra).linear
+             - pilot.perceive(motion).linear) / th
     # (To 6e-6 measured: the NLP takes the rate the MPC reports at the onset, evaluate() its integrated
     # angular acceleration.)
     assert bound.perception_objective == pytest.approx(np.mean(error[k:] ** 2, axis=0).sum(), rel=2e-4)

@@ -139,7 +139,11 @@ class Otolith:
         perceived = self._threshold.apply(self._delay.apply(y[:, 1], dt))
         return OtolithResponse(t=t, displacement=y[:, 0], perceived_specific_force=perceived)
 
-    def perceive(self, specific_force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(linear, perceived) specific force [m/s^2] for validated input; used by the pilot."""
-        linear = self._linear.simulate(specific_force[:, None], dt, outputs=["perceived_specific_force"])[:, 0]
+    def perceive(self, specific_force: np.ndarray, dt: float,
+                 initial: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(linear, perceived) specific force [m/s^2] for validated input; used by the pilot.
+        ``initial``: the input of the steady past (default the first sample)."""
+        past = None if initial is None else [initial]
+        linear = self._linear.simulate(specific_force[:, None], dt, outputs=["perceived_specific_force"],
+                                       initial=past)[:, 0]
         return linear, self._threshold.apply(self._delay.apply(linear, dt))

@@ -151,7 +151,8 @@ class Pilot:
       (left +, right -), plus an optional extra pressure (e.g. a sustained-force seat).
 
     Every linear part starts in the steady state of the first sample's specific force and angular
-    velocity, with zero angular acceleration (a steady state has none). Thresholds act on the change
+    velocity, with zero angular acceleration (a steady state has none), or of a given past
+    specific force (:meth:`perceive`; the simulator's pilot, at the platform's rest). Thresholds act on the change
     from sitting still upright (``REST``): the vertical otolith's dead zone is around -g, not 0, so
     that a change of load factor is judged like a change of lateral force.
     """
@@ -182,8 +183,14 @@ class Pilot:
         return (self.params.neck.lateral_force_to_disturbance * specific_force[:, 1]
                 - angular_acceleration[:, 0])
 
-    def perceive(self, motion: HeadMotion, seat_pressure=None) -> Perception:
+    def perceive(self, motion: HeadMotion, seat_pressure=None, past_specific_force=None) -> Perception:
         """Run every sensor on ``motion``.
+
+        Every model starts in a steady state: by default that of the first sample's motion (and
+        seat pressure), as for a vehicle in trim; with ``past_specific_force``, that of a head
+        held at that specific force with no rotation and the seat idle (a platform at rest before
+        the record: :func:`cueing.evaluation.simulator_perception`). The canals start adapted
+        either way (the steady past of an angular acceleration is zero).
 
         Parameters
         ----------
@@ -191,6 +198,8 @@ class Pilot:
         seat_pressure : array_like, shape (T, 2), optional
             Extra pressure change on the (left, right) tuberosity [Pa] applied by the seat itself
             (a sustained-force seat), added to the pressure the body model computes.
+        past_specific_force : array_like, shape (3,), optional
+            Specific force at the head before the record [m/s^2] (default: the first sample's).
 
         Returns
         -------
@@ -200,6 +209,8 @@ class Pilot:
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         dt, n = motion.dt, len(motion)
         f, alpha = motion.specific_force, motion.angular_acceleration
+        past = None if past_specific_force is None else validation.signal(past_specific_force, 3, None,
+                                                                          "past_specific_force")
         linear = np.empty((n, len(CHANNELS)))
         perceived = np.empty_like(linear)
         for i, (axis, canal) in enumerate(self.canals.items()):
@@ -207,9 +218,9 @@ class Pilot:
         for i, (axis, otolith) in enumerate(self.otoliths.items()):
             rest = REST[f"otolith_{axis}"]
             # Linear, so the change from rest goes through the model on its own.
-            lin, per = otolith.perceive(f[:, i] - rest, dt)
+            lin, per = otolith.perceive(f[:, i] - rest, dt, None if past is None else past[i] - rest)
             linear[:, 3 + i], perceived[:, 3 + i] = lin + rest, per + rest
-        steady = self.params.neck.lateral_force_to_disturbance * f[0, 1]
+        steady = self.params.neck.lateral_force_to_disturbance * (f[0, 1] if past is None else past[1])
         linear[:, 6] = self.neck.perceive(self.neck_disturbance(f, alpha), dt, steady)
         perceived[:, 6] = self._neck_threshold.apply(linear[:, 6])
         forces = self.seat_forces(f)
@@ -218,8 +229,10 @@ class Pilot:
             extra = validation.signal(seat_pressure, n, 2, "seat_pressure")
             # An applied tuberosity pressure acts like the load change that would cause it.
             forces = forces + extra * self.params.seat.load_area
+        past_forces = None if past is None else self.seat_forces(past[None, :])[0]
         for k in range(2):
-            linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(forces[:, k], dt)
+            linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(
+                forces[:, k], dt, None if past_forces is None else past_forces[k])
         return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds))
 
     def linear_system(self, seat_force_inputs: bool = False) -> control.StateSpace:

@@ -196,7 +196,9 @@ class SeatPressure:
         return SeatPressureResponse(t=t, body_displacement=y[:, 0], seat_displacement=y[:, 1], compression=y[:, 2],
                                     pressure=y[:, 3], perceived_pressure=perceived)
 
-    def perceive(self, force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(linear, perceived) pressure [Pa] for a validated load change; used by the pilot."""
-        linear = self._linear.simulate(force[:, None], dt, outputs=["perceived_pressure"])[:, 0]
+    def perceive(self, force: np.ndarray, dt: float, initial: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(linear, perceived) pressure [Pa] for a validated load change; used by the pilot.
+        ``initial``: the load change of the steady past (default the first sample)."""
+        past = None if initial is None else [initial]
+        linear = self._linear.simulate(force[:, None], dt, outputs=["perceived_pressure"], initial=past)[:, 0]
         return linear, self._threshold.apply(self._delay.apply(linear, dt))

@@ -251,10 +251,12 @@ def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_posit
     felt = felt_motion(trajectory, head)
     pilot = Pilot() if pilot is None else pilot
     vehicle_perception = pilot.perceive(vehicle)
-    simulator_perception = pilot.perceive(felt)
-    cost = PerceptionError(pilot, weights)(vehicle_perception, simulator_perception)
+    # Both from their first samples, not the simulator from the platform's rest as in evaluate():
+    # a log may start in mid-run, and a simulator that reproduces the vehicle must score zero.
+    simulator = pilot.perceive(felt)
+    cost = PerceptionError(pilot, weights)(vehicle_perception, simulator)
     evaluation = Evaluation(cost=cost, envelope=platform.check(trajectory), trajectory=trajectory, felt=felt,
-                            vehicle=vehicle_perception, simulator=simulator_perception, seat_pressure=None)
+                            vehicle=vehicle_perception, simulator=simulator, seat_pressure=None)
     return LogScore(evaluation=evaluation, alignment=alignment, delay_s=estimate_delay(vehicle, felt),
                     gain_phase=dominant_gain_phase(vehicle, felt), platform_name=platform.name,
                     vehicle_file=str(vehicle_file), simulator_file=str(simulator_file), simulator_kind=log.kind)

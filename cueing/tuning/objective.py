@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cueing.cost import CostWeights, PerceptionError
-from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change
+from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate, seat_pressure_change, simulator_perception
 from cueing.felt_motion import felt_motion
 from cueing.perception import Pilot, PilotParams
 from cueing.tuning.space import ParameterSpace
@@ -270,7 +270,7 @@ def perception_cost(ctx: Context, washout, motion, trajectory, seat_command, veh
     extra = None
     if seat_command is not None and washout.seat is not None:
         extra = seat_pressure_change(washout.seat, motion.t, seat_command.load_g, seat_command.lateral_g)
-    simulator = ctx.pilot.perceive(felt, seat_pressure=extra)
+    simulator = simulator_perception(ctx.pilot, felt, trajectory, seat_pressure=extra)
     return float(ctx.cost_function(vehicle, simulator).total)
 
 

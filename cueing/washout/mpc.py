@@ -23,6 +23,11 @@ were also measured under the seat-pressure model before
 :attr:`~cueing.perception.SeatPressureParams.tuberosity_share` (December 2026), which made the
 body's load changes 3.1x too perceptible in the seat channels against the thresholds and the
 seat's pressures; the MPC's seat gain is derived from the pilot's models and follows the change.
+And they were measured with the simulator's pilot started in the steady state of the first
+sample's felt motion; since 22 December 2026 it starts at the platform's rest
+(:func:`cueing.evaluation.simulator_perception`), which moved the 16-maneuver means to 0.783
+causal and 0.478 with preview (the 737 Dutch roll with preview 29.8 -> 2.40, the 737 speed brake
+causal 226 -> 258).
 
 References
 ----------

@@ -90,6 +90,7 @@ from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
 from cueing.washout.classical import SeatCommand
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+from platforms.stewart import rotation_matrix
 
 __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
            "seat_force_region", "SOLVED_STATUSES"]
@@ -1040,8 +1041,7 @@ class OptimalProblem:
             rest, columns = self._seat_rest, self._seat_columns
             lbx[columns] = (low - rest) / _SEAT_FORCE_UNIT
             ubx[columns] = (high - low - rest[::-1]) / _SEAT_FORCE_UNIT
-            # At rest over the first interval: the pilot's models start in the steady state of
-            # the first sample's input (Pilot.perceive), the NLP's at rest; the two agree then.
+            # At rest over the first interval, as the seat is before the record.
             if self._first_node is None:
                 lbx[columns[0]] = ubx[columns[0]] = 0.0
             lo_rows = np.hstack([lo_rows, np.full((n_int, 1), -np.inf)])
@@ -1170,9 +1170,9 @@ class OptimalProblem:
                       rates_from_acceleration: bool = False) -> np.ndarray:
         """The pilot model's state at every sample of ``trajectory`` (x_n after n inputs), in the
         NLP's scaling, driven by its exact felt motion and the seat's controls per sample (T, 0 or
-        2; block-force changes in units of 100 N). It starts, as :meth:`Pilot.perceive` does, in
-        the steady state of the first sample's input (at rest for a trajectory from neutral at rest;
-        a filter's first command may already move).
+        2; block-force changes in units of 100 N). It starts, as
+        :func:`cueing.evaluation.simulator_perception` does, in the steady state of the platform at
+        rest at the first pose, the seat idle (a filter's first command may already move).
 
         ``rates_from_acceleration``: the angular velocity the canals and the neck of
         :meth:`Pilot.perceive` see, which take the angular acceleration through Tustin, from a steady past of none: the
@@ -1187,7 +1187,8 @@ class OptimalProblem:
             omega = omega[0] + np.vstack([np.zeros((1, 3)), np.cumsum((alpha[1:] + alpha[:-1]) * (self.dt / 2), axis=0)])
             past = omega[0] - alpha[0] * (self.dt / 2)
         u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), omega, seat_inputs])
-        steady = np.concatenate([u[0, :3], past, u[0, 6:]])
+        rest = rotation_matrix(trajectory.pose[0, 3:]).T @ np.array([0.0, 0.0, -STANDARD_GRAVITY])
+        steady = np.concatenate([rest + np.array([0.0, 0.0, STANDARD_GRAVITY]), past, np.zeros(seat_inputs.shape[1])])
         x = np.zeros((len(u), self.n_pilot_states))
         x[0] = np.linalg.solve(np.eye(self.n_pilot_states) - self._Ad, self._Bd @ steady)
         for n in range(1, len(u)):

@@ -362,7 +362,8 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
 @pytest.mark.slow
 @pytest.mark.xfail(reason="not reached with the default weights. On this maneuver, which fills the stroke, the optimum "
                           "costs 0.0084 with the seat, 0.0086 without it (it uses 98 % of the stroke and pre-positions "
-                          "seconds ahead), the MPC with preview 2.33 with the seat, 2.21 without it (the default "
+                          "seconds ahead), the MPC with preview 2.20 with the seat (2.33 when the simulator's pilot "
+                          "started from the first command's felt motion), 2.21 without it (the default "
                           "classical 645). Measured before the timing fix: finer move blocks close part of it (on a "
                           "third of this maneuver 0.078 with 12 blocks, 0.012 with 30, optimum 2e-4), a longer horizon "
                           "on the same blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the "
@@ -370,7 +371,8 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
                           "alone (_tracking_mpc, no seat) 24.0 with a 2-s horizon and 20 blocks, 0.93 with 4 s and "
                           "30, 2.43 with 6 s and 40 (the optimum 0.0086 there). Well inside the "
                           "envelope the defaults cost too: on _inside(), without the seat, optimum 2.9e-4, the MPC "
-                          "with preview 1.27, 0.056 without the rest at the horizon's end (the classical 49.5); on the "
+                          "with preview 1.27, 0.056 without the rest at the horizon's end (the classical 49.5); with the "
+                          "seat 0.85, 0.068 without the rest, optimum 2.8e-4 on its 0.1-s grid; on the "
                           "perception cost alone it is within 10 % (the test above)", strict=False)
 def test_mpc_with_preview_and_default_weights_within_ten_percent_of_the_optimum():
     optimal = _optimal()

@@ -363,7 +363,8 @@ class MPCWashout:
     default-classical cost 0.7804 -> 0.7795 causal, 0.4923 -> 0.4922 with preview: a consistency,
     not a gain there. With it, on a maneuver the platform follows 1:1, preview on the perception
     cost alone (no washout terms, no terminal rest, no dead zone, OSQP to 1e-7, 30 blocks) costs
-    1.48e-4 against the offline optimum's 2.03e-4 on its 0.05-s grid; the default weights cost 1.40 (0.85 with the simulator's pilot started at the platform's rest).
+    1.48e-4 against the offline optimum's 2.03e-4 on its 0.05-s grid; the default weights cost 1.40
+    (0.85 with the simulator's pilot started at the platform's rest).
 
     **Constraints**, with ``J`` the leg Jacobian at the current pose ``q0`` (refreshed when it has
     moved by more than ``jacobian_tol``; refreshing means an update of ``A``, i.e. a new KKT

@@ -384,7 +384,9 @@ class MPCWashout:
       0.779 causal, 0.4921 with preview, against 0.797 and 0.4932 without it. With preview it is
       mixed: without it the 737 Dutch roll costs 8.9 against 29.3, the otolith impulse 2.95
       against 5.7, the seat doublet 2550 against 2631, but the common lateral force 88 against 48
-      and the speed brake 140 against 127.
+      and the speed brake 140 against 127. With the simulator's pilot started at the platform's
+      rest (December 2026) the Dutch roll's gain is gone (2.20 against 2.40 with the rest) and the
+      mean with preview is 0.4957 without it against 0.4782 with it.
 
     Sizes (defaults): 72 variables, 252 rows, about 7000 nonzeros in ``A``.
 

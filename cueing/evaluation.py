@@ -9,12 +9,11 @@ import numpy as np
 from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import InputError
-from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion
-from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion, rest_specific_force
+from cueing.motion import HeadMotion
 from cueing.perception import Perception, Pilot
 from cueing.washout.discrete import DiscreteFilter
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
-from platforms.stewart import rotation_matrix
 
 
 
@@ -91,7 +90,7 @@ def simulator_perception(pilot: Pilot, felt: HeadMotion, trajectory: PoseTraject
     seat_pressure : ndarray (T, 2), optional
         The seat's own pressure change [Pa] (:func:`seat_pressure_change`).
     """
-    rest = rotation_matrix(trajectory.pose[0, 3:]).T @ np.array([0.0, 0.0, -STANDARD_GRAVITY])
+    rest = rest_specific_force(trajectory.pose[0])
     return pilot.perceive(felt, seat_pressure=seat_pressure, past_specific_force=rest)
 
 

@@ -18,7 +18,7 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from platforms.stewart import rotation_matrix
 from platforms.trajectory import PoseTrajectory
 
-__all__ = ["felt_motion", "felt_at_head", "felt_sample", "euler_rates", "DEFAULT_HEAD_POSITION"]
+__all__ = ["felt_motion", "felt_at_head", "felt_sample", "rest_specific_force", "euler_rates", "DEFAULT_HEAD_POSITION"]
 
 #: Gravity vector in the base frame (z down, so gravity points along +z) [m/s^2].
 GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
@@ -29,6 +29,12 @@ DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
 
 #: Smallest |cos(pitch)| for which :func:`euler_rates` inverts the Euler-rate map (gimbal lock).
 GIMBAL_LOCK_COS = 1e-9
+
+
+def rest_specific_force(pose) -> np.ndarray:
+    """Specific force [m/s^2] in head axes on a platform at rest at ``pose`` (shape (6,)): gravity
+    in its attitude, ``-R^T g``; no rotation, so the same at every head position."""
+    return -rotation_matrix(np.asarray(pose, dtype=float)[3:6]).T @ GRAVITY_BASE
 
 
 def felt_motion(trajectory: PoseTrajectory, head_position) -> HeadMotion:

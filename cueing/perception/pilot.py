@@ -152,9 +152,9 @@ class Pilot:
 
     Every linear part starts in the steady state of the first sample's specific force and angular
     velocity, with zero angular acceleration (a steady state has none), or of a given past
-    specific force (:meth:`perceive`; the simulator's pilot, at the platform's rest). Thresholds act on the change
-    from sitting still upright (``REST``): the vertical otolith's dead zone is around -g, not 0, so
-    that a change of load factor is judged like a change of lateral force.
+    specific force (:meth:`perceive`; the simulator's pilot, at the platform's rest). Thresholds
+    act on the change from sitting still upright (``REST``): the vertical otolith's dead zone is
+    around -g, not 0, so that a change of load factor is judged like a change of lateral force.
     """
 
     def __init__(self, preset: str | PilotParams = presets.GUM1973):

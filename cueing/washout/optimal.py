@@ -84,13 +84,12 @@ from scipy.signal import cont2discrete
 from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import CueingError, InputError, SolverError
-from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion, rest_specific_force
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
 from cueing.washout.classical import SeatCommand
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
-from platforms.stewart import rotation_matrix
 
 __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
            "seat_force_region", "SOLVED_STATUSES"]
@@ -1187,8 +1186,8 @@ class OptimalProblem:
             omega = omega[0] + np.vstack([np.zeros((1, 3)), np.cumsum((alpha[1:] + alpha[:-1]) * (self.dt / 2), axis=0)])
             past = omega[0] - alpha[0] * (self.dt / 2)
         u = np.hstack([felt.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY]), omega, seat_inputs])
-        rest = rotation_matrix(trajectory.pose[0, 3:]).T @ np.array([0.0, 0.0, -STANDARD_GRAVITY])
-        steady = np.concatenate([rest + np.array([0.0, 0.0, STANDARD_GRAVITY]), past, np.zeros(seat_inputs.shape[1])])
+        rest = rest_specific_force(trajectory.pose[0]) + np.array([0.0, 0.0, STANDARD_GRAVITY])
+        steady = np.concatenate([rest, past, np.zeros(seat_inputs.shape[1])])
         x = np.zeros((len(u), self.n_pilot_states))
         x[0] = np.linalg.solve(np.eye(self.n_pilot_states) - self._Ad, self._Bd @ steady)
         for n in range(1, len(u)):

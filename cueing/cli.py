@@ -110,7 +110,8 @@ def _score(args) -> int:
 
     from cueing.scoring.logs import score_logs, write_report
 
-    score = score_logs(args.vehicle, args.simulator, args.platform, args.head)
+    score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
+                       platform_at_rest=args.platform_at_rest)
     print(score.table())
     report = write_report(score, args.out, args.platform)
     print(f"\nwrote {report} with its figures")
@@ -167,6 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--simulator", required=True, help="simulator platform log: pose or leg lengths CSV")
     score.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
     score.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot's head X,Y,Z [m] in the platform frame")
+    score.add_argument("--platform-at-rest", action="store_true",
+                       help="the platform was at rest at its first logged pose before the log began (a log "
+                            "from engagement): start the simulator's pilot from that rest, as 'cueing run' "
+                            "scores; default: both pilots from their first logged samples (a log may start "
+                            "mid-run)")
     score.add_argument("--out", default="cueing-score", help="report directory (default: cueing-score)")
     score.add_argument("--json", help="also write every figure as JSON to this file")
     score.set_defaults(run=_score)

@@ -108,3 +108,37 @@ def test_score_command_writes_table_report_and_json(logs, tmp_path):
     assert figures["total_cost"] > 0 and "otolith_x" in figures["cost"]["channels"]
     report = (out / "report.md").read_text()
     assert "perception.png" in report and (out / "perception.png").stat().st_size > 10_000
+
+
+def test_a_log_from_engagement_scored_from_rest_matches_evaluate(logs, tmp_path):
+    # A classical washout engaged at t = 0 on the fixture's vehicle motion, which already
+    # accelerates at its first sample: the washout's first command moves the platform.
+    from cueing.evaluation import evaluate
+    from cueing.washout import ClassicalWashout
+
+    vehicle = io.read_motion(logs / "vehicle.csv")
+    washout = ClassicalWashout(platform=PLATFORM, dt=vehicle.dt, seat=None)
+    run = evaluate(washout, vehicle, PLATFORM, head_position=HEAD)
+    io.write_trajectory(tmp_path / "engaged.csv", run.trajectory.t, run.trajectory.pose)
+    at_rest = score_logs(logs / "vehicle.csv", tmp_path / "engaged.csv", PLATFORM, HEAD, platform_at_rest=True)
+    # From the platform's rest, the log's score is evaluate()'s: the same pilot, started the same way.
+    assert at_rest.total_cost == pytest.approx(run.cost.total, rel=1e-9)
+    assert at_rest.platform_at_rest and "at rest at its first logged pose" in at_rest.table()
+    # From the first sample (the default, for a log that may start mid-run) the first command is
+    # taken as felt forever: another score.
+    mid_run = score_logs(logs / "vehicle.csv", tmp_path / "engaged.csv", PLATFORM, HEAD)
+    assert not mid_run.platform_at_rest
+    assert abs(mid_run.total_cost - run.cost.total) > 0.01 * run.cost.total
+
+
+def test_score_command_platform_at_rest_flag(logs, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "score", "--vehicle", str(logs / "vehicle.csv"),
+                             "--simulator", str(logs / "pose.csv"), "--platform-at-rest", "--out",
+                             str(tmp_path / "score"), "--json", str(tmp_path / "s.json")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "simulator's pilot starts from the platform at rest" in result.stdout
+    figures = json.loads((tmp_path / "s.json").read_text())
+    # The vehicle's motion replayed exactly, but the simulator's pilot starts at rest while the
+    # vehicle's was in its first sample's steady state: no longer zero.
+    assert figures["platform_at_rest"] is True and figures["total_cost"] > 0

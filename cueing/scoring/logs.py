@@ -18,7 +18,7 @@ from scipy.interpolate import CubicSpline
 from cueing import io, validation
 from cueing.cost import CostWeights, PerceptionError
 from cueing.errors import InputError
-from cueing.evaluation import DEFAULT_HEAD_POSITION, Evaluation
+from cueing.evaluation import DEFAULT_HEAD_POSITION, Evaluation, simulator_perception
 from cueing.felt_motion import felt_motion
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import Pilot
@@ -83,6 +83,7 @@ class LogScore:
     vehicle_file: str
     simulator_file: str
     simulator_kind: str
+    platform_at_rest: bool = False
     extra: dict = field(default_factory=dict)
 
     @property
@@ -96,8 +97,11 @@ class LogScore:
                 "acceleration_pct": float(100 * np.max(env.acceleration_use)), "violations": len(env.violations)}
 
     def table(self) -> str:
+        start = ("the platform at rest at its first logged pose" if self.platform_at_rest
+                 else "the steady state of its first logged sample, as the vehicle's")
         lines = [f"vehicle   {self.vehicle_file}", f"simulator {self.simulator_file} ({self.simulator_kind} log)",
-                 self.alignment.note, f"estimated simulator delay: {1e3 * self.delay_s:.0f} ms", "",
+                 self.alignment.note, f"simulator's pilot starts from {start}",
+                 f"estimated simulator delay: {1e3 * self.delay_s:.0f} ms", "",
                  self.evaluation.cost.table(), ""]
         use = self.envelope_use()
         lines.append(f"envelope on {self.platform_name}: peak stroke {use['stroke_pct']:.0f} %, speed "
@@ -113,6 +117,7 @@ class LogScore:
         return {
             "vehicle_file": self.vehicle_file, "simulator_file": self.simulator_file,
             "simulator_kind": self.simulator_kind, "platform": self.platform_name,
+            "platform_at_rest": self.platform_at_rest,
             "delay_s": self.delay_s, "total_cost": self.total_cost,
             "alignment": vars(self.alignment), "cost": self.evaluation.cost.as_dict(),
             "envelope": self.envelope_use(),
@@ -227,7 +232,8 @@ def _forward_kinematics(platform: StewartPlatform, log: io.PlatformLog) -> np.nd
 
 
 def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_position=DEFAULT_HEAD_POSITION,
-               pilot: Pilot | None = None, weights: CostWeights | None = None) -> LogScore:
+               pilot: Pilot | None = None, weights: CostWeights | None = None,
+               platform_at_rest: bool = False) -> LogScore:
     """Score a simulator run from its logs.
 
     Parameters
@@ -241,6 +247,15 @@ def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_posit
         The pilot's head in the platform frame [m].
     pilot, weights : optional
         The pilot model and the cost weights (defaults as :func:`cueing.evaluation.evaluate`).
+    platform_at_rest : bool
+        True: the platform was at rest at its first logged pose before the log began (a log from
+        the filter's engagement), so the simulator's pilot starts from that rest, as
+        :func:`cueing.evaluation.evaluate` starts it
+        (:func:`cueing.evaluation.simulator_perception`); the first commands are then scored as
+        a change from rest. False (default): both pilots start in the steady state of their first
+        logged samples, right for a log that starts in mid-run (a simulator that reproduces the
+        vehicle then scores zero) but, for a log from engagement, a first command that already
+        moves is taken as felt forever.
     """
     if not isinstance(platform, StewartPlatform):
         platform = load_platform(platform)
@@ -251,15 +266,16 @@ def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_posit
     felt = felt_motion(trajectory, head)
     pilot = Pilot() if pilot is None else pilot
     vehicle_perception = pilot.perceive(vehicle)
-    # Both from their first samples, not the simulator from the platform's rest as in evaluate():
-    # a log may start in mid-run, and a simulator that reproduces the vehicle must score zero.
-    simulator = pilot.perceive(felt)
+    # By default both from their first samples, not the simulator from the platform's rest as in
+    # evaluate(): a log may start in mid-run, and a simulator that reproduces the vehicle must score zero.
+    simulator = simulator_perception(pilot, felt, trajectory) if platform_at_rest else pilot.perceive(felt)
     cost = PerceptionError(pilot, weights)(vehicle_perception, simulator)
     evaluation = Evaluation(cost=cost, envelope=platform.check(trajectory), trajectory=trajectory, felt=felt,
                             vehicle=vehicle_perception, simulator=simulator, seat_pressure=None)
     return LogScore(evaluation=evaluation, alignment=alignment, delay_s=estimate_delay(vehicle, felt),
                     gain_phase=dominant_gain_phase(vehicle, felt), platform_name=platform.name,
-                    vehicle_file=str(vehicle_file), simulator_file=str(simulator_file), simulator_kind=log.kind)
+                    vehicle_file=str(vehicle_file), simulator_file=str(simulator_file), simulator_kind=log.kind,
+                    platform_at_rest=bool(platform_at_rest))
 
 
 def write_report(score: LogScore, out_dir, platform) -> Path:

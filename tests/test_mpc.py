@@ -185,6 +185,48 @@ def test_forced_solver_failure_brakes_safely():
     assert PLATFORM.check(type(trajectory)(t, m.last_desired_pose)).ok
 
 
+def test_the_qp_budget_runs_from_the_start_of_the_step(monkeypatch):
+    """OSQP gets what is left of ``time_limit`` once the step has built its QP; none left: no solve."""
+    import time
+
+    import osqp
+
+    given, built = [], []
+    update_settings = osqp.OSQP.update_settings
+
+    def record(self, **settings):  # the budget handed to OSQP right after a step built its QP
+        if built and set(settings) == {"time_limit"}:  # (not the solver's setup at a reset)
+            given.append(settings["time_limit"])
+        built.clear()
+        return update_settings(self, **settings)
+
+    monkeypatch.setattr(osqp.OSQP, "update_settings", record)
+    m = MPCWashout(platform=PLATFORM, time_limit=3e-3)
+    build = m._update_constraints
+
+    def slow_build(*args):  # the step's own work before the solve takes at least 1.5 ms
+        time.sleep(1.5e-3)
+        built.append(True)
+        return build(*args)
+
+    monkeypatch.setattr(m, "_update_constraints", slow_build)
+    t = np.arange(0, 0.5, DT)
+    m.run(_motion(t, fx=3.0 * np.sin(2 * t)))
+    # Every solve got at most the 1.5 ms the step had not used (none if less than MIN_SOLVE_TIME).
+    assert 0 < len(given) <= t.size and all(0 < v <= 1.5e-3 for v in given)
+    assert m.stats.solved > 0
+
+    # A budget below MIN_SOLVE_TIME never reaches OSQP: every sample falls back, inside the envelope.
+    from cueing.washout.mpc import MIN_SOLVE_TIME
+
+    m = MPCWashout(platform=PLATFORM, time_limit=0.5 * MIN_SOLVE_TIME)
+    t = np.arange(0, 3.0, DT)
+    trajectory = m.run(_motion(t, fx=3.0 * np.sin(2 * t), wy=0.3))
+    assert m.stats.solved == 0 and m.stats.fallbacks == t.size
+    assert m.stats.last_status == "no time left to solve"
+    assert PLATFORM.check(trajectory).ok
+
+
 def test_solver_failing_mid_motion_uses_the_shifted_plan_then_brakes(monkeypatch):
     import osqp
 

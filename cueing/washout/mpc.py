@@ -40,6 +40,7 @@ Comp. 12.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -69,6 +70,10 @@ WIDEN_TOL = 1e-3
 
 #: OSQP statuses whose solution the filter uses (``solved`` and ``solved inaccurate``).
 _USABLE_STATUS = (1, 2)
+
+#: Least time [s] left of a step's budget for which the QP is still given to OSQP; with less the
+#: sample falls back at once (a solve cut after an iteration or two is no better than the fallback).
+MIN_SOLVE_TIME = 2e-4
 
 
 @dataclass(frozen=True)
@@ -241,7 +246,13 @@ class MPCWashout:
     n_blocks : int
         Number of move blocks over the horizon (default 12: 72 decision variables).
     time_limit : float
-        OSQP's time budget per sample [s] (default 3 ms); past it the sample falls back.
+        Time budget of one :meth:`step`'s QP [s] (default 3 ms), counted from the step's start:
+        OSQP gets what is left once the step has built the QP, for its update (the
+        refactorisation after a Jacobian refresh counts) and its iterations; past it, or with less
+        than ``MIN_SOLVE_TIME`` left, the sample falls back. So a step takes about ``time_limit``
+        plus what follows the solve (a few tenths of a millisecond), however slow the part before
+        it was. (Until December 2026 the budget was OSQP's alone, and the step's own work came on
+        top: the slowest steps of the 737 turbulence took 4.5-5.4 ms of CPU with 3 ms.)
     max_iter : int
         OSQP's iteration cap per sample.
     osqp_settings : dict, optional
@@ -919,6 +930,7 @@ class MPCWashout:
         angular_acceleration : ignored
             The pilot model takes the rates (the canals in rate form).
         """
+        started = time.perf_counter()  # the QP's budget (time_limit) runs from here
         sample = vehicle_sample(specific_force, angular_velocity)
         valid = sample is not None
         if valid:
@@ -977,7 +989,7 @@ class MPCWashout:
         if self.deadzone_reference:
             yref = self._shape_reference(yref)
         qvec[:nu] += self._Qy @ yref
-        u0, solved = self._solve(s, rates)
+        u0, solved = self._solve(s, rates, started)
         if not solved:
             u0 = self._fallback(s)
         # Apply the first sample: double integration.
@@ -1100,10 +1112,18 @@ class MPCWashout:
                 break
         return U
 
-    def _solve(self, s, rates):
-        """Solve the QP; (u0, True) on success, (None, False) on failure."""
+    def _solve(self, s, rates, started: float):
+        """Solve the QP within what is left of the step's budget (``started``: the step's
+        ``time.perf_counter()``); (u0, True) on success, (None, False) on failure."""
         try:
             Ax = self._update_constraints(s, rates)
+            # OSQP counts its update (a refactorisation after a Jacobian refresh) and its
+            # iterations against the limit; the step's work so far is taken off first.
+            left = self.time_limit - (time.perf_counter() - started)
+            if left < MIN_SOLVE_TIME:
+                self.stats.last_status = "no time left to solve"
+                return None, False
+            self._solver.update_settings(time_limit=left)
             if Ax is None:
                 self._solver.update(q=self._q, l=self._l, u=self._u)
             else:

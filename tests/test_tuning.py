@@ -219,6 +219,7 @@ def test_result_saves_and_loads(small_tune, tmp_path):
     assert loaded.params == small_tune.params and loaded.start == small_tune.start
     assert loaded.figures() == small_tune.figures()
     assert loaded.before == small_tune.before and loaded.history == small_tune.history
+    assert loaded.attribution == small_tune.attribution and loaded.attribution_figures() == small_tune.attribution_figures()
     with pytest.raises(InputError, match="no tune result"):
         TuneResult.load(tmp_path / "elsewhere")
 
@@ -229,6 +230,7 @@ def test_report_has_figures_and_plots(small_tune, tmp_path):
     path = write_report(small_tune, tmp_path, motions=SMALL)
     text = path.read_text()
     assert "| tuning |" in text and "surge.hp_omega" in text
+    assert "## What each channel's tuning does" in text and "| sway | 0.0 % |" in text
     for png in ("channels.png", "leg_use.png", "convergence.png", "perception_before.png", "perception_after.png",
                 "legs_after.png"):
         assert (tmp_path / png).stat().st_size > 1000
@@ -261,6 +263,27 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
 
 # ---------------------------------------------------------------------- parallel backends
 @pytest.mark.slow
+def test_attribution_puts_one_channel_back_to_its_start_values(small_tune):
+    import dataclasses
+
+    from cueing.evaluation import evaluate
+
+    # Only sway is free: putting it back is the start itself, so the costs are the "before" ones.
+    assert list(small_tune.attribution) == ["sway"]
+    assert small_tune.attribution["sway"]["parameters"] == FREE
+    for name, cost in small_tune.attribution["sway"]["costs"].items():
+        assert cost == pytest.approx(small_tune.before[name]["total"], rel=1e-9)
+    assert small_tune.attribution_figures()[0]["tuning"] == pytest.approx(0.0, abs=1e-9)
+    # Two channels: putting the tilt back keeps the tuned sway; the costs are evaluate()'s.
+    result = tune(SMALL, free=["sway.gain", "tilt.gain"], budget=24, popsize=6, seed=1, start=START, **QUIET)
+    assert sorted(result.attribution) == ["sway", "tilt"]
+    reverted = dataclasses.replace(result.params, tilt=dataclasses.replace(result.params.tilt, gain=START.tilt.gain))
+    assert reverted.sway == result.params.sway
+    for name, motion in SMALL.items():
+        cost = evaluate(ClassicalWashout(reverted, PLATFORM, DT), motion, PLATFORM).cost.total
+        assert result.attribution["tilt"]["costs"][name] == pytest.approx(cost, rel=1e-9)
+
+
 def test_process_pool_and_dask_give_the_serial_result(small_tune):
     distributed = pytest.importorskip("distributed")
     pooled = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, workers=2, progress=False)

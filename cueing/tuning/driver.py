@@ -22,7 +22,7 @@ from cueing.tuning.objective import (DEFAULT_MARGIN, MPC_MARGIN, Context, envelo
                                      limited_samples, make_washout, score_params)
 from cueing.tuning.result import TuneResult, summarise
 from cueing.tuning.search import Progress, Search, read_checkpoint
-from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of
+from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
@@ -162,6 +162,31 @@ def _evaluate_all(ctx: Context, params) -> dict:
                    "first_violation": str(report.violations[0]) if report.violations else None}
         limited = limited_samples(washout)
         out[name] = summarise(evaluation(ctx, washout, motion, trajectory, seat_command, vehicle), desired, limited)
+    return out
+
+
+def _attribution(ctx: Context, start, tuned, free) -> dict:
+    """What each channel's tuning does: every maneuver's cost with that channel's free parameters
+    put back to their start values and the rest as tuned.
+
+    ``{channel: {"parameters": [names], "costs": {maneuver: total}, "outside_envelope": [maneuvers
+    whose request leaves the margin or needs the limiter]}}``, over the classical washout's
+    channels (surge ... yaw, tilt). A channel whose reversal raises the held-out cut is one where
+    the tune trades the held-out maneuvers for the tuning ones. Empty for the MPC: a weight's
+    reversal costs an MPC run per maneuver, minutes on the default maneuvers.
+    """
+    if family_of(tuned) is not CLASSICAL:
+        return {}
+    channels: dict = {}
+    for name in free:
+        channels.setdefault(name.split(".")[0], []).append(name)
+    out = {}
+    for channel, names in channels.items():
+        record = score_params(ctx, with_values(tuned, {n: get(start, n) for n in names}), need_costs=True)
+        outside = [m for m, use, limited in zip(ctx.names, record.use, record.limited)
+                   if use > 1.0 - ctx.margin or limited]
+        out[channel] = {"parameters": names, "costs": dict(zip(ctx.names, map(float, record.costs))),
+                        "outside_envelope": outside}
     return out
 
 
@@ -368,6 +393,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     all_ctx = Context(names=names + h_names, motions=motions + h_motions, **common)
     before = _evaluate_all(all_ctx, start)
     after = _evaluate_all(all_ctx, tuned)
+    attribution = _attribution(all_ctx, start, tuned, space.free)
     objective_before = float(np.mean([before[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
                                       for k, n in enumerate(names)]))
     objective_after = float(np.mean([after[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
@@ -384,5 +410,6 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                  "dropped": dropped, "at_bounds": space.at_bounds(best.x),
                  "tilt_rate_max_deg_s": math.degrees(space.tilt_rate_max),
                  "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
-        elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished")
+        elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished",
+        attribution=attribution)
 

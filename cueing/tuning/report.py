@@ -149,6 +149,20 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
         lines += ["", "How far these are from the best any filter can do on this platform: run `cueing tune "
                   "--optimum` (the offline optimum per maneuver, and cost(filter) / cost(optimum) for the default "
                   "and tuned classical and the MPC; about 6 minutes for the built-in maneuvers on two cores, cached)."]
+    if result.attribution:
+        f_all = result.figures()
+        lines += ["", "## What each channel's tuning does", "",
+                  "The mean cut with one channel's free parameters put back to their start values and the rest "
+                  "as tuned. A channel whose reversal lowers the tuning cut but raises the held-out one is where "
+                  "the tune trades the held-out maneuvers for the tuning ones; fixing it (`--fix`) or adding "
+                  "maneuvers like the held-out ones to the tuning set are the remedies.", "",
+                  "| channel put back | tuning mean cut | held-out mean cut | outside the envelope |", "|---|---|---|---|",
+                  f"| none (as tuned) | {100 * f_all['tuning']['mean_cut']:.1f} % | "
+                  + (f"{100 * f_all['held_out']['mean_cut']:.1f} %" if "held_out" in f_all else "-") + " | none |"]
+        for row in result.attribution_figures():
+            held = f"{100 * row['held_out']:.1f} %" if result.held_out else "-"
+            outside = ", ".join(_short(n, 30) for n in row["outside_envelope"]) or "none"
+            lines.append(f"| {row['channel']} | {100 * row['tuning']:.1f} % | {held} | {outside} |")
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
     from cueing.tuning.space import get
 

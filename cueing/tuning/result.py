@@ -73,6 +73,11 @@ class TuneResult:
         ``cost / cost(optimum)`` (:func:`cueing.tuning.optimum.ratio_table`).
     filter : str
         The washout tuned: ``"classical"`` or ``"mpc"``.
+    attribution : dict
+        Per classical channel, every maneuver's cost with that channel's free parameters put back
+        to their start values (``{channel: {"parameters", "costs": {maneuver: total},
+        "outside_envelope": [maneuvers]}}``); empty for the MPC. :meth:`attribution_figures`
+        summarises it.
     """
 
     params: ClassicalParams
@@ -94,6 +99,7 @@ class TuneResult:
     status: str = "finished"
     optimum: dict | None = None
     filter: str = "classical"
+    attribution: dict = field(default_factory=dict)
 
     @property
     def title(self) -> str:
@@ -129,6 +135,20 @@ class TuneResult:
             }
         return out
 
+    def attribution_figures(self) -> list[dict]:
+        """Per channel put back to its start values: the mean cut on the tuning and the held-out
+        maneuvers (against the start, as :meth:`figures`) and the maneuvers then outside the envelope."""
+        rows = []
+        for channel, entry in self.attribution.items():
+            costs = entry["costs"]
+            row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"])}
+            for label, names in (("tuning", self.tuning), ("held_out", self.held_out)):
+                ratios = [costs[n] / self.before[n]["total"] if self.before[n]["total"] > 0 else 1.0
+                          for n in names if n in costs]
+                row[label] = 1.0 - float(np.mean(ratios)) if ratios else math.nan
+            rows.append(row)
+        return rows
+
     def table(self) -> str:
         """Before/after per maneuver, fixed width."""
         lines = [f"{'maneuver':<30} {'set':<8} {'before':>11} {'after':>11} {'cut':>7} {'use before':>10} "
@@ -155,7 +175,7 @@ class TuneResult:
                 "generations": self.generations, "feasible": self.feasible, "seed": self.seed,
                 "elapsed_s": self.elapsed_s, "space": self.space, "options": self.options,
                 "before": self.before, "after": self.after, "history": self.history,
-                "optimum": self.optimum}
+                "optimum": self.optimum, "attribution": self.attribution}
 
     def save(self, directory) -> Path:
         """Write ``params.toml`` (for ``ClassicalParams.from_toml`` or ``MPCWeights.from_toml``, and
@@ -192,7 +212,7 @@ class TuneResult:
                        evaluations=d["evaluations"], generations=d["generations"], history=d["history"],
                        space=d["space"], feasible=d["feasible"], seed=d["seed"], options=d["options"],
                        elapsed_s=d["elapsed_s"], status=d["status"], optimum=d.get("optimum"),
-                       filter=d.get("filter", "classical"))
+                       filter=d.get("filter", "classical"), attribution=d.get("attribution", {}))
         except KeyError as error:
             raise InputError(f"{path}: tune result without {error}") from None
 

@@ -284,6 +284,26 @@ def test_attribution_puts_one_channel_back_to_its_start_values(small_tune):
         assert result.attribution["tilt"]["costs"][name] == pytest.approx(cost, rel=1e-9)
 
 
+def test_the_table_names_the_channel_whose_reversal_helps_the_held_out_most(small_tune):
+    import dataclasses
+
+    split = dataclasses.replace(small_tune, tuning=["surge-hold"], held_out=["sway-doublet"])
+    after = split.after["sway-doublet"]["total"]
+    before = split.before["sway-doublet"]["total"]
+    costs = {"surge-hold": split.after["surge-hold"]["total"], "sway-doublet": min(before, after) * 0.5}
+    helps = dataclasses.replace(split, attribution={"sway": {"parameters": FREE, "costs": costs, "outside_envelope": []}})
+    assert "sway channel put back to its start values (the largest held-out gain)" in helps.table()
+    assert f"held-out {100 * (1 - after / before):.1f} % -> {100 * (1 - costs['sway-doublet'] / before):.1f} %" \
+        in helps.table()
+    # Not when putting it back leaves the request outside the envelope, nor when it does not help.
+    outside = dataclasses.replace(split, attribution={"sway": {"parameters": FREE, "costs": costs,
+                                                               "outside_envelope": ["surge-hold"]}})
+    assert "put back" not in outside.table()
+    same = dict(costs, **{"sway-doublet": after})
+    assert "put back" not in dataclasses.replace(split, attribution={
+        "sway": {"parameters": FREE, "costs": same, "outside_envelope": []}}).table()
+
+
 def test_process_pool_and_dask_give_the_serial_result(small_tune):
     distributed = pytest.importorskip("distributed")
     pooled = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, workers=2, progress=False)

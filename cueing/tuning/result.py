@@ -163,6 +163,14 @@ class TuneResult:
             lines.append(f"{label:<9} mean cut {100 * f['mean_cut']:5.1f} %   raw total {f['raw_total_before']:.4g} -> "
                          f"{f['raw_total_after']:.4g} ({100 * f['raw_total_cut']:.1f} %)   envelope violations "
                          f"{f['violations_before']} -> {f['violations_after']}")
+        rows = [r for r in self.attribution_figures() if self.held_out and not r["outside_envelope"]]
+        best = max(rows, key=lambda r: r["held_out"], default=None)
+        figures = self.figures()
+        if best is not None and best["held_out"] > figures["held_out"]["mean_cut"] + 0.01:
+            lines.append(f"{best['channel']} channel put back to its start values (the largest held-out gain): "
+                         f"held-out {100 * figures['held_out']['mean_cut']:.1f} % -> {100 * best['held_out']:.1f} %, "
+                         f"tuning {100 * figures['tuning']['mean_cut']:.1f} % -> {100 * best['tuning']:.1f} %; "
+                         "see the report")
         return "\n".join(lines)
 
     # ------------------------------------------------------------------ files

@@ -65,6 +65,64 @@ def test_sustained_acceleration_washes_out_and_tilts(washout):
     assert felt.specific_force[-1, 0] == pytest.approx(0.5, rel=2e-3)
 
 
+def _tilt_only(**tilt):
+    """Tilt coordination alone (no translational or rotational channel): the pose's pitch is the tilt."""
+    from cueing.washout import RotationalChannel
+
+    still_t, still_r = TranslationalChannel(gain=0.0), RotationalChannel(gain=0.0)
+    return ClassicalParams(surge=still_t, sway=still_t, heave=still_t, roll=still_r, pitch=still_r, yaw=still_r,
+                           tilt=TiltChannel(**tilt))
+
+
+def test_tilt_acceleration_limit_bounds_rate_and_acceleration_and_stops_at_the_target():
+    rate, accel = math.radians(2.0), 0.05
+    t = np.arange(0, 40, 0.01)
+    # A 1 m/s^2 surge step with a fast low-pass: the target jumps ahead of the rate limit.
+    motion = _motion(t, fx=np.where(t > 1, 1.0, 0.0))
+    free = ClassicalWashout(_tilt_only(gain=1.0, lp_omega=5.0, rate_limit=rate), PLATFORM, seat=None).run(motion)
+    smooth = ClassicalWashout(_tilt_only(gain=1.0, lp_omega=5.0, rate_limit=rate, acceleration_limit=accel),
+                              PLATFORM, seat=None).run(motion)
+    for pose in (free.pose, smooth.pose):
+        pitch_rate = np.diff(pose[:, 4]) / 0.01
+        assert np.abs(pitch_rate).max() <= rate * (1 + 1e-9)
+        # Both settle on asin(f / g), without overshoot (beyond one sample's acceleration quantum).
+        assert pose[-1, 4] == pytest.approx(math.asin(1.0 / G), rel=1e-6)
+        assert pose[:, 4].max() <= math.asin(1.0 / G) + accel * 0.01**2
+    # The rate limit alone switches the rate within a sample: impulses of up to rate / dt, here
+    # 50x the limit; with the limit, the angular acceleration stays within it.
+    free_accel = np.abs(np.diff(free.pose[:, 4], n=2)).max() / 0.01**2
+    smooth_accel = np.abs(np.diff(smooth.pose[:, 4], n=2)).max() / 0.01**2
+    assert rate / 0.01 * (1 + 1e-9) >= free_accel > 50 * accel
+    assert smooth_accel <= accel * (1 + 1e-6)
+    # So the head, 1 m above the platform, feels the tilt's angular acceleration through its lever
+    # arm (f_x less the gravity of the tilt) at most as accel x 1 m, against 1.5 m/s^2 without it.
+    for trajectory, most in ((smooth, accel * (1 + 1e-6)), (free, None)):
+        felt = felt_motion(trajectory, (0.0, 0.0, -1.0)).specific_force[:, 0]
+        tangential = np.abs(felt - G * np.sin(trajectory.pose[:, 4])).max()
+        assert tangential <= most if most else tangential > 1.0
+    # The fastest motion within both limits: up to the full rate and back down take rate / accel
+    # seconds each, at the mean rate of half the limit: it arrives at most rate / accel later.
+    arrive = lambda pose: t[np.argmax(pose[:, 4] >= 0.999 * math.asin(1.0 / G))]  # noqa: E731
+    assert 0.5 * rate / accel <= arrive(smooth.pose) - arrive(free.pose) <= rate / accel + 0.02
+
+
+def test_tilt_acceleration_limit_steps_as_it_runs_and_is_checked():
+    params = ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.2))
+    washout = ClassicalWashout(params, platform=PLATFORM)
+    t = np.arange(0, 15, 0.01)
+    rng = np.random.default_rng(5)
+    f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.05
+    f[:, 2] -= G
+    motion = HeadMotion(t, f, np.zeros((t.size, 3)))
+    trajectory = washout.run(motion)
+    washout.reset()
+    steps = np.array([washout.step(t[k], f[k], (0.0, 0.0, 0.0)).pose for k in range(t.size)])
+    np.testing.assert_array_equal(steps, trajectory.pose)
+    for bad in (0.0, -1.0, float("nan"), "fast"):
+        with pytest.raises(InputError, match="tilt.acceleration_limit"):
+            ClassicalParams(tilt=TiltChannel(acceleration_limit=bad))
+
+
 def test_rotation_washes_out(washout):
     t = np.arange(0, 40, 0.01)
     pose = washout.run(_motion(t, wz=np.where(t > 1, 0.2, 0.0))).pose

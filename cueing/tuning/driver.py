@@ -39,7 +39,7 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized
 #: so that the default ``cueing tune`` finishes in about 110 s on two (shared) cores, measured by
 #: ``benchmarks/bench_tuning.py``; at about 130 ms per candidate on one core, 720 evaluations are
-#: about 50 s of search on two idle cores. A population of 20 over 34 dimensions is small for DE;
+#: about 50 s of search on two idle cores. A population of 20 over 35 dimensions is small for DE;
 #: at this budget more generations beat a wider population (measured: 0.855 vs 0.850 objective
 #: with 32, within the seed-to-seed spread) and the polish does the rest.
 DEFAULT_BUDGET = 720
@@ -47,9 +47,9 @@ DEFAULT_POPSIZE = 20
 #: Share of the budget spent on the local polish.
 DEFAULT_POLISH = 0.25
 
-#: What the default tune searches: every parameter with default bounds (34: gain, input limit,
-#: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass
-#: and rate limit); only ``tilt.angle_limit`` stays. Measured on the default maneuvers: freeing the
+#: What the default tune searches: every parameter with default bounds (35: gain, input limit,
+#: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass,
+#: rate and acceleration limits); only ``tilt.angle_limit`` stays. Measured on the default maneuvers: freeing the
 #: input limits and first-order break frequencies is what lets the heave channel give full-gain
 #: small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter set of gains and
 #: break frequencies only reached 0.87 with twice the budget).

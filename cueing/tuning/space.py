@@ -23,6 +23,7 @@ parameter          default bounds   note
 ``tilt.lp_zeta``   0.5 .. 1.5
 ``tilt.rate_limit`` 0.25 deg/s .. the pilot's canal threshold (2 deg/s for gum1973)
 ``tilt.angle_limit`` fixed          [rad]
+``tilt.acceleration_limit`` 0.02 .. 2 rad/s^2  log scale; the start's ``inf`` (none) enters at 2
 =================  ===============  ==========================================================
 
 The tilt-rate constraint of the issue ("the tilt rate below the rotation threshold") is met by
@@ -88,6 +89,7 @@ def _catalogue():
     cat["tilt.lp_zeta"] = (0.0, inf, (0.5, 1.5), "-")
     cat["tilt.rate_limit"] = (0.0, inf, (_MIN_TILT_RATE, None), "rad/s")  # upper: canal threshold
     cat["tilt.angle_limit"] = (0.0, math.pi / 2, None, "rad")
+    cat["tilt.acceleration_limit"] = (0.0, inf, (0.02, 2.0), "rad/s^2")  # searched on a log scale
     return cat
 
 
@@ -141,8 +143,9 @@ class Family:
 
 CLASSICAL = Family("classical", ClassicalParams, CATALOGUE,
                    frozenset(n for n in NAMES if n.split(".")[1] in ("limit", "hp_omega", "hp_zeta", "lp_omega",
-                                                                      "lp_zeta", "rate_limit", "angle_limit")),
-                   frozenset())
+                                                                      "lp_zeta", "rate_limit", "angle_limit",
+                                                                      "acceleration_limit")),
+                   frozenset({"tilt.acceleration_limit"}))
 MPC = Family("mpc", MPCWeights, MPC_CATALOGUE, frozenset(), frozenset(MPC_NAMES))
 FAMILIES = {f.name: f for f in (CLASSICAL, MPC)}
 
@@ -169,12 +172,18 @@ def _check_name(name, what: str, family: Family = CLASSICAL) -> str:
     return name
 
 
+#: Parameters whose ``inf`` means "no such limit": a value they may be fixed at (never a bound).
+UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit"})
+
+
 def _physical(name: str, value, what: str, family: Family = CLASSICAL) -> float:
     lo, hi, _, unit = family.catalogue[name]
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{what} {name}: expected a number [{unit}], got {value!r}") from None
+    if v == math.inf and name in UNLIMITED_AT_INF and what == "fixed":
+        return v
     strict = name in family.strict
     if not math.isfinite(v) or v < lo or (strict and v == lo) or v > hi or (name == "tilt.angle_limit" and v >= hi):
         rng = f"{'>' if strict else '>='} {lo:g}" + ("" if hi == math.inf else f" and < {hi:g}")

@@ -126,6 +126,14 @@ class TiltChannel:
         Tilt rate limit [rad/s]; kept near the rotation threshold so the tilt is not felt as rotation.
     angle_limit : float
         Tilt angle limit [rad].
+    acceleration_limit : float
+        Tilt acceleration limit [rad/s^2]; ``inf`` (default) = none. Without one, the rate limit
+        switches the tilt rate within a sample whenever the target outruns it, and each switch is
+        an angular-acceleration impulse that the head feels as a lateral (or longitudinal) force
+        through its lever arm: measured on the 737 turbulence with a tune's fast tilt (low-pass
+        3.4 rad/s), 4.7 rad/s^2 peaks, 2.8 m/s^2 of felt f_y at a head 1 m above the platform
+        against the vehicle's 0.3 rms. With a limit the tilt follows its target by the fastest
+        motion within both limits that stops at it (the rate still never above ``rate_limit``).
     """
 
     gain: float = 0.5
@@ -133,9 +141,13 @@ class TiltChannel:
     lp_zeta: float = 1.0
     rate_limit: float = math.radians(3.0)
     angle_limit: float = math.radians(15.0)
+    acceleration_limit: float = math.inf
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("lp_omega", "lp_zeta", "rate_limit", "angle_limit"), ("gain",))
+        a = self.acceleration_limit
+        if not (isinstance(a, (int, float)) and not isinstance(a, bool) and a > 0 and not math.isnan(a)):
+            raise InputError(f"{name}.acceleration_limit: expected a value > 0 [rad/s^2] (inf: none), got {a!r}")
         if self.angle_limit >= math.pi / 2:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
 
@@ -154,8 +166,8 @@ class ClassicalParams(toml_io.TomlParams):
 
     Translational gain 0.5, hp_omega 2.0 rad/s, hp_zeta 1.0, hp_omega_b 0.5 rad/s; rotational gain
     0.5, hp_omega 1.0 rad/s, hp_zeta 1.0, hp_omega_b 0; tilt gain 0.5, lp_omega 1.5 rad/s,
-    lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg. Input limits: 10 m/s^2 and 1 rad/s (a
-    choice: they clip only the violent, which the safety limiter catches anyway).
+    lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg, no tilt acceleration limit. Input limits:
+    10 m/s^2 and 1 rad/s (a choice: they clip only the violent, which the safety limiter catches anyway).
     ``to_toml``/``from_toml`` write and read one table per channel.
     """
 
@@ -311,6 +323,7 @@ class ClassicalWashout:
         for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp):
             f.reset()
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
+        self._tilt_rate = [0.0, 0.0]  # their rates [rad/s] (with an acceleration limit)
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
         self.limiter.reset()
         self.invalid_samples = 0
@@ -328,6 +341,8 @@ class ClassicalWashout:
         the same numbers to the last bit.
         """
         tilt = self.params.tilt
+        if tilt.acceleration_limit < math.inf:
+            return self._tilt_track_smooth(axis, targets)
         limit, max_step = tilt.angle_limit, tilt.rate_limit * self.dt
         angle = self._tilt[axis]
         out = []
@@ -346,6 +361,45 @@ class ClassicalWashout:
             angle += delta
             append(angle)
         self._tilt[axis] = angle
+        return out
+
+    def _tilt_track_smooth(self, axis: int, targets: list) -> list:
+        """``_tilt_track`` with the acceleration limit: each sample the rate moves by at most
+        ``a dt`` (``a = acceleration_limit``) towards the largest rate that still stops at the
+        target, at most ``rate_limit`` and no more than the error left in one sample. Braking from
+        rate v by ``a dt`` a sample covers ``v^2 / (2 a) + v dt / 2``; the largest v that stops
+        within the error e is therefore ``a (sqrt(dt^2 / 4 + 2 e / a) - dt / 2)``."""
+        tilt = self.params.tilt
+        limit, rate_max, dt = tilt.angle_limit, tilt.rate_limit, self.dt
+        a = tilt.acceleration_limit
+        max_change, half_dt, quarter_dt2, two_over_a = a * dt, 0.5 * dt, 0.25 * dt * dt, 2.0 / a
+        far = rate_max * rate_max / (2.0 * a) + rate_max * half_dt  # beyond it the full rate still stops
+        sqrt = math.sqrt
+        angle, rate = self._tilt[axis], self._tilt_rate[axis]
+        out = []
+        append = out.append
+        for target in targets:
+            if target > limit:
+                target = limit
+            elif target < -limit:
+                target = -limit
+            error = target - angle
+            size = error if error >= 0.0 else -error
+            if size >= far:
+                wanted = rate_max
+            else:
+                wanted = a * (sqrt(quarter_dt2 + two_over_a * size) - half_dt)
+            if wanted * dt > size:
+                wanted = size / dt
+            change = (wanted if error >= 0.0 else -wanted) - rate
+            if change > max_change:
+                change = max_change
+            elif change < -max_change:
+                change = -max_change
+            rate += change
+            angle += rate * dt
+            append(angle)
+        self._tilt[axis], self._tilt_rate[axis] = angle, rate
         return out
 
     @staticmethod

@@ -39,7 +39,8 @@ def add_serve_arguments(parser) -> None:
                         help="accept telemetry only from this source address (repeatable; default: any)")
     parser.add_argument("--log", metavar="DIR",
                         help="session log directory (vehicle.csv, pose.csv, legs.csv, inputs.csv; "
-                             "score with 'cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv')")
+                             "score with 'cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv "
+                             "--platform-at-rest')")
     parser.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     parser.add_argument("--stats", action="store_true", help="print counts and latency percentiles at exit")
     parser.add_argument("--quiet", action="store_true", help="no live status line")

@@ -15,7 +15,8 @@ bit for bit):
   verdict (``ok`` or a drop reason), the packet's own time and the decoded values (empty when
   dropped).
 
-``cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv`` scores the session.
+``cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv --platform-at-rest`` scores the session
+(the platform was at rest at neutral when the session began, so the simulator's pilot starts there).
 """
 
 from __future__ import annotations

@@ -364,18 +364,21 @@ class ClassicalWashout:
         return out
 
     def _tilt_track_smooth(self, axis: int, targets: list) -> list:
-        """``_tilt_track`` with the acceleration limit: each sample the rate moves by at most
-        ``a dt`` (``a = acceleration_limit``) towards the largest rate that still stops at the
-        target, at most ``rate_limit`` and no more than the error left in one sample. Braking from
-        rate v by ``a dt`` a sample covers ``v^2 / (2 a) + v dt / 2``; the largest v that stops
-        within the error e is therefore ``a (sqrt(dt^2 / 4 + 2 e / a) - dt / 2)``."""
+        """``_tilt_track`` with the acceleration limit ``a``: each sample the tilt's step (rate x dt)
+        moves by at most ``q = a dt^2`` towards the largest step that still stops at the target, at
+        most ``rate_limit dt`` and no more than the error left. Braking from step s by q a sample
+        covers ``s^2 / (2 q) + s / 2``; the largest s that stops within the error e is therefore
+        ``q (sqrt(1/4 + 2 e / q) - 1/2)``. (Worked in steps, not rates: fewer operations in this
+        hot loop.)"""
         tilt = self.params.tilt
-        limit, rate_max, dt = tilt.angle_limit, tilt.rate_limit, self.dt
-        a = tilt.acceleration_limit
-        max_change, half_dt, quarter_dt2, two_over_a = a * dt, 0.5 * dt, 0.25 * dt * dt, 2.0 / a
-        far = rate_max * rate_max / (2.0 * a) + rate_max * half_dt  # beyond it the full rate still stops
+        limit, dt = tilt.angle_limit, self.dt
+        step_max = tilt.rate_limit * dt
+        q = tilt.acceleration_limit * dt * dt
+        two_over_q = 2.0 / q
+        # Beyond this error the full step still stops in time (and is no larger than the error).
+        far = max(step_max * step_max / (2.0 * q) + 0.5 * step_max, step_max)
         sqrt = math.sqrt
-        angle, rate = self._tilt[axis], self._tilt_rate[axis]
+        angle, step = self._tilt[axis], self._tilt_rate[axis] * dt
         out = []
         append = out.append
         for target in targets:
@@ -384,22 +387,29 @@ class ClassicalWashout:
             elif target < -limit:
                 target = -limit
             error = target - angle
-            size = error if error >= 0.0 else -error
-            if size >= far:
-                wanted = rate_max
+            if error >= 0.0:
+                if error >= far:
+                    wanted = step_max
+                else:
+                    wanted = q * (sqrt(0.25 + two_over_q * error) - 0.5)
+                    if wanted > error:
+                        wanted = error
+            elif error <= -far:
+                wanted = -step_max
             else:
-                wanted = a * (sqrt(quarter_dt2 + two_over_a * size) - half_dt)
-            if wanted * dt > size:
-                wanted = size / dt
-            change = (wanted if error >= 0.0 else -wanted) - rate
-            if change > max_change:
-                change = max_change
-            elif change < -max_change:
-                change = -max_change
-            rate += change
-            angle += rate * dt
+                wanted = -q * (sqrt(0.25 - two_over_q * error) - 0.5)
+                if wanted < error:
+                    wanted = error
+            change = wanted - step
+            if change > q:
+                step += q
+            elif change < -q:
+                step -= q
+            else:
+                step = wanted
+            angle += step
             append(angle)
-        self._tilt[axis], self._tilt_rate[axis] = angle, rate
+        self._tilt[axis], self._tilt_rate[axis] = angle, step / dt
         return out
 
     @staticmethod

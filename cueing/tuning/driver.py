@@ -49,8 +49,8 @@ DEFAULT_POLISH = 0.25
 
 #: What the default tune searches: every parameter with default bounds (35: gain, input limit,
 #: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass,
-#: rate and acceleration limits); only ``tilt.angle_limit`` stays. Measured on the default maneuvers: freeing the
-#: input limits and first-order break frequencies is what lets the heave channel give full-gain
+#: rate and acceleration limits); only ``tilt.angle_limit`` stays. Measured on the default
+#: maneuvers: freeing the input limits and first-order break frequencies is what lets the heave channel give full-gain
 #: small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter set of gains and
 #: break frequencies only reached 0.87 with twice the budget).
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)

@@ -176,13 +176,15 @@ def _check_name(name, what: str, family: Family = CLASSICAL) -> str:
 UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit"})
 
 
-def _physical(name: str, value, what: str, family: Family = CLASSICAL) -> float:
+def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited: bool = False) -> float:
+    """``value`` checked against ``name``'s physical range; ``unlimited``: ``inf`` is accepted for
+    the parameters of :data:`UNLIMITED_AT_INF` (a fixed value, never a bound)."""
     lo, hi, _, unit = family.catalogue[name]
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{what} {name}: expected a number [{unit}], got {value!r}") from None
-    if v == math.inf and name in UNLIMITED_AT_INF and what == "fixed":
+    if unlimited and v == math.inf and name in UNLIMITED_AT_INF:
         return v
     strict = name in family.strict
     if not math.isfinite(v) or v < lo or (strict and v == lo) or v > hi or (name == "tilt.angle_limit" and v >= hi):
@@ -277,7 +279,7 @@ class ParameterSpace:
                                  f"{lo:g} [{unit}]; fix it at 0 instead to switch the term off")
             free_bounds[name] = (lo, hi)
         for name, value in fixed.items():
-            fixed[name] = _physical(name, value, "fixed", family)
+            fixed[name] = _physical(name, value, "fixed", family, unlimited=True)
         if family is CLASSICAL:
             rate = fixed.get("tilt.rate_limit",
                              free_bounds.get("tilt.rate_limit", (0, get(start, "tilt.rate_limit")))[1])

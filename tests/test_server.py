@@ -179,14 +179,18 @@ def test_jsbsim_flightgear_client_end_to_end(tmp_path):
 
 # ------------------------------------------------------------------ loss, return, start-up, shutdown
 
-def _send_motion(tx, address, t_start, seconds, seq0, rate=100.0, scale=1.0):
-    """A sustained yaw rate and surge sine at ``rate`` Hz, paced in real time; returns the next seq."""
+def _send_motion(tx, address, t_start, seconds, seq0, rate=100.0, scale=1.0, sent_at=None):
+    """A sustained yaw rate and surge sine at ``rate`` Hz, paced in real time; returns the next seq.
+
+    ``sent_at``, a list, collects each packet's send time (``time.perf_counter``)."""
     n = int(seconds * rate)
     t0 = time.perf_counter()
     for k in range(n):
         t = t_start + k / rate
         f = (scale * 2.0 * math.sin(2.0 * t), scale * 1.0, -G - scale * 1.0)
         tx.sendto(encode_native(t, f, (scale * 0.1, scale * 0.05, scale * 0.3), seq0 + k), address)
+        if sent_at is not None:
+            sent_at.append(time.perf_counter())
         delay = t0 + (k + 1) / rate - time.perf_counter()
         if delay > 0:
             time.sleep(delay)
@@ -451,29 +455,47 @@ def test_bad_configuration_is_an_input_error():
             MotionServer(ServerConfig(**{"input": "native://127.0.0.1:0", **kw}))
 
 
-@pytest.mark.parametrize("lock", [True, False])
-def test_phase_lock_steps_just_after_each_packet(lock):
-    """At the filter's own rate, a locked schedule makes a packet wait well under half a period."""
+def _phase_lock_run(lock):
+    """Packets at 100 Hz, sent half a period after the server's step grid: the waits from each
+    packet's arrival to its command, after the lock has settled, and the packets' send phases on
+    the server's initial grid [s]."""
     rx = Receiver()
     run = Running(_config(rx, phase_lock=lock))
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sent_at = []
     try:
-        # Start the packets half a period after the server's step grid, so that unlocked they wait
-        # about 5 ms for their step whatever the threads' start-up delays.
+        # Half a period after the grid, so that unlocked they wait about 5 ms for their step
+        # whatever the threads' start-up delays.
         while getattr(run.server, "_t0", None) is None:
             time.sleep(1e-3)
-        elapsed = time.perf_counter() - run.server._t0
-        start = run.server._t0 + (math.floor(elapsed / 0.01) + 2) * 0.01 + 0.005
+        grid0 = run.server._t0
+        elapsed = time.perf_counter() - grid0
+        start = grid0 + (math.floor(elapsed / 0.01) + 2) * 0.01 + 0.005
         time.sleep(max(0.0, start - time.perf_counter()))
-        _send_motion(tx, run.address, 0.0, 3.0, 0, rate=100.0, scale=0.2)
+        _send_motion(tx, run.address, 0.0, 3.0, 0, rate=100.0, scale=0.2, sent_at=sent_at)
     finally:
         run.stop()
         tx.close()
         rx.close()
-    waits = np.array(run.server.latencies)[100:]  # after the lock has settled
     _, legs = _legs_sequence(rx)
     _assert_envelope(legs, 0.01)
+    phases = (np.array(sent_at)[100:] - grid0) % 0.01
+    return np.array(run.server.latencies)[100:], phases
+
+
+@pytest.mark.parametrize("lock", [True, False])
+def test_phase_lock_steps_just_after_each_packet(lock):
+    """At the filter's own rate, a locked schedule makes a packet wait well under half a period."""
+    # The premise is packets sent mid-period. A loaded machine can make the sender late, and then
+    # even unlocked packets wait little: such a run says nothing, so it is repeated (up to 3 runs).
+    for _ in range(3):
+        waits, phases = _phase_lock_run(lock)
+        if 3e-3 < np.median(phases) < 7e-3:
+            break
+    else:
+        pytest.fail(f"the sender missed its schedule in 3 runs (median phase {1e3 * np.median(phases):.1f} ms, "
+                    "expected 5 ms): the machine is too loaded for this test")
     if lock:
         assert np.median(waits) < 2.5e-3   # steps right after the packets
     else:
-        assert np.median(waits) > 2.5e-3   # uniform over the 10-ms period: about 5 ms
+        assert np.median(waits) > 2.5e-3   # on the 10-ms grid, about 5 ms after the packets

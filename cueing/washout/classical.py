@@ -413,16 +413,18 @@ class ClassicalWashout:
         return out
 
     @staticmethod
-    def _tilt_targets(lp_sway: list, lp_surge: list) -> tuple[list, list]:
-        """Tilt angles whose gravity component gives the low-passed specific force.
+    def _tilt_targets(lp_sway, lp_surge) -> tuple[list, list]:
+        """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2]
+        (arrays, one sample or all; beyond 1 g the tilt is 90 deg).
 
         Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi).
+        NumPy's ``arcsin`` in both ``step`` and ``run`` (not ``math.asin`` in one of them): the
+        two then agree to the last bit on any machine, whatever NumPy's SIMD loop is there.
         """
         g = STANDARD_GRAVITY
-        asin = math.asin
-        roll = [-asin(x if -1.0 <= x <= 1.0 else (1.0 if x > 0 else -1.0)) for x in (v / g for v in lp_sway)]
-        pitch = [asin(x if -1.0 <= x <= 1.0 else (1.0 if x > 0 else -1.0)) for x in (v / g for v in lp_surge)]
-        return roll, pitch
+        roll = np.negative(np.arcsin(np.clip(np.asarray(lp_sway) / g, -1.0, 1.0)))
+        pitch = np.arcsin(np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
+        return roll.tolist(), pitch.tolist()
 
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
         if self.seat is None:
@@ -495,7 +497,7 @@ class ClassicalWashout:
         gain = self.params.tilt.gain
         lp_sway = self._tilt_lp[0].step(gain * dev[1])
         lp_surge = self._tilt_lp[1].step(gain * dev[0])
-        roll_target, pitch_target = self._tilt_targets((lp_sway,), (lp_surge,))
+        roll_target, pitch_target = self._tilt_targets(np.array([lp_sway]), np.array([lp_surge]))
         roll_tilt = self._tilt_track(0, roll_target)[0]
         pitch_tilt = self._tilt_track(1, pitch_target)[0]
         pose[3] += roll_tilt
@@ -529,7 +531,7 @@ class ClassicalWashout:
         gain = self.params.tilt.gain
         lp_sway = self._tilt_lp[0].run(gain * dev[:, 1])
         lp_surge = self._tilt_lp[1].run(gain * dev[:, 0])
-        roll_target, pitch_target = self._tilt_targets(lp_sway.tolist(), lp_surge.tolist())
+        roll_target, pitch_target = self._tilt_targets(lp_sway, lp_surge)
         tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
         poses[:, 3:5] += tilt
         # What the filter asked for before the safety limiter: tuning must keep this inside the

@@ -7,8 +7,56 @@ the form ``scipy.signal.lfilter`` computes, so the two agree to round-off.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import signal as sps
+
+
+def _binomial_product(m: int, n: int) -> list:
+    """Coefficients of (z - 1)^m (z + 1)^(n - m), highest power first."""
+    out = [1.0]
+    for root in [1.0] * m + [-1.0] * (n - m):  # multiply by (z - root)
+        out = [hi - root * lo for hi, lo in zip(out + [0.0], [0.0] + out)]
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _tustin_basis(order: int) -> np.ndarray:
+    """Row i: (z - 1)^(order - i) (z + 1)^i, highest power first (read-only)."""
+    basis = np.array([_binomial_product(order - i, order) for i in range(order + 1)])
+    basis.flags.writeable = False
+    return basis
+
+
+def tustin(num, den, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tustin (bilinear) discretisation of ``num(s) / den(s)`` at sample time ``dt`` [s].
+
+    ``s = (2 / dt) (z - 1) / (z + 1)``; returns ``(b, a)`` in powers of ``z^-1`` of equal length,
+    ``a[0] = 1``. The same transform as ``scipy.signal.bilinear`` (equal to round-off, tested),
+    written out for the low orders of the washout's channels: SciPy's general one took about
+    0.8 ms a filter, a tenth of a tune candidate's time.
+
+    Raises
+    ------
+    ValueError
+        An all-zero denominator, or a numerator of higher degree (improper).
+    """
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if den.size == 0:
+        raise ValueError("den: expected a nonzero polynomial")
+    if num.size > den.size:
+        raise ValueError(f"num: expected degree <= the denominator's {den.size - 1}, got {num.size - 1}")
+    order = den.size - 1
+    num = np.concatenate([np.zeros(den.size - num.size), num])
+    c = 2.0 / dt
+    # p(s) (z + 1)^N = sum_i p_i c^(N - i) (z - 1)^(N - i) (z + 1)^i, p_i the coefficient of s^(N - i).
+    basis = _tustin_basis(order)
+    scale = c ** np.arange(order, -1, -1.0)
+    b = (num * scale) @ basis
+    a = (den * scale) @ basis
+    return b / a[0], a / a[0]
 
 
 class DiscreteFilter:
@@ -23,10 +71,7 @@ class DiscreteFilter:
     """
 
     def __init__(self, num, den, dt: float):
-        b, a = sps.bilinear(np.atleast_1d(np.asarray(num, dtype=float)),
-                            np.atleast_1d(np.asarray(den, dtype=float)), fs=1.0 / dt)
-        b = np.concatenate([np.zeros(len(a) - len(b)), b]) / a[0]
-        a = a / a[0]
+        b, a = tustin(num, den, dt)
         self.b, self.a = b, a
         self._b = [float(x) for x in b]
         self._a = [float(x) for x in a]

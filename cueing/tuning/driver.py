@@ -38,8 +38,9 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 
 #: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized
 #: so that the default ``cueing tune`` finishes in about 110 s on two (shared) cores, measured by
-#: ``benchmarks/bench_tuning.py``; at about 130 ms per candidate on one core, 720 evaluations are
-#: about 50 s of search on two idle cores. A population of 20 over 35 dimensions is small for DE;
+#: ``benchmarks/bench_tuning.py`` (102 s on 22 December 2026, the tune's own time; about 10 s of
+#: it is fixed: the flights, the reference, the attribution, the report). A candidate takes about
+#: 0.18 s on one core (the tuned set; 0.37 s for the defaults, which the limiter acts on). A population of 20 over 35 dimensions is small for DE;
 #: at this budget more generations beat a wider population (measured: 0.855 vs 0.850 objective
 #: with 32, within the seed-to-seed spread) and the polish does the rest.
 DEFAULT_BUDGET = 720

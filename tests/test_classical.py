@@ -123,6 +123,56 @@ def test_tilt_acceleration_limit_steps_as_it_runs_and_is_checked():
             ClassicalParams(tilt=TiltChannel(acceleration_limit=bad))
 
 
+def test_tilt_about_the_head_keeps_the_head_still_and_its_onset_unfelt():
+    rate = math.radians(2.0)
+    t = np.arange(0, 30, 0.01)
+    # A lateral step with a fast low-pass: the rate limiter switches the roll rate at once.
+    motion = _motion(t, fy=np.where(t > 1, 1.0, 0.0))
+    head = np.array([0.0, 0.0, -1.0])
+    runs = {k: ClassicalWashout(_tilt_only(gain=1.0, lp_omega=5.0, rate_limit=rate, pivot=k), PLATFORM,
+                                seat=None).run(motion) for k in (0.0, 1.0)}
+    about_head, about_centre = runs[1.0], runs[0.0]
+    # The same tilt either way; about the head, the platform's translation holds the head where it
+    # was: p + R r = r, to round-off.
+    np.testing.assert_array_equal(about_head.pose[:, 3:], about_centre.pose[:, 3:])
+    assert about_head.pose[-1, 3] == pytest.approx(-math.asin(1.0 / G), rel=1e-6)
+    from platforms.stewart import rotation_matrix
+
+    held = about_head.pose[:, :3] + rotation_matrix(about_head.pose[:, 3:]) @ head
+    assert np.abs(held - head).max() < 1e-12
+    assert np.abs(about_centre.pose[:, :3]).max() == 0.0
+    # Felt at the head: gravity through the tilt alone (f_y = -g sin(phi)), to the felt motion's
+    # differences; about the centre, the rate limiter's switches are felt through the 1-m lever arm
+    # (1.55 m/s^2: rate / dt x 1 m spread over the two samples of a central difference).
+    for trajectory, bound in ((about_head, 1e-6), (about_centre, None)):
+        felt = felt_motion(trajectory, tuple(head)).specific_force[:, 1]
+        tangential = np.abs(felt + G * np.sin(trajectory.pose[:, 3])).max()
+        assert tangential < bound if bound else tangential > 1.0
+
+
+def test_tilt_pivot_steps_as_it_runs_and_is_checked():
+    params = ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.3, pivot=0.6))
+    washout = ClassicalWashout(params, platform=PLATFORM)
+    t = np.arange(0, 15, 0.01)
+    rng = np.random.default_rng(7)
+    f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.02
+    f[:, 2] -= G
+    motion = HeadMotion(t, f, np.zeros((t.size, 3)))
+    trajectory = washout.run(motion)
+    assert washout.limiter.limited_count == 0  # so the poses below are the filter's own
+    washout.reset()
+    steps = np.array([washout.step(t[k], f[k], (0.0, 0.0, 0.0)).pose for k in range(t.size)])
+    np.testing.assert_array_equal(steps, trajectory.pose)
+    # The shift is the pivot's share of the head's move: its lateral part is -0.6 sin(roll) x 1 m.
+    plain = ClassicalWashout(ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.3)),
+                             platform=PLATFORM, seat=None).run(motion).pose
+    np.testing.assert_allclose(trajectory.pose[:, 1] - plain[:, 1], -0.6 * np.sin(plain[:, 3]), atol=1e-12)
+    for bad in (-0.1, 1.5, float("nan"), True, "head"):
+        with pytest.raises(InputError, match="tilt.pivot"):
+            ClassicalParams(tilt=TiltChannel(pivot=bad))
+    assert ClassicalParams.from_dict(ClassicalParams(tilt=TiltChannel(pivot=0.25)).to_dict()).tilt.pivot == 0.25
+
+
 def test_rotation_washes_out(washout):
     t = np.arange(0, 40, 0.01)
     pose = washout.run(_motion(t, wz=np.where(t > 1, 0.2, 0.0))).pose

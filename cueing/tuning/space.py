@@ -24,6 +24,7 @@ parameter          default bounds   note
 ``tilt.rate_limit`` 0.25 deg/s .. the pilot's canal threshold (2 deg/s for gum1973)
 ``tilt.angle_limit`` fixed          [rad]
 ``tilt.acceleration_limit`` 0.02 .. 2 rad/s^2  log scale; the start's ``inf`` (none) enters at 2
+``tilt.pivot``     0 .. 1           the tilt's centre of rotation: platform centre (0) to head (1)
 =================  ===============  ==========================================================
 
 The tilt-rate constraint of the issue ("the tilt rate below the rotation threshold") is met by
@@ -90,6 +91,7 @@ def _catalogue():
     cat["tilt.rate_limit"] = (0.0, inf, (_MIN_TILT_RATE, None), "rad/s")  # upper: canal threshold
     cat["tilt.angle_limit"] = (0.0, math.pi / 2, None, "rad")
     cat["tilt.acceleration_limit"] = (0.0, inf, (0.02, 2.0), "rad/s^2")  # searched on a log scale
+    cat["tilt.pivot"] = (0.0, 1.0, (0.0, 1.0), "-")
     return cat
 
 

@@ -4,6 +4,7 @@
 
     f - f_rest --gain, limit--> high-pass (2nd order, 1st order) --1/s^2--> x, y, z
                --tilt gain--> low-pass (2nd order) --asin(f/g)--> angle limit, rate limit --+
+                          tilt pivot k: x, y, z += k (r - R_tilt r), r the head's position |
     omega      --gain, limit--> high-pass (2nd order, 1st order) --1/s-----------> angles <-+
     f - felt f of the applied pose (what the platform does not deliver) --> seat load, lateral [g]
     pose ----------------------------------------------------------------> safety limiter --> platform
@@ -134,6 +135,17 @@ class TiltChannel:
         3.4 rad/s), 4.7 rad/s^2 peaks, 2.8 m/s^2 of felt f_y at a head 1 m above the platform
         against the vehicle's 0.3 rms. With a limit the tilt follows its target by the fastest
         motion within both limits that stops at it (the rate still never above ``rate_limit``).
+    pivot : float
+        Where the tilt turns the cockpit, as a fraction of the way from the platform's centre (0,
+        default: the pose's own origin, as Reid & Nahon) to the pilot's head (1) [-]. At 1 the
+        platform translates with each tilt so that the tilt alone does not move the head: its
+        onset then gives the head no lateral (or longitudinal) acceleration in the wrong direction,
+        and the rate limiter's switches no impulse of felt force. The cost is stroke: about the
+        head's height times the tilt angle (0.1 m for 5.7 deg, a 0.1-g sustained force, at 1 m).
+        Measured (December 2026), the default tune's parameters (seed 0) with only the pivot
+        changed from 0 to 1: mean cost / default cost 0.839 -> 0.827 on the tuning maneuvers and
+        0.977 -> 0.900 on the held-out ones (737 turbulence 0.984 -> 0.876, Dutch roll 0.996 ->
+        0.873), none worse; the defaults with a pivot of 1: 0.997 / 0.955.
     """
 
     gain: float = 0.5
@@ -142,9 +154,14 @@ class TiltChannel:
     rate_limit: float = math.radians(3.0)
     angle_limit: float = math.radians(15.0)
     acceleration_limit: float = math.inf
+    pivot: float = 0.0
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("lp_omega", "lp_zeta", "rate_limit", "angle_limit"), ("gain",))
+        k = self.pivot
+        if not (isinstance(k, (int, float)) and not isinstance(k, bool) and 0.0 <= k <= 1.0):
+            raise InputError(f"{name}.pivot: expected a fraction in [0, 1] (0: the platform's centre, 1: the "
+                             f"pilot's head), got {k!r}")
         a = self.acceleration_limit
         if not (isinstance(a, (int, float)) and not isinstance(a, bool) and a > 0 and not math.isnan(a)):
             raise InputError(f"{name}.acceleration_limit: expected a value > 0 [rad/s^2] (inf: none), got {a!r}")
@@ -412,6 +429,17 @@ class ClassicalWashout:
         self._tilt[axis], self._tilt_rate[axis] = angle, step / dt
         return out
 
+    def _pivot_shift(self, roll, pitch) -> np.ndarray:
+        """Translation [m], shape (T, 3), that moves the tilt's centre of rotation from the pose's
+        origin to ``pivot`` of the way to the head: ``pivot (r - R r)`` with ``r`` the head's
+        position and ``R = Ry(pitch) Rx(roll)`` the tilt's rotation (arrays of the tilt angles
+        [rad], one sample or all: the same operations in ``step`` and ``run``)."""
+        roll, pitch = np.asarray(roll, dtype=float), np.asarray(pitch, dtype=float)
+        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        x, y, z = self._head
+        moved = np.column_stack([cp * x + sp * sr * y + sp * cr * z, cr * y - sr * z, -sp * x + cp * sr * y + cp * cr * z])
+        return self.params.tilt.pivot * (self.head_position - moved)
+
     @staticmethod
     def _tilt_targets(lp_sway, lp_surge) -> tuple[list, list]:
         """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2]
@@ -502,6 +530,11 @@ class ClassicalWashout:
         pitch_tilt = self._tilt_track(1, pitch_target)[0]
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
+        if self.params.tilt.pivot:
+            shift = self._pivot_shift([roll_tilt], [pitch_tilt])[0].tolist()
+            pose[0] += shift[0]
+            pose[1] += shift[1]
+            pose[2] += shift[2]
         safe = self.limiter.step(np.array(pose))
         if self.seat_drive == "residual" and self.seat is not None:
             load, lateral = self._residual_seat_step(dev, safe.tolist())
@@ -534,6 +567,8 @@ class ClassicalWashout:
         roll_target, pitch_target = self._tilt_targets(lp_sway, lp_surge)
         tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
         poses[:, 3:5] += tilt
+        if self.params.tilt.pivot:
+            poses[:, :3] += self._pivot_shift(tilt[:, 0], tilt[:, 1])
         # What the filter asked for before the safety limiter: tuning must keep this inside the
         # envelope, so that the limiter is never what holds a tuned filter in.
         self.last_desired_pose = poses

@@ -429,16 +429,16 @@ class ClassicalWashout:
         self._tilt[axis], self._tilt_rate[axis] = angle, step / dt
         return out
 
-    def _pivot_shift(self, roll, pitch) -> np.ndarray:
-        """Translation [m], shape (T, 3), that moves the tilt's centre of rotation from the pose's
+    def _pivot_shift(self, cr, sr, cp, sp) -> tuple:
+        """(x, y, z) translation [m] that moves the tilt's centre of rotation from the pose's
         origin to ``pivot`` of the way to the head: ``pivot (r - R r)`` with ``r`` the head's
-        position and ``R = Ry(pitch) Rx(roll)`` the tilt's rotation (arrays of the tilt angles
-        [rad], one sample or all: the same operations in ``step`` and ``run``)."""
-        roll, pitch = np.asarray(roll, dtype=float), np.asarray(pitch, dtype=float)
-        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        position and ``R = Ry(pitch) Rx(roll)`` the tilt's rotation, from the cosines and sines of
+        the tilt's roll and pitch: floats in ``step``, arrays in ``run``, the same operations
+        (and NumPy's cos and sin in both), so both agree to the last bit."""
         x, y, z = self._head
-        moved = np.column_stack([cp * x + sp * sr * y + sp * cr * z, cr * y - sr * z, -sp * x + cp * sr * y + cp * cr * z])
-        return self.params.tilt.pivot * (self.head_position - moved)
+        k = self.params.tilt.pivot
+        return (k * (x - (cp * x + sp * sr * y + sp * cr * z)), k * (y - (cr * y - sr * z)),
+                k * (z - (-sp * x + cp * sr * y + cp * cr * z)))
 
     @staticmethod
     def _tilt_targets(lp_sway, lp_surge) -> tuple[list, list]:
@@ -531,7 +531,9 @@ class ClassicalWashout:
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
         if self.params.tilt.pivot:
-            shift = self._pivot_shift([roll_tilt], [pitch_tilt])[0].tolist()
+            angles = np.array([roll_tilt, pitch_tilt])
+            (cr, cp), (sr, sp) = np.cos(angles).tolist(), np.sin(angles).tolist()
+            shift = self._pivot_shift(cr, sr, cp, sp)
             pose[0] += shift[0]
             pose[1] += shift[1]
             pose[2] += shift[2]
@@ -568,7 +570,8 @@ class ClassicalWashout:
         tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
         poses[:, 3:5] += tilt
         if self.params.tilt.pivot:
-            poses[:, :3] += self._pivot_shift(tilt[:, 0], tilt[:, 1])
+            c, s = np.cos(tilt), np.sin(tilt)
+            poses[:, :3] += np.column_stack(self._pivot_shift(c[:, 0], s[:, 0], c[:, 1], s[:, 1]))
         # What the filter asked for before the safety limiter: tuning must keep this inside the
         # envelope, so that the limiter is never what holds a tuned filter in.
         self.last_desired_pose = poses

@@ -193,10 +193,18 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
     (dict(fixed={"surge.hp_omega": -1.0}), "surge.hp_omega.*> 0"),
     (dict(bounds={"tilt.rate_limit": (0.001, math.radians(5))}), "rotation threshold"),
     (dict(free=["surge.gain"], fixed={"surge.gain": 0.5}), "surge.gain"),
+    (dict(bounds={"tilt.pivot": (0.5, 1.5)}), r"tilt.pivot: expected a finite value >= 0 and <= 1 "),
+    (dict(fixed={"tilt.angle_limit": math.pi / 2}), r"tilt.angle_limit: expected a finite value > 0 and < 1.5708"),
 ])
 def test_bad_parameters_are_input_errors(kwargs, match):
     with pytest.raises(InputError, match=match):
         tune(SMALL, budget=20, **QUIET, **kwargs)
+
+
+def test_the_pivot_may_be_fixed_at_the_head_itself():
+    # Its range [0, 1] includes 1 (the head), unlike the tilt's angle limit, which must stay below pi / 2.
+    space = ParameterSpace(fixed=resolve_free(ClassicalParams(), fixed={"tilt.pivot": 1.0}))
+    assert "tilt.pivot" not in space.free and space.params(space.vector(ClassicalParams())).tilt.pivot == 1.0
 
 
 def test_unreachable_maneuver_is_named_or_dropped():

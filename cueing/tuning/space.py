@@ -190,7 +190,8 @@ def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited
         return v
     strict = name in family.strict
     if not math.isfinite(v) or v < lo or (strict and v == lo) or v > hi or (name == "tilt.angle_limit" and v >= hi):
-        rng = f"{'>' if strict else '>='} {lo:g}" + ("" if hi == math.inf else f" and < {hi:g}")
+        upper = "<" if name == "tilt.angle_limit" else "<="
+        rng = f"{'>' if strict else '>='} {lo:g}" + ("" if hi == math.inf else f" and {upper} {hi:g}")
         raise InputError(f"{what} {name}: expected a finite value {rng} [{unit}], got {value!r}")
     return v
 

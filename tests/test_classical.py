@@ -106,18 +106,27 @@ def test_tilt_acceleration_limit_bounds_rate_and_acceleration_and_stops_at_the_t
     assert 0.5 * rate / accel <= arrive(smooth.pose) - arrive(free.pose) <= rate / accel + 0.02
 
 
-def test_tilt_acceleration_limit_steps_as_it_runs_and_is_checked():
-    params = ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.2))
-    washout = ClassicalWashout(params, platform=PLATFORM)
+def _wandering_force(seed, scale):
+    """15 s of a random-walk specific force [m/s^2] about 1 g, no rotation."""
     t = np.arange(0, 15, 0.01)
-    rng = np.random.default_rng(5)
-    f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.05
+    f = np.cumsum(np.random.default_rng(seed).normal(size=(t.size, 3)), axis=0) * scale
     f[:, 2] -= G
-    motion = HeadMotion(t, f, np.zeros((t.size, 3)))
+    return HeadMotion(t, f, np.zeros((t.size, 3)))
+
+
+def _assert_steps_as_it_runs(washout, motion):
+    """``step`` sample by sample gives ``run``'s poses to the last bit; returns the trajectory."""
     trajectory = washout.run(motion)
     washout.reset()
-    steps = np.array([washout.step(t[k], f[k], (0.0, 0.0, 0.0)).pose for k in range(t.size)])
+    steps = np.array([washout.step(t, f, w).pose for t, f, w in zip(motion.t, motion.specific_force,
+                                                                     motion.angular_velocity)])
     np.testing.assert_array_equal(steps, trajectory.pose)
+    return trajectory
+
+
+def test_tilt_acceleration_limit_steps_as_it_runs_and_is_checked():
+    params = ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.2))
+    _assert_steps_as_it_runs(ClassicalWashout(params, platform=PLATFORM), _wandering_force(5, 0.05))
     for bad in (0.0, -1.0, float("nan"), "fast"):
         with pytest.raises(InputError, match="tilt.acceleration_limit"):
             ClassicalParams(tilt=TiltChannel(acceleration_limit=bad))
@@ -153,16 +162,9 @@ def test_tilt_about_the_head_keeps_the_head_still_and_its_onset_unfelt():
 def test_tilt_pivot_steps_as_it_runs_and_is_checked():
     params = ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.3, pivot=0.6))
     washout = ClassicalWashout(params, platform=PLATFORM)
-    t = np.arange(0, 15, 0.01)
-    rng = np.random.default_rng(7)
-    f = np.cumsum(rng.normal(size=(t.size, 3)), axis=0) * 0.02
-    f[:, 2] -= G
-    motion = HeadMotion(t, f, np.zeros((t.size, 3)))
-    trajectory = washout.run(motion)
+    motion = _wandering_force(7, 0.02)
+    trajectory = _assert_steps_as_it_runs(washout, motion)
     assert washout.limiter.limited_count == 0  # so the poses below are the filter's own
-    washout.reset()
-    steps = np.array([washout.step(t[k], f[k], (0.0, 0.0, 0.0)).pose for k in range(t.size)])
-    np.testing.assert_array_equal(steps, trajectory.pose)
     # The shift is the pivot's share of the head's move: its lateral part is -0.6 sin(roll) x 1 m.
     plain = ClassicalWashout(ClassicalParams(tilt=TiltChannel(lp_omega=4.0, acceleration_limit=0.3)),
                              platform=PLATFORM, seat=None).run(motion).pose

@@ -338,7 +338,8 @@ class ParameterSpace:
         Gains and input limits at their lower bounds; high-pass break frequencies and dampings at
         their upper bounds (less travel for the same input: a sustained step asks
         f / hp_omega^2 and washes out faster with ``hp_omega_b``); the tilt channel at its smallest
-        gain, slowest low-pass and rate limit and its smallest angle limit. A maneuver this set
+        gain, slowest low-pass, rate and acceleration limits, its smallest angle limit and its pivot
+        at the platform's centre (no translation for the tilt). A maneuver this set
         cannot keep inside the envelope is taken as one that no set within the bounds can (the
         washout's travel is monotone in each of these parameters for the step-like inputs that
         exhaust an envelope; a proof for every input it is not). For the MPC: the washout weights
@@ -355,7 +356,7 @@ class ParameterSpace:
                 out.append(hi)
             elif name in ("tilt.lp_zeta",):
                 out.append(hi)
-            else:  # gains, limits, lp_omega, rate_limit, angle_limit
+            else:  # gains, limits, lp_omega, rate, acceleration and angle limits, the tilt's pivot
                 out.append(lo)
         return np.array(out)
 

@@ -40,9 +40,10 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: so that the default ``cueing tune`` finishes in about 110 s on two (shared) cores, measured by
 #: ``benchmarks/bench_tuning.py`` (102 s on 22 December 2026, the tune's own time; about 10 s of
 #: it is fixed: the flights, the reference, the attribution, the report). A candidate takes about
-#: 0.18 s on one core (the tuned set; 0.37 s for the defaults, which the limiter acts on). A population of 20 over 36 dimensions is small for DE;
-#: at this budget more generations beat a wider population (measured: 0.855 vs 0.850 objective
-#: with 32, within the seed-to-seed spread) and the polish does the rest.
+#: 0.18 s on one core (the tuned set; 0.37 s for the defaults, which the limiter acts on). A
+#: population of 20 over 36 dimensions is small for DE; at this budget more generations beat a
+#: wider population (measured: 0.855 vs 0.850 objective with 32, within the seed-to-seed spread)
+#: and the polish does the rest.
 DEFAULT_BUDGET = 720
 DEFAULT_POPSIZE = 20
 #: Share of the budget spent on the local polish.
@@ -50,11 +51,11 @@ DEFAULT_POLISH = 0.25
 
 #: What the default tune searches: every parameter with default bounds (36: gain, input limit,
 #: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass,
-#: rate and acceleration limits and pivot); only ``tilt.angle_limit`` stays. Measured on the default
-#: maneuvers: freeing the input limits and first-order break frequencies is what lets the heave channel give full-gain
-#: small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter set of gains and
-#: break frequencies only reached 0.87 with twice the budget). The tilt acceleration limit
-#: (December 2026): free, the default tune's held-out mean cut is +2.3 % (seeds 1, 2: +5.0 %, -2.0 %)
+#: rate and acceleration limits and pivot); only ``tilt.angle_limit`` stays. Measured on the
+#: default maneuvers: freeing the input limits and first-order break frequencies is what lets the
+#: heave channel give full-gain small cues while the F-16's 3.6 g is clipped at the input (a
+#: 15-parameter set of gains and break frequencies only reached 0.87 with twice the budget). The
+#: tilt acceleration limit (December 2026): free, the default tune's held-out mean cut is +2.3 % (seeds 1, 2: +5.0 %, -2.0 %)
 #: against -6.0 % (-5.5 %, -1.5 %) with none, the tuning cut 16.1 % against 16.5 %; with three times
 #: the budget the search takes it to its upper bound on seed 0 (held-out -5.4 %): the tuning set's
 #: sustained lateral steps prefer the fastest tilt, the 737 flights a smooth one. The tilt pivot

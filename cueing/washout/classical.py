@@ -352,7 +352,8 @@ class ClassicalWashout:
 
     # -- the per-sample nonlinear parts, shared by step and run ------------------------------
     def _tilt_track(self, axis: int, targets: list) -> list:
-        """Tilt angles [rad] following ``targets`` [rad] within the angle and rate limits.
+        """Tilt angles [rad] following ``targets`` [rad] (within the angle limit:
+        :meth:`_tilt_targets`) within the rate limit.
 
         A plain-float loop shared by ``step`` (one target) and ``run`` (all of them), so both give
         the same numbers to the last bit.
@@ -360,16 +361,12 @@ class ClassicalWashout:
         tilt = self.params.tilt
         if tilt.acceleration_limit < math.inf:
             return self._tilt_track_smooth(axis, targets)
-        limit, max_step = tilt.angle_limit, tilt.rate_limit * self.dt
+        max_step = tilt.rate_limit * self.dt
         angle = self._tilt[axis]
         out = []
         append = out.append
         for target in targets:
-            # Clamps written out: builtins min/max cost twice as much in this hot loop.
-            if target > limit:
-                target = limit
-            elif target < -limit:
-                target = -limit
+            # Clamp written out: builtins min/max cost twice as much in this hot loop.
             delta = target - angle
             if delta > max_step:
                 delta = max_step
@@ -388,7 +385,7 @@ class ClassicalWashout:
         ``q (sqrt(1/4 + 2 e / q) - 1/2)``. (Worked in steps, not rates: fewer operations in this
         hot loop.)"""
         tilt = self.params.tilt
-        limit, dt = tilt.angle_limit, self.dt
+        dt = self.dt
         step_max = tilt.rate_limit * dt
         q = tilt.acceleration_limit * dt * dt
         two_over_q = 2.0 / q
@@ -399,10 +396,6 @@ class ClassicalWashout:
         out = []
         append = out.append
         for target in targets:
-            if target > limit:
-                target = limit
-            elif target < -limit:
-                target = -limit
             error = target - angle
             if error >= 0.0:
                 if error >= far:
@@ -440,19 +433,18 @@ class ClassicalWashout:
         return (k * (x - (cp * x + sp * sr * y + sp * cr * z)), k * (y - (cr * y - sr * z)),
                 k * (z - (-sp * x + cp * sr * y + cp * cr * z)))
 
-    @staticmethod
-    def _tilt_targets(lp_sway, lp_surge) -> tuple[list, list]:
-        """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2]
-        (arrays, one sample or all; beyond 1 g the tilt is 90 deg).
+    def _tilt_targets(self, lp_sway, lp_surge) -> tuple[list, list]:
+        """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2],
+        within the angle limit (arrays, one sample or all).
 
         Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi).
         NumPy's ``arcsin`` in both ``step`` and ``run`` (not ``math.asin`` in one of them): the
         two then agree to the last bit on any machine, whatever NumPy's SIMD loop is there.
         """
-        g = STANDARD_GRAVITY
+        g, limit = STANDARD_GRAVITY, self.params.tilt.angle_limit
         roll = np.negative(np.arcsin(np.clip(np.asarray(lp_sway) / g, -1.0, 1.0)))
         pitch = np.arcsin(np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
-        return roll.tolist(), pitch.tolist()
+        return np.clip(roll, -limit, limit).tolist(), np.clip(pitch, -limit, limit).tolist()
 
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
         if self.seat is None:

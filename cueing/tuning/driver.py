@@ -51,19 +51,19 @@ DEFAULT_POLISH = 0.25
 
 #: What the default tune searches: every parameter with default bounds (36: gain, input limit,
 #: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass,
-#: rate and acceleration limits and pivot); only ``tilt.angle_limit`` stays. Measured on the
-#: default maneuvers: freeing the input limits and first-order break frequencies is what lets the
-#: heave channel give full-gain small cues while the F-16's 3.6 g is clipped at the input (a
-#: 15-parameter set of gains and break frequencies only reached 0.87 with twice the budget). The
-#: tilt acceleration limit (December 2026): free, the default tune's held-out mean cut is +2.3 % (seeds 1, 2: +5.0 %, -2.0 %)
-#: against -6.0 % (-5.5 %, -1.5 %) with none, the tuning cut 16.1 % against 16.5 %; with three times
-#: the budget the search takes it to its upper bound on seed 0 (held-out -5.4 %): the tuning set's
-#: sustained lateral steps prefer the fastest tilt, the 737 flights a smooth one. The tilt pivot
-#: (22 December 2026) resolves that: tilting about the head, the fast tilt's rate switches are
-#: no longer felt as force. Free, the tuning / held-out mean cuts are 17.1 / 7.9 % (seeds 1, 2:
-#: 18.4 / 4.6 %, 17.5 / 2.8 %) against 16.1 / 2.3 % (17.3 / 5.0 %, 16.3 / -2.0 %) without it, and
-#: three times the budget now helps both: 18.9 / 10.7 % on seed 0 (pivot 0.99, acceleration limit
-#: 1.76 rad/s^2) against 17.3 / -5.4 %.
+#: rate and acceleration limits and pivot); only ``tilt.angle_limit`` stays. Measured on the default
+#: maneuvers: freeing the input limits and first-order break frequencies is what lets the heave
+#: channel give full-gain small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter
+#: set of gains and break frequencies only reached 0.87 with twice the budget). The tilt
+#: acceleration limit (December 2026): free, the default tune's held-out mean cut is +2.3 % (seeds
+#: 1, 2: +5.0 %, -2.0 %) against -6.0 % (-5.5 %, -1.5 %) with none, the tuning cut 16.1 % against
+#: 16.5 %; with three times the budget the search takes it to its upper bound on seed 0 (held-out
+#: -5.4 %): the tuning set's sustained lateral steps prefer the fastest tilt, the 737 flights a
+#: smooth one. The tilt pivot (22 December 2026) resolves that: tilting about the head, the fast
+#: tilt's rate switches are no longer felt as force. Free, the tuning / held-out mean cuts are
+#: 17.1 / 7.9 % (seeds 1, 2: 18.4 / 4.6 %, 17.5 / 2.8 %) against 16.1 / 2.3 % (17.3 / 5.0 %,
+#: 16.3 / -2.0 %) without it, and three times the budget now helps both: 18.9 / 10.7 % on seed 0
+#: (pivot 0.99, acceleration limit 1.76 rad/s^2) against 17.3 / -5.4 %.
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per

@@ -175,6 +175,61 @@ def test_tilt_pivot_steps_as_it_runs_and_is_checked():
     assert ClassicalParams.from_dict(ClassicalParams(tilt=TiltChannel(pivot=0.25)).to_dict()).tilt.pivot == 0.25
 
 
+def _surge_only(**surge):
+    """The surge channel alone at unit gain (no tilt): the pose's x is the channel's position."""
+    return ClassicalParams(surge=TranslationalChannel(gain=1.0, **surge), tilt=TiltChannel(gain=0.0))
+
+
+def test_stiffening_at_a_far_excursion_is_the_linear_tustin_channel():
+    # The spring loop is the trapezoidal rule, so at a constant break frequency it must be the
+    # Tustin filter of the linear channel, with and without the 1st-order high-pass.
+    motion = _wandering_force(11, 0.03)
+    for omega_b in (0.0, 0.6):
+        shape = dict(hp_omega=1.3, hp_zeta=0.8, hp_omega_b=omega_b)
+        linear = ClassicalWashout(_surge_only(**shape), PLATFORM, seat=None).run(motion).pose[:, 0]
+        far = ClassicalWashout(_surge_only(**shape, stiffening_excursion=1e9), PLATFORM, seat=None).run(motion).pose[:, 0]
+        assert np.abs(linear).max() > 0.05
+        # Round-off only (a forward-Euler spring is off by about 1e-3 here): 5e-11 measured.
+        assert np.abs(far - linear).max() < 1e-9 * np.abs(linear).max()
+
+
+def test_stiffening_holds_a_sustained_force_where_the_stiffened_spring_balances_it():
+    # Without the 1st-order high-pass a sustained f leaves the offset where the spring balances
+    # it: hp_omega^2 (1 + (x / e)^2) x = f, a cubic (f / hp_omega^2 = 0.25 m when linear).
+    omega, e, f = 2.0, 0.05, 1.0
+    t = np.arange(0, 30, 0.01)
+    motion = _motion(t, fx=np.where(t > 1, f, 0.0))
+    held = {}
+    for excursion in (math.inf, e):
+        washout = ClassicalWashout(_surge_only(hp_omega=omega, hp_omega_b=0.0, stiffening_excursion=excursion),
+                                   PLATFORM, seat=None)
+        washout.run(motion)
+        held[excursion] = washout.last_desired_pose[:, 0]
+    root = [r.real for r in np.roots([omega**2 / e**2, 0.0, omega**2, -f]) if abs(r.imag) < 1e-12]
+    assert held[math.inf][-1] == pytest.approx(f / omega**2, rel=1e-6)
+    assert held[e][-1] == pytest.approx(root[0], rel=1e-6) and root[0] < 0.6 * f / omega**2
+    # The same small force moves both alike: the stiffening grows as (x / e)^2.
+    small = _motion(t, fx=0.02 * np.sin(2.0 * t))
+    x = [ClassicalWashout(_surge_only(hp_omega=omega, stiffening_excursion=k), PLATFORM, seat=None).run(small).pose[:, 0]
+         for k in (math.inf, e)]
+    assert np.abs(x[1] - x[0]).max() < 0.01 * np.abs(x[0]).max()
+
+
+def test_stiffening_steps_as_it_runs_and_is_checked():
+    stiff = TranslationalChannel(hp_omega=0.5, stiffening_excursion=0.04)
+    params = ClassicalParams(sway=stiff, heave=TranslationalChannel(hp_omega=0.4, hp_omega_b=0.0,
+                                                                    stiffening_excursion=0.03))
+    washout = ClassicalWashout(params, platform=PLATFORM)
+    _assert_steps_as_it_runs(washout, _wandering_force(13, 0.01))
+    assert washout.limiter.limited_count == 0
+    for bad in (0.0, -1.0, float("nan"), True, "stiff"):
+        with pytest.raises(InputError, match="sway.stiffening_excursion"):
+            ClassicalParams(sway=TranslationalChannel(stiffening_excursion=bad))
+    for excursion in (0.07, math.inf):
+        params = ClassicalParams(heave=TranslationalChannel(stiffening_excursion=excursion))
+        assert ClassicalParams.from_dict(params.to_dict()).heave.stiffening_excursion == excursion
+
+
 def test_rotation_washes_out(washout):
     t = np.arange(0, 40, 0.01)
     pose = washout.run(_motion(t, wz=np.where(t > 1, 0.2, 0.0))).pose

@@ -207,6 +207,24 @@ def test_the_pivot_may_be_fixed_at_the_head_itself():
     assert "tilt.pivot" not in space.free and space.params(space.vector(ClassicalParams())).tilt.pivot == 1.0
 
 
+def test_stiffening_is_searched_on_a_log_scale_from_a_linear_start():
+    space = ParameterSpace(fixed=resolve_free(ClassicalParams()))
+    names = [f"{t}.stiffening_excursion" for t in ("surge", "sway", "heave")]
+    index = [space.free.index(n) for n in names]
+    # The start's inf (a linear channel) enters at the upper bound, 1 m; the middle of the unit
+    # cube is the bounds' geometric mean, 0.1 m; the conservative set is the stiffest spring.
+    np.testing.assert_array_equal(space.x0()[index], 1.0)
+    np.testing.assert_allclose(space.scale(np.full(space.dimension, 0.5))[index], 0.1, rtol=1e-12)
+    np.testing.assert_array_equal(space.conservative()[index], 0.01)
+    linear = ParameterSpace(fixed=resolve_free(ClassicalParams(), fixed={"sway.stiffening_excursion": math.inf}))
+    assert "sway.stiffening_excursion" not in linear.free
+    assert linear.params(linear.x0()).sway.stiffening_excursion == math.inf
+    with pytest.raises(InputError, match="sway.stiffening_excursion: expected a finite value > 0"):
+        ParameterSpace(bounds={"sway.stiffening_excursion": (0.01, math.inf)})
+    with pytest.raises(InputError, match=r"heave.stiffening_excursion: expected a finite value > 0 \[m\], got 0.0"):
+        ParameterSpace(bounds={"heave.stiffening_excursion": (0.0, 0.5)})
+
+
 def test_unreachable_maneuver_is_named_or_dropped():
     # A surge channel forced to follow a sustained force with almost no washout cannot stay in.
     kw = dict(free=["sway.gain"], bounds={"surge.hp_omega": (0.2, 0.3)},

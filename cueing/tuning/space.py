@@ -13,6 +13,7 @@ parameter          default bounds   note
 ``<t>.hp_zeta``    0.5 .. 1.5       its damping
 ``<t>.hp_omega_b`` 0 .. 2 rad/s     extra 1st-order high-pass (0 = none)
 ``<t>.limit``      0.5 .. 10 m/s^2  input limit on the scaled specific force
+``<t>.stiffening_excursion`` 0.01 .. 1 m  log scale; the start's ``inf`` (linear) enters at 1 m
 ``<r>.gain``       0.1 .. 1.0       rotational channels roll, pitch, yaw [-]
 ``<r>.hp_omega``   0.2 .. 5 rad/s
 ``<r>.hp_zeta``    0.5 .. 1.5
@@ -85,6 +86,8 @@ def _catalogue():
         cat[f"{ch}.hp_omega"] = (0.0, inf, (0.2, 5.0), "rad/s")
         cat[f"{ch}.hp_zeta"] = (0.0, inf, (0.5, 1.5), "-")
         cat[f"{ch}.hp_omega_b"] = (0.0, inf, (0.0, 2.0), "rad/s")
+        if ch in TRANSLATIONS:  # searched on a log scale; the start's inf (linear) enters at 1 m
+            cat[f"{ch}.stiffening_excursion"] = (0.0, inf, (0.01, 1.0), "m")
     cat["tilt.gain"] = (0.0, inf, (0.0, 1.0), "-")
     cat["tilt.lp_omega"] = (0.0, inf, (0.3, 5.0), "rad/s")
     cat["tilt.lp_zeta"] = (0.0, inf, (0.5, 1.5), "-")
@@ -146,8 +149,9 @@ class Family:
 CLASSICAL = Family("classical", ClassicalParams, CATALOGUE,
                    frozenset(n for n in NAMES if n.split(".")[1] in ("limit", "hp_omega", "hp_zeta", "lp_omega",
                                                                       "lp_zeta", "rate_limit", "angle_limit",
-                                                                      "acceleration_limit")),
-                   frozenset({"tilt.acceleration_limit"}))
+                                                                      "acceleration_limit",
+                                                                      "stiffening_excursion")),
+                   frozenset({"tilt.acceleration_limit", *(f"{t}.stiffening_excursion" for t in TRANSLATIONS)}))
 MPC = Family("mpc", MPCWeights, MPC_CATALOGUE, frozenset(), frozenset(MPC_NAMES))
 FAMILIES = {f.name: f for f in (CLASSICAL, MPC)}
 
@@ -175,7 +179,7 @@ def _check_name(name, what: str, family: Family = CLASSICAL) -> str:
 
 
 #: Parameters whose ``inf`` means "no such limit": a value they may be fixed at (never a bound).
-UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit"})
+UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit", *(f"{t}.stiffening_excursion" for t in TRANSLATIONS)})
 
 
 def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited: bool = False) -> float:

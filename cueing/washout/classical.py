@@ -2,12 +2,14 @@
 
 ::
 
-    f - f_rest --gain, limit--> high-pass (2nd order, 1st order) --1/s^2--> x, y, z
+    f - f_rest --gain, limit--> high-pass (2nd order*, 1st order) --1/s^2--> x, y, z
                --tilt gain--> low-pass (2nd order) --asin(f/g)--> angle limit, rate limit --+
                           tilt pivot k: x, y, z += k (r - R_tilt r), r the head's position |
     omega      --gain, limit--> high-pass (2nd order, 1st order) --1/s-----------> angles <-+
     f - felt f of the applied pose (what the platform does not deliver) --> seat load, lateral [g]
     pose ----------------------------------------------------------------> safety limiter --> platform
+
+    * optionally stiffening with the channel's position (``stiffening_excursion``)
 
 The channels work in the platform's base frame with head axes taken as base axes (the
 Reid & Nahon transformations L_IS and T_s are the identity at the platform's small angles);
@@ -61,6 +63,13 @@ class TranslationalChannel:
     hp_omega_b : float
         Break frequency of the extra 1st-order high-pass [rad/s]; 0 = none (then a sustained
         acceleration leaves a constant offset of f / hp_omega^2).
+    stiffening_excursion : float
+        Excursion [m] at which the 2nd-order high-pass's break frequency has grown by sqrt(2);
+        ``inf`` (default) = none, a linear washout. The break frequency is
+        ``hp_omega sqrt(1 + (x / stiffening_excursion)^2)`` at the channel's position ``x`` (its
+        damping ratio kept), a spring that stiffens with the stroke in use: small, broadband motion
+        (turbulence) is washed out slowly and so reproduced with little false cue, large sustained
+        inputs are pushed back as hard as a fast linear washout would.
     """
 
     gain: float = 0.5
@@ -68,9 +77,22 @@ class TranslationalChannel:
     hp_omega: float = 2.0
     hp_zeta: float = 1.0
     hp_omega_b: float = 0.5
+    stiffening_excursion: float = math.inf
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
+        e = self.stiffening_excursion
+        if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e > 0 and not math.isnan(e)):
+            raise InputError(f"{name}.stiffening_excursion: expected a value > 0 [m] (inf: none, a linear "
+                             f"washout), got {e!r}")
+
+    @property
+    def stiffens(self) -> bool:
+        return self.stiffening_excursion < math.inf
+
+    def first_order_filter(self):
+        """(num, den) of the extra 1st-order high-pass, or None (``hp_omega_b`` 0)."""
+        return ([1.0, 0.0], [1.0, self.hp_omega_b]) if self.hp_omega_b > 0 else None
 
     def position_filter(self):
         """(num, den) from scaled specific force [m/s^2] to position [m]: high-passes then 1/s^2."""
@@ -320,6 +342,10 @@ class ClassicalWashout:
         self.seat = seat
         p = params
         self._translational = [DiscreteFilter(*getattr(p, n).position_filter(), self.dt) for n in _TRANSLATIONS]
+        # A stiffening channel: its linear 1st-order high-pass (or none), then the spring loop.
+        self._stiffening = [getattr(p, n).stiffens for n in _TRANSLATIONS]
+        self._first_order = [DiscreteFilter(*getattr(p, n).first_order_filter(), self.dt)
+                             if getattr(p, n).first_order_filter() is not None else None for n in _TRANSLATIONS]
         self._rotational = [DiscreteFilter(*getattr(p, n).angle_filter(), self.dt) for n in _ROTATIONS]
         self._tilt_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt) for _ in range(2)]
         # The sustained part of the vehicle's force: what the heave and tilt channels pass to the seat.
@@ -341,6 +367,10 @@ class ClassicalWashout:
             f.reset()
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
         self._tilt_rate = [0.0, 0.0]  # their rates [rad/s] (with an acceleration limit)
+        for f in self._first_order:
+            if f is not None:
+                f.reset()
+        self._spring = [(0.0, 0.0, 0.0)] * 3  # stiffening channels: position, velocity, last input
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
         self.limiter.reset()
         self.invalid_samples = 0
@@ -375,6 +405,35 @@ class ClassicalWashout:
             angle += delta
             append(angle)
         self._tilt[axis] = angle
+        return out
+
+    def _spring_track(self, axis: int, inputs: list) -> list:
+        """Positions [m] of the stiffening translational channel ``axis`` driven by ``inputs``
+        (the scaled specific force after its 1st-order high-pass) [m/s^2].
+
+        ``x'' = h - 2 zeta w x' - w^2 x`` with ``w = hp_omega sqrt(1 + (x / e)^2)``, by the
+        trapezoidal rule with ``w`` taken at the position a sample before: at a constant ``w`` this
+        is the Tustin filter of the linear channel (to round-off, tested), so the stiffening is the
+        only change. Plain floats, shared by ``step`` and ``run`` as :meth:`_tilt_track` is.
+        """
+        ch = getattr(self.params, _TRANSLATIONS[axis])
+        a = 0.5 * self.dt
+        # In units of the half step a: stiff = (w a)^2, damp = 2 zeta w a (fewer operations a sample).
+        stiff_0 = (ch.hp_omega * a) ** 2
+        stiff_per_x2 = stiff_0 / (ch.stiffening_excursion * ch.stiffening_excursion)
+        two_zeta, two_over_a = 2.0 * ch.hp_zeta, 2.0 / a
+        sqrt = math.sqrt
+        x, v, h0 = self._spring[axis]
+        out = []
+        append = out.append
+        for h1 in inputs:
+            stiff = stiff_0 + stiff_per_x2 * x * x
+            damp = two_zeta * sqrt(stiff)
+            v1 = (v * (1.0 - damp - stiff) + a * (h0 + h1) - two_over_a * stiff * x) / (1.0 + damp + stiff)
+            x += a * (v + v1)
+            v, h0 = v1, h1
+            append(x)
+        self._spring[axis] = (x, v, h0)
         return out
 
     def _tilt_track_smooth(self, axis: int, targets: list) -> list:
@@ -510,7 +569,11 @@ class ClassicalWashout:
         pose = [0.0] * 6
         for i in range(3):
             u = min(max(self._gains_t[i] * dev[i], -self._limits_t[i]), self._limits_t[i])
-            pose[i] = self._translational[i].step(u)
+            if self._stiffening[i]:
+                first = self._first_order[i]
+                pose[i] = self._spring_track(i, [first.step(u) if first is not None else u])[0]
+            else:
+                pose[i] = self._translational[i].step(u)
         for i, w in enumerate((wx, wy, wz)):
             u = min(max(self._gains_r[i] * w, -self._limits_r[i]), self._limits_r[i])
             pose[3 + i] = self._rotational[i].step(u)
@@ -552,7 +615,11 @@ class ClassicalWashout:
         poses = np.zeros((n, 6))
         for i in range(3):
             u = np.clip(self._gains_t[i] * dev[:, i], -self._limits_t[i], self._limits_t[i])
-            poses[:, i] = self._translational[i].run(u)
+            if self._stiffening[i]:
+                first = self._first_order[i]
+                poses[:, i] = self._spring_track(i, (first.run(u) if first is not None else u).tolist())
+            else:
+                poses[:, i] = self._translational[i].run(u)
             w = np.clip(self._gains_r[i] * motion.angular_velocity[:, i], -self._limits_r[i], self._limits_r[i])
             poses[:, 3 + i] = self._rotational[i].run(w)
         gain = self.params.tilt.gain

@@ -144,6 +144,41 @@ def test_feasibility_first_never_returns_an_infeasible_best():
     assert rank_key(0.1, math.inf) < rank_key(0.2, math.inf)
 
 
+class _Bowl:
+    """A backend on a separable bowl, sum_k (x_k - 0.4)^2, feasible everywhere (x in the unit box)."""
+
+    workers = 1
+    name = "bowl"
+
+    def map(self, xs):
+        return [Record(x=list(x), violation=0.0, objective=float(np.sum((np.asarray(x) - 0.4) ** 2)), costs=None,
+                       use=[0.0], worst=["stroke"], limited=[0]) for x in xs]
+
+    def close(self, cancel=False):
+        pass
+
+
+def test_the_polish_moves_every_improving_coordinate_at_once():
+    names = ("surge.gain", "sway.gain", "heave.gain", "roll.gain", "pitch.gain", "yaw.gain")
+    bounds = {n: (0.0, 1.0) for n in names}
+    space = ParameterSpace(bounds=bounds, fixed=resolve_free(ClassicalParams(), free=[], bounds=bounds))
+    search = Search(space, _Bowl(), budget=1000, popsize=5, seed=0, polish=0.5, seeds=[], checkpoint=None,
+                    options={}, progress=Progress(1000, False))
+    # Three polish steps (0.05) from the bottom in every coordinate.
+    center = np.full(6, 0.25)
+    search.polish_state = {"center": center.tolist(), "record": _Bowl().map([center])[0].as_dict(),
+                           "step": 0.05, "iteration": 0, "start_evaluations": 0}
+    search.phase = "polish"
+    for _ in range(3):
+        search._polish_iteration()
+    # A compass search alone would have moved three of the 18 steps; each iteration scores the
+    # 12 compass points and the two combined moves.
+    np.testing.assert_allclose(search.polish_state["center"], 0.4, atol=1e-12)
+    assert search.evaluations == 3 * (12 + 2) and search.polish_state["step"] == 0.05
+    search._polish_iteration()  # at the bottom: nothing improves, so the step halves
+    assert search.polish_state["step"] == 0.025 and search.evaluations == 3 * 14 + 12
+
+
 # ---------------------------------------------------------------------- checkpoint, resume, Ctrl-C
 def _interrupt_at(generation):
     def progress(phase, step, **_):

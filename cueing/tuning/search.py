@@ -30,9 +30,11 @@ check**.
 Polish
 ------
 A compass (pattern) search in the unit-scaled box from the DE's best feasible point: each
-iteration scores the 2n points ``x +- s e_k`` in parallel, moves to the best one that is feasible
-and better, else halves s (from 0.05 of each range down to 1/1024). Infeasible points are never
-accepted, so the polish keeps feasibility. It gets a fixed share of the budget (default 25 %).
+iteration scores the 2n points ``x +- s e_k`` in parallel, then the two combined moves ``x +
+s sum_k d_k e_k`` and ``x + s/2 sum_k d_k e_k`` over the coordinates whose own move was feasible
+and better (``d_k`` its sign), moves to the best of them all that is feasible and better, else
+halves s (from 0.05 of each range down to 1/1024). Infeasible points are never accepted, so the
+polish keeps feasibility. It gets a fixed share of the budget (default 25 %).
 """
 
 from __future__ import annotations
@@ -333,6 +335,13 @@ class Search:
             return
         records = self._score(points)
         here = Record.from_dict(st["record"])
+        # The combined moves: every coordinate that improved alone, at once, at the step and at
+        # half of it (two points, one round on two workers). A compass search moves along one
+        # coordinate an iteration; the tune's objective is nearly separable near its optimum.
+        combined = self._combined_moves(center, step, points, records, here)[:self.budget - self.evaluations]
+        if combined:
+            points = points + combined
+            records = records + self._score(combined)
         best_k = min(range(len(records)), key=lambda k: rank_key(records[k].violation, records[k].objective))
         r = records[best_k]
         if r.feasible and rank_key(r.violation, r.objective) < rank_key(here.violation, here.objective):
@@ -344,6 +353,27 @@ class Search:
             self.phase = "done"
         self._report("polish", st["iteration"])
         self.save()
+
+    @staticmethod
+    def _combined_moves(center, step, points, records, here) -> list:
+        """The points ``center + f step sum_k d_k e_k`` for ``f`` 1 and 1/2, ``d_k`` the sign of
+        the compass move along coordinate ``k`` that is feasible and better than ``here`` (the
+        better of the two when both are); [] when fewer than two coordinates improved."""
+        here_key = rank_key(here.violation, here.objective)
+        best = {}
+        for p, rec in zip(points, records):
+            key = rank_key(rec.violation, rec.objective)
+            if not rec.feasible or key >= here_key:
+                continue
+            k = int(np.flatnonzero(p != center)[0])
+            if k not in best or key < best[k][0]:
+                best[k] = (key, np.sign(p[k] - center[k]))
+        if len(best) < 2:
+            return []
+        direction = np.zeros_like(center)
+        for k, (_, sign) in best.items():
+            direction[k] = sign
+        return [np.clip(center + f * step * direction, 0.0, 1.0) for f in (1.0, 0.5)]
 
     def run(self, resume_state: dict | None = None) -> Record:
         """Run to the end of the budget (or the time limit); returns the best record."""

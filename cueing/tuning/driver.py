@@ -36,22 +36,25 @@ DEFAULT_TUNING = (
 #: (Dutch roll, turn entry, turbulence: the 737 versions of the Cessna's).
 DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsim-737-turbulence")
 
-#: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized
-#: so that the default ``cueing tune`` finishes in about 110 s on two (shared) cores, measured by
-#: ``benchmarks/bench_tuning.py`` (102 s on 22 December 2026, the tune's own time; about 10 s of
-#: it is fixed: the flights, the reference, the attribution, the report). A candidate takes about
-#: 0.18 s on one core (the tuned set; 0.37 s for the defaults, which the limiter acts on). A
-#: population of 20 over 36 dimensions is small for DE; at this budget more generations beat a
-#: wider population (measured: 0.855 vs 0.850 objective with 32, within the seed-to-seed spread)
-#: and the polish does the rest.
+#: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized so
+#: that the default ``cueing tune`` finishes within 120 s on two (shared) cores, measured by
+#: ``benchmarks/bench_tuning.py`` (114 s for the whole command on 22 December 2026; the tune's own
+#: time was 102 s before the stiffening excursions; about 10 s of it is fixed: the flights, the
+#: reference, the attribution, the report). A candidate takes about 0.23 s on one core (the tuned
+#: set, whose three stiffening channels are per-sample loops, 0.05 s of it; 0.37 s for the defaults,
+#: which the limiter acts on). A population of 20 over 39 dimensions is small for DE; at this budget
+#: more generations beat a wider population (measured: 0.855 vs 0.850 objective with 32, within the
+#: seed-to-seed spread) and the polish does the rest.
 DEFAULT_BUDGET = 720
 DEFAULT_POPSIZE = 20
-#: Share of the budget spent on the local polish.
+#: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined
+#: moves: objective 0.812 at 0.25, 0.853 at 0.5, 0.864 at 0.75: the DE's generations matter more).
 DEFAULT_POLISH = 0.25
 
-#: What the default tune searches: every parameter with default bounds (36: gain, input limit,
-#: high-pass break frequencies and damping of the six channels; the tilt channel's gain, low-pass,
-#: rate and acceleration limits and pivot); only ``tilt.angle_limit`` stays. Measured on the default
+#: What the default tune searches: every parameter with default bounds (39: gain, input limit,
+#: high-pass break frequencies and damping of the six channels, the translational channels'
+#: stiffening excursions; the tilt channel's gain, low-pass, rate and acceleration limits and
+#: pivot); only ``tilt.angle_limit`` stays. Measured on the default
 #: maneuvers: freeing the input limits and first-order break frequencies is what lets the heave
 #: channel give full-gain small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter
 #: set of gains and break frequencies only reached 0.87 with twice the budget). The tilt
@@ -63,7 +66,10 @@ DEFAULT_POLISH = 0.25
 #: tilt's rate switches are no longer felt as force. Free, the tuning / held-out mean cuts are
 #: 17.1 / 7.9 % (seeds 1, 2: 18.4 / 4.6 %, 17.5 / 2.8 %) against 16.1 / 2.3 % (17.3 / 5.0 %,
 #: 16.3 / -2.0 %) without it, and three times the budget now helps both: 18.9 / 10.7 % on seed 0
-#: (pivot 0.99, acceleration limit 1.76 rad/s^2) against 17.3 / -5.4 %.
+#: (pivot 0.99, acceleration limit 1.76 rad/s^2) against 17.3 / -5.4 %. The stiffening
+#: excursions (22 December 2026) give 18.8 / 10.2 % (20.4 / 8.0 %, 19.2 / 9.6 %), and three times
+#: the budget 23.3 / 9.4 %; the polish's combined moves then 20.8 / 10.3 % (21.4 / 6.7 %,
+#: 20.4 / 10.3 %) at the default budget.
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per

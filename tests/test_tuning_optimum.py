@@ -180,3 +180,23 @@ def test_the_cache_key_changes_with_the_pilot_model(monkeypatch):
     changed = PilotParams(seat=dataclasses.replace(SeatPressureParams(), contact_area=0.01))
     monkeypatch.setattr(perception, "PilotParams", lambda: changed)
     assert _model_key() != before
+
+
+def test_the_cache_key_changes_with_the_scoring_code(monkeypatch, tmp_path):
+    """Figures computed by another scoring rule (the same parameters, other code) are not read."""
+    import sys
+
+    import cueing.tuning.optimum as optimum
+
+    rule = tmp_path / "scoring_rule_under_test.py"
+    rule.write_text("def cost(error):\n    return error ** 2\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(optimum, "SCORING_MODULES", optimum.SCORING_MODULES + ("scoring_rule_under_test",))
+    before = optimum._model_key()
+    assert optimum._model_key() == before
+    rule.write_text("def cost(error):\n    return abs(error)\n")
+    assert optimum._model_key() != before
+    sys.modules.pop("scoring_rule_under_test", None)
+    # Every sensor model's file is in the key, not only the package's __init__.
+    names = {p.name for p in optimum._module_sources(["cueing.perception"])}
+    assert {"canal.py", "otolith.py", "neck.py", "seat_pressure.py", "__init__.py"} <= names

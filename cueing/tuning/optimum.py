@@ -34,7 +34,8 @@ sustained-force seat as the filters (the seed's, their default; :class:`~cueing.
 ``seat``).
 
 The optimum's figures are cached in a JSON file keyed by the maneuver's data, the platform, the
-seat, the pilot model and the grid, written after every maneuver, so an interrupted or repeated
+seat, the pilot model, the code of the scoring rule and of the optimum (:data:`SCORING_MODULES`)
+and the grid, written after every maneuver, so an interrupted or repeated
 ``cueing tune --optimum`` does not solve again what it has solved.
 """
 
@@ -79,16 +80,41 @@ def _platform_key(platform) -> str:
                                       platform.leg_accel_max))
 
 
+#: The modules whose code the cached optimum's figures come from: the problem and its solvers, the
+#: scoring rule (the cost, the evaluation, the felt motion, every sensor model) and the platform's
+#: and seat's models. Their source is part of the cache key, so figures computed by other code (a
+#: changed scoring rule, say) are not read; an edit that changes no number costs one more solve.
+SCORING_MODULES = ("cueing.washout.optimal", "cueing.washout.fatrop_ocp", "cueing.cost", "cueing.evaluation",
+                   "cueing.felt_motion", "cueing.perception", "platforms.stewart", "platforms.seat")
+
+
+def _module_sources(names) -> list:
+    """The source files of the modules ``names``, every ``.py`` file of a package (sorted)."""
+    import importlib.util
+
+    files = []
+    for name in names:
+        spec = importlib.util.find_spec(name)
+        origin = Path(spec.origin)
+        files += sorted(origin.parent.glob("*.py")) if spec.submodule_search_locations else [origin]
+    return files
+
+
 def _model_key() -> str:
     """A short hash of what the table's costs depend on besides the maneuver, the platform and the
-    grid: the pilot's parameters, the cost's weights and the seat's parameters (all defaults here),
-    so a cache written under another sensor model is not read."""
+    grid: the pilot's parameters, the cost's weights and the seat's parameters (all defaults here)
+    and the code of :data:`SCORING_MODULES`, so a cache written under another sensor model or
+    scoring rule is not read."""
     from cueing.cost import CostWeights
     from cueing.perception import PilotParams
     from platforms import SustainedForceSeat
 
     text = "|".join(repr(x) for x in (PilotParams(), CostWeights(), SustainedForceSeat().params))
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
+    h = hashlib.sha256(text.encode())
+    for path in _module_sources(SCORING_MODULES):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _ignore_interrupt() -> None:

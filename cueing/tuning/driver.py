@@ -69,7 +69,9 @@ DEFAULT_POLISH = 0.25
 #: (pivot 0.99, acceleration limit 1.76 rad/s^2) against 17.3 / -5.4 %. The stiffening
 #: excursions (22 December 2026) give 18.8 / 10.2 % (20.4 / 8.0 %, 19.2 / 9.6 %), and three times
 #: the budget 23.3 / 9.4 %; the polish's combined moves then 20.8 / 10.3 % (21.4 / 6.7 %,
-#: 20.4 / 10.3 %) at the default budget.
+#: 20.4 / 10.3 %) at the default budget and 23.7 / 6.3 % at three times it: a longer search fits
+#: the tuning maneuvers better and the held-out ones again worse, through the roll channel (put
+#: back to its start values: held-out 6.3 -> 10.0 %).
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per

@@ -73,7 +73,8 @@ class TranslationalChannel:
         the default tune with the three excursions free (0.01 to 1 m): tuning / held-out mean cuts
         18.8 / 10.2 % (seeds 1, 2: 20.4 / 8.0 %, 19.2 / 9.6 %) against 17.1 / 7.9 % (18.4 / 4.6 %,
         17.5 / 2.8 %) with linear channels; every seed stiffens all three (heave 16-39 mm, sway
-        42-80 mm), seed 0 with a sway washout of 0.34 rad/s where the linear tune had 1.5.
+        42-80 mm), seed 0 with a sway washout of 0.34 rad/s where the linear tune had 1.5. (With
+        the tune polish's combined moves: 20.8 / 10.3 %.)
     """
 
     gain: float = 0.5
@@ -207,10 +208,11 @@ def _rotational(**kw):
 class ClassicalParams(toml_io.TomlParams):
     """All parameters of the classical washout; defaults are the issue's starting point for hexapod-1.2m.
 
-    Translational gain 0.5, hp_omega 2.0 rad/s, hp_zeta 1.0, hp_omega_b 0.5 rad/s; rotational gain
-    0.5, hp_omega 1.0 rad/s, hp_zeta 1.0, hp_omega_b 0; tilt gain 0.5, lp_omega 1.5 rad/s,
-    lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg, no tilt acceleration limit. Input limits:
-    10 m/s^2 and 1 rad/s (a choice: they clip only the violent, which the safety limiter catches anyway).
+    Translational gain 0.5, hp_omega 2.0 rad/s, hp_zeta 1.0, hp_omega_b 0.5 rad/s, no
+    stiffening; rotational gain 0.5, hp_omega 1.0 rad/s, hp_zeta 1.0, hp_omega_b 0; tilt gain
+    0.5, lp_omega 1.5 rad/s, lp_zeta 1.0, rate limit 3 deg/s, angle limit 15 deg, no tilt
+    acceleration limit. Input limits: 10 m/s^2 and 1 rad/s (a choice: they clip only the
+    violent, which the safety limiter catches anyway).
     ``to_toml``/``from_toml`` write and read one table per channel.
     """
 

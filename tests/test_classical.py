@@ -354,11 +354,19 @@ def test_wrong_timebase_is_an_error(washout):
 _values = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([math.nan, math.inf, -math.inf, 100.0, -100.0, 1e30]))
 
 
+#: A set of the kind a tune returns: every translational channel stiffening, slow washouts, full
+#: gains, the tilt about the head with an acceleration limit.
+_STIFF = TranslationalChannel(gain=1.0, hp_omega=0.3, hp_omega_b=0.2, stiffening_excursion=0.02)
+_TUNED_KIND = ClassicalParams(surge=_STIFF, sway=_STIFF, heave=_STIFF,
+                              tilt=TiltChannel(gain=1.0, lp_omega=4.0, acceleration_limit=1.0, pivot=1.0))
+
+
+@pytest.mark.parametrize("params", [ClassicalParams(), _TUNED_KIND], ids=["defaults", "tuned-kind"])
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(samples=st.lists(st.tuples(*[_values] * 6), min_size=2, max_size=60), repeat=st.integers(1, 40),
        jitter=st.floats(0.0, 0.02))
-def test_whatever_arrives_the_legs_stay_inside(samples, repeat, jitter):
-    washout = ClassicalWashout(platform=PLATFORM)
+def test_whatever_arrives_the_legs_stay_inside(params, samples, repeat, jitter):
+    washout = ClassicalWashout(params, platform=PLATFORM)
     rng = np.random.default_rng(0)
     poses = []
     for k, sample in enumerate(samples * repeat):
@@ -369,10 +377,11 @@ def test_whatever_arrives_the_legs_stay_inside(samples, repeat, jitter):
     assert report.ok, report.violations[:3]
 
 
+@pytest.mark.parametrize("params", [ClassicalParams(), _TUNED_KIND], ids=["defaults", "tuned-kind"])
 @pytest.mark.parametrize("platform_name", ["hexapod-1.2m", "hexapod-24in"])
-def test_violent_steps_stay_inside(platform_name):
+def test_violent_steps_stay_inside(platform_name, params):
     platform = load_platform(platform_name)
-    washout = ClassicalWashout(platform=platform)
+    washout = ClassicalWashout(params, platform=platform)
     t = np.arange(0, 20, 0.01)
     steps = np.where((t > 1) & (t < 6), 100.0, 0.0)
     motion = HeadMotion(t, np.column_stack([steps, -steps, steps - G]), np.column_stack([steps / 10] * 3))

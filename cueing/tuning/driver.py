@@ -71,7 +71,9 @@ DEFAULT_POLISH = 0.25
 #: the budget 23.3 / 9.4 %; the polish's combined moves then 20.8 / 10.3 % (21.4 / 6.7 %,
 #: 20.4 / 10.3 %) at the default budget and 23.7 / 6.3 % at three times it: a longer search fits
 #: the tuning maneuvers better and the held-out ones again worse, through the roll channel (put
-#: back to its start values: held-out 6.3 -> 10.0 %).
+#: back to its start values: held-out 6.3 -> 10.0 %). The roll channel held at its start values
+#: throughout (``--fix roll.*``, seed 0): 17.5 / 13.4 %. It stays free by default: choosing the free
+#: set by the held-out maneuvers would make them tuning maneuvers in all but name.
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per

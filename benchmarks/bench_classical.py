@@ -8,12 +8,16 @@ from timing import Result, durations_s, summary
 
 from cueing import maneuvers
 from cueing.evaluation import evaluate
-from cueing.washout import ClassicalWashout
+from cueing.washout import ClassicalParams, ClassicalWashout, TiltChannel, TranslationalChannel
+
+#: A set of the kind a tune returns: every per-sample loop on (three stiffening channels, the
+#: tilt's acceleration limit) and the tilt about the head.
+_STIFF = TranslationalChannel(gain=0.6, hp_omega=0.5, hp_omega_b=0.8, stiffening_excursion=0.04)
+TUNED_KIND = ClassicalParams(surge=_STIFF, sway=_STIFF, heave=_STIFF,
+                             tilt=TiltChannel(gain=0.75, lp_omega=3.5, acceleration_limit=0.85, pivot=0.6))
 
 
-def run() -> list[Result]:
-    washout = ClassicalWashout()
-    motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
+def _step_times(washout, motion) -> np.ndarray:
     f, w = motion.specific_force.tolist(), motion.angular_velocity.tolist()
     step_times = []
     for _ in range(3):
@@ -22,11 +26,24 @@ def run() -> list[Result]:
             start = time.perf_counter()
             washout.step(motion.t[k], f[k], w[k])
             step_times.append(time.perf_counter() - start)
-    step_times = np.array(step_times)
+    return np.array(step_times)
+
+
+def run() -> list[Result]:
+    washout = ClassicalWashout()
+    motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
+    step_times = _step_times(washout, motion)
     results = [Result("ClassicalWashout.step, 737 turbulence (p99)", float(np.percentile(step_times, 99) * 1e6),
                       "us", 50.0, summary(step_times, 1e6))]
+    tuned = ClassicalWashout(TUNED_KIND)
+    step_times = _step_times(tuned, motion)
+    results.append(Result("ClassicalWashout.step, tuned kind (stiffening, pivot, accel. limit; p99)",
+                          float(np.percentile(step_times, 99) * 1e6), "us", 50.0, summary(step_times, 1e6)))
     d = durations_s(lambda: washout.run(motion), repeat=30)
     results.append(Result("ClassicalWashout.run, 60 s @ 100 Hz", float(np.median(d) * 1e3), "ms", None, summary(d, 1e3)))
+    d = durations_s(lambda: tuned.run(motion), repeat=30)
+    results.append(Result("ClassicalWashout.run, tuned kind, 60 s @ 100 Hz", float(np.median(d) * 1e3), "ms", None,
+                          summary(d, 1e3)))
     d = durations_s(lambda: evaluate(washout, motion), repeat=30)
     results.append(Result("evaluate 60 s @ 100 Hz (washout..cost)", float(np.median(d) * 1e3), "ms", 20.0,
                           summary(d, 1e3)))

@@ -380,6 +380,25 @@ def test_process_pool_and_dask_give_the_serial_result(small_tune):
     assert by_address.evaluations <= 20
 
 
+def test_a_request_outside_the_envelope_is_scored_without_the_limiter():
+    """The requests are checked first: the same record as the full run, less the limiter's counts."""
+    from cueing.perception import Pilot
+    from cueing.tuning.objective import Context, score_params
+    from cueing.washout import TranslationalChannel
+
+    space = ParameterSpace(fixed=resolve_free(START, FREE), start=START)
+    ctx = Context(space=space, names=list(SMALL), motions=list(SMALL.values()), platform=PLATFORM,
+                  pilot_params=Pilot().params)
+    # Inside: bit for bit the record of the full path (need_costs runs every maneuver through the limiter).
+    inside, full = score_params(ctx, START), score_params(ctx, START, need_costs=True)
+    assert inside.feasible and inside.as_dict() == full.as_dict()
+    # Outside: a surge channel with almost no washout on the sustained surge.
+    outside = ClassicalParams(surge=TranslationalChannel(gain=1.0, hp_omega=0.2, hp_omega_b=0.0))
+    quick, full = score_params(ctx, outside), score_params(ctx, outside, need_costs=True)
+    assert not quick.feasible and quick.violation == full.violation > 0 and quick.use == full.use
+    assert quick.worst == full.worst and quick.limited == [None, None] and full.limited[0] > 0
+
+
 def test_the_search_scores_what_evaluate_scores():
     """The objective's shortcut (no second envelope check) gives evaluate's cost to the last bit."""
     from cueing.evaluation import evaluate

@@ -155,8 +155,9 @@ class Record:
         Largest envelope use per maneuver, before the limiter.
     worst : list of str
         Per maneuver, the limit nearest to (or furthest beyond) its bound: "stroke", "speed", "acceleration".
-    limited : list of int
-        Per maneuver, how many samples the safety limiter changed.
+    limited : list of int or None
+        Per maneuver, how many samples the safety limiter changed (None: not run, for a candidate
+        whose requests leave the envelope).
     """
 
     x: list
@@ -233,8 +234,30 @@ def score_params(ctx: Context, params, need_costs: bool = False, x=None) -> Reco
     washouts = _washouts(ctx, params)
     runs, use, worst, limited = [], [], [], []
     violation = 0.0
-    for motion in ctx.motions:
+    # A classical washout's requests are checked first, and the limiter and the seat run only when
+    # all are inside (or the costs are asked for anyway): on a candidate whose requests leave the
+    # envelope, the limiter acting on them took about half its time, for a record that needs only
+    # the envelope use. Such a record's ``limited`` entries are None (not run).
+    requests = None
+    if ctx.envelope and not need_costs and all(hasattr(w, "request") for w in washouts.values()):
+        requests = []
+        for motion in ctx.motions:
+            washout = washouts[round(motion.dt, 12)]
+            requests.append(washout.request(motion))
+            u, kind, _ = envelope_use(ctx.platform, motion.t, requests[-1].poses)
+            use.append(u)
+            worst.append(kind)
+            violation += max(0.0, u - (1.0 - ctx.margin))
+        if violation > 0.0:
+            return Record(x=[float(v) for v in np.asarray(x)], violation=float(violation), objective=math.inf,
+                          costs=None, use=use, worst=worst, limited=[None] * len(use))
+    for k, motion in enumerate(ctx.motions):
         washout = washouts[round(motion.dt, 12)]
+        if requests is not None:
+            trajectory, seat_command = washout.limit_with_seat(motion, requests[k])
+            runs.append((washout, trajectory, seat_command))
+            limited.append(limited_samples(washout))
+            continue
         trajectory, seat_command = washout.run_with_seat(motion)
         u, kind, _ = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
         if not ctx.envelope:  # perception only: the pilot feels what the filter asks, on a boundless platform

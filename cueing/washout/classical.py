@@ -275,6 +275,13 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
     return sample if math.isfinite(sum(sample)) else None
 
 
+class Request(NamedTuple):
+    """What a classical washout asks of the platform over a maneuver, before the safety limiter."""
+
+    poses: np.ndarray  #: (T, 6) requested poses [m, rad]
+    roll_tilt: np.ndarray  #: (T,) the tilt channel's share of the roll [rad] (the seat's "sustained" drive)
+
+
 @dataclass(frozen=True, eq=False)
 class SeatCommand:
     """Sustained-force seat command over a maneuver: ``t`` [s], ``load_g`` and ``lateral_g`` [g], (T,)."""
@@ -611,6 +618,16 @@ class ClassicalWashout:
     # -- whole maneuvers ---------------------------------------------------------------------
     def run_with_seat(self, motion: HeadMotion) -> tuple[PoseTrajectory, SeatCommand | None]:
         """The platform trajectory and the seat command for a whole maneuver (from rest; resets first)."""
+        return self.limit_with_seat(motion, self.request(motion))
+
+    def request(self, motion: HeadMotion) -> "Request":
+        """What the filter asks of the platform over a whole maneuver, before the safety limiter
+        (from rest; resets first; the poses also as ``last_desired_pose``).
+
+        A tune checks the request against the envelope first and calls :meth:`limit_with_seat`
+        only for a candidate whose requests all stay inside: the limiter acting on the requests
+        of one that does not took about half of such a candidate's time.
+        """
         if not isinstance(motion, HeadMotion):
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
@@ -640,6 +657,15 @@ class ClassicalWashout:
         # What the filter asked for before the safety limiter: tuning must keep this inside the
         # envelope, so that the limiter is never what holds a tuned filter in.
         self.last_desired_pose = poses
+        return Request(poses, tilt[:, 0])
+
+    def limit_with_seat(self, motion: HeadMotion, request: "Request") -> tuple[PoseTrajectory, SeatCommand | None]:
+        """The safety limiter (from rest) and the seat command on ``request``, this filter's
+        :meth:`request` of ``motion``: the platform trajectory and the seat command."""
+        poses = request.poses
+        self.last_desired_pose = poses
+        self.limiter.reset()
+        dev = motion.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
         safe = self.limiter.run(poses)
         trajectory = PoseTrajectory(motion.t, safe)
         if self.seat is None:
@@ -652,7 +678,7 @@ class ClassicalWashout:
         sustained_z = self._sustained_lp[1].run(dev[:, 2])
         g = STANDARD_GRAVITY
         load = np.clip(1.0 - sustained_z / g, *self._seat_range)
-        lateral = (sustained_y + g * np.sin(tilt[:, 0])) / g
+        lateral = (sustained_y + g * np.sin(request.roll_tilt)) / g
         return trajectory, SeatCommand(motion.t, load, lateral)
 
     def run(self, motion: HeadMotion) -> PoseTrajectory:

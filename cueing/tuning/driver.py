@@ -38,13 +38,14 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 
 #: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized so
 #: that the default ``cueing tune`` finishes within 120 s on two (shared) cores, measured by
-#: ``benchmarks/bench_tuning.py`` (114 s for the whole command on 22 December 2026; the tune's own
-#: time was 102 s before the stiffening excursions; about 10 s of it is fixed: the flights, the
-#: reference, the attribution, the report). A candidate takes about 0.23 s on one core (the tuned
-#: set, whose three stiffening channels are per-sample loops, 0.05 s of it; 0.37 s for the defaults,
-#: which the limiter acts on). A population of 20 over 39 dimensions is small for DE; at this budget
-#: more generations beat a wider population (measured: 0.855 vs 0.850 objective with 32, within the
-#: seed-to-seed spread) and the polish does the rest.
+#: ``benchmarks/bench_tuning.py`` (22 December 2026: 114 s for the whole command with the stiffening
+#: excursions; 106 s by ``time`` once an infeasible candidate's requests skipped the limiter, the
+#: tune's own time 101 s against 102 s before the stiffening; about 10 s of it is fixed: the
+#: flights, the reference, the attribution, the report). A feasible candidate takes about 0.23 s on
+#: one core (the tuned set, whose three stiffening channels are per-sample loops, 0.05 s of it); an
+#: infeasible one less, only its requests being computed. A population of 20 over 39 dimensions is
+#: small for DE; at this budget more generations beat a wider population (measured: 0.855 vs 0.850
+#: objective with 32, within the seed-to-seed spread) and the polish does the rest.
 DEFAULT_BUDGET = 720
 DEFAULT_POPSIZE = 20
 #: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined

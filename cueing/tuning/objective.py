@@ -239,35 +239,31 @@ def score_params(ctx: Context, params, need_costs: bool = False, x=None) -> Reco
     # envelope, the limiter acting on them took about half its time, for a record that needs only
     # the envelope use. Such a record's ``limited`` entries are None (not run).
     requests = None
-    if ctx.envelope and not need_costs and all(hasattr(w, "request") for w in washouts.values()):
-        requests = []
-        for motion in ctx.motions:
-            washout = washouts[round(motion.dt, 12)]
-            requests.append(washout.request(motion))
-            u, kind, _ = envelope_use(ctx.platform, motion.t, requests[-1].poses)
+    if all(hasattr(w, "request") for w in washouts.values()):
+        requests = [washouts[round(m.dt, 12)].request(m) for m in ctx.motions]
+        for motion, request in zip(ctx.motions, requests):
+            u, kind, _ = envelope_use(ctx.platform, motion.t, request.poses)
             use.append(u)
             worst.append(kind)
-            violation += max(0.0, u - (1.0 - ctx.margin))
-        if violation > 0.0:
+        violation = sum(max(0.0, u - (1.0 - ctx.margin)) for u in use) if ctx.envelope else 0.0
+        if violation > 0.0 and not need_costs:
             return Record(x=[float(v) for v in np.asarray(x)], violation=float(violation), objective=math.inf,
                           costs=None, use=use, worst=worst, limited=[None] * len(use))
     for k, motion in enumerate(ctx.motions):
         washout = washouts[round(motion.dt, 12)]
         if requests is not None:
             trajectory, seat_command = washout.limit_with_seat(motion, requests[k])
-            runs.append((washout, trajectory, seat_command))
-            limited.append(limited_samples(washout))
-            continue
-        trajectory, seat_command = washout.run_with_seat(motion)
-        u, kind, _ = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+        else:
+            trajectory, seat_command = washout.run_with_seat(motion)
+            u, kind, _ = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+            use.append(u)
+            worst.append(kind)
+            if ctx.envelope:
+                violation += max(0.0, u - (1.0 - ctx.margin))
         if not ctx.envelope:  # perception only: the pilot feels what the filter asks, on a boundless platform
             trajectory = PoseTrajectory(motion.t, washout.last_desired_pose)
         runs.append((washout, trajectory, seat_command))
-        use.append(u)
-        worst.append(kind)
         limited.append(limited_samples(washout))
-        if ctx.envelope:
-            violation += max(0.0, u - (1.0 - ctx.margin))
     # A limiter that acted although the request looked inside (it should not) makes it infeasible too.
     if ctx.envelope and violation == 0.0 and any(limited):
         violation = 1e-6 * sum(limited)

@@ -102,9 +102,8 @@ class TranslationalChannel:
     def position_filter(self):
         """(num, den) from scaled specific force [m/s^2] to position [m]: high-passes then 1/s^2."""
         hp2 = ([1.0], [1.0, 2.0 * self.hp_zeta * self.hp_omega, self.hp_omega**2])  # s^2 cancelled
-        if self.hp_omega_b > 0:
-            return series(hp2, ([1.0, 0.0], [1.0, self.hp_omega_b]))
-        return hp2
+        first = self.first_order_filter()
+        return hp2 if first is None else series(hp2, first)
 
 
 @dataclass(frozen=True)
@@ -355,10 +354,20 @@ class ClassicalWashout:
         self.seat = seat
         p = params
         self._translational = [DiscreteFilter(*getattr(p, n).position_filter(), self.dt) for n in _TRANSLATIONS]
-        # A stiffening channel: its linear 1st-order high-pass (or none), then the spring loop.
+        # A stiffening channel: its linear 1st-order high-pass (or none), then the spring loop,
+        # whose per-sample constants are set here, not on every step.
         self._stiffening = [getattr(p, n).stiffens for n in _TRANSLATIONS]
-        self._first_order = [DiscreteFilter(*getattr(p, n).first_order_filter(), self.dt)
-                             if getattr(p, n).first_order_filter() is not None else None for n in _TRANSLATIONS]
+        self._first_order = []
+        self._spring_constants = []
+        for n in _TRANSLATIONS:
+            ch = getattr(p, n)
+            first = ch.first_order_filter() if ch.stiffens else None
+            self._first_order.append(None if first is None else DiscreteFilter(*first, self.dt))
+            # In units of the half step a: stiff = (w a)^2, damp = 2 zeta w a (fewer operations a sample).
+            a = 0.5 * self.dt
+            stiff_0 = (ch.hp_omega * a) ** 2
+            self._spring_constants.append((a, stiff_0, stiff_0 / (ch.stiffening_excursion * ch.stiffening_excursion),
+                                           2.0 * ch.hp_zeta, 2.0 / a))
         self._rotational = [DiscreteFilter(*getattr(p, n).angle_filter(), self.dt) for n in _ROTATIONS]
         self._tilt_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt) for _ in range(2)]
         # The sustained part of the vehicle's force: what the heave and tilt channels pass to the seat.
@@ -376,13 +385,11 @@ class ClassicalWashout:
 
     def reset(self) -> None:
         """Back to rest at neutral."""
-        for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp):
+        for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp,
+                  *(first for first in self._first_order if first is not None)):
             f.reset()
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
         self._tilt_rate = [0.0, 0.0]  # their rates [rad/s] (with an acceleration limit)
-        for f in self._first_order:
-            if f is not None:
-                f.reset()
         self._spring = [(0.0, 0.0, 0.0)] * 3  # stiffening channels: position, velocity, last input
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
         self.limiter.reset()
@@ -429,12 +436,7 @@ class ClassicalWashout:
         is the Tustin filter of the linear channel (to round-off, tested), so the stiffening is the
         only change. Plain floats, shared by ``step`` and ``run`` as :meth:`_tilt_track` is.
         """
-        ch = getattr(self.params, _TRANSLATIONS[axis])
-        a = 0.5 * self.dt
-        # In units of the half step a: stiff = (w a)^2, damp = 2 zeta w a (fewer operations a sample).
-        stiff_0 = (ch.hp_omega * a) ** 2
-        stiff_per_x2 = stiff_0 / (ch.stiffening_excursion * ch.stiffening_excursion)
-        two_zeta, two_over_a = 2.0 * ch.hp_zeta, 2.0 / a
+        a, stiff_0, stiff_per_x2, two_zeta, two_over_a = self._spring_constants[axis]
         sqrt = math.sqrt
         x, v, h0 = self._spring[axis]
         out = []

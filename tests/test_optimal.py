@@ -243,10 +243,11 @@ def test_fatrop_through_its_ocp_interface_takes_the_iterations_of_casadis_nlpsol
 
 
 def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypatch, tmp_path):
+    import cueing.washout.compiler as compiler
     import cueing.washout.optimal as optimal
 
     monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(optimal.shutil, "which", lambda name: None)
+    monkeypatch.setattr(compiler.shutil, "which", lambda name: None)
     with pytest.warns(UserWarning, match="no C compiler"):
         problem = optimal.OptimalProblem(101, 0.01, PLATFORM, interval=0.05, compile=True)
     assert not problem.compiled and not list(tmp_path.glob("*.so"))

@@ -24,15 +24,12 @@ Problem Solver for Robot Trajectory Optimization and Control", IROS 2023.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from cueing.errors import SolverError
+from cueing.washout.compiler import shared_library
 
 _SOURCE = Path(__file__).with_name("fatrop_ocp.c")
 _P = ctypes.POINTER(ctypes.c_double)
@@ -70,23 +67,15 @@ def _library(compiler: str | None, directory: Path):
     header = casadi_dir / "include" / "fatrop" / "ocp" / "OCPCInterface.h"
     if not (fatrop and blasfeo and header.is_file() and compiler):
         return None
-    source = _SOURCE.read_bytes()
-    key = hashlib.sha256(source + casadi.__version__.encode() + str(casadi_dir).encode()
-                         + header.read_bytes()).hexdigest()[:24]
-    path = directory / f"fatrop_ocp-{key}.so"
+    path = shared_library(_SOURCE, flags=("-O2", f"-I{casadi_dir / 'include'}"),
+                          libraries=(f"-L{casadi_dir}", f"-l:{fatrop[0].name}", f"-l:{blasfeo[0].name}",
+                                     f"-Wl,-rpath,{casadi_dir}"),
+                          key=casadi.__version__.encode() + header.read_bytes(), compiler=compiler, directory=directory)
+    if path is None:
+        return None
     try:
-        if not path.is_file():
-            directory.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=directory) as tmp:
-                partial = Path(tmp) / path.name
-                command = [compiler, "-O2", "-fPIC", "-shared", str(_SOURCE), f"-I{casadi_dir / 'include'}",
-                           f"-L{casadi_dir}", f"-l:{fatrop[0].name}", f"-l:{blasfeo[0].name}",
-                           f"-Wl,-rpath,{casadi_dir}", "-o", str(partial)]
-                if subprocess.run(command, capture_output=True).returncode != 0:
-                    return None
-                os.replace(partial, path)  # atomic: a parallel build loads the whole library or compiles its own
         library = ctypes.CDLL(str(path))
-    except OSError:  # a cache directory that cannot be written, a library that cannot be loaded
+    except OSError:  # a library that cannot be loaded
         return None
     library.cueing_fatrop_ocp_size.restype = ctypes.c_size_t
     if library.cueing_fatrop_ocp_size() > ctypes.sizeof(_Ocp):  # a larger FatropOcpCInterface

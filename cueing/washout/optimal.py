@@ -68,7 +68,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 import subprocess
 import tempfile
 import threading
@@ -89,6 +88,7 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.perception.pilot import REST
 from cueing.washout.classical import SeatCommand
+from cueing.washout.compiler import c_compiler, compiled_cache_directory
 from platforms import EnvelopeReport, PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError", "compiled_cache_directory", "optimal_motion",
@@ -747,7 +747,7 @@ class OptimalProblem:
         finds them without generating the symbolic derivatives and their source again (2 s of a
         60-s problem's build). Without a compiler: a warning, and the symbolic functions.
         """
-        compiler = _c_compiler()
+        compiler = c_compiler()
         if compiler is None:
             warnings.warn("optimal_motion: compile=True but no C compiler ($CC, gcc, cc) was found; the "
                           "derivatives run on CasADi's virtual machine", stacklevel=4)
@@ -992,7 +992,7 @@ class OptimalProblem:
         gap_rows = [(a, a + nw) for a in row_starts[:-1]]
         other_rows = [(a + nw, b) for a, b in zip(row_starts[:-1], row_starts[1:])] + [(n_g, n_g)]
         try:
-            return FatropOCP(functions, x_columns, u_columns, gap_rows, other_rows, options, _c_compiler(),
+            return FatropOCP(functions, x_columns, u_columns, gap_rows, other_rows, options, c_compiler(),
                              compiled_cache_directory())
         except SolverError as error:
             warnings.warn(f"optimal_motion: {error}; using CasADi's Fatrop interface", stacklevel=4)
@@ -1402,12 +1402,6 @@ class OptimalProblem:
                              n_constraints=self.n_constraints, evaluation=evaluation, seat_command=seat_command)
 
 
-def _c_compiler() -> str | None:
-    """The system's C compiler: ``$CC``, else ``gcc`` or ``cc`` on the PATH; None if none."""
-    candidates = ([os.environ["CC"]] if os.environ.get("CC") else []) + ["gcc", "cc"]
-    return next((path for path in map(shutil.which, candidates) if path), None)
-
-
 def _prune_libraries(directory: Path, keep: Path) -> None:
     """Keep the compiled stage libraries in ``directory`` within :data:`_LIBRARY_CACHE_BYTES`.
 
@@ -1436,15 +1430,6 @@ def _prune_libraries(directory: Path, keep: Path) -> None:
                 library.unlink()
         except OSError:  # removed by a parallel prune
             pass
-
-
-def compiled_cache_directory() -> Path:
-    """Where compiled derivative libraries are kept: ``$CUEING_CACHE_DIR``, else
-    ``$XDG_CACHE_HOME/cueing/casadi``, else ``~/.cache/cueing/casadi``."""
-    if os.environ.get("CUEING_CACHE_DIR"):
-        return Path(os.environ["CUEING_CACHE_DIR"])
-    base = Path(os.environ["XDG_CACHE_HOME"]) if os.environ.get("XDG_CACHE_HOME") else Path.home() / ".cache"
-    return base / "cueing" / "casadi"
 
 
 def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None, cost=None, *,

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from cueing import STANDARD_GRAVITY, HeadMotion, InputError
 from cueing.felt_motion import felt_motion
-from cueing.washout import ClassicalParams, ClassicalWashout, TranslationalChannel
+from cueing.washout import ClassicalParams, ClassicalWashout, RotationalChannel, TranslationalChannel
 from cueing.washout.classical import TiltChannel
 from platforms import PoseTrajectory, load_platform
 
@@ -228,6 +228,66 @@ def test_stiffening_steps_as_it_runs_and_is_checked():
     for excursion in (0.07, math.inf):
         params = ClassicalParams(heave=TranslationalChannel(stiffening_excursion=excursion))
         assert ClassicalParams.from_dict(params.to_dict()).heave.stiffening_excursion == excursion
+
+
+def _wandering_rate(seed, scale):
+    """15 s of a random-walk angular rate [rad/s] at 1 g."""
+    t = np.arange(0, 15, 0.01)
+    w = np.cumsum(np.random.default_rng(seed).normal(size=(t.size, 3)), axis=0) * scale
+    return HeadMotion(t, np.tile([0.0, 0.0, -G], (t.size, 1)), w)
+
+
+def _rotation_only(**channel):
+    """The three rotational channels alike at unit gain, no tilt, the translations at rest."""
+    rotational = RotationalChannel(gain=1.0, **channel)
+    return ClassicalParams(roll=rotational, pitch=rotational, yaw=rotational, tilt=TiltChannel(gain=0.0))
+
+
+def test_rotational_stiffening_at_a_far_excursion_is_the_linear_tustin_channel():
+    # The rotational spring takes the rate's step q[k] - q[k-1] as its impulse, the trapezoid of
+    # the q' that drives the angle: at a constant break frequency, the Tustin filter of s / (s^2
+    # + 2 zeta w s + w^2), with and without the 1st-order high-pass.
+    motion = _wandering_rate(17, 0.004)
+    for omega_b in (0.0, 0.7):
+        shape = dict(hp_omega=1.1, hp_zeta=0.7, hp_omega_b=omega_b)
+        linear = ClassicalWashout(_rotation_only(**shape), PLATFORM, seat=None).run(motion).pose[:, 3:]
+        far = ClassicalWashout(_rotation_only(**shape, stiffening_excursion=1e9), PLATFORM,
+                               seat=None).run(motion).pose[:, 3:]
+        assert np.abs(linear).max() > 0.02
+        assert np.abs(far - linear).max() < 1e-9 * np.abs(linear).max()
+
+
+def test_rotational_stiffening_holds_a_steady_angular_acceleration_where_the_spring_balances_it():
+    # A rate ramp q = c t drives the angle with q' = c: without the 1st-order high-pass the angle
+    # settles where hp_omega^2 (1 + (theta / e)^2) theta = c (c / hp_omega^2 = 0.05 rad linear).
+    omega, e, c = 2.0, 0.02, 0.2
+    t = np.arange(0, 12, 0.01)
+    motion = _motion(t, wz=np.where(t > 1, c * (t - 1), 0.0))
+    held = {}
+    for excursion in (math.inf, e):
+        params = ClassicalParams(yaw=RotationalChannel(gain=1.0, limit=10.0, hp_omega=omega,
+                                                       stiffening_excursion=excursion), tilt=TiltChannel(gain=0.0))
+        held[excursion] = ClassicalWashout(params, PLATFORM, seat=None).request(motion).poses[:, 5]
+    root = [r.real for r in np.roots([omega**2 / e**2, 0.0, omega**2, -c]) if abs(r.imag) < 1e-12]
+    assert held[math.inf][-1] == pytest.approx(c / omega**2, rel=1e-6)
+    assert held[e][-1] == pytest.approx(root[0], rel=1e-6) and root[0] < 0.5 * c / omega**2
+
+
+def test_rotational_stiffening_steps_as_it_runs_and_is_checked():
+    params = ClassicalParams(roll=RotationalChannel(hp_omega=0.6, hp_omega_b=0.3, stiffening_excursion=0.01),
+                             yaw=RotationalChannel(hp_omega=0.4, stiffening_excursion=0.02),
+                             heave=TranslationalChannel(hp_omega=0.5, stiffening_excursion=0.03))
+    motion = _wandering_rate(19, 0.003)
+    motion = HeadMotion(motion.t, _wandering_force(19, 0.01).specific_force, motion.angular_velocity)
+    washout = ClassicalWashout(params, platform=PLATFORM)
+    trajectory = _assert_steps_as_it_runs(washout, motion)
+    assert washout.limiter.limited_count == 0 and np.abs(trajectory.pose[:, 3]).max() > 0.01
+    for bad in (0.0, -1.0, float("nan"), True, "stiff"):
+        with pytest.raises(InputError, match=r"pitch.stiffening_excursion: expected a value > 0 \[rad\]"):
+            ClassicalParams(pitch=RotationalChannel(stiffening_excursion=bad))
+    for excursion in (0.05, math.inf):
+        params = ClassicalParams(roll=RotationalChannel(stiffening_excursion=excursion))
+        assert ClassicalParams.from_dict(params.to_dict()).roll.stiffening_excursion == excursion
 
 
 def test_rotation_washes_out(washout):

@@ -260,6 +260,24 @@ def test_stiffening_is_searched_on_a_log_scale_from_a_linear_start():
         ParameterSpace(bounds={"heave.stiffening_excursion": (0.0, 0.5)})
 
 
+def test_the_rotational_stiffening_is_searched_only_when_asked_for():
+    names = [f"{r}.stiffening_excursion" for r in ("roll", "pitch", "yaw")]
+    default = ParameterSpace(fixed=resolve_free(ClassicalParams()))
+    assert not set(names) & set(default.free) and default.dimension == 39
+    held = default.params(default.x0())
+    assert all(getattr(held, r).stiffening_excursion == math.inf for r in ("roll", "pitch", "yaw"))
+    every = ParameterSpace(fixed=resolve_free(ClassicalParams(), free="all"))
+    assert set(names) <= set(every.free) and every.dimension == 42
+    index = [every.free.index(n) for n in names]
+    # Log scale from 5 mrad to 1 rad: the linear start enters at 1 rad, the conservative set is
+    # the stiffest spring (the least rotation).
+    np.testing.assert_array_equal(every.x0()[index], 1.0)
+    np.testing.assert_allclose(every.scale(np.full(every.dimension, 0.5))[index], math.sqrt(0.005), rtol=1e-12)
+    np.testing.assert_array_equal(every.conservative()[index], 0.005)
+    with pytest.raises(InputError, match=r"yaw.stiffening_excursion: expected a finite value > 0 \[rad\], got -0.1"):
+        ParameterSpace(bounds={"yaw.stiffening_excursion": (-0.1, 0.5)})
+
+
 def test_unreachable_maneuver_is_named_or_dropped():
     # A surge channel forced to follow a sustained force with almost no washout cannot stay in.
     kw = dict(free=["sway.gain"], bounds={"surge.hp_omega": (0.2, 0.3)},

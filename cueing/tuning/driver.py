@@ -41,9 +41,10 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: ``benchmarks/bench_tuning.py`` (22 December 2026: 114 s for the whole command with the stiffening
 #: excursions; 106 s by ``time`` once an infeasible candidate's requests skipped the limiter, the
 #: tune's own time 101 s against 102 s before the stiffening; about 10 s of it is fixed: the
-#: flights, the reference, the attribution, the report). A feasible candidate takes about 0.23 s on
-#: one core (the tuned set, whose three stiffening channels are per-sample loops, 0.05 s of it); an
-#: infeasible one less, only its requests being computed. A population of 20 over 39 dimensions is
+#: flights, the reference, the attribution, the report; the same day, the machine slower, 115 s
+#: by ``time`` and 89 s once the stiffening's spring loop ran compiled, the tune's own time 110 ->
+#: 84 s). A feasible candidate takes about 0.18 s on one core; an infeasible one less, only its
+#: requests being computed. A population of 20 over 39 dimensions is
 #: small for DE; at this budget more generations beat a wider population (measured: 0.855 vs 0.850
 #: objective with 32, within the seed-to-seed spread) and the polish does the rest.
 DEFAULT_BUDGET = 720
@@ -75,7 +76,14 @@ DEFAULT_POLISH = 0.25
 #: back to its start values: held-out 6.3 -> 10.0 %). The roll channel held at its start values
 #: throughout (``--fix roll.*``, seed 0): 17.5 / 13.4 %. It stays free by default: choosing the free
 #: set by the held-out maneuvers would make them tuning maneuvers in all but name.
-DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
+#: The rotational channels' stiffening excursions are searched only when asked for (``--free
+#: all`` or by name). Measured (22 December 2026), the default tune with them free as well (42
+#: dimensions, seeds 0/1/2): tuning / held-out mean cuts 22.3 / 2.7 %, 21.9 / 10.6 %, 19.7 / 12.1 %
+#: (means 21.3 / 8.5 %) against 20.8 / 10.3 %, 21.4 / 6.7 %, 20.4 / 10.3 % (20.9 / 9.1 %) without:
+#: the 737 turbulence gains (17 % on two seeds, against 9 %), the 737 Dutch roll swings (-14 to
+#: +20 %), and at this budget the search is no better on the whole.
+ROTATIONAL_STIFFENING = tuple(f"{r}.stiffening_excursion" for r in ("roll", "pitch", "yaw"))
+DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None and n not in ROTATIONAL_STIFFENING)
 
 #: The MPC's defaults: an MPC candidate costs about 200 times a classical one (an OSQP solve per
 #: sample; 30-40 s over the default tuning maneuvers on one core), so the budget is small: the seven
@@ -94,9 +102,9 @@ def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | Non
                  tilt_rate_max: float = math.radians(2.0)) -> dict:
     """The ``fixed=`` of the :class:`ParameterSpace` for a tune searching ``free``.
 
-    ``free`` is None (every parameter of ``start``'s family with default bounds, less the
-    ``fixed`` names: :data:`DEFAULT_FREE` for the classical washout), ``"all"`` (every parameter
-    with default bounds) or a list of names; names given ``bounds`` are free too; every other
+    ``free`` is None (:data:`DEFAULT_FREE` for the classical washout, every parameter with
+    default bounds for the MPC, less the ``fixed`` names), ``"all"`` (every parameter with default
+    bounds) or a list of names; names given ``bounds`` are free too; every other
     parameter is held at its ``start`` value (the tilt rate limit at most ``tilt_rate_max``), and
     ``fixed`` overrides values.
     """
@@ -107,7 +115,8 @@ def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | Non
     bounds, fixed = dict(bounds or {}), dict(fixed or {})
     explicit = free is not None
     if free is None:  # the default set, less what is fixed
-        free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None and n not in fixed)
+        default = DEFAULT_FREE if family is CLASSICAL else NAMES
+        free = tuple(n for n in default if CATALOGUE[n][2] is not None and n not in fixed)
     elif isinstance(free, str) and free == "all":
         free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
     elif isinstance(free, str):

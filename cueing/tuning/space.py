@@ -19,6 +19,7 @@ parameter          default bounds   note
 ``<r>.hp_zeta``    0.5 .. 1.5
 ``<r>.hp_omega_b`` 0 .. 2 rad/s
 ``<r>.limit``      0.05 .. 1 rad/s  input limit on the scaled rate
+``<r>.stiffening_excursion`` 0.005 .. 1 rad  log scale; the start's ``inf`` (linear) enters at 1 rad
 ``tilt.gain``      0 .. 1           tilt coordination [-]
 ``tilt.lp_omega``  0.3 .. 5 rad/s   its 2nd-order low-pass
 ``tilt.lp_zeta``   0.5 .. 1.5
@@ -86,8 +87,9 @@ def _catalogue():
         cat[f"{ch}.hp_omega"] = (0.0, inf, (0.2, 5.0), "rad/s")
         cat[f"{ch}.hp_zeta"] = (0.0, inf, (0.5, 1.5), "-")
         cat[f"{ch}.hp_omega_b"] = (0.0, inf, (0.0, 2.0), "rad/s")
-        if ch in TRANSLATIONS:  # searched on a log scale; the start's inf (linear) enters at 1 m
-            cat[f"{ch}.stiffening_excursion"] = (0.0, inf, (0.01, 1.0), "m")
+        # Searched on a log scale; the start's inf (linear) enters at the upper bound.
+        cat[f"{ch}.stiffening_excursion"] = (0.0, inf, (0.01, 1.0) if ch in TRANSLATIONS else (0.005, 1.0),
+                                             "m" if ch in TRANSLATIONS else "rad")
     cat["tilt.gain"] = (0.0, inf, (0.0, 1.0), "-")
     cat["tilt.lp_omega"] = (0.0, inf, (0.3, 5.0), "rad/s")
     cat["tilt.lp_zeta"] = (0.0, inf, (0.5, 1.5), "-")
@@ -151,7 +153,7 @@ CLASSICAL = Family("classical", ClassicalParams, CATALOGUE,
                                                                       "lp_zeta", "rate_limit", "angle_limit",
                                                                       "acceleration_limit",
                                                                       "stiffening_excursion")),
-                   frozenset({"tilt.acceleration_limit", *(f"{t}.stiffening_excursion" for t in TRANSLATIONS)}))
+                   frozenset({"tilt.acceleration_limit", *(f"{c}.stiffening_excursion" for c in TRANSLATIONS + ROTATIONS)}))
 MPC = Family("mpc", MPCWeights, MPC_CATALOGUE, frozenset(), frozenset(MPC_NAMES))
 FAMILIES = {f.name: f for f in (CLASSICAL, MPC)}
 
@@ -179,7 +181,8 @@ def _check_name(name, what: str, family: Family = CLASSICAL) -> str:
 
 
 #: Parameters whose ``inf`` means "no such limit": a value they may be fixed at (never a bound).
-UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit", *(f"{t}.stiffening_excursion" for t in TRANSLATIONS)})
+UNLIMITED_AT_INF = frozenset({"tilt.acceleration_limit",
+                              *(f"{c}.stiffening_excursion" for c in TRANSLATIONS + ROTATIONS)})
 
 
 def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited: bool = False) -> float:

@@ -5,11 +5,12 @@
     f - f_rest --gain, limit--> high-pass (2nd order*, 1st order) --1/s^2--> x, y, z
                --tilt gain--> low-pass (2nd order) --asin(f/g)--> angle limit, rate limit --+
                           tilt pivot k: x, y, z += k (r - R_tilt r), r the head's position |
-    omega      --gain, limit--> high-pass (2nd order, 1st order) --1/s-----------> angles <-+
+    omega      --gain, limit--> high-pass (2nd order*, 1st order) --1/s----------> angles <-+
     f - felt f of the applied pose (what the platform does not deliver) --> seat load, lateral [g]
     pose ----------------------------------------------------------------> safety limiter --> platform
 
-    * optionally stiffening with the channel's position (``stiffening_excursion``)
+    * optionally stiffening with the channel's position or angle (``stiffening_excursion``;
+      the spring loop of :mod:`cueing.washout.spring`, compiled where a C compiler is)
 
 The channels work in the platform's base frame with head axes taken as base axes (the
 Reid & Nahon transformations L_IS and T_s are the identity at the platform's small angles);
@@ -34,6 +35,7 @@ from cueing import toml_io, validation
 from cueing.errors import InputError
 from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_sample
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.washout import spring
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
@@ -46,8 +48,27 @@ def _check_channel(channel, name, fields_positive, fields_nonnegative):
         validation.positive(getattr(channel, f), f"{name}.{f}", allow_zero=True)
 
 
+def _check_excursion(e, name: str, unit: str) -> None:
+    if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e > 0 and not math.isnan(e)):
+        raise InputError(f"{name}.stiffening_excursion: expected a value > 0 [{unit}] (inf: none, a linear "
+                         f"washout), got {e!r}")
+
+
+class _Stiffening:
+    """What a translational and a rotational channel share: the 2nd-order high-pass that may
+    stiffen with the channel's excursion, behind an optional linear 1st-order high-pass."""
+
+    @property
+    def stiffens(self) -> bool:
+        return self.stiffening_excursion < math.inf
+
+    def first_order_filter(self):
+        """(num, den) of the extra 1st-order high-pass, or None (``hp_omega_b`` 0)."""
+        return ([1.0, 0.0], [1.0, self.hp_omega_b]) if self.hp_omega_b > 0 else None
+
+
 @dataclass(frozen=True)
-class TranslationalChannel:
+class TranslationalChannel(_Stiffening):
     """One translational channel (surge, sway or heave).
 
     Parameters
@@ -86,18 +107,7 @@ class TranslationalChannel:
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
-        e = self.stiffening_excursion
-        if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e > 0 and not math.isnan(e)):
-            raise InputError(f"{name}.stiffening_excursion: expected a value > 0 [m] (inf: none, a linear "
-                             f"washout), got {e!r}")
-
-    @property
-    def stiffens(self) -> bool:
-        return self.stiffening_excursion < math.inf
-
-    def first_order_filter(self):
-        """(num, den) of the extra 1st-order high-pass, or None (``hp_omega_b`` 0)."""
-        return ([1.0, 0.0], [1.0, self.hp_omega_b]) if self.hp_omega_b > 0 else None
+        _check_excursion(self.stiffening_excursion, name, "m")
 
     def position_filter(self):
         """(num, den) from scaled specific force [m/s^2] to position [m]: high-passes then 1/s^2."""
@@ -107,7 +117,7 @@ class TranslationalChannel:
 
 
 @dataclass(frozen=True)
-class RotationalChannel:
+class RotationalChannel(_Stiffening):
     """One rotational channel (roll, pitch or yaw).
 
     Parameters
@@ -120,6 +130,11 @@ class RotationalChannel:
         2nd-order high-pass on the rate [rad/s], [-].
     hp_omega_b : float
         Extra 1st-order high-pass [rad/s]; 0 = none.
+    stiffening_excursion : float
+        Angle [rad] at which the 2nd-order high-pass's break frequency has grown by sqrt(2);
+        ``inf`` (default) = none, a linear washout. As
+        :attr:`TranslationalChannel.stiffening_excursion`, with the channel's angle for its
+        position: small rotations are washed out slowly, large ones pushed back hard.
     """
 
     gain: float = 0.5
@@ -127,16 +142,17 @@ class RotationalChannel:
     hp_omega: float = 1.0
     hp_zeta: float = 1.0
     hp_omega_b: float = 0.0
+    stiffening_excursion: float = math.inf
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
+        _check_excursion(self.stiffening_excursion, name, "rad")
 
     def angle_filter(self):
         """(num, den) from scaled rate [rad/s] to angle [rad]: high-passes then 1/s."""
         hp2 = ([1.0, 0.0], [1.0, 2.0 * self.hp_zeta * self.hp_omega, self.hp_omega**2])  # one s cancelled
-        if self.hp_omega_b > 0:
-            return series(hp2, ([1.0, 0.0], [1.0, self.hp_omega_b]))
-        return hp2
+        first = self.first_order_filter()
+        return hp2 if first is None else series(hp2, first)
 
 
 @dataclass(frozen=True)
@@ -354,12 +370,12 @@ class ClassicalWashout:
         self.seat = seat
         p = params
         self._translational = [DiscreteFilter(*getattr(p, n).position_filter(), self.dt) for n in _TRANSLATIONS]
-        # A stiffening channel: its linear 1st-order high-pass (or none), then the spring loop,
-        # whose per-sample constants are set here, not on every step.
-        self._stiffening = [getattr(p, n).stiffens for n in _TRANSLATIONS]
+        # A stiffening channel (translational 0-2, rotational 3-5): its linear 1st-order high-pass
+        # (or none), then the spring loop, whose per-sample constants are set here, not on every step.
+        self._stiffening = [getattr(p, n).stiffens for n in _TRANSLATIONS + _ROTATIONS]
         self._first_order = []
         self._spring_constants = []
-        for n in _TRANSLATIONS:
+        for n in _TRANSLATIONS + _ROTATIONS:
             ch = getattr(p, n)
             first = ch.first_order_filter() if ch.stiffens else None
             self._first_order.append(None if first is None else DiscreteFilter(*first, self.dt))
@@ -390,7 +406,8 @@ class ClassicalWashout:
             f.reset()
         self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
         self._tilt_rate = [0.0, 0.0]  # their rates [rad/s] (with an acceleration limit)
-        self._spring = [(0.0, 0.0, 0.0)] * 3  # stiffening channels: position, velocity, last input
+        self._spring = [(0.0, 0.0)] * 6  # stiffening channels: position (or angle), its rate
+        self._spring_input = [0.0] * 6  # and their last input
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
         self.limiter.reset()
         self.invalid_samples = 0
@@ -427,28 +444,41 @@ class ClassicalWashout:
         self._tilt[axis] = angle
         return out
 
-    def _spring_track(self, axis: int, inputs: list) -> list:
-        """Positions [m] of the stiffening translational channel ``axis`` driven by ``inputs``
-        (the scaled specific force after its 1st-order high-pass) [m/s^2].
+    def _spring_impulses(self, axis: int, inputs: np.ndarray) -> np.ndarray:
+        """What ``inputs`` (after the 1st-order high-pass) add to the stiffening channel ``axis``'s
+        rate over each sample: the trapezoid ``a (h[k-1] + h[k])`` of the translational channel's
+        force [m/s], or the rotational channel's rate step ``q[k] - q[k-1]`` [rad/s] (the trapezoid
+        of the ``q'`` that drives its angle). The same operations as :meth:`_spring_impulse`."""
+        previous = np.empty_like(inputs)
+        previous[0] = self._spring_input[axis]
+        previous[1:] = inputs[:-1]
+        self._spring_input[axis] = float(inputs[-1])
+        if axis < 3:
+            return self._spring_constants[axis][0] * (previous + inputs)
+        return inputs - previous
 
-        ``x'' = h - 2 zeta w x' - w^2 x`` with ``w = hp_omega sqrt(1 + (x / e)^2)``, by the
-        trapezoidal rule with ``w`` taken at the position a sample before: at a constant ``w`` this
-        is the Tustin filter of the linear channel (to round-off, tested), so the stiffening is the
-        only change. Plain floats, shared by ``step`` and ``run`` as :meth:`_tilt_track` is.
-        """
-        a, stiff_0, stiff_per_x2, two_zeta, two_over_a = self._spring_constants[axis]
-        sqrt = math.sqrt
-        x, v, h0 = self._spring[axis]
-        out = []
-        append = out.append
-        for h1 in inputs:
-            stiff = stiff_0 + stiff_per_x2 * x * x
-            damp = two_zeta * sqrt(stiff)
-            v1 = (v * (1.0 - damp - stiff) + a * (h0 + h1) - two_over_a * stiff * x) / (1.0 + damp + stiff)
-            x += a * (v + v1)
-            v, h0 = v1, h1
-            append(x)
-        self._spring[axis] = (x, v, h0)
+    def _spring_impulse(self, axis: int, h: float) -> float:
+        """:meth:`_spring_impulses` of one sample (``step``), on plain floats."""
+        previous, self._spring_input[axis] = self._spring_input[axis], h
+        return self._spring_constants[axis][0] * (previous + h) if axis < 3 else h - previous
+
+    def _spring_step(self, axis: int, u: float) -> float:
+        """One sample of the stiffening channel ``axis`` (0-5) on its scaled, limited input ``u``."""
+        first = self._first_order[axis]
+        h = first.step(u) if first is not None else u
+        out, self._spring[axis] = spring.track_python(self._spring_constants[axis], self._spring[axis],
+                                                      (self._spring_impulse(axis, h),))
+        return out[0]
+
+    def _channel_run(self, axis: int, u: np.ndarray) -> np.ndarray:
+        """Channel ``axis`` (0-5) over a whole maneuver's scaled, limited inputs ``u``."""
+        if not self._stiffening[axis]:
+            linear = self._translational[axis] if axis < 3 else self._rotational[axis - 3]
+            return linear.run(u)
+        first = self._first_order[axis]
+        h = first.run(u) if first is not None else u
+        out, self._spring[axis] = spring.track(self._spring_constants[axis], self._spring[axis],
+                                               self._spring_impulses(axis, np.asarray(h, dtype=float)))
         return out
 
     def _tilt_track_smooth(self, axis: int, targets: list) -> list:
@@ -584,14 +614,10 @@ class ClassicalWashout:
         pose = [0.0] * 6
         for i in range(3):
             u = min(max(self._gains_t[i] * dev[i], -self._limits_t[i]), self._limits_t[i])
-            if self._stiffening[i]:
-                first = self._first_order[i]
-                pose[i] = self._spring_track(i, [first.step(u) if first is not None else u])[0]
-            else:
-                pose[i] = self._translational[i].step(u)
+            pose[i] = self._spring_step(i, u) if self._stiffening[i] else self._translational[i].step(u)
         for i, w in enumerate((wx, wy, wz)):
             u = min(max(self._gains_r[i] * w, -self._limits_r[i]), self._limits_r[i])
-            pose[3 + i] = self._rotational[i].step(u)
+            pose[3 + i] = self._spring_step(3 + i, u) if self._stiffening[3 + i] else self._rotational[i].step(u)
         gain = self.params.tilt.gain
         lp_sway = self._tilt_lp[0].step(gain * dev[1])
         lp_surge = self._tilt_lp[1].step(gain * dev[0])
@@ -640,13 +666,9 @@ class ClassicalWashout:
         poses = np.zeros((n, 6))
         for i in range(3):
             u = np.clip(self._gains_t[i] * dev[:, i], -self._limits_t[i], self._limits_t[i])
-            if self._stiffening[i]:
-                first = self._first_order[i]
-                poses[:, i] = self._spring_track(i, (first.run(u) if first is not None else u).tolist())
-            else:
-                poses[:, i] = self._translational[i].run(u)
+            poses[:, i] = self._channel_run(i, u)
             w = np.clip(self._gains_r[i] * motion.angular_velocity[:, i], -self._limits_r[i], self._limits_r[i])
-            poses[:, 3 + i] = self._rotational[i].run(w)
+            poses[:, 3 + i] = self._channel_run(3 + i, w)
         gain = self.params.tilt.gain
         lp_sway = self._tilt_lp[0].run(gain * dev[:, 1])
         lp_surge = self._tilt_lp[1].run(gain * dev[:, 0])

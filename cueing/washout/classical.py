@@ -10,7 +10,7 @@
     pose ----------------------------------------------------------------> safety limiter --> platform
 
     * optionally stiffening with the channel's position or angle (``stiffening_excursion``;
-      the spring loop of :mod:`cueing.washout.spring`, compiled where a C compiler is)
+      the spring loop of :mod:`cueing.washout.loops`, compiled where a C compiler is)
 
 The channels work in the platform's base frame with head axes taken as base axes (the
 Reid & Nahon transformations L_IS and T_s are the identity at the platform's small angles);
@@ -35,7 +35,7 @@ from cueing import toml_io, validation
 from cueing.errors import InputError
 from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_sample
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
-from cueing.washout import spring
+from cueing.washout import loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
@@ -385,6 +385,15 @@ class ClassicalWashout:
             self._spring_constants.append((a, stiff_0, stiff_0 / (ch.stiffening_excursion * ch.stiffening_excursion),
                                            2.0 * ch.hp_zeta, 2.0 / a))
         self._rotational = [DiscreteFilter(*getattr(p, n).angle_filter(), self.dt) for n in _ROTATIONS]
+        # The tilt's tracking loop (Python for a step, compiled for a run) and its constants.
+        step_max = p.tilt.rate_limit * self.dt
+        if p.tilt.acceleration_limit < math.inf:
+            q = p.tilt.acceleration_limit * self.dt * self.dt
+            # Beyond this error the full step still stops in time (and is no larger than the error).
+            far = max(step_max * step_max / (2.0 * q) + 0.5 * step_max, step_max)
+            self._tilt_loop = (loops.smooth_limited_python, loops.smooth_limited, (step_max, q, 2.0 / q, far))
+        else:
+            self._tilt_loop = (loops.rate_limited_python, loops.rate_limited, (step_max,))
         self._tilt_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt) for _ in range(2)]
         # The sustained part of the vehicle's force: what the heave and tilt channels pass to the seat.
         self._sustained_lp = [DiscreteFilter(*low_pass_2(p.tilt.lp_omega, p.tilt.lp_zeta), self.dt),
@@ -404,8 +413,7 @@ class ClassicalWashout:
         for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp,
                   *(first for first in self._first_order if first is not None)):
             f.reset()
-        self._tilt = [0.0, 0.0]  # roll, pitch tilt angles [rad]
-        self._tilt_rate = [0.0, 0.0]  # their rates [rad/s] (with an acceleration limit)
+        self._tilt = [(0.0, 0.0), (0.0, 0.0)]  # roll, pitch tilt: angle [rad], its step (rate x dt)
         self._spring = [(0.0, 0.0)] * 6  # stiffening channels: position (or angle), its rate
         self._spring_input = [0.0] * 6  # and their last input
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
@@ -418,30 +426,19 @@ class ClassicalWashout:
         return ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position)
 
     # -- the per-sample nonlinear parts, shared by step and run ------------------------------
-    def _tilt_track(self, axis: int, targets: list) -> list:
-        """Tilt angles [rad] following ``targets`` [rad] (within the angle limit:
-        :meth:`_tilt_targets`) within the rate limit.
+    def _tilt_step(self, axis: int, target: float) -> float:
+        """The tilt angle [rad] of ``axis`` (0 roll, 1 pitch) after one sample following ``target``
+        [rad] (within the angle limit: :meth:`_tilt_targets`) within the rate limit, and the
+        acceleration limit if there is one (:mod:`cueing.washout.loops`, in Python)."""
+        python, _, constants = self._tilt_loop
+        out, self._tilt[axis] = python(constants, self._tilt[axis], (target,))
+        return out[0]
 
-        A plain-float loop shared by ``step`` (one target) and ``run`` (all of them), so both give
-        the same numbers to the last bit.
-        """
-        tilt = self.params.tilt
-        if tilt.acceleration_limit < math.inf:
-            return self._tilt_track_smooth(axis, targets)
-        max_step = tilt.rate_limit * self.dt
-        angle = self._tilt[axis]
-        out = []
-        append = out.append
-        for target in targets:
-            # Clamp written out: builtins min/max cost twice as much in this hot loop.
-            delta = target - angle
-            if delta > max_step:
-                delta = max_step
-            elif delta < -max_step:
-                delta = -max_step
-            angle += delta
-            append(angle)
-        self._tilt[axis] = angle
+    def _tilt_run(self, axis: int, targets) -> np.ndarray:
+        """:meth:`_tilt_step` over a whole maneuver's targets (compiled where it can be), the same
+        doubles."""
+        _, compiled, constants = self._tilt_loop
+        out, self._tilt[axis] = compiled(constants, self._tilt[axis], targets)
         return out
 
     def _spring_impulses(self, axis: int, inputs: np.ndarray) -> np.ndarray:
@@ -466,7 +463,7 @@ class ClassicalWashout:
         """One sample of the stiffening channel ``axis`` (0-5) on its scaled, limited input ``u``."""
         first = self._first_order[axis]
         h = first.step(u) if first is not None else u
-        out, self._spring[axis] = spring.track_python(self._spring_constants[axis], self._spring[axis],
+        out, self._spring[axis] = loops.spring_python(self._spring_constants[axis], self._spring[axis],
                                                       (self._spring_impulse(axis, h),))
         return out[0]
 
@@ -477,53 +474,8 @@ class ClassicalWashout:
             return linear.run(u)
         first = self._first_order[axis]
         h = first.run(u) if first is not None else u
-        out, self._spring[axis] = spring.track(self._spring_constants[axis], self._spring[axis],
+        out, self._spring[axis] = loops.spring(self._spring_constants[axis], self._spring[axis],
                                                self._spring_impulses(axis, np.asarray(h, dtype=float)))
-        return out
-
-    def _tilt_track_smooth(self, axis: int, targets: list) -> list:
-        """``_tilt_track`` with the acceleration limit ``a``: each sample the tilt's step (rate x dt)
-        moves by at most ``q = a dt^2`` towards the largest step that still stops at the target, at
-        most ``rate_limit dt`` and no more than the error left. Braking from step s by q a sample
-        covers ``s^2 / (2 q) + s / 2``; the largest s that stops within the error e is therefore
-        ``q (sqrt(1/4 + 2 e / q) - 1/2)``. (Worked in steps, not rates: fewer operations in this
-        hot loop.)"""
-        tilt = self.params.tilt
-        dt = self.dt
-        step_max = tilt.rate_limit * dt
-        q = tilt.acceleration_limit * dt * dt
-        two_over_q = 2.0 / q
-        # Beyond this error the full step still stops in time (and is no larger than the error).
-        far = max(step_max * step_max / (2.0 * q) + 0.5 * step_max, step_max)
-        sqrt = math.sqrt
-        angle, step = self._tilt[axis], self._tilt_rate[axis] * dt
-        out = []
-        append = out.append
-        for target in targets:
-            error = target - angle
-            if error >= 0.0:
-                if error >= far:
-                    wanted = step_max
-                else:
-                    wanted = q * (sqrt(0.25 + two_over_q * error) - 0.5)
-                    if wanted > error:
-                        wanted = error
-            elif error <= -far:
-                wanted = -step_max
-            else:
-                wanted = -q * (sqrt(0.25 - two_over_q * error) - 0.5)
-                if wanted < error:
-                    wanted = error
-            change = wanted - step
-            if change > q:
-                step += q
-            elif change < -q:
-                step -= q
-            else:
-                step = wanted
-            angle += step
-            append(angle)
-        self._tilt[axis], self._tilt_rate[axis] = angle, step / dt
         return out
 
     def _pivot_shift(self, cr, sr, cp, sp) -> tuple:
@@ -537,7 +489,7 @@ class ClassicalWashout:
         return (k * (x - (cp * x + sp * sr * y + sp * cr * z)), k * (y - (cr * y - sr * z)),
                 k * (z - (-sp * x + cp * sr * y + cp * cr * z)))
 
-    def _tilt_targets(self, lp_sway, lp_surge) -> tuple[list, list]:
+    def _tilt_targets(self, lp_sway, lp_surge) -> tuple[np.ndarray, np.ndarray]:
         """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2],
         within the angle limit (arrays, one sample or all).
 
@@ -548,7 +500,7 @@ class ClassicalWashout:
         g, limit = STANDARD_GRAVITY, self.params.tilt.angle_limit
         roll = np.negative(np.arcsin(np.clip(np.asarray(lp_sway) / g, -1.0, 1.0)))
         pitch = np.arcsin(np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
-        return np.clip(roll, -limit, limit).tolist(), np.clip(pitch, -limit, limit).tolist()
+        return np.clip(roll, -limit, limit), np.clip(pitch, -limit, limit)
 
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
         if self.seat is None:
@@ -622,8 +574,8 @@ class ClassicalWashout:
         lp_sway = self._tilt_lp[0].step(gain * dev[1])
         lp_surge = self._tilt_lp[1].step(gain * dev[0])
         roll_target, pitch_target = self._tilt_targets(np.array([lp_sway]), np.array([lp_surge]))
-        roll_tilt = self._tilt_track(0, roll_target)[0]
-        pitch_tilt = self._tilt_track(1, pitch_target)[0]
+        roll_tilt = self._tilt_step(0, float(roll_target[0]))
+        pitch_tilt = self._tilt_step(1, float(pitch_target[0]))
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
         if self.params.tilt.pivot:
@@ -673,7 +625,7 @@ class ClassicalWashout:
         lp_sway = self._tilt_lp[0].run(gain * dev[:, 1])
         lp_surge = self._tilt_lp[1].run(gain * dev[:, 0])
         roll_target, pitch_target = self._tilt_targets(lp_sway, lp_surge)
-        tilt = np.column_stack([self._tilt_track(0, roll_target), self._tilt_track(1, pitch_target)])
+        tilt = np.column_stack([self._tilt_run(0, roll_target), self._tilt_run(1, pitch_target)])
         poses[:, 3:5] += tilt
         if self.params.tilt.pivot:
             c, s = np.cos(tilt), np.sin(tilt)

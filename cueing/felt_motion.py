@@ -115,14 +115,39 @@ def felt_at_head(pose: np.ndarray, velocity: np.ndarray, acceleration: np.ndarra
     (specific_force, angular_velocity, angular_acceleration) : ndarrays, shape (T, 3)
         At the head, in head axes [m/s^2, rad/s, rad/s^2].
     """
-    angles = pose[:, 3:]
-    omega, alpha = _body_rates(angles, velocity[:, 3:], acceleration[:, 3:])
-    R = rotation_matrix(angles)                                   # (T, 3, 3) platform -> base
-    # Acceleration of the head relative to the platform origin, in platform axes.
-    rel = np.cross(alpha, head_position) + np.cross(omega, np.cross(omega, head_position))
-    # f = R^T (p'' - g) + rel: the rotation-induced terms are already in head axes.
-    f = np.einsum("tji,tj->ti", R, acceleration[:, :3] - GRAVITY_BASE) + rel
-    return f, omega, alpha
+    # Written out per component (the equations of felt_sample, in the operation order of the
+    # matrix and cross-product forms, to the same doubles): np.cross, einsum over (T, 3, 3)
+    # rotation matrices and the angles' sines taken twice cost 1.8x as much, and a tune
+    # candidate computes this for every maneuver twice (the seat's residual, the cost).
+    phi, theta, psi = np.ascontiguousarray(pose[:, 3:].T)
+    dphi, dtheta, dpsi = np.ascontiguousarray(velocity[:, 3:].T)
+    ddphi, ddtheta, ddpsi = np.ascontiguousarray(acceleration[:, 3:].T)
+    sf, cf = np.sin(phi), np.cos(phi)
+    st, ct = np.sin(theta), np.cos(theta)
+    sy, cy = np.sin(psi), np.cos(psi)
+    # Body rates and their exact derivative from the ZYX Euler angles, rates and accelerations.
+    p = dphi - dpsi * st
+    q = dtheta * cf + dpsi * sf * ct
+    r = -dtheta * sf + dpsi * cf * ct
+    ap = ddphi - ddpsi * st - dpsi * dtheta * ct
+    aq = ddtheta * cf - dtheta * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dtheta * sf * st)
+    ar = -ddtheta * sf - dtheta * dphi * cf + ddpsi * cf * ct - dpsi * (dphi * sf * ct + dtheta * cf * st)
+    # The head's acceleration relative to the platform origin, in platform axes:
+    # alpha x r_h + omega x (omega x r_h).
+    hx, hy, hz = (float(v) for v in head_position)
+    wx, wy, wz = q * hz - r * hy, r * hx - p * hz, p * hy - q * hx
+    rel_x = (aq * hz - ar * hy) + (q * wz - r * wy)
+    rel_y = (ar * hx - ap * hz) + (r * wx - p * wz)
+    rel_z = (ap * hy - aq * hx) + (p * wy - q * wx)
+    # f = R^T (p'' - g) + rel, R = Rz(psi) Ry(theta) Rx(phi) (platform -> base), its entries as
+    # platforms.stewart.rotation_matrix forms them.
+    ax, ay, az = np.ascontiguousarray((acceleration[:, :3] - GRAVITY_BASE).T)
+    spsr, spcr = st * sf, st * cf
+    fx = (cy * ct) * ax + (sy * ct) * ay + (-st) * az
+    fy = (cy * spsr - sy * cf) * ax + (sy * spsr + cy * cf) * ay + (ct * sf) * az
+    fz = (cy * spcr + sy * sf) * ax + (sy * spcr - cy * sf) * ay + (ct * cf) * az
+    return (np.column_stack([fx + rel_x, fy + rel_y, fz + rel_z]), np.column_stack([p, q, r]),
+            np.column_stack([ap, aq, ar]))
 
 
 def felt_sample(pose, velocity, acceleration, head_position) -> tuple[tuple, tuple]:
@@ -210,26 +235,6 @@ def euler_rates(angles, angular_velocity) -> np.ndarray:
     p, q, r = w.T
     qr = q * sf + r * cf
     return np.column_stack([p + qr * np.sin(theta) / ct, q * cf - r * sf, qr / ct])
-
-
-def _body_rates(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body angular velocity and its exact time derivative from ZYX Euler angles, rates, accelerations."""
-    phi, theta = angles[:, 0], angles[:, 1]
-    dphi, dtheta, dpsi = rates.T
-    ddphi, ddtheta, ddpsi = accels.T
-    sf, cf = np.sin(phi), np.cos(phi)
-    st, ct = np.sin(theta), np.cos(theta)
-    omega = np.column_stack([
-        dphi - dpsi * st,
-        dtheta * cf + dpsi * sf * ct,
-        -dtheta * sf + dpsi * cf * ct,
-    ])
-    alpha = np.column_stack([
-        ddphi - ddpsi * st - dpsi * dtheta * ct,
-        ddtheta * cf - dtheta * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dtheta * sf * st),
-        -ddtheta * sf - dtheta * dphi * cf + ddpsi * cf * ct - dpsi * (dphi * sf * ct + dtheta * cf * st),
-    ])
-    return omega, alpha
 
 
 def _head_position(value) -> np.ndarray:

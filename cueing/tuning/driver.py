@@ -38,16 +38,19 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 
 #: Default budget (candidate evaluations, each over every tuning maneuver) and population: sized so
 #: that the default ``cueing tune`` finishes within 120 s on two (shared) cores, measured by
-#: ``benchmarks/bench_tuning.py`` (22 December 2026: 114 s for the whole command with the stiffening
-#: excursions; 106 s by ``time`` once an infeasible candidate's requests skipped the limiter, the
-#: tune's own time 101 s against 102 s before the stiffening; about 10 s of it is fixed: the
-#: flights, the reference, the attribution, the report; the same day, the machine slower, 115 s
-#: by ``time`` and 89 s once the stiffening's spring loop ran compiled, the tune's own time 110 ->
-#: 84 s). A feasible candidate takes about 0.18 s on one core; an infeasible one less, only its
-#: requests being computed. A population of 20 over 39 dimensions is
-#: small for DE; at this budget more generations beat a wider population (measured: 0.855 vs 0.850
-#: objective with 32, within the seed-to-seed spread) and the polish does the rest.
-DEFAULT_BUDGET = 720
+#: ``benchmarks/bench_tuning.py`` and ``time``. The budget was 720 until 22 December 2026, when the
+#: tune took 101-115 s (the whole command 106-115 s; about 10 s of it fixed: the flights, the
+#: reference, the attribution, the report). The washout's per-sample loops compiled
+#: (:mod:`cueing.washout.loops`) and the felt motion written out took a feasible candidate from
+#: 225 to 142 ms on one core (an infeasible one costs less, only its requests being computed) and
+#: the tune at 720 to 81-88 s. The budget then went to 900: 96-108 s for the tune, 101-113 s
+#: for the whole command in the same hour's runs, and better on every seed on both sets (tuning /
+#: held-out mean cuts, seeds 0/1/2: 20.9 / 12.1 %, 22.1 / 9.4 %, 20.8 / 11.5 % against 20.8 /
+#: 10.3 %, 21.4 / 6.7 %, 20.4 / 10.3 % at 720; at 840: 20.6 / 11.5 %, 21.6 / 7.1 %, 20.5 / 11.9 %).
+#: A population of 20 over 39 dimensions is small for DE; at this budget more generations beat a
+#: wider population (measured at 720: 0.855 vs 0.850 objective with 32, within the seed-to-seed
+#: spread) and the polish does the rest.
+DEFAULT_BUDGET = 900
 DEFAULT_POPSIZE = 20
 #: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined
 #: moves: objective 0.812 at 0.25, 0.853 at 0.5, 0.864 at 0.75: the DE's generations matter more).
@@ -56,8 +59,8 @@ DEFAULT_POLISH = 0.25
 #: What the default tune searches: every parameter with default bounds (39: gain, input limit,
 #: high-pass break frequencies and damping of the six channels, the translational channels'
 #: stiffening excursions; the tilt channel's gain, low-pass, rate and acceleration limits and
-#: pivot); only ``tilt.angle_limit`` stays. Measured on the default
-#: maneuvers: freeing the input limits and first-order break frequencies is what lets the heave
+#: pivot); only ``tilt.angle_limit`` stays. Measured on the default maneuvers (at the budget of
+#: 720 evaluations of the time, "three times the budget" 2160): freeing the input limits and first-order break frequencies is what lets the heave
 #: channel give full-gain small cues while the F-16's 3.6 g is clipped at the input (a 15-parameter
 #: set of gains and break frequencies only reached 0.87 with twice the budget). The tilt
 #: acceleration limit (December 2026): free, the default tune's held-out mean cut is +2.3 % (seeds
@@ -71,7 +74,7 @@ DEFAULT_POLISH = 0.25
 #: (pivot 0.99, acceleration limit 1.76 rad/s^2) against 17.3 / -5.4 %. The stiffening
 #: excursions (22 December 2026) give 18.8 / 10.2 % (20.4 / 8.0 %, 19.2 / 9.6 %), and three times
 #: the budget 23.3 / 9.4 %; the polish's combined moves then 20.8 / 10.3 % (21.4 / 6.7 %,
-#: 20.4 / 10.3 %) at the default budget and 23.7 / 6.3 % at three times it: a longer search fits
+#: 20.4 / 10.3 %) at 720 evaluations and 23.7 / 6.3 % at three times it: a longer search fits
 #: the tuning maneuvers better and the held-out ones again worse, through the roll channel (put
 #: back to its start values: held-out 6.3 -> 10.0 %). The roll channel held at its start values
 #: throughout (``--fix roll.*``, seed 0): 17.5 / 13.4 %. It stays free by default: choosing the free
@@ -81,7 +84,7 @@ DEFAULT_POLISH = 0.25
 #: dimensions, seeds 0/1/2): tuning / held-out mean cuts 22.3 / 2.7 %, 21.9 / 10.6 %, 19.7 / 12.1 %
 #: (means 21.3 / 8.5 %) against 20.8 / 10.3 %, 21.4 / 6.7 %, 20.4 / 10.3 % (20.9 / 9.1 %) without:
 #: the 737 turbulence gains (17 % on two seeds, against 9 %), the 737 Dutch roll swings (-14 to
-#: +20 %), and at this budget the search is no better on the whole.
+#: +20 %), and at 720 evaluations the search is no better on the whole.
 ROTATIONAL_STIFFENING = tuple(f"{r}.stiffening_excursion" for r in ("roll", "pitch", "yaw"))
 DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None and n not in ROTATIONAL_STIFFENING)
 

@@ -43,14 +43,21 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: reference, the attribution, the report). The washout's per-sample loops compiled
 #: (:mod:`cueing.washout.loops`) and the felt motion written out took a feasible candidate from
 #: 225 to 142 ms on one core (an infeasible one costs less, only its requests being computed) and
-#: the tune at 720 to 81-88 s. The budget then went to 900: 96-108 s for the tune, 101-113 s
-#: for the whole command in the same hour's runs, and better on every seed on both sets (tuning /
-#: held-out mean cuts, seeds 0/1/2: 20.9 / 12.1 %, 22.1 / 9.4 %, 20.8 / 11.5 % against 20.8 /
-#: 10.3 %, 21.4 / 6.7 %, 20.4 / 10.3 % at 720; at 840: 20.6 / 11.5 %, 21.6 / 7.1 %, 20.5 / 11.9 %).
+#: the tune at 720 to 74-88 s. Measured then (tuning / held-out mean cuts, seeds 0/1/2):
+#:
+#: ======  ================================================  ==========================================
+#: budget  cuts                                              time (tune; whole command)
+#: ======  ================================================  ==========================================
+#: 720     20.8 / 10.3 %, 21.4 / 6.7 %, 20.4 / 10.3 %        74-88 s; 80-94 s
+#: 840     20.6 / 11.5 %, 21.6 / 7.1 %, 20.5 / 11.9 %        79-89 s; 84-95 s
+#: 900     20.9 / 12.1 %, 22.1 / 9.4 %, 20.8 / 11.5 %        96-109 s; 100-115 s (a fresh clone's 115 s)
+#: ======  ================================================  ==========================================
+#:
+#: 840 keeps a fifth of the 120 s in hand for the machine's slow spells (10-30 % on this one).
 #: A population of 20 over 39 dimensions is small for DE; at this budget more generations beat a
 #: wider population (measured at 720: 0.855 vs 0.850 objective with 32, within the seed-to-seed
 #: spread) and the polish does the rest.
-DEFAULT_BUDGET = 900
+DEFAULT_BUDGET = 840
 DEFAULT_POPSIZE = 20
 #: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined
 #: moves: objective 0.812 at 0.25, 0.853 at 0.5, 0.864 at 0.75: the DE's generations matter more).

@@ -115,46 +115,24 @@ def felt_at_head(pose: np.ndarray, velocity: np.ndarray, acceleration: np.ndarra
     (specific_force, angular_velocity, angular_acceleration) : ndarrays, shape (T, 3)
         At the head, in head axes [m/s^2, rad/s, rad/s^2].
     """
-    # Written out per component (the equations of felt_sample, in the operation order of the
-    # matrix and cross-product forms, to the same doubles): np.cross, einsum over (T, 3, 3)
-    # rotation matrices and the angles' sines taken twice cost 1.8x as much, and a tune
-    # candidate computes this for every maneuver twice (the seat's residual, the cost).
+    # Component-wise (_at_head): np.cross, einsum over (T, 3, 3) rotation matrices and the angles'
+    # sines taken twice cost 1.8x as much, and a tune candidate computes this for every maneuver
+    # twice (the seat's residual, the cost).
     phi, theta, psi = np.ascontiguousarray(pose[:, 3:].T)
-    dphi, dtheta, dpsi = np.ascontiguousarray(velocity[:, 3:].T)
-    ddphi, ddtheta, ddpsi = np.ascontiguousarray(acceleration[:, 3:].T)
-    sf, cf = np.sin(phi), np.cos(phi)
-    st, ct = np.sin(theta), np.cos(theta)
-    sy, cy = np.sin(psi), np.cos(psi)
-    # Body rates and their exact derivative from the ZYX Euler angles, rates and accelerations.
-    p = dphi - dpsi * st
-    q = dtheta * cf + dpsi * sf * ct
-    r = -dtheta * sf + dpsi * cf * ct
-    ap = ddphi - ddpsi * st - dpsi * dtheta * ct
-    aq = ddtheta * cf - dtheta * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dtheta * sf * st)
-    ar = -ddtheta * sf - dtheta * dphi * cf + ddpsi * cf * ct - dpsi * (dphi * sf * ct + dtheta * cf * st)
-    # The head's acceleration relative to the platform origin, in platform axes:
-    # alpha x r_h + omega x (omega x r_h).
-    hx, hy, hz = (float(v) for v in head_position)
-    wx, wy, wz = q * hz - r * hy, r * hx - p * hz, p * hy - q * hx
-    rel_x = (aq * hz - ar * hy) + (q * wz - r * wy)
-    rel_y = (ar * hx - ap * hz) + (r * wx - p * wz)
-    rel_z = (ap * hy - aq * hx) + (p * wy - q * wx)
-    # f = R^T (p'' - g) + rel, R = Rz(psi) Ry(theta) Rx(phi) (platform -> base), its entries as
-    # platforms.stewart.rotation_matrix forms them.
-    ax, ay, az = np.ascontiguousarray((acceleration[:, :3] - GRAVITY_BASE).T)
-    spsr, spcr = st * sf, st * cf
-    fx = (cy * ct) * ax + (sy * ct) * ay + (-st) * az
-    fy = (cy * spsr - sy * cf) * ax + (sy * spsr + cy * cf) * ay + (ct * sf) * az
-    fz = (cy * spcr + sy * sf) * ax + (sy * spcr - cy * sf) * ay + (ct * cf) * az
-    return (np.column_stack([fx + rel_x, fy + rel_y, fz + rel_z]), np.column_stack([p, q, r]),
-            np.column_stack([ap, aq, ar]))
+    rates = np.ascontiguousarray(velocity[:, 3:].T)
+    accels = np.ascontiguousarray(acceleration[:, 3:].T)
+    linear = np.ascontiguousarray((acceleration[:, :3] - GRAVITY_BASE).T)
+    trig = (np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta), np.sin(psi), np.cos(psi))
+    f, omega, alpha = _at_head(trig, rates, accels, linear, [float(v) for v in head_position])
+    return np.column_stack(f), np.column_stack(omega), np.column_stack(alpha)
 
 
 def felt_sample(pose, velocity, acceleration, head_position) -> tuple[tuple, tuple]:
     """:func:`felt_at_head` for one sample, on plain floats (for a real-time ``step``).
 
-    The same equations as :func:`felt_motion`, written out with ``math``: one sample through numpy
-    costs about ten times as much in array set-up as in arithmetic.
+    The same arithmetic as :func:`felt_at_head` (so the same doubles), on ``math``'s sines and
+    cosines: one sample through numpy costs about ten times as much in array set-up as in
+    arithmetic.
 
     Parameters
     ----------
@@ -169,29 +147,45 @@ def felt_sample(pose, velocity, acceleration, head_position) -> tuple[tuple, tup
         At the head, in head axes [m/s^2, rad/s].
     """
     phi, theta, psi = pose[3], pose[4], pose[5]
-    dphi, dtheta, dpsi = velocity[3], velocity[4], velocity[5]
-    ddphi, ddtheta, ddpsi = acceleration[3], acceleration[4], acceleration[5]
-    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
-    sy, cy = math.sin(psi), math.cos(psi)
+    trig = (math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta), math.sin(psi), math.cos(psi))
+    linear = (acceleration[0], acceleration[1], acceleration[2] - STANDARD_GRAVITY)
+    f, omega, _ = _at_head(trig, velocity[3:6], acceleration[3:6], linear, head_position)
+    return f, omega
+
+
+def _at_head(trig, rates, accels, linear, head) -> tuple[tuple, tuple, tuple]:
+    """Specific force, angular velocity and acceleration at the head, in head axes, component by
+    component (floats or arrays alike).
+
+    ``trig`` = sin and cos of roll, pitch and yaw; ``rates``, ``accels``: the ZYX Euler angles'
+    rates and accelerations; ``linear``: the platform origin's acceleration less gravity, base
+    axes [m/s^2]; ``head``: the head in the platform frame [m]. Each is three components.
+    """
+    sf, cf, st, ct, sy, cy = trig
+    dphi, dtheta, dpsi = rates
+    ddphi, ddtheta, ddpsi = accels
+    # Body rates and their exact derivative from the Euler angles, rates and accelerations.
     p = dphi - dpsi * st
     q = dtheta * cf + dpsi * sf * ct
     r = -dtheta * sf + dpsi * cf * ct
     ap = ddphi - ddpsi * st - dpsi * dtheta * ct
     aq = ddtheta * cf - dtheta * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dtheta * sf * st)
     ar = -ddtheta * sf - dtheta * dphi * cf + ddpsi * cf * ct - dpsi * (dphi * sf * ct + dtheta * cf * st)
-    hx, hy, hz = head_position
-    # omega x r_h, then alpha x r_h + omega x (omega x r_h): the head's acceleration relative to the
-    # platform origin, in head axes.
+    # The head's acceleration relative to the platform origin, in platform axes:
+    # alpha x r_h + omega x (omega x r_h).
+    hx, hy, hz = head
     wx, wy, wz = q * hz - r * hy, r * hx - p * hz, p * hy - q * hx
-    rel_x = aq * hz - ar * hy + q * wz - r * wy
-    rel_y = ar * hx - ap * hz + r * wx - p * wz
-    rel_z = ap * hy - aq * hx + p * wy - q * wx
-    # R^T (p'' - g) with R = Rz(psi) Ry(theta) Rx(phi).
-    ax, ay, az = acceleration[0], acceleration[1], acceleration[2] - STANDARD_GRAVITY
-    fx = cy * ct * ax + sy * ct * ay - st * az
-    fy = (cy * st * sf - sy * cf) * ax + (sy * st * sf + cy * cf) * ay + ct * sf * az
-    fz = (cy * st * cf + sy * sf) * ax + (sy * st * cf - cy * sf) * ay + ct * cf * az
-    return (fx + rel_x, fy + rel_y, fz + rel_z), (p, q, r)
+    rel_x = (aq * hz - ar * hy) + (q * wz - r * wy)
+    rel_y = (ar * hx - ap * hz) + (r * wx - p * wz)
+    rel_z = (ap * hy - aq * hx) + (p * wy - q * wx)
+    # f = R^T (p'' - g) + rel, R = Rz(psi) Ry(theta) Rx(phi) (platform -> base), its entries as
+    # platforms.stewart.rotation_matrix forms them.
+    ax, ay, az = linear
+    spsr, spcr = st * sf, st * cf
+    fx = (cy * ct) * ax + (sy * ct) * ay + (-st) * az
+    fy = (cy * spsr - sy * cf) * ax + (sy * spsr + cy * cf) * ay + (ct * sf) * az
+    fz = (cy * spcr + sy * sf) * ax + (sy * spcr - cy * sf) * ay + (ct * cf) * az
+    return (fx + rel_x, fy + rel_y, fz + rel_z), (p, q, r), (ap, aq, ar)
 
 
 def euler_rates(angles, angular_velocity) -> np.ndarray:

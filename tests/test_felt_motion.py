@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cueing import STANDARD_GRAVITY, HeadMotion, InputError
-from cueing.felt_motion import euler_rates, felt_motion, felt_sample
+from cueing.felt_motion import euler_rates, felt_at_head, felt_motion, felt_sample
 from platforms.stewart import rotation_matrix
 from platforms.trajectory import PoseTrajectory
 
@@ -207,6 +207,13 @@ def test_one_sample_on_floats_matches_the_independent_kinematics():
         f, omega = felt_sample(pose[k].tolist(), velocity[k].tolist(), acceleration[k].tolist(), head.tolist())
         np.testing.assert_allclose(f, f_ref[k], rtol=0, atol=1e-5)
         np.testing.assert_allclose(omega, omega_ref[k], rtol=0, atol=1e-6)
+    # And the whole-run path's arithmetic (the same doubles where math's and NumPy's sines agree,
+    # as they do here; a SIMD sine may differ by an ulp).
+    f_run, omega_run, _ = felt_at_head(pose, velocity, acceleration, head)
+    samples = [felt_sample(pose[k].tolist(), velocity[k].tolist(), acceleration[k].tolist(), head.tolist())
+               for k in range(t.size)]
+    np.testing.assert_allclose([s[0] for s in samples], f_run, rtol=0, atol=1e-12)
+    np.testing.assert_allclose([s[1] for s in samples], omega_run, rtol=0, atol=1e-12)
 
 
 def test_angular_acceleration_is_the_time_derivative_of_angular_velocity():

@@ -88,7 +88,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
                         help="stop searching after this long (the result then depends on the machine)")
     parser.add_argument("--optimum", action="store_true",
                         help="also solve the offline optimum of every maneuver and report cost(filter) / "
-                             "cost(optimum) for the default and tuned classical and the MPC (about 20 minutes "
+                             "cost(optimum) for the default and tuned classical and the MPC (20-35 minutes "
                              "for the built-in maneuvers on two cores; cached in OUT/optimum-cache.json)")
     parser.add_argument("--optimum-interval", type=float, default=0.2, metavar="SECONDS",
                         help="first grid of the offline optimum (default 0.2 s; halved while that lowers its "

@@ -200,3 +200,24 @@ def test_the_cache_key_changes_with_the_scoring_code(monkeypatch, tmp_path):
     # Every sensor model's file is in the key, not only the package's __init__.
     names = {p.name for p in optimum._module_sources(["cueing.perception"])}
     assert {"canal.py", "otolith.py", "neck.py", "seat_pressure.py", "__init__.py"} <= names
+
+
+def test_the_mean_cuts_are_the_tunes_figure_for_every_filter_and_the_optimum():
+    from cueing.tuning.optimum import markdown, mean_cuts, text
+
+    def entry(default, tuned, optimum):
+        def scored(cost):
+            return {"cost": cost, "envelope_ok": True, "ratio": cost / optimum}
+        return {"optimum": {"cost": optimum, "interval_s": 0.2}, "default classical": scored(default),
+                "tuned classical": scored(tuned)}
+
+    table = {"a": entry(100.0, 80.0, 40.0), "b": entry(10.0, 9.0, 1.0), "c": entry(50.0, 25.0, 5.0),
+             "failed": {"optimum": {"error": "no convergence"}, "default classical": {"cost": 1.0}}}
+    sets = {"a": "tuning", "b": "tuning", "c": "held-out", "failed": "tuning"}
+    cuts = mean_cuts(table, sets)
+    # Tuning: (0.2 + 0.1) / 2 for the tuned classical, (0.6 + 0.9) / 2 for the optimum; the failed
+    # optimum's maneuver is left out of both.
+    assert cuts["tuning"] == pytest.approx({"tuned classical": 0.15, "optimum": 0.75})
+    assert cuts["held-out"] == pytest.approx({"tuned classical": 0.5, "optimum": 0.9})
+    assert "tuning: tuned classical 15.0 %, optimum 75.0 %" in text(table, sets)
+    assert "- held-out: tuned classical 50.0 %, optimum 90.0 %" in markdown(table, sets)

@@ -156,7 +156,8 @@ def tune_command(args) -> int:
         from cueing.tuning.optimum import text
 
         print("\ncost(filter) / cost(optimum), per maneuver:")
-        print(text(result.optimum))
+        sets = {n: "tuning" for n in result.tuning} | {n: "held-out" for n in result.held_out}
+        print(text(result.optimum, sets))
     if not result.feasible:
         print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
     run = f"cueing run --filter mpc --params {out}/params.toml" if result.filter == "mpc" else \

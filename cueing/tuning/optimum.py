@@ -369,6 +369,33 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
     return {name: out[name] for name, _ in maneuvers}
 
 
+def mean_cuts(table: dict, sets: dict) -> dict:
+    """``{set: {label: mean cut [-]}}``: each filter's and the optimum's mean over a set's
+    maneuvers of ``1 - cost / cost(default classical)``, the tune's figure of merit, so the
+    headroom above a tuned filter reads in the same units (``sets``: maneuver -> set name).
+    Maneuvers whose optimum failed are left out; a set or label with none is absent."""
+    out = {}
+    for name, entry in table.items():
+        default = entry.get("default classical", {}).get("cost")
+        if name not in sets or "cost" not in entry["optimum"] or not default:
+            continue
+        costs = {label: entry[label]["cost"] for label in FILTERS if label in entry and label != "default classical"}
+        costs["optimum"] = entry["optimum"]["cost"]
+        for label, cost in costs.items():
+            out.setdefault(sets[name], {}).setdefault(label, []).append(1.0 - cost / default)
+    return {group: {label: sum(cuts) / len(cuts) for label, cuts in labels.items()}
+            for group, labels in out.items()}
+
+
+def _cuts_lines(table: dict, sets: dict) -> list[str]:
+    """The mean cuts of :func:`mean_cuts` as lines, one per set."""
+    lines = []
+    for group, cuts in mean_cuts(table, sets).items():
+        figures = ", ".join(f"{_TITLES.get(label, label)} {100 * cut:.1f} %" for label, cut in cuts.items())
+        lines.append(f"{group}: {figures}")
+    return lines
+
+
 def _ratio_cell(entry: dict, label: str) -> str:
     e = entry.get(label)
     if e is None:
@@ -406,6 +433,10 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
             grid += f" (solved from the {_TITLES[opt['start']]}'s motion)"
         lines.append(f"| {name} | {sets.get(name, '')} | {opt['cost']:.4g}{grid} | "
                      + " | ".join(_ratio_cell(entry, f) for f in columns) + " |")
+    cuts = _cuts_lines(table, sets)
+    if cuts:
+        lines += ["", "Mean cut against the default classical (1 - cost / cost(default classical), the tune's "
+                  "figure), so that the headroom reads in the tune's units:", ""] + [f"- {c}" for c in cuts]
     return lines + [""]
 
 
@@ -418,8 +449,8 @@ def _columns(table: dict) -> list:
     return [f for f in FILTERS if any(f in entry for entry in table.values())] or list(FILTERS[:1])
 
 
-def text(table: dict) -> str:
-    """Fixed-width version for the terminal."""
+def text(table: dict, sets: dict | None = None) -> str:
+    """Fixed-width version for the terminal (with ``sets``, maneuver -> set name: the mean cuts too)."""
     columns = _columns(table)
     lines = [f"{'maneuver':<30} {'optimum':>10} " + " ".join(f"{f:>17}" for f in columns),
              "-" * (42 + 18 * len(columns))]
@@ -429,4 +460,7 @@ def text(table: dict) -> str:
             lines.append(f"{name[:30]:<30} failed: {opt['error'][:70]}")
             continue
         lines.append(f"{name[:30]:<30} {opt['cost']:10.4g} " + " ".join(f"{_ratio_cell(entry, f):>17}" for f in columns))
+    cuts = _cuts_lines(table, sets or {})
+    if cuts:
+        lines += ["", "mean cut against the default classical:"] + [f"  {c}" for c in cuts]
     return "\n".join(lines)

@@ -23,6 +23,8 @@ def _step_times(washout, motion):
     f, w = motion.specific_force.tolist(), motion.angular_velocity.tolist()
     wall, cpu = [], []
     washout.reset()
+    if washout.preview:
+        washout.set_preview(motion)
     for k in range(len(motion)):
         c0, w0 = time.thread_time(), time.perf_counter()
         washout.step(motion.t[k], f[k], w[k])
@@ -46,6 +48,15 @@ def run() -> list[Result]:
                           f"cpu p99 {np.percentile(cpu, 99) * 1e3:.3g} ms"))
     results.append(Result("MPCWashout.step real-time factor, worst sample", float(washout.dt / wall.max()), "x", None,
                           f"target >= 2 (p99: {washout.dt / np.percentile(wall, 99):.3g}x)"))
+    # With preview (look-ahead studies; its default horizon is longer), no target of its own.
+    washout = MPCWashout(dt=0.01, preview=True)
+    wall, cpu = _step_times(washout, motion)
+    s = washout.stats
+    results.append(Result(f"MPCWashout.step with preview, {washout.horizon:g} s horizon, 737 turbulence (median)",
+                          float(np.median(wall) * 1e3), "ms", None,
+                          f"{summary(wall, 1e3)}; cpu {summary(cpu, 1e3)}; {washout.n_blocks} blocks; p99 "
+                          f"{np.percentile(wall, 99) * 1e3:.3g} ms; solved {s.solved}/{s.steps}, fallbacks "
+                          f"{s.fallbacks}"))
 
     OptimalMotion = None
     if os.environ.get("BENCH_MPC_OPTIMUM"):  # minutes of IPOPT per maneuver: opt in

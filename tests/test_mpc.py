@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from cueing import STANDARD_GRAVITY, HeadMotion, InputError, maneuvers
 from cueing.evaluation import evaluate
 from cueing.washout import ClassicalWashout
-from cueing.washout.mpc import MPCWashout, MPCWeights
+from cueing.washout.mpc import CAUSAL_BLOCKS, CAUSAL_HORIZON, PREVIEW_BLOCKS, PREVIEW_HORIZON, MPCWashout, MPCWeights
 from platforms import load_platform
 
 G = STANDARD_GRAVITY
@@ -364,6 +364,20 @@ def _inside():
     swell = np.sin(np.pi * t / 8.0) ** 2
     return _motion(t, fx=0.6 * np.sin(2 * np.pi * 0.5 * t) * swell, dfz=1.0 * np.sin(2 * np.pi * 0.8 * t) * swell,
                    wz=0.05 * np.sin(2 * np.pi * 0.4 * t) * swell)
+
+
+def test_the_preview_filter_looks_further_ahead_by_default():
+    # The known future pays further ahead (benchmarks/bench_mpc.py, the ratio table): 3 s with
+    # preview, 2 s causal (live use, where the prediction is a guess). An explicit horizon wins,
+    # and a filter with other weights keeps its own.
+    causal, preview = MPCWashout(platform=PLATFORM), MPCWashout(platform=PLATFORM, preview=True)
+    assert (CAUSAL_HORIZON, CAUSAL_BLOCKS, PREVIEW_HORIZON, PREVIEW_BLOCKS) == (2.0, 12, 3.0, 16)
+    for m, horizon, blocks in ((causal, CAUSAL_HORIZON, CAUSAL_BLOCKS), (preview, PREVIEW_HORIZON, PREVIEW_BLOCKS)):
+        assert m.blocks.sum() == round(horizon / DT) and m.n_blocks == blocks and m.blocks[0] == 1
+        other = m.with_weights(MPCWeights(position=1.0))
+        assert np.array_equal(other.blocks, m.blocks) and other.preview == m.preview
+    explicit = MPCWashout(platform=PLATFORM, preview=True, horizon=2.0, n_blocks=12)
+    assert np.array_equal(explicit.blocks, causal.blocks)
 
 
 def test_the_platform_input_is_centred_on_the_vehicle_sample():

@@ -407,6 +407,8 @@ def _ratio_cell(entry: dict, label: str) -> str:
 
 def markdown(table: dict, sets: dict | None = None) -> list[str]:
     """The report's section: one row per maneuver, ratios cost(filter) / cost(optimum)."""
+    from cueing.washout.mpc import CAUSAL_HORIZON, PREVIEW_HORIZON
+
     sets = sets or {}
     columns = _columns(table)
     grids = [e["optimum"].get("coarse", e["optimum"]).get("grid_s", DEFAULT_INTERVAL) for e in table.values()]
@@ -418,8 +420,9 @@ def markdown(table: dict, sets: dict | None = None) -> list[str]:
              f"or a filter still costs less, down to {FINEST_INTERVAL:g} s (a coarse grid can be a much looser "
              "bound: the 737 Dutch roll's optimum is 16.97 on 0.2 s, 1.54 on 0.05 s), drives the same "
              "sustained-force seat as the filters, and is a local solution: a ratio still below 1 is "
-             "marked (<1). The MPC is causal (it predicts the vehicle over its 2-s horizon from the "
-             "current sample); 'MPC preview' sees the maneuver's next 2 s.", "",
+             "marked (<1). The MPC is causal (it predicts the vehicle over its "
+             f"{CAUSAL_HORIZON:g}-s horizon from the current sample); 'MPC preview' sees the maneuver's "
+             f"next {PREVIEW_HORIZON:g} s.", "",
              "| maneuver | set | optimum cost | " + " | ".join(_TITLES[f] for f in columns) + " |",
              "|---|---|---|" + "---|" * len(columns)]
     for name, entry in table.items():

@@ -75,6 +75,18 @@ _USABLE_STATUS = (1, 2)
 #: sample falls back at once (a solve cut after an iteration or two is no better than the fallback).
 MIN_SOLVE_TIME = 2e-4
 
+#: Default horizon [s] and move blocks of the causal filter (live use).
+CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
+
+#: Default horizon [s] and move blocks with preview: the known future pays further ahead. Measured
+#: December 2026 (no time budget), MPC with preview / offline optimum on the nine JSBSim flights,
+#: 2 s and 12 blocks against 3 s and 16: 737 speed brake 1.51 -> 1.20, c172x turbulence 1.18 ->
+#: 1.19, 737 turbulence 1.13 -> 1.13, c172x Dutch roll 1.02 -> 1.06, 737 Dutch roll 2.04 -> 2.22
+#: (its optimum on the 0.05-s grid), the other four within 1 %; the mean cut against the default
+#: classical over the 16 built-in maneuvers 52.2 -> 54.0 %. 4 s and 20 blocks: speed brake 1.15,
+#: both turbulence flights 1.20-1.22; 6 s and 24: 737 turbulence 1.73.
+PREVIEW_HORIZON, PREVIEW_BLOCKS = 3.0, 16
+
 
 @dataclass(frozen=True)
 class MPCWeights(toml_io.TomlParams):
@@ -230,8 +242,11 @@ class MPCWashout:
         The perception model of the prediction and of the reference (default ``Pilot()``).
     dt : float
         Sample time [s] of ``step`` and of the maneuvers given to ``run``.
-    horizon : float
+    horizon : float, optional
         Prediction horizon [s] (rounded to whole samples); at least 2 s is the intended use.
+        Default :data:`CAUSAL_HORIZON` (2 s), with preview :data:`PREVIEW_HORIZON` (3 s). The
+        figures measured with preview in these notes before December 22, 2026 are for 2 s and
+        12 blocks.
     weights : MPCWeights, optional
     preview : bool
         False (default, causal, for live use): the vehicle's motion is held at the current sample
@@ -243,8 +258,9 @@ class MPCWashout:
     head_position : array_like, shape (3,)
         Pilot's head in the platform frame [m] (lever arm of the rotations), default 1 m above the
         joint plane as in :func:`cueing.evaluation.evaluate`.
-    n_blocks : int
-        Number of move blocks over the horizon (default 12: 72 decision variables).
+    n_blocks : int, optional
+        Number of move blocks over the horizon (default :data:`CAUSAL_BLOCKS`, 12: 72 decision
+        variables; with preview :data:`PREVIEW_BLOCKS`, 16).
     time_limit : float
         Time budget of one :meth:`step`'s QP [s] (default 3 ms), counted from the step's start:
         OSQP gets what is left once the step has built the QP, for its update (the
@@ -452,9 +468,9 @@ class MPCWashout:
     """
 
     def __init__(self, platform="hexapod-1.2m", pilot: Pilot | None = None, dt: float = 0.01,
-                 horizon: float = 2.0, weights: MPCWeights | None = None, preview: bool = False,
+                 horizon: float | None = None, weights: MPCWeights | None = None, preview: bool = False,
                  seat: SustainedForceSeat | None = SustainedForceSeat(), head_position=DEFAULT_HEAD_POSITION,
-                 n_blocks: int = 12, time_limit: float = 3e-3, max_iter: int = 400,
+                 n_blocks: int | None = None, time_limit: float = 3e-3, max_iter: int = 400,
                  osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
                  reference_split: float | None = 0.5, cost_interval: float | None = None,
@@ -472,9 +488,13 @@ class MPCWashout:
         self.platform = platform
         self.pilot = pilot
         self.dt = validation.sample_time(dt)
+        self.preview = bool(preview)
+        if horizon is None:
+            horizon = PREVIEW_HORIZON if self.preview else CAUSAL_HORIZON
+        if n_blocks is None:
+            n_blocks = PREVIEW_BLOCKS if self.preview else CAUSAL_BLOCKS
         self.horizon = validation.positive(horizon, "horizon")
         self.weights = weights
-        self.preview = bool(preview)
         self.seat = seat
         self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         self.time_limit = validation.positive(time_limit, "time_limit")

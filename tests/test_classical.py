@@ -106,6 +106,21 @@ def test_tilt_acceleration_limit_bounds_rate_and_acceleration_and_stops_at_the_t
     assert 0.5 * rate / accel <= arrive(smooth.pose) - arrive(free.pose) <= rate / accel + 0.02
 
 
+@pytest.mark.parametrize("angle_limit", [0.1, 0.5, 1.5])
+def test_the_steps_tilt_targets_are_the_runs_to_the_last_bit(angle_limit):
+    # step's float path and run's array path: forces beyond +-1 g (arcsin's clip), angles beyond
+    # the limit, signed zeros.
+    washout = ClassicalWashout(ClassicalParams(tilt=TiltChannel(angle_limit=angle_limit)))
+    rng = np.random.default_rng(7)
+    sway = np.concatenate([rng.normal(0, 3, 4000), rng.uniform(-12, 12, 4000), [G, -G, 0.0, -0.0, 2 * G]])
+    surge = rng.permutation(sway)
+    roll, pitch = washout._tilt_targets(sway, surge)
+    assert (np.abs(roll) == angle_limit).any() and (np.abs(roll) < angle_limit).any()
+    steps = np.array([washout._tilt_target_step(float(y), float(x)) for y, x in zip(sway, surge)])
+    np.testing.assert_array_equal(steps, np.column_stack([roll, pitch]))
+    np.testing.assert_array_equal(np.signbit(steps), np.signbit(np.column_stack([roll, pitch])))
+
+
 def _wandering_force(seed, scale):
     """15 s of a random-walk specific force [m/s^2] about 1 g, no rotation."""
     t = np.arange(0, 15, 0.01)

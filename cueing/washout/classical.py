@@ -502,6 +502,15 @@ class ClassicalWashout:
         pitch = np.arcsin(np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
         return np.clip(roll, -limit, limit), np.clip(pitch, -limit, limit)
 
+    def _tilt_target_step(self, lp_sway: float, lp_surge: float) -> tuple[float, float]:
+        """:meth:`_tilt_targets` of one sample on plain floats (``step``; a quarter of its time was
+        the array calls). The same doubles: ``min``/``max`` clip finite floats as ``np.clip`` does,
+        and ``np.arcsin`` of a float runs NumPy's loop on one element, as on a one-sample array."""
+        g, limit = STANDARD_GRAVITY, self.params.tilt.angle_limit
+        roll = -float(np.arcsin(min(max(lp_sway / g, -1.0), 1.0)))
+        pitch = float(np.arcsin(min(max(lp_surge / g, -1.0), 1.0)))
+        return min(max(roll, -limit), limit), min(max(pitch, -limit), limit)
+
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
         if self.seat is None:
             return math.nan, math.nan
@@ -573,9 +582,9 @@ class ClassicalWashout:
         gain = self.params.tilt.gain
         lp_sway = self._tilt_lp[0].step(gain * dev[1])
         lp_surge = self._tilt_lp[1].step(gain * dev[0])
-        roll_target, pitch_target = self._tilt_targets(np.array([lp_sway]), np.array([lp_surge]))
-        roll_tilt = self._tilt_step(0, float(roll_target[0]))
-        pitch_tilt = self._tilt_step(1, float(pitch_target[0]))
+        roll_target, pitch_target = self._tilt_target_step(lp_sway, lp_surge)
+        roll_tilt = self._tilt_step(0, roll_target)
+        pitch_tilt = self._tilt_step(1, pitch_target)
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
         if self.params.tilt.pivot:

@@ -415,7 +415,8 @@ class MPCWashout:
       rest (December 2026) the Dutch roll's gain is gone (2.20 against 2.40 with the rest) and the
       mean with preview is 0.4957 without it against 0.4782 with it.
 
-    Sizes (defaults): 72 variables, 252 rows, about 7000 nonzeros in ``A``.
+    Sizes (defaults): causal 72 variables, 252 rows, about 7000 nonzeros in ``A``; with preview
+    (16 blocks) 96 variables, 332 rows, about 12600.
 
     **Always feasible.** Each sample the braking plan (:meth:`_braking_plan`: the pose rates
     shrunk uniformly to zero, every leg decelerating at most at ``A``) is evaluated in the rows;

@@ -18,6 +18,7 @@ TUNED_KIND = ClassicalParams(surge=_STIFF, sway=_STIFF, heave=_STIFF,
 
 
 def _step_times(washout, motion) -> np.ndarray:
+    """Wall-clock time of each ``step`` [s], three passes over ``motion``: shape (3, T)."""
     f, w = motion.specific_force.tolist(), motion.angular_velocity.tolist()
     step_times = []
     for _ in range(3):
@@ -26,7 +27,14 @@ def _step_times(washout, motion) -> np.ndarray:
             start = time.perf_counter()
             washout.step(motion.t[k], f[k], w[k])
             step_times.append(time.perf_counter() - start)
-    return np.array(step_times)
+    return np.array(step_times).reshape(3, len(motion))
+
+
+def _step_detail(step_times) -> str:
+    """The times' summary, and the p99 of each sample's fastest pass: the step's own work without
+    the machine's jitter (a p99 there as high as the plain one would be a slow path in the step)."""
+    fastest = step_times.min(axis=0)
+    return f"{summary(step_times.ravel(), 1e6)}; p99 of each sample's fastest of 3 passes {np.percentile(fastest, 99) * 1e6:.3g}"
 
 
 def run() -> list[Result]:
@@ -34,11 +42,11 @@ def run() -> list[Result]:
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
     step_times = _step_times(washout, motion)
     results = [Result("ClassicalWashout.step, 737 turbulence (p99)", float(np.percentile(step_times, 99) * 1e6),
-                      "us", 50.0, summary(step_times, 1e6))]
+                      "us", 50.0, _step_detail(step_times))]
     tuned = ClassicalWashout(TUNED_KIND)
     step_times = _step_times(tuned, motion)
     results.append(Result("ClassicalWashout.step, tuned kind (stiffening, pivot, accel. limit; p99)",
-                          float(np.percentile(step_times, 99) * 1e6), "us", 50.0, summary(step_times, 1e6)))
+                          float(np.percentile(step_times, 99) * 1e6), "us", 50.0, _step_detail(step_times)))
     d = durations_s(lambda: washout.run(motion), repeat=30)
     results.append(Result("ClassicalWashout.run, 60 s @ 100 Hz", float(np.median(d) * 1e3), "ms", None, summary(d, 1e3)))
     d = durations_s(lambda: tuned.run(motion), repeat=30)

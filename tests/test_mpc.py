@@ -418,7 +418,8 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
 @pytest.mark.slow
 @pytest.mark.xfail(reason="not reached with the default weights. On this maneuver, which fills the stroke, the optimum "
                           "costs 0.0084 with the seat, 0.0086 without it (it uses 98 % of the stroke and pre-positions "
-                          "seconds ahead), the MPC with preview 2.20 with the seat (2.33 when the simulator's pilot "
+                          "seconds ahead), the MPC with preview 2.20 with the seat on the 2-s horizon (2.83 on the 3-s "
+                          "horizon, preview's default since 22 December 2026; 2.33 when the simulator's pilot "
                           "started from the first command's felt motion), 2.21 without it (the default "
                           "classical 645). Measured before the timing fix: finer move blocks close part of it (on a "
                           "third of this maneuver 0.078 with 12 blocks, 0.012 with 30, optimum 2e-4), a longer horizon "

@@ -99,7 +99,7 @@ DEFAULT_FREE = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None
 #: sample; 30-40 s over the default tuning maneuvers on one core), so the budget is small: the seven
 #: washout weights of :data:`cueing.tuning.space.MPC_CATALOGUE` (log scale), a population of 8.
 #: Measured: the default ``tune(filter="mpc")`` took 858 s on two cores (tuning mean cut 1.7 %
-#: against the default weights, held-out 1.0 %).
+#: against the default weights, held-out 1.0 %); on 22 December 2026 1131 s (3.2 %, 0.9 %).
 MPC_DEFAULT_BUDGET = 40
 MPC_DEFAULT_POPSIZE = 8
 

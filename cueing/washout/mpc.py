@@ -84,7 +84,9 @@ CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
 #: 1.19, 737 turbulence 1.13 -> 1.13, c172x Dutch roll 1.02 -> 1.06, 737 Dutch roll 2.04 -> 2.22
 #: (its optimum on the 0.05-s grid), the other four within 1 %; the mean cut against the default
 #: classical over the 16 built-in maneuvers 52.2 -> 54.0 %. 4 s and 20 blocks: speed brake 1.15,
-#: both turbulence flights 1.20-1.22; 6 s and 24: 737 turbulence 1.73.
+#: both turbulence flights 1.20-1.22; 6 s and 24: 737 turbulence 1.73. Worse on the stroke-filling
+#: surge pulse of the default-weights test in ``tests/test_mpc.py``: 2.83 against 2.20 (the optimum
+#: 0.0084). The ratio table's mean cut, tuning / held-out: 49.9 / 61.9 % -> 52.2 / 61.7 %.
 PREVIEW_HORIZON, PREVIEW_BLOCKS = 3.0, 16
 
 

@@ -59,9 +59,13 @@ def _filter(spec: str):
 
 
 def _washout(args, platform):
-    """The filter named by ``--filter`` (with ``--params`` for the classical one)."""
+    """The filter named by ``--filter`` (with ``--params``, and ``--preview`` for the MPC)."""
     from cueing.errors import InputError
 
+    preview = getattr(args, "preview", False)
+    if preview and args.filter != "mpc":
+        raise InputError(f"--preview: expected only with --filter mpc (the known future of a recorded maneuver), "
+                         f"got --filter {args.filter}")
     if args.filter.startswith("external:"):
         from cueing.scoring.blackbox import ExternalWashout
 
@@ -72,7 +76,7 @@ def _washout(args, platform):
         from cueing.washout import MPCWashout, MPCWeights
 
         weights = MPCWeights.from_toml(args.params) if args.params else MPCWeights()
-        return MPCWashout(platform=platform, weights=weights)
+        return MPCWashout(platform=platform, weights=weights, preview=preview)
     from cueing.washout import ClassicalParams, ClassicalWashout
 
     params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
@@ -96,7 +100,7 @@ def _run(args) -> int:
     plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: {args.filter} on {platform.name}")
     plots.legs_figure(ev, platform, out / "legs.png")
     plots.seat_figure(ev, out / "seat.png")
-    print(f"{args.maneuver} through {args.filter} on {platform.name}")
+    print(f"{args.maneuver} through {args.filter}{' with preview' if args.preview else ''} on {platform.name}")
     print(ev.cost.table())
     print()
     print(ev.envelope.summary())
@@ -157,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--maneuver", required=True, help="built-in maneuver name or motion CSV file")
     run.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     run.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
+    run.add_argument("--preview", action="store_true",
+                     help="with --filter mpc: the MPC knows the maneuver's future over its horizon (a recorded run, "
+                          "a look-ahead study; not a live filter)")
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")

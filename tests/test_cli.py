@@ -60,6 +60,32 @@ def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
     assert "surge.wobble: unknown key" in result.stderr and "Traceback" not in result.stderr
 
 
+def test_run_with_preview_moves_before_the_maneuver_does(tmp_path):
+    # The seed's lateral aircraft maneuver is still for its first samples: the MPC with preview sees
+    # the coming force over its horizon and moves before it, the causal MPC cannot.
+    import numpy as np
+
+    from cueing import maneuvers
+
+    motion = maneuvers.load("seed-lateral-aircraft")
+    onset = int(np.argmax(np.abs(motion.specific_force[:, 1]) > 1e-6))
+    assert onset > 20
+    moved = {}
+    for flags in ([], ["--preview"]):
+        out = tmp_path / ("preview" if flags else "causal")
+        assert main(["run", "--maneuver", "seed-lateral-aircraft", "--filter", "mpc", *flags, "--out", str(out)]) == 0
+        pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)[:, 1:]
+        moved[bool(flags)] = np.abs(pose[:onset]).max()
+    assert moved[False] < 1e-9 < 1e-4 < moved[True]
+
+
+def test_run_preview_with_the_classical_filter_is_a_usage_error(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "run", "--maneuver", "seed-otolith-impulse",
+                             "--preview", "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2
+    assert "--preview: expected only with --filter mpc" in result.stderr and "Traceback" not in result.stderr
+
+
 def test_omct_command_on_an_external_filter(tmp_path):
     import json
     from pathlib import Path

@@ -82,6 +82,13 @@ def positive(value, name: str, allow_zero: bool = False) -> float:
     return v
 
 
+def whole(value, name: str, minimum: int) -> int:
+    """A whole number (a Python or NumPy integer, not a bool) of at least ``minimum``, else InputError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name}: expected a whole number >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def sample_time(dt, name: str = "dt") -> float:
     """A positive finite sample time [s]."""
     return positive(dt, name)

@@ -268,6 +268,19 @@ def test_weights_round_trip_through_toml(tmp_path):
         MPCWeights(position=-1.0)
 
 
+@pytest.mark.parametrize("options, message", [({"n_blocks": 12.5}, "n_blocks: expected a whole number >= 2"),
+                                              ({"n_blocks": "12"}, "n_blocks: expected a whole number >= 2"),
+                                              ({"n_blocks": True}, "n_blocks: expected a whole number >= 2"),
+                                              ({"n_blocks": 1}, "n_blocks: expected a whole number >= 2"),
+                                              ({"n_blocks": 300}, r"n_blocks: expected 2 \.\. 200"),
+                                              ({"max_iter": 0}, "max_iter: expected a whole number >= 1"),
+                                              ({"max_iter": 4.0}, "max_iter: expected a whole number >= 1"),
+                                              ({"horizon": -2.0}, "horizon: expected a finite value > 0")])
+def test_bad_sizes_are_named(options, message):
+    with pytest.raises(InputError, match=message):
+        MPCWashout(platform=PLATFORM, **options)
+
+
 def test_default_channel_weights_are_the_cost_weights():
     from cueing.cost import CostWeights
 

@@ -501,7 +501,7 @@ class MPCWashout:
         self.seat = seat
         self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         self.time_limit = validation.positive(time_limit, "time_limit")
-        self.max_iter = int(max_iter)
+        self.max_iter = validation.whole(max_iter, "max_iter", 1)
         self.osqp_settings = dict(osqp_settings or {})
         self.stroke_margin = validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
         if not 0 < limit_fraction <= 1:
@@ -516,7 +516,7 @@ class MPCWashout:
         self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
         self.terminal_rest = bool(terminal_rest)
         horizon_samples = int(round(self.horizon / self.dt))
-        self.blocks = _block_lengths(horizon_samples, int(n_blocks))
+        self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
         self.limiter = SafetyLimiter(platform, self.dt)
         self._build_model()

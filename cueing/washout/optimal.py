@@ -512,8 +512,7 @@ class OptimalProblem:
         self.compiled = False
         if stage_intervals is None:
             stage_intervals = _FATROP_STAGE_INTERVALS if solver == "fatrop" else 1
-        if isinstance(stage_intervals, bool) or not isinstance(stage_intervals, (int, np.integer)) or stage_intervals < 1:
-            raise InputError(f"stage_intervals: expected a whole number >= 1, got {stage_intervals!r}")
+        stage_intervals = validation.whole(stage_intervals, "stage_intervals", 1)
         if compile and stage_intervals > _MAX_COMPILED_STAGE:
             raise InputError(f"stage_intervals: expected at most {_MAX_COMPILED_STAGE} with compile=True (gcc needs "
                              f"over 10 minutes for a stage of 5 intervals), got {stage_intervals!r}")

@@ -365,9 +365,10 @@ def _tracking_mpc(**options):
     it apart from the optimum, on a maneuver the platform can follow, is its model and its timing."""
     weights = MPCWeights(position=0.0, angle=0.0, yaw=0.0, velocity=0.0, angular_velocity=0.0,
                          effort=1e-6, smoothness=1e-6)
+    # On the causal filter's 2-s horizon, where the figures in the tests' comments were measured.
     return MPCWashout(platform=PLATFORM, preview=True, weights=weights, terminal_rest=False,
                       deadzone_reference=False, time_limit=NO_BUDGET, max_iter=20000,
-                      osqp_settings={"eps_abs": 1e-7, "eps_rel": 1e-7}, **options)
+                      osqp_settings={"eps_abs": 1e-7, "eps_rel": 1e-7}, horizon=CAUSAL_HORIZON, **options)
 
 
 def _inside():
@@ -391,6 +392,9 @@ def test_the_preview_filter_looks_further_ahead_by_default():
         assert np.array_equal(other.blocks, m.blocks) and other.preview == m.preview
     explicit = MPCWashout(platform=PLATFORM, preview=True, horizon=2.0, n_blocks=12)
     assert np.array_equal(explicit.blocks, causal.blocks)
+    # Preview's 16 blocks go with its 3-s horizon only: another horizon keeps 12 (as before).
+    assert MPCWashout(platform=PLATFORM, preview=True, horizon=2.0).n_blocks == CAUSAL_BLOCKS
+    assert MPCWashout(platform=PLATFORM, preview=True, horizon=0.15).blocks.sum() == 15
 
 
 def test_the_platform_input_is_centred_on_the_vehicle_sample():

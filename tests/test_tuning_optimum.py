@@ -140,7 +140,7 @@ def test_a_filter_still_below_the_optimum_is_the_start_of_one_more_solve(tmp_pat
     # with preview is below the 0.8-s optimum: one more solve on that grid from the lowest
     # filter's motion and seat command, kept in the solves (for the cache) and as the optimum if
     # it costs less. On 0.8 s the MPC's motion is not a piecewise cubic on the grid: this start
-    # finds the optimum found from rest (measured 10.1379 both).
+    # finds the optimum found from rest (measured 5.4829 both, 22 December 2026).
     from cueing.evaluation import evaluate
     from cueing.perception import Pilot
     from cueing.tuning.optimum import FINEST_INTERVAL, _one, _refine

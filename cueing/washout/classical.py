@@ -506,7 +506,7 @@ class ClassicalWashout:
         """:meth:`_tilt_targets` of one sample on plain floats (``step``; a quarter of its time was
         the array calls). The same doubles: ``min``/``max`` clip finite floats as ``np.clip`` does,
         and ``np.arcsin`` of a float runs NumPy's loop on one element, as on a one-sample array."""
-        g, limit = STANDARD_GRAVITY, self.params.tilt.angle_limit
+        g, limit = STANDARD_GRAVITY, float(self.params.tilt.angle_limit)
         roll = -float(np.arcsin(min(max(lp_sway / g, -1.0), 1.0)))
         pitch = float(np.arcsin(min(max(lp_surge / g, -1.0), 1.0)))
         return min(max(roll, -limit), limit), min(max(pitch, -limit), limit)

@@ -9,7 +9,7 @@
          |        first block's pose acceleration, double integrated over dt  <-----+
          +------- safety limiter <-- pose;  seat <-- what the platform leaves of f_y, f_z
 
-Every sample the filter predicts, over a horizon of about 2 s on a coarse grid of move blocks, what
+Every sample the filter predicts, over a horizon of 2 s (3 s with preview) on a coarse grid of move blocks, what
 the pilot would perceive in the simulator (the pilot's linear perception model driven by the
 platform's felt motion) against what they perceive in the vehicle, and picks the piecewise-constant
 pose accelerations that minimise the perception error in threshold units plus washout and
@@ -262,7 +262,7 @@ class MPCWashout:
         joint plane as in :func:`cueing.evaluation.evaluate`.
     n_blocks : int, optional
         Number of move blocks over the horizon (default :data:`CAUSAL_BLOCKS`, 12: 72 decision
-        variables; with preview :data:`PREVIEW_BLOCKS`, 16).
+        variables; with preview and its default horizon :data:`PREVIEW_BLOCKS`, 16).
     time_limit : float
         Time budget of one :meth:`step`'s QP [s] (default 3 ms), counted from the step's start:
         OSQP gets what is left once the step has built the QP, for its update (the
@@ -492,10 +492,10 @@ class MPCWashout:
         self.pilot = pilot
         self.dt = validation.sample_time(dt)
         self.preview = bool(preview)
+        if n_blocks is None:  # preview's blocks go with preview's horizon only
+            n_blocks = PREVIEW_BLOCKS if self.preview and horizon is None else CAUSAL_BLOCKS
         if horizon is None:
             horizon = PREVIEW_HORIZON if self.preview else CAUSAL_HORIZON
-        if n_blocks is None:
-            n_blocks = PREVIEW_BLOCKS if self.preview else CAUSAL_BLOCKS
         self.horizon = validation.positive(horizon, "horizon")
         self.weights = weights
         self.seat = seat

@@ -516,7 +516,7 @@ class OptimalProblem:
         if compile and stage_intervals > _MAX_COMPILED_STAGE:
             raise InputError(f"stage_intervals: expected at most {_MAX_COMPILED_STAGE} with compile=True (gcc needs "
                              f"over 10 minutes for a stage of 5 intervals), got {stage_intervals!r}")
-        self.stage_intervals = int(stage_intervals)
+        self.stage_intervals = stage_intervals
         self.tilt_rate_rule = bool(tilt_rate_rule)
         if seat is not None and not isinstance(seat, SustainedForceSeat):
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from cueing.errors import ToolkitError
+
+SIGPIPE_STATUS = 128 + 13
+"""Exit status when stdout's reader has gone: 128 + SIGPIPE, what a shell shows for a tool it killed."""
 
 
 def _figures(args) -> int:
@@ -104,6 +108,12 @@ def _run(args) -> int:
     print(ev.cost.table())
     print()
     print(ev.envelope.summary())
+    if args.filter in ("classical", "mpc"):  # an external filter's scoring run has no limiter in the way
+        print(f"safety limiter: changed {washout.limiter.limited_count} of {len(ev.trajectory.t)} samples")
+    if args.filter == "mpc":  # in its real-time budget a sample may fall back instead of being solved
+        stats = washout.stats
+        print(f"MPC: {stats.solved} of {stats.steps} samples solved within {washout.time_limit * 1e3:g} ms; "
+              f"fallbacks: {stats.shifted_plan} to the shifted plan, {stats.braking} to braking")
     print(f"\nwrote trajectory.csv, legs.csv, perception.png, legs.png, seat.png to {out}/")
     return 0
 
@@ -217,10 +227,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.run(args)
+        status = args.run(args)
+        sys.stdout.flush()  # a reader that has gone shows here, not in the interpreter's exit
+        return status
     except ToolkitError as error:  # every error raised on purpose
         print(f"cueing: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader of stdout left early (`cueing run ... | head`). Every command writes its files
+        # before it prints, so nothing is lost. Stdout goes to /dev/null so that the interpreter's
+        # last flush does not fail again, and the status is a SIGPIPE death's, as a shell shows it.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return SIGPIPE_STATUS
 
 
 if __name__ == "__main__":

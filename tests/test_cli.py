@@ -50,6 +50,27 @@ def test_run_writes_trajectory_legs_and_plots(tmp_path):
     assert legs[:, 1:].max() < platform.leg_max and legs[:, 1:].min() > platform.leg_min
 
 
+def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path):
+    # `cueing run ... | head`: the pipe's reading end is closed before the command prints.
+    import os
+
+    from cueing.cli import SIGPIPE_STATUS
+
+    out = tmp_path / "run"
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        result = subprocess.run([sys.executable, "-m", "cueing.cli", "run", "--maneuver", "seed-otolith-impulse",
+                                 "--out", str(out)], stdout=write_end, stderr=subprocess.PIPE, text=True,
+                                timeout=300)
+    finally:
+        os.close(write_end)
+    assert result.returncode == SIGPIPE_STATUS == 141, result.stderr
+    assert "Traceback" not in result.stderr and "Exception ignored" not in result.stderr, result.stderr
+    for name in ("trajectory.csv", "legs.csv", "perception.png", "legs.png", "seat.png"):
+        assert (out / name).stat().st_size > 0
+
+
 def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
     params = tmp_path / "p.toml"
     params.write_text("[surge]\nwobble = 0.4\n")
@@ -60,9 +81,12 @@ def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
     assert "surge.wobble: unknown key" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_run_with_preview_moves_before_the_maneuver_does(tmp_path):
+def test_run_with_preview_moves_before_the_maneuver_does(tmp_path, capsys):
     # The seed's lateral aircraft maneuver is still for its first samples: the MPC with preview sees
-    # the coming force over its horizon and moves before it, the causal MPC cannot.
+    # the coming force over its horizon and moves before it, the causal MPC cannot. Each run also
+    # accounts for every sample: solved in its budget or fallen back.
+    import re
+
     import numpy as np
 
     from cueing import maneuvers
@@ -76,7 +100,30 @@ def test_run_with_preview_moves_before_the_maneuver_does(tmp_path):
         assert main(["run", "--maneuver", "seed-lateral-aircraft", "--filter", "mpc", *flags, "--out", str(out)]) == 0
         pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)[:, 1:]
         moved[bool(flags)] = np.abs(pose[:onset]).max()
+        solved = re.search(r"MPC: (\d+) of (\d+) samples solved within 3 ms; fallbacks: (\d+) to the shifted plan, "
+                           r"(\d+) to braking", capsys.readouterr().out)
+        assert solved and int(solved[2]) == len(pose) == int(solved[1]) + int(solved[3]) + int(solved[4])
     assert moved[False] < 1e-9 < 1e-4 < moved[True]
+
+
+def test_run_says_how_often_the_safety_limiter_changed_the_pose(tmp_path, capsys):
+    # The default classical washout asks more of the platform than it has in the F-16's pull-up:
+    # the count printed is the samples whose written pose differs from what the filter asked for.
+    import re
+
+    import numpy as np
+
+    from cueing import maneuvers
+    from cueing.washout import ClassicalWashout
+
+    out = tmp_path / "run"
+    assert main(["run", "--maneuver", "jsbsim-f16-pull-up", "--out", str(out)]) == 0
+    pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)[:, 1:]
+    asked = ClassicalWashout().request(maneuvers.load("jsbsim-f16-pull-up")).poses
+    changed = int(np.sum(np.abs(pose - asked).max(axis=1) > 1e-9))
+    printed = re.search(r"safety limiter: changed (\d+) of (\d+) samples", capsys.readouterr().out)
+    assert printed and (int(printed[1]), int(printed[2])) == (changed, len(pose))
+    assert changed > 100
 
 
 def test_run_preview_with_the_classical_filter_is_a_usage_error(tmp_path):

@@ -417,6 +417,15 @@ class MPCWashout:
       rest (December 2026) the Dutch roll's gain is gone (2.20 against 2.40 with the rest) and the
       mean with preview is 0.4957 without it against 0.4782 with it.
 
+    The legs are linearised at the current pose for the whole horizon. On the 737 Dutch roll with
+    preview, where the platform sways 40 cm in a second, that is up to 88 mm off a second ahead
+    (on the MPC's own trajectory). Linearising each node at the last plan's predicted pose instead
+    was measured (December 2026, no time budget, over the 16 built-in maneuvers) and not adopted:
+    the 737 Dutch roll 2.62 -> 2.35 (1.82 -> 1.70 with 40 blocks and OSQP at 1e-5), the others
+    within 1 % but the seed's lateral aircraft (0.04 -> 0.51) and otolith doublet (27.2 -> 28.1),
+    and the braking plan, held at the current pose, then needs bounds widened on 20 to 2800
+    samples per maneuver, so that the shifted-plan fallback is lost there.
+
     Sizes (defaults): causal 72 variables, 252 rows, about 7000 nonzeros in ``A``; with preview
     (16 blocks) 96 variables, 332 rows, about 12600.
 

@@ -61,3 +61,22 @@ def test_step_equals_run():
     x = np.sin(np.linspace(0.0, 20.0, 2000)) + np.random.default_rng(0).normal(0.0, 0.1, 2000)
     stepped = np.array([f.step(v) for v in x])
     np.testing.assert_allclose(stepped, f.run(x), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4])
+def test_step_is_direct_form_two_transposed_to_the_last_bit(order):
+    # The unrolled orders 2 and 3 against the textbook recursion written out here: the same doubles.
+    rng = np.random.default_rng(order)
+    den = np.poly(-rng.uniform(0.5, 5.0, order)) if order else np.array([1.0])
+    f = DiscreteFilter(rng.normal(size=order + 1), den, 0.01)
+    b, a = f.b.tolist(), f.a.tolist()
+    z = [0.0] * order
+    x = rng.normal(size=500).tolist()
+    expected = []
+    for v in x:
+        y = b[0] * v + (z[0] if order else 0.0)
+        for i in range(order):
+            z[i] = b[i + 1] * v + (z[i + 1] if i + 1 < order else 0.0) - a[i + 1] * y
+        expected.append(y)
+    assert [f.step(v) for v in x] == expected
+    np.testing.assert_allclose(expected, f.run(np.array(x)), rtol=1e-9, atol=1e-9)

@@ -234,11 +234,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cueing: error: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:
+        if not _stdout_reader_gone():
+            raise  # a pipe of the command's own (not stdout's): a real failure
         # The reader of stdout left early (`cueing run ... | head`). Every command writes its files
         # before it prints, so nothing is lost. Stdout goes to /dev/null so that the interpreter's
         # last flush does not fail again, and the status is a SIGPIPE death's, as a shell shows it.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return SIGPIPE_STATUS
+
+
+def _stdout_reader_gone() -> bool:
+    """True when stdout is a pipe whose reading end has closed (poll reports an error on it)."""
+    try:
+        import select
+
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no file behind stdout (captured), or no poll()
+        return False
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from cueing.cli import main
 
 
@@ -69,6 +71,18 @@ def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path
     assert "Traceback" not in result.stderr and "Exception ignored" not in result.stderr, result.stderr
     for name in ("trajectory.csv", "legs.csv", "perception.png", "legs.png", "seat.png"):
         assert (out / name).stat().st_size > 0
+
+
+def test_a_broken_pipe_that_is_not_stdout_is_not_swallowed(monkeypatch, capsys):
+    # Only stdout's own reader leaving ends a command quietly; any other broken pipe is a failure.
+    import cueing.cli as cli
+
+    def fails(args):
+        raise BrokenPipeError("a pipe of the command's own")
+
+    monkeypatch.setattr(cli, "_maneuvers_list", fails)
+    with pytest.raises(BrokenPipeError, match="own"):
+        main(["maneuvers", "list"])
 
 
 def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):

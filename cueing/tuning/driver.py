@@ -54,11 +54,23 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: ======  ================================================  ==========================================
 #:
 #: 840 keeps a fifth of the 120 s in hand for the machine's slow spells (10-30 % on this one).
-#: A population of 20 over 39 dimensions is small for DE; at this budget more generations beat a
-#: wider population (measured at 720: 0.855 vs 0.850 objective with 32, within the seed-to-seed
-#: spread) and the polish does the rest.
+#: The table's population was 20. A population below the 39 dimensions is small for DE, but at
+#: this budget more generations beat a wider population (measured at 720: objective 0.855 against
+#: 0.850 with 32). Measured at 840 (22 December 2026), tuning / held-out mean cuts, seeds 0/1/2/3:
+#:
+#: ==========  =========================================================  =============
+#: population  cuts                                                       means
+#: ==========  =========================================================  =============
+#: 20          20.6 / 11.5 %, 21.6 / 7.1 %, 20.5 / 11.9 %, 19.3 / 12.5 %  20.5 / 10.8 %
+#: 14          21.8 / 12.0 %, 22.5 / 7.6 %, 21.5 / 14.5 %, 22.2 / 8.8 %   22.0 / 10.7 %
+#: 10          21.9 / 13.8 %, 22.5 / 6.0 %, 22.7 / 14.1 %, 21.8 / -2.1 %  22.2 / 8.0 %
+#: ==========  =========================================================  =============
+#:
+#: 14 is better on the tuning maneuvers on every seed and as good held out; 10 gains no more and
+#: once loses the held-out maneuvers. (CMA-ES from the start parameters, step 0.1 of the unit
+#: cube, population 10, seeds 0/1/2: 23.1 / 11.5, 22.3 / 12.9, 22.3 / 7.9 %; step 0.2 or 0.3 worse.)
 DEFAULT_BUDGET = 840
-DEFAULT_POPSIZE = 20
+DEFAULT_POPSIZE = 14
 #: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined
 #: moves: objective 0.812 at 0.25, 0.853 at 0.5, 0.864 at 0.75: the DE's generations matter more).
 DEFAULT_POLISH = 0.25

@@ -15,8 +15,11 @@ SIGPIPE_STATUS = 128 + 13
 def _figures(args) -> int:
     from cueing.figures import draw_seed_figures
 
-    print(f"Redrawing Gum 1973 Figures 25-40 into {args.out}/")
-    paths = draw_seed_figures(args.out)
+    def progress(line: str) -> None:  # on stderr: stdout is for the result, after the files
+        print(line, file=sys.stderr)
+
+    progress(f"Redrawing Gum 1973 Figures 25-40 into {args.out}/")
+    paths = draw_seed_figures(args.out, progress=progress)
     print(f"wrote {len(paths)} PNG files to {args.out}/")
     return 0
 
@@ -112,8 +115,9 @@ def _run(args) -> int:
         print(f"safety limiter: changed {washout.limiter.limited_count} of {len(ev.trajectory.t)} samples")
     if args.filter == "mpc":  # in its real-time budget a sample may fall back instead of being solved
         stats = washout.stats
-        print(f"MPC: {stats.solved} of {stats.steps} samples solved within {washout.time_limit * 1e3:g} ms; "
-              f"fallbacks: {stats.shifted_plan} to the shifted plan, {stats.braking} to braking")
+        print(f"MPC: {stats.solved} of {stats.steps} samples solved ({washout.time_limit * 1e3:g}-ms budget); "
+              f"fallbacks (solver failure or budget spent): {stats.shifted_plan} to the shifted plan, "
+              f"{stats.braking} to braking")
     print(f"\nwrote trajectory.csv, legs.csv, perception.png, legs.png, seat.png to {out}/")
     return 0
 
@@ -126,11 +130,12 @@ def _score(args) -> int:
 
     score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
                        platform_at_rest=args.platform_at_rest)
-    print(score.table())
     report = write_report(score, args.out, args.platform)
-    print(f"\nwrote {report} with its figures")
     if args.json:
         Path(args.json).write_text(json.dumps(score.to_json_dict(), indent=2))
+    print(score.table())  # after the files: a reader of stdout that leaves early loses nothing
+    print(f"\nwrote {report} with its figures")
+    if args.json:
         print(f"wrote {args.json}")
     return 0
 
@@ -144,17 +149,18 @@ def _omct(args) -> int:
 
     platform = load_platform(args.platform)
     washout = _washout(args, platform)
-    print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies")
+    print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
     result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     table = result.table()
     (out / "omct.txt").write_text(table + "\n")
     plot_omct(result, out / "omct.png")
-    print(table)
-    print(f"\nwrote omct.txt and omct.png to {out}/")
     if args.json:
         Path(args.json).write_text(json.dumps(result.to_json_dict(), indent=2))
+    print(table)  # after the files, as every command prints
+    print(f"\nwrote omct.txt and omct.png to {out}/")
+    if args.json:
         print(f"wrote {args.json}")
     return 0
 
@@ -228,7 +234,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         status = args.run(args)
-        sys.stdout.flush()  # a reader that has gone shows here, not in the interpreter's exit
+        if sys.stdout is not None:  # None when the shell closed it (`cueing ... >&-`)
+            sys.stdout.flush()  # a reader that has gone shows here, not in the interpreter's exit
         return status
     except ToolkitError as error:  # every error raised on purpose
         print(f"cueing: error: {error}", file=sys.stderr)
@@ -244,13 +251,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _stdout_reader_gone() -> bool:
-    """True when stdout is a pipe whose reading end has closed (poll reports an error on it)."""
+    """True when stdout's reader has gone: a pipe whose reading end has closed (poll: an error) or
+    a socket whose peer has (a hang-up)."""
     try:
         import select
 
         poller = select.poll()
         poller.register(sys.stdout.fileno(), select.POLLOUT)
-        return any(events & select.POLLERR for _, events in poller.poll(0))
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
     except (AttributeError, OSError, ValueError):  # no file behind stdout (captured), or no poll()
         return False
 

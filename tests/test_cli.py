@@ -52,25 +52,40 @@ def test_run_writes_trajectory_legs_and_plots(tmp_path):
     assert legs[:, 1:].max() < platform.leg_max and legs[:, 1:].min() > platform.leg_min
 
 
-def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path):
-    # `cueing run ... | head`: the pipe's reading end is closed before the command prints.
+@pytest.mark.parametrize("command, written", [
+    (["run", "--maneuver", "seed-otolith-impulse"], ["trajectory.csv", "legs.csv", "perception.png", "legs.png",
+                                                     "seat.png"]),
+    (["figures", "seed"], [f"fig{k}" for k in range(25, 41)]),
+])
+def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path, command, written):
+    # `cueing ... | head`: the pipe's reading end is closed before the command prints. Unbuffered,
+    # every print reaches the pipe at once, so one made before the files are written would lose them.
     import os
 
     from cueing.cli import SIGPIPE_STATUS
 
-    out = tmp_path / "run"
+    out = tmp_path / "out"
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
-        result = subprocess.run([sys.executable, "-m", "cueing.cli", "run", "--maneuver", "seed-otolith-impulse",
-                                 "--out", str(out)], stdout=write_end, stderr=subprocess.PIPE, text=True,
-                                timeout=300)
+        result = subprocess.run([sys.executable, "-m", "cueing.cli", *command, "--out", str(out)], stdout=write_end,
+                                stderr=subprocess.PIPE, text=True, timeout=300,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
     finally:
         os.close(write_end)
     assert result.returncode == SIGPIPE_STATUS == 141, result.stderr
     assert "Traceback" not in result.stderr and "Exception ignored" not in result.stderr, result.stderr
-    for name in ("trajectory.csv", "legs.csv", "perception.png", "legs.png", "seat.png"):
-        assert (out / name).stat().st_size > 0
+    for name in written:
+        assert [p.stat().st_size > 0 for p in out.glob(f"{name}*")] == [True], name
+
+
+def test_a_closed_stdout_is_no_error(tmp_path):
+    # `cueing maneuvers list >&-`: no stdout at all (sys.stdout is None in the command).
+    import os
+
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "maneuvers", "list"], stderr=subprocess.PIPE,
+                            text=True, timeout=300, preexec_fn=lambda: os.close(1))
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
 
 
 def test_a_broken_pipe_that_is_not_stdout_is_not_swallowed(monkeypatch, capsys):
@@ -114,8 +129,8 @@ def test_run_with_preview_moves_before_the_maneuver_does(tmp_path, capsys):
         assert main(["run", "--maneuver", "seed-lateral-aircraft", "--filter", "mpc", *flags, "--out", str(out)]) == 0
         pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)[:, 1:]
         moved[bool(flags)] = np.abs(pose[:onset]).max()
-        solved = re.search(r"MPC: (\d+) of (\d+) samples solved within 3 ms; fallbacks: (\d+) to the shifted plan, "
-                           r"(\d+) to braking", capsys.readouterr().out)
+        solved = re.search(r"MPC: (\d+) of (\d+) samples solved \(3-ms budget\); fallbacks \(solver failure or "
+                           r"budget spent\): (\d+) to the shifted plan, (\d+) to braking", capsys.readouterr().out)
         assert solved and int(solved[2]) == len(pose) == int(solved[1]) + int(solved[3]) + int(solved[4])
     assert moved[False] < 1e-9 < 1e-4 < moved[True]
 

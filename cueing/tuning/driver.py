@@ -66,9 +66,11 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: 10          21.9 / 13.8 %, 22.5 / 6.0 %, 22.7 / 14.1 %, 21.8 / -2.1 %  22.2 / 8.0 %
 #: ==========  =========================================================  =============
 #:
-#: 14 is better on the tuning maneuvers on every seed and as good held out; 10 gains no more and
-#: once loses the held-out maneuvers. (CMA-ES from the start parameters, step 0.1 of the unit
-#: cube, population 10, seeds 0/1/2: 23.1 / 11.5, 22.3 / 12.9, 22.3 / 7.9 %; step 0.2 or 0.3 worse.)
+#: The times above were measured with 20; with 14 the tune alone took 80-98 s over those seeds,
+#: and ``cueing tune`` 86 s by ``time`` on a fresh clone. 14 is better on the tuning maneuvers on
+#: every seed and as good held out; 10 gains no more and once loses the held-out maneuvers.
+#: (CMA-ES from the start parameters, step 0.1 of the unit cube, population 10, seeds 0/1/2:
+#: 23.1 / 11.5, 22.3 / 12.9, 22.3 / 7.9 %; step 0.2 or 0.3 worse.)
 DEFAULT_BUDGET = 840
 DEFAULT_POPSIZE = 14
 #: Share of the budget spent on the local polish (measured, seed 0, before the polish's combined

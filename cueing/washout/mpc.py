@@ -290,9 +290,8 @@ class MPCWashout:
         time budget) and not adopted: a vertical reference of its own, f_z's transient decaying
         in 0.05 s and its sustained part split at 1 rad/s (the other inputs as by default), lifts
         the mean cut against the default classical over the 16 built-in maneuvers from 21.7 to
-        23.5 % (c172x
-        turbulence 883 -> 617, below the tuned classical's 621; 737 turbulence 323 -> 388, seat
-        doublet 2984 -> 3068). On eight JSBSim flights outside the library (turbulence with other
+        23.5 % (c172x turbulence 883 -> 617, below the tuned classical's 621; 737 turbulence 323
+        -> 388, seat doublet 2984 -> 3068). On eight JSBSim flights outside the library (turbulence with other
         seeds and severities, an F-16 in turbulence, other turns, a c172x pull-up) it makes the
         same trade, c172x turbulence 1.23 -> 1.01 and 1.53 -> 1.05 of the tuned classical, 737
         turbulence 0.80 -> 1.02, F-16 turbulence 1.14 -> 1.17: no better on every flight.

@@ -103,9 +103,9 @@ class DiscreteFilter:
             z[1] = b[2] * x - a[2] * y
             return y
         y = b[0] * x + (z[0] if order else 0.0)
-        for i in range(self._order - 1):
+        for i in range(order - 1):
             z[i] = b[i + 1] * x + z[i + 1] - a[i + 1] * y
-        if self._order:
+        if order:
             z[-1] = b[-1] * x - a[-1] * y
         return y
 

@@ -9,12 +9,12 @@
          |        first block's pose acceleration, double integrated over dt  <-----+
          +------- safety limiter <-- pose;  seat <-- what the platform leaves of f_y, f_z
 
-Every sample the filter predicts, over a horizon of 2 s (3 s with preview) on a coarse grid of move blocks, what
-the pilot would perceive in the simulator (the pilot's linear perception model driven by the
-platform's felt motion) against what they perceive in the vehicle, and picks the piecewise-constant
-pose accelerations that minimise the perception error in threshold units plus washout and
-smoothness terms, subject to the platform's envelope. Only the first block (one sample long) is
-applied; the next sample solves again (receding horizon).
+Every sample the filter predicts, over a horizon of 2 s (3 s with preview) on a coarse grid of
+move blocks, what the pilot would perceive in the simulator (the pilot's linear perception model
+driven by the platform's felt motion) against what they perceive in the vehicle, and picks the
+piecewise-constant pose accelerations that minimise the perception error in threshold units plus
+washout and smoothness terms, subject to the platform's envelope. Only the first block (one sample
+long) is applied; the next sample solves again (receding horizon).
 
 The measured figures in this module's docstrings quote "mean cost / default-classical cost": the
 classical washout with its default parameters and the seat law it had by default when they were
@@ -291,9 +291,9 @@ class MPCWashout:
         in 0.05 s and its sustained part split at 1 rad/s (the other inputs as by default), lifts
         the mean cut against the default classical over the 16 built-in maneuvers from 21.7 to
         23.5 % (c172x turbulence 883 -> 617, below the tuned classical's 621; 737 turbulence 323
-        -> 388, seat doublet 2984 -> 3068). On eight JSBSim flights outside the library (turbulence with other
-        seeds and severities, an F-16 in turbulence, other turns, a c172x pull-up) it makes the
-        same trade, c172x turbulence 1.23 -> 1.01 and 1.53 -> 1.05 of the tuned classical, 737
+        -> 388, seat doublet 2984 -> 3068). On eight JSBSim flights outside the library
+        (turbulence with other seeds and severities, an F-16 in turbulence, other turns, a c172x
+        pull-up) it makes the same trade, c172x turbulence 1.23 -> 1.01 and 1.53 -> 1.05 of the tuned classical, 737
         turbulence 0.80 -> 1.02, F-16 turbulence 1.14 -> 1.17: no better on every flight.
     deadzone_reference : bool
         Pass the reference through a soft dead zone (cues the vehicle's pilot would not perceive

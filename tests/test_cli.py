@@ -79,6 +79,34 @@ def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path
         assert [p.stat().st_size > 0 for p in out.glob(f"{name}*")] == [True], name
 
 
+def test_the_tunes_own_module_entry_is_cueing_tune(tmp_path):
+    # `python -m cueing.tuning.cli` (what bench_tuning runs) handles a user's mistake and a reader
+    # that leaves early as `cueing tune` does: before it had its own handler, the closed pipe
+    # below ended it with a BrokenPipeError traceback and status 1.
+    import os
+
+    from cueing.cli import SIGPIPE_STATUS
+
+    bad = subprocess.run([sys.executable, "-m", "cueing.tuning.cli", "--fix", "bogus.gain=1"], capture_output=True,
+                         text=True, timeout=300)
+    assert bad.returncode == 2 and "unknown parameter 'bogus.gain'" in bad.stderr, bad.stderr
+    assert "Traceback" not in bad.stderr
+    out = tmp_path / "tune"
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        result = subprocess.run([sys.executable, "-m", "cueing.tuning.cli", "--maneuvers", "seed-otolith-impulse",
+                                 "--budget", "10", "--popsize", "5", "--workers", "1", "--out", str(out)],
+                                stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=300,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    finally:
+        os.close(write_end)
+    assert result.returncode == SIGPIPE_STATUS, result.stderr
+    assert "Traceback" not in result.stderr, result.stderr
+    for name in ("params.toml", "result.json", "report.md"):
+        assert (out / name).stat().st_size > 0, name
+
+
 def test_a_closed_stdout_is_no_error(tmp_path):
     # `cueing maneuvers list >&-`: no stdout at all (sys.stdout is None in the command).
     import os

@@ -167,16 +167,11 @@ def tune_command(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m cueing.tuning.cli``: the same command before it is wired into ``cueing``."""
-    from cueing.errors import ToolkitError
+    """``python -m cueing.tuning.cli``: ``cueing tune`` itself (its errors and a reader that leaves early
+    handled as by every ``cueing`` command)."""
+    from cueing.cli import main as cueing_main
 
-    parser = argparse.ArgumentParser(prog="cueing tune", description="tune the classical washout or the MPC's weights")
-    args = add_tune_arguments(parser).parse_args(argv)
-    try:
-        return tune_command(args)
-    except ToolkitError as error:
-        print(f"cueing: error: {error}", file=sys.stderr)
-        return 2
+    return cueing_main(["tune", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -7,6 +7,13 @@ evaluations each, default 600, seed 0, same bounds and envelope constraint as ``
 mean of those per-maneuver cuts bounds what any single set can reach with this structure and
 search, so it separates "the search is short" from "the structure cannot". About 2 minutes on two
 cores (one maneuver per process).
+
+Measured 23 December 2026 (population 14), mean cuts tuning / held-out: 29.9 / 29.6 % at 600
+evaluations each (1 min 22 s), 30.9 / 35.1 % at 2400 (5 min 39 s). Alone, the c172x roll into turn
+and the F-16 pull-up gain 1 % (the tuned classical is within 5 % of their offline optimum: their
+cost is the sustained load no platform holds), the canal impulse 2-3 %, the seat doublet 5 %. So
+issue 6's 30 % on the tuning set is at the mean of each maneuver's own best, which one shared set
+cannot reach.
 """
 
 import concurrent.futures

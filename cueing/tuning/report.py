@@ -148,7 +148,7 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
     else:
         lines += ["", "How far these are from the best any filter can do on this platform: run `cueing tune "
                   "--optimum` (the offline optimum per maneuver, and cost(filter) / cost(optimum) for the default "
-                  "and tuned classical and the MPC; about 6 minutes for the built-in maneuvers on two cores, cached)."]
+                  "and tuned classical and the MPC; 20-35 minutes for the built-in maneuvers on two cores, cached)."]
     if result.attribution:
         f_all = result.figures()
         lines += ["", "## What each channel's tuning does", "",

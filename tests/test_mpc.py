@@ -327,6 +327,87 @@ def test_the_prediction_at_the_cost_points_is_the_model_stepped_sample_by_sample
     assert np.allclose(predicted, np.array(states)[samples - 1], rtol=1e-9, atol=1e-9)
 
 
+# -- the causal reference -----------------------------------------------------------------------
+
+def _ou(rng, n, tau, rms):
+    """A first-order autoregressive (Ornstein-Uhlenbeck) signal: decay time ``tau`` [s], rms ``rms``."""
+    a = math.exp(-DT / tau)
+    e = rng.standard_normal(n) * rms * math.sqrt(1.0 - a * a)
+    x = np.zeros(n)
+    for k in range(1, n):
+        x[k] = a * x[k - 1] + e[k]
+    return x
+
+
+def test_the_adaptive_reference_finds_each_inputs_decay():
+    # f_z decorrelates in 0.05 s (a gust), f_y in 0.4 s, the others are still. The fit reads each
+    # input's transient (less its part below the 0.5-rad/s split) at a 0.2-s lag: a still input
+    # keeps the prior, the fixed 0.5 s, exactly; 0.05 s is below what a 0.2-s lag resolves
+    # (autocorrelation e^-4), so it reads as the shortest decays.
+    rng = np.random.default_rng(1)
+    t = np.arange(0, 20.0, DT)
+    motion = _motion(t, fy=_ou(rng, t.size, 0.4, 2.0), dfz=_ou(rng, t.size, 0.05, 2.0))
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    m.reset()
+    decays = []
+    for k in range(t.size):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        decays.append(m.reference_decays)
+    median = np.median(np.array(decays)[500:], axis=0)
+    assert np.allclose(median[[0, 3, 4, 5]], m.reference_decay, rtol=1e-9)
+    assert median[2] < 0.1
+    assert 0.2 < median[1] < 0.6 and median[1] > 3 * median[2]
+    off = MPCWashout(platform=PLATFORM, seat=None, adaptive_reference=False)
+    assert np.array_equal(off.reference_decays, np.full(6, 0.5))
+
+
+def test_the_adaptive_reference_interpolates_the_exact_responses():
+    # While the transient is far below the prior's weight, the decays are the fixed one's and the
+    # response is the fixed reference's; at a decay between two precomputed ones, the response is
+    # within a few per cent of the exact one (the matrix exponential of the pilot with the input
+    # decaying, as the fixed reference is built).
+    import scipy.linalg
+
+    m = MPCWashout(platform=PLATFORM, seat=None)
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(6) * 1e-6
+    m.reset()
+    rm_x, rr, rb = m._adaptive_response(x, 0)
+    assert np.allclose(m.reference_decays, m.reference_decay, rtol=1e-6)
+    assert np.allclose(rm_x, m._Rm @ x, rtol=1e-5, atol=1e-12)
+    assert np.allclose(rr, np.repeat(m._Rr[:, None], 2, axis=1), rtol=1e-5)
+    assert np.allclose(rb, np.repeat(m._Rr_block[:, None], 6, axis=1), rtol=1e-5)
+    tau = 0.154  # midway (in log time) between two precomputed decays
+    npil = m._npil
+    A = np.zeros((npil + 6, npil + 6))
+    A[:npil, :npil], A[:npil, npil:], A[npil:, npil:] = m._Ap, m._Bp, -np.eye(6) / tau
+    exact = np.concatenate([m._Cp @ scipy.linalg.expm(A * (n - 1) * DT)[:npil, npil:] + math.exp(-(n - 1) * DT / tau)
+                            * m._Dp for n in m._cost_samples])
+    grid = m._ad_log_decays
+    pos = np.interp(math.log(tau), grid, np.arange(grid.size))
+    i0, w = int(pos), pos - int(pos)
+    interpolated = (1 - w) * m._ad_rm[i0].T + w * m._ad_rm[i0 + 1].T
+    assert np.linalg.norm(interpolated - exact) < 0.05 * np.linalg.norm(exact)
+
+
+def test_the_adaptive_reference_stops_chasing_gusts_and_keeps_a_step():
+    # A gusty heave (decay 0.05 s, 1.5 m/s^2 rms) predicted to persist 0.5 s is chased; the
+    # fitted decay lets it go (measured 263 against 367). A step of the same size is sustained:
+    # the prior keeps its onset from reading as noise (1635 against 1641).
+    rng = np.random.default_rng(2)
+    t = np.arange(0, 20.0, DT)
+    cost = {}
+    for name, dfz in (("gust", _ou(rng, t.size, 0.05, 1.5)), ("step", np.where(t > 2.0, 1.5, 0.0))):
+        motion = _motion(t, dfz=dfz)
+        for adaptive in (True, False):
+            m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, adaptive_reference=adaptive)
+            result = evaluate(m, motion)
+            assert result.envelope.ok
+            cost[name, adaptive] = result.cost.total
+    assert cost["gust", True] < 0.85 * cost["gust", False]
+    assert cost["step", True] < 1.01 * cost["step", False]
+
+
 # -- cost ---------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("preview", [False, True])

@@ -14,7 +14,9 @@ move blocks, what the pilot would perceive in the simulator (the pilot's linear 
 driven by the platform's felt motion) against what they perceive in the vehicle, and picks the
 piecewise-constant pose accelerations that minimise the perception error in threshold units plus
 washout and smoothness terms, subject to the platform's envelope. Only the first block (one sample
-long) is applied; the next sample solves again (receding horizon).
+long) is applied; the next sample solves again (receding horizon). Live (causal), the vehicle's
+future is a prediction: each input's sustained part held, the rest decaying at a rate fitted to
+that input's own recent past (``adaptive_reference``).
 
 The measured figures in this module's docstrings quote "mean cost / default-classical cost": the
 classical washout with its default parameters and the seat law it had by default when they were
@@ -27,7 +29,8 @@ And they were measured with the simulator's pilot started in the steady state of
 sample's felt motion; since 22 December 2026 it starts at the platform's rest
 (:func:`cueing.evaluation.simulator_perception`), which moved the 16-maneuver means to 0.783
 causal and 0.478 with preview (the 737 Dutch roll with preview 29.8 -> 2.40, the 737 speed brake
-causal 226 -> 258).
+causal 226 -> 258). The causal figures measured before 23 December 2026 are with the fixed decay
+of the causal reference (``adaptive_reference=False`` now).
 
 References
 ----------
@@ -60,6 +63,7 @@ __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
 
 
 _G = STANDARD_GRAVITY
+_INPUTS = np.arange(6)
 _DEFAULT_CHANNEL_WEIGHTS = CostWeights()
 
 #: A bound the braking plan exceeds by more than this (m, m/s, m/s^2 or rad/s, by row) counts as a
@@ -88,6 +92,20 @@ CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
 #: surge pulse of the default-weights test in ``tests/test_mpc.py``: 2.83 against 2.20 (the optimum
 #: 0.0084). The ratio table's mean cut, tuning / held-out: 49.9 / 61.9 % -> 52.2 / 61.7 %.
 PREVIEW_HORIZON, PREVIEW_BLOCKS = 3.0, 16
+
+#: The causal reference's adaptive decay (``adaptive_reference``): lag [s] of the autocorrelation
+#: each input's transient part is fitted by, the exponential window of that fit [s], and the
+#: weight of the prior (the fixed ``reference_decay``) as the rms transient, in the pilot's
+#: thresholds, at which the data and the prior weigh alike. Measured with a prototype (23 December
+#: 2026, causal, no time budget, 16 built-in maneuvers, mean cut against the default classical;
+#: thresholds rounded to 0.05 m/s^2 and 0.035 rad/s, the decays without 0.5 s): prior 6 / 12 / 25
+#: thresholds 23.2 / 24.4 / 24.5 %; with 12, window 6 s 24.1 %, lag 0.4 s 23.6 %; no prior 20.9 %
+#: (a step's onset, with no past, read as white noise: the common lateral force 613 against 435).
+#: The choice (12, 3 s, 0.2 s) as built: 25.0 %, against 21.7 % with the fixed decay.
+ADAPTIVE_LAG, ADAPTIVE_WINDOW, ADAPTIVE_PRIOR = 0.2, 3.0, 12.0
+#: Decay times [s] whose reference responses are precomputed (with ``reference_decay``); an
+#: estimate between two is interpolated in log time, one outside is clamped.
+ADAPTIVE_DECAYS = tuple(float(v) for v in np.geomspace(0.01, 10.0, 25))
 
 
 @dataclass(frozen=True)
@@ -286,7 +304,8 @@ class MPCWashout:
     reference_decay : float
         Causal reference: the vehicle's current input (or, with ``reference_split``, its
         transient part) is predicted to decay as ``exp(-t / reference_decay)`` [s] over the
-        horizon (default 0.5 s); ``inf`` holds it constant. Measured (December 2026, causal, no
+        horizon (default 0.5 s); ``inf`` holds it constant. With ``adaptive_reference`` it is
+        the prior each input's fitted decay starts from and is shrunk towards. Measured (December 2026, causal, no
         time budget) and not adopted: a vertical reference of its own, f_z's transient decaying
         in 0.05 s and its sustained part split at 1 rad/s (the other inputs as by default), lifts
         the mean cut against the default classical over the 16 built-in maneuvers from 21.7 to
@@ -319,6 +338,23 @@ class MPCWashout:
         347 / 337 / 329, the otolith doublet 249 / 251 / 255; with preview 0.457 (None) against
         0.459 (0.05 s: c172x turbulence 250 -> 226, 737 Dutch roll 25.6 -> 32.0). A gain on
         turbulence, a wash on the mean: not the default.
+    adaptive_reference : bool
+        Causal reference: fit each input's decay online (default True; :meth:`_adaptive_response`,
+        :attr:`reference_decays`). Each input's transient part (less its sustained part, with
+        ``reference_split``) is taken as a first-order autoregressive process whose lag-0.2-s
+        autocorrelation over the last 3 s (exponential window) gives its decay time, shrunk
+        towards ``reference_decay`` by a prior worth a transient of 12 thresholds rms
+        (:data:`ADAPTIVE_LAG`, :data:`ADAPTIVE_WINDOW`, :data:`ADAPTIVE_PRIOR`): a gust decays in
+        its own tens of milliseconds, a turn's rate or a step persists, and small or fresh inputs
+        keep the fixed decay. The prior is what keeps a step's onset (no past yet) from reading as
+        noise. Measured (23 December 2026, causal, no time budget) against the fixed decay: mean
+        cut against the default classical over the 16 built-in maneuvers 21.7 -> 25.0 % (c172x
+        turbulence 883 -> 547, below the tuned classical's 597; 737 turbulence 323 -> 319; seat
+        doublet 2984 -> 2939; worse: common lateral force 435 -> 461, otolith doublet 228 -> 233,
+        c172x Dutch roll 103.1 -> 103.6); on eight JSBSim flights outside the library, against
+        the tuned classical, c172x turbulence 1.25 -> 0.95 and 1.58 -> 0.95, F-16 turbulence
+        1.10 -> 0.99, the 737 in turbulence and the turns and pull-up within 0.3 %. The step
+        costs about 0.05 ms more (737 turbulence, median 0.96-1.01 -> 1.03-1.05 ms).
     terminal_rest : bool
         Keep the braking row ``q'_N = 0`` at the horizon's end (default True; see the Notes,
         **Constraints**). False leaves the end free: the stopping rows still hold.
@@ -379,7 +415,9 @@ class MPCWashout:
     (the same reduced model, discretised at ``dt``). Causal: the vehicle's perception over the
     horizon is that state's response to a predicted input (precomputed matrices): the current
     sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest decaying
-    as ``exp(-t / reference_decay)``. Preview: the vehicle's perception at the node times, from the known future.
+    as ``exp(-t / tau)``, with ``tau`` each input's own fitted decay (``adaptive_reference``; the
+    responses precomputed for 26 decays from 0.01 to 10 s and interpolated in log time) or
+    ``reference_decay``. Preview: the vehicle's perception at the node times, from the known future.
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
@@ -494,7 +532,7 @@ class MPCWashout:
                  osqp_settings: dict | None = None, stroke_margin: float = 2e-3, limit_fraction: float = 0.9,
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
                  reference_split: float | None = 0.5, cost_interval: float | None = None,
-                 terminal_rest: bool = True):
+                 terminal_rest: bool = True, adaptive_reference: bool = True):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
         pilot = Pilot() if pilot is None else pilot
@@ -532,6 +570,7 @@ class MPCWashout:
                                 else validation.positive(reference_split, "reference_split"))
         self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
         self.terminal_rest = bool(terminal_rest)
+        self.adaptive_reference = bool(adaptive_reference)
         horizon_samples = int(round(self.horizon / self.dt))
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
@@ -549,7 +588,8 @@ class MPCWashout:
         return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
                           self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                           self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
-                          self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest)
+                          self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest,
+                          self.adaptive_reference)
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -717,6 +757,29 @@ class MPCWashout:
         self._Rx, self._Rm, self._Rm_hold = (R.reshape(n_pts * ny, -1) for R in (Rx, Rm, Rm_hold))
         self._Rr = np.exp(-rate * (self._node_samples - 1) * dt)  # decay of the held rate at each node
         self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
+        # The adaptive reference: the same responses for a grid of decay times, one input at a
+        # time (row c of _Ad_rm[g] is input c's column at decay g).
+        decays = set(ADAPTIVE_DECAYS) | ({self.reference_decay} if math.isfinite(self.reference_decay) else set())
+        decays = np.array(sorted(decays))
+        rm, rr, rb = [], [], []
+        for tau in decays:
+            Aa[npil:, npil:] = -np.eye(6) / tau
+            R = np.zeros((n_pts, ny, 6))
+            for i, n in enumerate(self._cost_samples):
+                E = scipy.linalg.expm(Aa * (n - 1) * dt)
+                R[i] = self._Cp @ E[:npil, npil:] + math.exp(-(n - 1) * dt / tau) * self._Dp
+            rm.append(R.reshape(n_pts * ny, 6).T)
+            rr.append(np.exp(-(self._node_samples - 1) * dt / tau))
+            rb.append(np.exp(-self._block_starts * dt / tau))
+        self._ad_log_decays = np.log(decays)
+        self._ad_rm, self._ad_rr, self._ad_rb = (np.ascontiguousarray(v) for v in (rm, rr, rb))
+        self._ad_lag = max(1, int(round(ADAPTIVE_LAG / dt)))
+        self._ad_gain = dt / ADAPTIVE_WINDOW
+        # The prior's weight in squared input units: the inputs' thresholds (otolith, canals).
+        th_in = [self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
+                                                         "canal_roll", "canal_pitch", "canal_yaw")]
+        self._ad_prior = (ADAPTIVE_PRIOR * np.array(th_in)) ** 2
+        self._ad_rho_prior = math.exp(-self._ad_lag * dt / self.reference_decay)
         self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), n_pts)
         # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d: per cost point the perception
         # error and the washout terms, per block the effort and the smoothness.
@@ -901,6 +964,10 @@ class MPCWashout:
         self.last_desired_pose = None
         self._m_sustained = None
         self._mv_prev = np.zeros(6)
+        self._ad_past = np.zeros((self._ad_lag, 6))  # the last ad_lag transients (a ring)
+        self._ad_c0 = np.zeros(6)  # windowed mean square of each transient
+        self._ad_cl = np.zeros(6)  # and its mean product with itself ad_lag samples before
+        self._ad_decays = np.full(6, self.reference_decay)
         self._split_gain = 0.0 if self.reference_split is None else 1.0 - math.exp(-self.reference_split * self.dt)
         # A fresh solver (its step size rho adapts during a run): the same samples after a reset
         # give the same commands.
@@ -1008,22 +1075,29 @@ class MPCWashout:
                 end = np.minimum(k + self._node_samples, last + 1)
                 sums = self._preview_sums
                 blocks_m = (sums[end] - sums[start]) / (end - start)[:, None]
-        else:
-            if self.reference_split is None:
-                yref = self._Rx @ self._xv + self._Rm @ mv
-                rates = np.outer(self._Rr, mv[3:5])
-                if self._nsig:
-                    blocks_m = np.outer(self._Rr_block, mv)
-            else:  # the sustained part held, the transient part decaying
+        else:  # the sustained part (with reference_split) held, the transient decaying
+            ms = None
+            if self.reference_split is not None:
                 if self._m_sustained is None:
                     self._m_sustained = mv.copy()
                 else:
                     self._m_sustained += self._split_gain * (mv - self._m_sustained)
                 ms = self._m_sustained
-                yref = self._Rx @ self._xv + self._Rm_hold @ ms + self._Rm @ (mv - ms)
-                rates = ms[3:5] + np.outer(self._Rr, mv[3:5] - ms[3:5])
+            x = mv if ms is None else mv - ms
+            if self.adaptive_reference:
+                rm_x, rr, rb = self._adaptive_response(x, k)
+            else:
+                rm_x, rr, rb = self._Rm @ x, self._Rr[:, None], self._Rr_block[:, None]
+            yref = self._Rx @ self._xv
+            rates = rr * x[3:5]
+            if self._nsig:
+                blocks_m = rb * x
+            if ms is not None:
+                yref += self._Rm_hold @ ms
+                rates += ms[3:5]
                 if self._nsig:
-                    blocks_m = ms + np.outer(self._Rr_block, mv - ms)
+                    blocks_m += ms
+            yref += rm_x
         if self._nsig:
             qvec[:nu] += self._Qe @ blocks_m.ravel()
         if self.deadzone_reference:
@@ -1057,6 +1131,40 @@ class MPCWashout:
         self.stats.steps += 1
         return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
                               seat_lateral_g=lateral, limited=limited, valid_input=valid)
+
+    def _adaptive_response(self, x: np.ndarray, k: int):
+        """The causal reference's transient part with each input's own decay, fitted online.
+
+        ``x`` is the vehicle input's transient (6). Each input is taken as a first-order
+        autoregressive process: its decay time ``-L dt / ln rho`` from ``rho``, its windowed
+        autocorrelation at the lag ``L`` (:data:`ADAPTIVE_LAG`), shrunk towards the fixed
+        ``reference_decay``'s by a prior (:data:`ADAPTIVE_PRIOR`). Returns the reference's response
+        to the decaying transient at the cost points, and the decays at the nodes (tilt band, (nb, 2))
+        and at the block starts (seat, (n_blocks, 6)), interpolated between precomputed decays.
+        """
+        slot = k % self._ad_lag
+        g = self._ad_gain
+        self._ad_c0 += g * (x * x - self._ad_c0)
+        self._ad_cl += g * (x * self._ad_past[slot] - self._ad_cl)
+        self._ad_past[slot] = x
+        rho = (self._ad_cl + self._ad_rho_prior * self._ad_prior) / (self._ad_c0 + self._ad_prior)
+        decays = self._ad_lag * self.dt / -np.log(np.clip(rho, 1e-3, 1.0 - 1e-9))
+        self._ad_decays = decays
+        grid = self._ad_log_decays
+        pos = np.interp(np.log(decays), grid, np.arange(grid.size))
+        i0 = np.minimum(pos.astype(int), grid.size - 2)
+        w = pos - i0
+        rm_x = self._ad_rm[i0, _INPUTS].T @ ((1.0 - w) * x) + self._ad_rm[i0 + 1, _INPUTS].T @ (w * x)
+        i0r, wr = i0[3:5, None], w[3:5, None]
+        rr = ((1.0 - wr) * self._ad_rr[i0r[:, 0]] + wr * self._ad_rr[i0r[:, 0] + 1]).T
+        rb = ((1.0 - w[:, None]) * self._ad_rb[i0] + w[:, None] * self._ad_rb[i0 + 1]).T
+        return rm_x, rr, rb
+
+    @property
+    def reference_decays(self) -> np.ndarray:
+        """The causal reference's current decay time per input [s], (f_x, f_y, f_z, p, q, r): the
+        online estimates with ``adaptive_reference``, else ``reference_decay`` for each."""
+        return np.array(self._ad_decays if self.adaptive_reference else np.full(6, self.reference_decay))
 
     def _shape_reference(self, y: np.ndarray) -> np.ndarray:
         """The vehicle's linear perception as a target for the simulator's, through the dead zone.

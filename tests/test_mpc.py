@@ -12,7 +12,7 @@ from cueing import STANDARD_GRAVITY, HeadMotion, InputError, maneuvers
 from cueing.evaluation import evaluate
 from cueing.washout import ClassicalWashout
 from cueing.washout.mpc import CAUSAL_BLOCKS, CAUSAL_HORIZON, PREVIEW_BLOCKS, PREVIEW_HORIZON, MPCWashout, MPCWeights
-from platforms import load_platform
+from platforms import PoseTrajectory, load_platform
 
 G = STANDARD_GRAVITY
 PLATFORM = load_platform("hexapod-1.2m")
@@ -341,9 +341,9 @@ def _ou(rng, n, tau, rms):
 
 def test_the_adaptive_reference_finds_each_inputs_decay():
     # f_z decorrelates in 0.05 s (a gust), f_y in 0.4 s, the others are still. The fit reads each
-    # input's transient (less its part below the 0.5-rad/s split) at a 0.2-s lag: a still input
-    # keeps the prior, the fixed 0.5 s, exactly; 0.05 s is below what a 0.2-s lag resolves
-    # (autocorrelation e^-4), so it reads as the shortest decays.
+    # input's transient (less its part below the 0.5-rad/s split, which shortens f_y's a little)
+    # at a 0.2-s lag: a still input keeps the prior, the fixed 0.5 s, exactly; 0.05 s is near what
+    # a 0.2-s lag resolves (autocorrelation e^-4).
     rng = np.random.default_rng(1)
     t = np.arange(0, 20.0, DT)
     motion = _motion(t, fy=_ou(rng, t.size, 0.4, 2.0), dfz=_ou(rng, t.size, 0.05, 2.0))
@@ -356,38 +356,76 @@ def test_the_adaptive_reference_finds_each_inputs_decay():
     median = np.median(np.array(decays)[500:], axis=0)
     assert np.allclose(median[[0, 3, 4, 5]], m.reference_decay, rtol=1e-9)
     assert median[2] < 0.1
-    assert 0.2 < median[1] < 0.6 and median[1] > 3 * median[2]
+    assert 0.2 < median[1] < 0.45 and median[1] > 3 * median[2]
     off = MPCWashout(platform=PLATFORM, seat=None, adaptive_reference=False)
     assert np.array_equal(off.reference_decays, np.full(6, 0.5))
 
 
-def test_the_adaptive_reference_interpolates_the_exact_responses():
-    # While the transient is far below the prior's weight, the decays are the fixed one's and the
-    # response is the fixed reference's; at a decay between two precomputed ones, the response is
-    # within a few per cent of the exact one (the matrix exponential of the pilot with the input
-    # decaying, as the fixed reference is built).
+def test_the_prior_keeps_a_steps_onset_from_reading_as_noise():
+    # A 1.5 m/s^2 lateral step has no past at its onset: for the first 0.2 s its lag product is
+    # zero, which alone would read as white noise (the shortest decay). The prior (12 thresholds
+    # rms) outweighs most of that; afterwards the step's transient decays smoothly and reads as slow.
+    t = np.arange(0, 4.0, DT)
+    motion = _motion(t, fy=np.where(t >= 2.0, 1.5, 0.0))
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    m.reset()
+    decays = []
+    for k in range(t.size):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        decays.append(m.reference_decays[1])
+    after = np.array(decays)[t >= 2.0]
+    assert after.min() > 0.25  # measured 0.30; with a prior of 0.5 thresholds, 0.03
+    assert after[-1] > m.reference_decay
+
+
+def test_the_adaptive_reference_is_the_exact_response_at_each_inputs_decay():
+    # Each input at a decay of its own, between precomputed ones or on them: the reference's
+    # response to the decaying transient at the cost points, the tilt band's decays at the nodes
+    # and the seat's at the block starts, against the matrix exponential of the pilot with each
+    # input decaying (as the fixed reference is built) and the exponentials themselves.
     import scipy.linalg
 
     m = MPCWashout(platform=PLATFORM, seat=None)
-    rng = np.random.default_rng(3)
-    x = rng.standard_normal(6) * 1e-6
     m.reset()
+    target = np.array([0.05, 0.154, 0.5, 1.1, 0.3, 3.7])  # [s]; 0.5 is the prior, on the grid
+    # Set the fit's state so that it yields these decays with no new data (x = 0).
+    rho = np.exp(-m._ad_lag * DT / target)
+    m._ad_c0[:] = 1.0
+    m._ad_cl[:] = rho * (1.0 + m._ad_prior) - m._ad_rho_prior * m._ad_prior
+    x = np.array([0.3, -0.2, 0.5, 0.04, -0.03, 0.02])
+    m._ad_past[0] = 0.0
     rm_x, rr, rb = m._adaptive_response(x, 0)
-    assert np.allclose(m.reference_decays, m.reference_decay, rtol=1e-6)
-    assert np.allclose(rm_x, m._Rm @ x, rtol=1e-5, atol=1e-12)
-    assert np.allclose(rr, np.repeat(m._Rr[:, None], 2, axis=1), rtol=1e-5)
-    assert np.allclose(rb, np.repeat(m._Rr_block[:, None], 6, axis=1), rtol=1e-5)
-    tau = 0.154  # midway (in log time) between two precomputed decays
+    # x entered the fit's windowed means once; the decays moved by about ad_gain, no more.
+    assert np.allclose(m.reference_decays, target, rtol=0.02)
+    tau = m.reference_decays
     npil = m._npil
-    A = np.zeros((npil + 6, npil + 6))
-    A[:npil, :npil], A[:npil, npil:], A[npil:, npil:] = m._Ap, m._Bp, -np.eye(6) / tau
-    exact = np.concatenate([m._Cp @ scipy.linalg.expm(A * (n - 1) * DT)[:npil, npil:] + math.exp(-(n - 1) * DT / tau)
-                            * m._Dp for n in m._cost_samples])
-    grid = m._ad_log_decays
-    pos = np.interp(math.log(tau), grid, np.arange(grid.size))
-    i0, w = int(pos), pos - int(pos)
-    interpolated = (1 - w) * m._ad_rm[i0].T + w * m._ad_rm[i0 + 1].T
-    assert np.linalg.norm(interpolated - exact) < 0.05 * np.linalg.norm(exact)
+    exact = np.zeros_like(rm_x)
+    for c in range(6):
+        A = np.zeros((npil + 1, npil + 1))
+        A[:npil, :npil], A[:npil, npil], A[npil, npil] = m._Ap, m._Bp[:, c], -1.0 / tau[c]
+        exact += x[c] * np.concatenate([m._Cp @ scipy.linalg.expm(A * (n - 1) * DT)[:npil, npil]
+                                        + math.exp(-(n - 1) * DT / tau[c]) * m._Dp[:, c] for n in m._cost_samples])
+    assert np.linalg.norm(rm_x - exact) < 0.02 * np.linalg.norm(exact)
+    nodes = (m._node_samples - 1) * DT
+    assert np.abs(rr - np.exp(-nodes[:, None] / tau[None, 3:5])).max() < 0.01
+    starts = m._block_starts * DT
+    assert np.abs(rb - np.exp(-starts[:, None] / tau[None, :])).max() < 0.01
+
+
+def test_a_huge_sample_does_not_break_the_fit():
+    # A finite but absurd sample (1e160 m/s^2) overflows the fit's mean squares; that input's fit
+    # starts again from the prior and the filter goes on, inside the envelope.
+    t = np.arange(0, 1.0, DT)
+    motion = _motion(t, fy=0.5 * np.sin(3.0 * t))
+    f = motion.specific_force.copy()
+    f[40, 1] = 1e160
+    m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    m.reset()
+    poses = []
+    for k in range(t.size):
+        poses.append(m.step(t[k], f[k], motion.angular_velocity[k]).pose)
+        assert np.all(np.isfinite(m.reference_decays))
+    assert PLATFORM.check(PoseTrajectory(t, np.array(poses))).ok
 
 
 def test_the_adaptive_reference_stops_chasing_gusts_and_keeps_a_step():

@@ -1,13 +1,7 @@
 """``cueing tune``: the command-line front of :func:`cueing.tuning.tune`.
 
-Wire into ``cueing/cli.py``::
-
-    from cueing.tuning.cli import add_tune_arguments, tune_command
-    tune = sub.add_parser("tune", help="tune the classical washout for a platform and a maneuver set")
-    add_tune_arguments(tune)
-    tune.set_defaults(run=tune_command)
-
-``tune_command`` returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the
+:mod:`cueing.cli` adds the subcommand with :func:`add_tune_arguments` and runs it with
+:func:`tune_command`; ``python -m cueing.tuning.cli`` is the same command. ``tune_command`` returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the
 toolkit's errors (``InputError``...) for ``main`` to print without a traceback.
 """
 

@@ -340,7 +340,8 @@ class MPCWashout:
         turbulence, a wash on the mean: not the default.
     adaptive_reference : bool
         Causal reference: fit each input's decay online (default True; :meth:`_adaptive_response`,
-        :attr:`reference_decays`). Each input's transient part (less its sustained part, with
+        :attr:`reference_decays`; with preview there is nothing to predict, and a held input,
+        ``reference_decay`` inf, stays held). Each input's transient part (less its sustained part, with
         ``reference_split``) is taken as a first-order autoregressive process whose lag-0.2-s
         autocorrelation over the last 3 s (exponential window) gives its decay time, shrunk
         towards ``reference_decay`` by a prior worth a transient of 12 thresholds rms
@@ -416,7 +417,8 @@ class MPCWashout:
     horizon is that state's response to a predicted input (precomputed matrices): the current
     sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest decaying
     as ``exp(-t / tau)``, with ``tau`` each input's own fitted decay (``adaptive_reference``; the
-    responses precomputed for 26 decays from 0.01 to 10 s and interpolated in log time) or
+    responses precomputed for 25 decays from 0.01 to 10 s and ``reference_decay``, interpolated in
+    log time) or
     ``reference_decay``. Preview: the vehicle's perception at the node times, from the known future.
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
@@ -571,6 +573,8 @@ class MPCWashout:
         self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
         self.terminal_rest = bool(terminal_rest)
         self.adaptive_reference = bool(adaptive_reference)
+        # The fit is the causal filter's (preview knows the future); a held input (inf) stays held.
+        self._adaptive = self.adaptive_reference and not self.preview and math.isfinite(self.reference_decay)
         horizon_samples = int(round(self.horizon / self.dt))
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
@@ -676,6 +680,29 @@ class MPCWashout:
             Bs[npil:, 6:8] = np.eye(2) / self._seat_tau
             self._Ad_s, self._Bd_s = _zoh(As, Bs, self.dt)
 
+    def _build_adaptive_reference(self, Aa, npil, n_pts, ny):
+        """The adaptive reference's precomputed responses (see :meth:`_adaptive_response`)."""
+        dt = self.dt
+        decays = np.array(sorted(set(ADAPTIVE_DECAYS) | {self.reference_decay}))
+        rm, rr, rb = [], [], []
+        for tau in decays:
+            Aa[npil:, npil:] = -np.eye(6) / tau
+            R = np.zeros((n_pts, ny, 6))
+            for i, n in enumerate(self._cost_samples):
+                E = scipy.linalg.expm(Aa * (n - 1) * dt)
+                R[i] = self._Cp @ E[:npil, npil:] + math.exp(-(n - 1) * dt / tau) * self._Dp
+            rm.append(R.reshape(n_pts * ny, 6).T)
+            rr.append(np.exp(-(self._node_samples - 1) * dt / tau))
+            rb.append(np.exp(-self._block_starts * dt / tau))
+        self._ad_log_decays = np.log(decays)
+        self._ad_rm, self._ad_rr, self._ad_rb = (np.ascontiguousarray(v) for v in (rm, rr, rb))
+        self._ad_gain = dt / ADAPTIVE_WINDOW
+        # The prior's weight in squared input units: the inputs' thresholds (otolith, canals).
+        th_in = [self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
+                                                         "canal_roll", "canal_pitch", "canal_yaw")]
+        self._ad_prior = (ADAPTIVE_PRIOR * np.array(th_in)) ** 2
+        self._ad_rho_prior = math.exp(-self._ad_lag * dt / self.reference_decay)
+
     def _build_qp(self):
         dt, nb, ns, npil = self.dt, self.n_blocks, self._ns, self._npil
         nu = 6 * nb
@@ -758,28 +785,10 @@ class MPCWashout:
         self._Rr = np.exp(-rate * (self._node_samples - 1) * dt)  # decay of the held rate at each node
         self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
         # The adaptive reference: the same responses for a grid of decay times, one input at a
-        # time (row c of _Ad_rm[g] is input c's column at decay g).
-        decays = set(ADAPTIVE_DECAYS) | ({self.reference_decay} if math.isfinite(self.reference_decay) else set())
-        decays = np.array(sorted(decays))
-        rm, rr, rb = [], [], []
-        for tau in decays:
-            Aa[npil:, npil:] = -np.eye(6) / tau
-            R = np.zeros((n_pts, ny, 6))
-            for i, n in enumerate(self._cost_samples):
-                E = scipy.linalg.expm(Aa * (n - 1) * dt)
-                R[i] = self._Cp @ E[:npil, npil:] + math.exp(-(n - 1) * dt / tau) * self._Dp
-            rm.append(R.reshape(n_pts * ny, 6).T)
-            rr.append(np.exp(-(self._node_samples - 1) * dt / tau))
-            rb.append(np.exp(-self._block_starts * dt / tau))
-        self._ad_log_decays = np.log(decays)
-        self._ad_rm, self._ad_rr, self._ad_rb = (np.ascontiguousarray(v) for v in (rm, rr, rb))
+        # time (row c of _ad_rm[g] is input c's column at decay g).
         self._ad_lag = max(1, int(round(ADAPTIVE_LAG / dt)))
-        self._ad_gain = dt / ADAPTIVE_WINDOW
-        # The prior's weight in squared input units: the inputs' thresholds (otolith, canals).
-        th_in = [self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
-                                                         "canal_roll", "canal_pitch", "canal_yaw")]
-        self._ad_prior = (ADAPTIVE_PRIOR * np.array(th_in)) ** 2
-        self._ad_rho_prior = math.exp(-self._ad_lag * dt / self.reference_decay)
+        if self._adaptive:
+            self._build_adaptive_reference(Aa.copy(), npil, n_pts, ny)
         self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), n_pts)
         # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d: per cost point the perception
         # error and the washout terms, per block the effort and the smoothness.
@@ -1084,7 +1093,7 @@ class MPCWashout:
                     self._m_sustained += self._split_gain * (mv - self._m_sustained)
                 ms = self._m_sustained
             x = mv if ms is None else mv - ms
-            if self.adaptive_reference:
+            if self._adaptive:
                 rm_x, rr, rb = self._adaptive_response(x, k)
             else:
                 rm_x, rr, rb = self._Rm @ x, self._Rr[:, None], self._Rr_block[:, None]
@@ -1144,13 +1153,19 @@ class MPCWashout:
         """
         slot = k % self._ad_lag
         g = self._ad_gain
-        self._ad_c0 += g * (x * x - self._ad_c0)
-        self._ad_cl += g * (x * self._ad_past[slot] - self._ad_cl)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._ad_c0 += g * (x * x - self._ad_c0)
+            self._ad_cl += g * (x * self._ad_past[slot] - self._ad_cl)
         self._ad_past[slot] = x
+        lost = ~(np.isfinite(self._ad_c0) & np.isfinite(self._ad_cl))
+        if lost.any():  # a finite but huge sample overflowed the fit: that input starts again
+            self._ad_c0[lost] = self._ad_cl[lost] = self._ad_past[:, lost] = 0.0
         rho = (self._ad_cl + self._ad_rho_prior * self._ad_prior) / (self._ad_c0 + self._ad_prior)
-        decays = self._ad_lag * self.dt / -np.log(np.clip(rho, 1e-3, 1.0 - 1e-9))
-        self._ad_decays = decays
+        # Shortest decay: the lag's autocorrelation of 1e-3 (0.029 s at 0.2 s), or the prior's.
+        rho = np.clip(rho, min(1e-3, self._ad_rho_prior), 1.0 - 1e-9)
         grid = self._ad_log_decays
+        decays = np.clip(self._ad_lag * self.dt / -np.log(rho), math.exp(grid[0]), math.exp(grid[-1]))
+        self._ad_decays = decays
         pos = np.interp(np.log(decays), grid, np.arange(grid.size))
         i0 = np.minimum(pos.astype(int), grid.size - 2)
         w = pos - i0
@@ -1163,8 +1178,9 @@ class MPCWashout:
     @property
     def reference_decays(self) -> np.ndarray:
         """The causal reference's current decay time per input [s], (f_x, f_y, f_z, p, q, r): the
-        online estimates with ``adaptive_reference``, else ``reference_decay`` for each."""
-        return np.array(self._ad_decays if self.adaptive_reference else np.full(6, self.reference_decay))
+        fitted ones with ``adaptive_reference`` (causal, finite ``reference_decay``), else
+        ``reference_decay`` for each."""
+        return np.array(self._ad_decays if self._adaptive else np.full(6, self.reference_decay))
 
     def _shape_reference(self, y: np.ndarray) -> np.ndarray:
         """The vehicle's linear perception as a target for the simulator's, through the dead zone.

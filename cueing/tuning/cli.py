@@ -1,8 +1,9 @@
 """``cueing tune``: the command-line front of :func:`cueing.tuning.tune`.
 
 :mod:`cueing.cli` adds the subcommand with :func:`add_tune_arguments` and runs it with
-:func:`tune_command`; ``python -m cueing.tuning.cli`` is the same command. ``tune_command`` returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the
-toolkit's errors (``InputError``...) for ``main`` to print without a traceback.
+:func:`tune_command`; ``python -m cueing.tuning.cli`` is the same command. ``tune_command``
+returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the toolkit's errors
+(``InputError``...) for ``main`` to print without a traceback.
 """
 
 from __future__ import annotations

@@ -305,8 +305,8 @@ class MPCWashout:
         Causal reference: the vehicle's current input (or, with ``reference_split``, its
         transient part) is predicted to decay as ``exp(-t / reference_decay)`` [s] over the
         horizon (default 0.5 s); ``inf`` holds it constant. With ``adaptive_reference`` it is
-        the prior each input's fitted decay starts from and is shrunk towards. Measured (December 2026, causal, no
-        time budget) and not adopted: a vertical reference of its own, f_z's transient decaying
+        the prior each input's fitted decay starts from and is shrunk towards. Measured
+        (December 2026, causal, no time budget) and not adopted: a vertical reference of its own, f_z's transient decaying
         in 0.05 s and its sustained part split at 1 rad/s (the other inputs as by default), lifts
         the mean cut against the default classical over the 16 built-in maneuvers from 21.7 to
         23.5 % (c172x turbulence 883 -> 617, below the tuned classical's 621; 737 turbulence 323
@@ -341,8 +341,8 @@ class MPCWashout:
     adaptive_reference : bool
         Causal reference: fit each input's decay online (default True; :meth:`_adaptive_response`,
         :attr:`reference_decays`; with preview there is nothing to predict, and a held input,
-        ``reference_decay`` inf, stays held). Each input's transient part (less its sustained part, with
-        ``reference_split``) is taken as a first-order autoregressive process whose lag-0.2-s
+        ``reference_decay`` inf, stays held). Each input's transient part (less its sustained
+        part, with ``reference_split``) is taken as a first-order autoregressive process whose lag-0.2-s
         autocorrelation over the last 3 s (exponential window) gives its decay time, shrunk
         towards ``reference_decay`` by a prior worth a transient of 12 thresholds rms
         (:data:`ADAPTIVE_LAG`, :data:`ADAPTIVE_WINDOW`, :data:`ADAPTIVE_PRIOR`): a gust decays in
@@ -418,8 +418,7 @@ class MPCWashout:
     sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest decaying
     as ``exp(-t / tau)``, with ``tau`` each input's own fitted decay (``adaptive_reference``; the
     responses precomputed for 25 decays from 0.01 to 10 s and ``reference_decay``, interpolated in
-    log time) or
-    ``reference_decay``. Preview: the vehicle's perception at the node times, from the known future.
+    log time) or ``reference_decay``. Preview: the vehicle's perception at the node times, from the known future.
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
@@ -680,20 +679,34 @@ class MPCWashout:
             Bs[npil:, 6:8] = np.eye(2) / self._seat_tau
             self._Ad_s, self._Bd_s = _zoh(As, Bs, self.dt)
 
-    def _build_adaptive_reference(self, Aa, npil, n_pts, ny):
-        """The adaptive reference's precomputed responses (see :meth:`_adaptive_response`)."""
+    def _decaying_input_response(self, tau: float):
+        """The vehicle pilot's response at the cost points to its state and to an input decaying as
+        ``exp(-t / tau)`` [s] from the current sample (``inf``: held; the pilot augmented with the
+        input as a state, m' = -m / tau): ``(Rx, Rm, Rr, Rr_block)``, with the input's decay at
+        the nodes and at the block starts."""
+        dt, npil, ny, n_pts = self.dt, self._npil, self._ny, len(self._cost_samples)
+        Aa = np.zeros((npil + 6, npil + 6))
+        Aa[:npil, :npil], Aa[:npil, npil:], Aa[npil:, npil:] = self._Ap, self._Bp, -np.eye(6) / tau
+        Rx = np.zeros((n_pts, ny, npil))
+        Rm = np.zeros((n_pts, ny, 6))
+        for i, n in enumerate(self._cost_samples):
+            E = scipy.linalg.expm(Aa * (n - 1) * dt)
+            Rx[i] = self._Cp @ E[:npil, :npil]
+            Rm[i] = self._Cp @ E[:npil, npil:] + math.exp(-(n - 1) * dt / tau) * self._Dp
+        return (Rx.reshape(n_pts * ny, npil), Rm.reshape(n_pts * ny, 6),
+                np.exp(-(self._node_samples - 1) * dt / tau), np.exp(-self._block_starts * dt / tau))
+
+    def _build_adaptive_reference(self):
+        """The adaptive reference's precomputed responses (see :meth:`_adaptive_response`): row c of
+        ``_ad_rm[g]`` is input c's column of the response at decay g."""
         dt = self.dt
         decays = np.array(sorted(set(ADAPTIVE_DECAYS) | {self.reference_decay}))
         rm, rr, rb = [], [], []
         for tau in decays:
-            Aa[npil:, npil:] = -np.eye(6) / tau
-            R = np.zeros((n_pts, ny, 6))
-            for i, n in enumerate(self._cost_samples):
-                E = scipy.linalg.expm(Aa * (n - 1) * dt)
-                R[i] = self._Cp @ E[:npil, npil:] + math.exp(-(n - 1) * dt / tau) * self._Dp
-            rm.append(R.reshape(n_pts * ny, 6).T)
-            rr.append(np.exp(-(self._node_samples - 1) * dt / tau))
-            rb.append(np.exp(-self._block_starts * dt / tau))
+            _, R, r_nodes, r_blocks = self._decaying_input_response(tau)
+            rm.append(R.T)
+            rr.append(r_nodes)
+            rb.append(r_blocks)
         self._ad_log_decays = np.log(decays)
         self._ad_rm, self._ad_rr, self._ad_rb = (np.ascontiguousarray(v) for v in (rm, rr, rb))
         self._ad_gain = dt / ADAPTIVE_WINDOW
@@ -764,31 +777,18 @@ class MPCWashout:
         self._ny = ny
         # The held input decays as exp(-t / reference_decay) (inf: held constant): the vehicle pilot
         # augmented with the input as a state, m' = -m / tau_r.
-        Rx = np.zeros((n_pts, ny, npil))
-        Rm = np.zeros((n_pts, ny, 6))
-        Rm_hold = np.zeros((n_pts, ny, 6))
-        rate = 0.0 if math.isinf(self.reference_decay) else 1.0 / self.reference_decay
-        Aa = np.zeros((npil + 6, npil + 6))
-        Aa[:npil, :npil] = self._Ap
-        Aa[:npil, npil:] = self._Bp
-        Aa[npil:, npil:] = -rate * np.eye(6)
+        self._Rx, self._Rm, self._Rr, self._Rr_block = self._decaying_input_response(self.reference_decay)
         # The held (sustained) part's response, for reference_split: the same with no decay.
-        Ah = Aa.copy()
-        Ah[npil:, npil:] = 0.0
+        Ah = np.zeros((npil + 6, npil + 6))
+        Ah[:npil, :npil], Ah[:npil, npil:] = self._Ap, self._Bp
+        Rm_hold = np.zeros((n_pts, ny, 6))
         for i, n in enumerate(self._cost_samples):
-            E = scipy.linalg.expm(Aa * (n - 1) * dt)
-            Rx[i] = self._Cp @ E[:npil, :npil]
-            Rm[i] = self._Cp @ E[:npil, npil:] + math.exp(-rate * (n - 1) * dt) * self._Dp
             E = scipy.linalg.expm(Ah * (n - 1) * dt)
             Rm_hold[i] = self._Cp @ E[:npil, npil:] + self._Dp
-        self._Rx, self._Rm, self._Rm_hold = (R.reshape(n_pts * ny, -1) for R in (Rx, Rm, Rm_hold))
-        self._Rr = np.exp(-rate * (self._node_samples - 1) * dt)  # decay of the held rate at each node
-        self._Rr_block = np.exp(-rate * self._block_starts * dt)  # the decay at each block's start
-        # The adaptive reference: the same responses for a grid of decay times, one input at a
-        # time (row c of _ad_rm[g] is input c's column at decay g).
+        self._Rm_hold = Rm_hold.reshape(n_pts * ny, 6)
         self._ad_lag = max(1, int(round(ADAPTIVE_LAG / dt)))
         if self._adaptive:
-            self._build_adaptive_reference(Aa.copy(), npil, n_pts, ny)
+            self._build_adaptive_reference()
         self._th_ref = np.tile(np.array([self.pilot.thresholds[CHANNELS[i]][0] for i in self._channels]), n_pts)
         # Residuals r = G z + Hs s0 + Hy Y + Hu u_prev + Hd d: per cost point the perception
         # error and the washout terms, per block the effort and the smoothness.
@@ -1170,8 +1170,8 @@ class MPCWashout:
         i0 = np.minimum(pos.astype(int), grid.size - 2)
         w = pos - i0
         rm_x = self._ad_rm[i0, _INPUTS].T @ ((1.0 - w) * x) + self._ad_rm[i0 + 1, _INPUTS].T @ (w * x)
-        i0r, wr = i0[3:5, None], w[3:5, None]
-        rr = ((1.0 - wr) * self._ad_rr[i0r[:, 0]] + wr * self._ad_rr[i0r[:, 0] + 1]).T
+        i0r, wr = i0[3:5], w[3:5, None]
+        rr = ((1.0 - wr) * self._ad_rr[i0r] + wr * self._ad_rr[i0r + 1]).T
         rb = ((1.0 - w[:, None]) * self._ad_rb[i0] + w[:, None] * self._ad_rb[i0 + 1]).T
         return rm_x, rr, rb
 

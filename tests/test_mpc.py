@@ -339,77 +339,180 @@ def _ou(rng, n, tau, rms):
     return x
 
 
+def _recording_predictions(m):
+    """Wrap ``m._predicted_transient`` so that each sample's input and prediction are kept."""
+    record = []
+    predict = m._predicted_transient
+
+    def recorded(x, k):
+        xp = predict(x, k)
+        record.append((x.copy(), xp.copy()))
+        return xp
+
+    m._predicted_transient = recorded
+    return record
+
+
 def test_the_adaptive_reference_finds_each_inputs_decay():
-    # f_z decorrelates in 0.05 s (a gust), f_y in 0.4 s, the others are still. The fit reads each
-    # input's transient (less its part below the 0.5-rad/s split, which shortens f_y's a little)
-    # at a 0.2-s lag: a still input keeps the prior, the fixed 0.5 s, exactly; 0.05 s is near what
-    # a 0.2-s lag resolves (autocorrelation e^-4).
+    # f_z decorrelates in 0.05 s (a gust), f_y in 0.4 s, the others are still. An OU input's
+    # expected future is x0 exp(-t / tau), whose integral is tau x0: the prediction's memory,
+    # int xp(t) dt / x0, should be near each input's own decay (less its part below the 0.5-rad/s
+    # split, which shortens f_y's a little). A still input keeps the prior, the fixed 0.5 s,
+    # exactly, and no oscillation. (The gust's second-order fit reads noise as an oscillation at
+    # about 8 rad/s half the time; its continuation dies as fast: memory measured 0.085 s.)
     rng = np.random.default_rng(1)
     t = np.arange(0, 20.0, DT)
     motion = _motion(t, fy=_ou(rng, t.size, 0.4, 2.0), dfz=_ou(rng, t.size, 0.05, 2.0))
     m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
     m.reset()
-    decays = []
+    record = _recording_predictions(m)
+    decays, frequencies = [], []
     for k in range(t.size):
         m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
         decays.append(m.reference_decays)
-    median = np.median(np.array(decays)[500:], axis=0)
-    assert np.allclose(median[[0, 3, 4, 5]], m.reference_decay, rtol=1e-9)
-    assert median[2] < 0.1
-    assert 0.2 < median[1] < 0.45 and median[1] > 3 * median[2]
+        frequencies.append(m.reference_frequencies)
+    still = [0, 3, 4, 5]
+    assert np.allclose(np.array(decays)[:, still], m.reference_decay, rtol=1e-9)
+    assert not np.array(frequencies)[:, still].any()
+    memory = np.median([(xp[:, 1:3] * x[1:3]).sum(axis=0) * DT / (x[1:3] ** 2) for x, xp in record[500:]], axis=0)
+    assert memory[1] < 0.1
+    assert 0.2 < memory[0] < 0.45 and memory[0] > 3 * memory[1]
     off = MPCWashout(platform=PLATFORM, seat=None, adaptive_reference=False)
     assert np.array_equal(off.reference_decays, np.full(6, 0.5))
+    assert np.array_equal(off.reference_frequencies, np.zeros(6))
 
 
-def test_the_prior_keeps_a_steps_onset_from_reading_as_noise():
-    # A 1.5 m/s^2 lateral step has no past at its onset: for the first 0.2 s its lag product is
-    # zero, which alone would read as white noise (the shortest decay). The prior (12 thresholds
-    # rms) outweighs most of that; afterwards the step's transient decays smoothly and reads as slow.
+def test_the_adaptive_reference_continues_an_oscillation():
+    # A sway at 2 rad/s and a roll rate at 1.2 rad/s, both lightly damped (a Dutch roll's shape),
+    # heave still. After 6 s the fit has each one's frequency, and its continuation of the
+    # transient over the 2-s horizon follows the transient's own future (the input less its part
+    # below the 0.5-rad/s split, the split run on the known future), where decaying it would not.
+    # A pitch rate oscillating at 0.4 thresholds rms is below what the fit trusts: it decays. A
+    # surge at 0.45 rad/s (a phugoid's pace) is below the lowest frequency taken as an oscillation:
+    # it mostly decays (measured: 6 % of the samples read at 0.75-0.84 rad/s, 34 % at 0.51-0.6
+    # without that bound).
+    t = np.arange(0, 12.0, DT)
+    fy = 1.0 * np.exp(-0.05 * t) * np.sin(2.0 * t)
+    wx = 0.25 * np.exp(-0.05 * t) * np.sin(1.2 * t + 0.5)
+    motion = _motion(t, fx=0.5 * np.sin(0.45 * t), fy=fy, wx=wx, wy=0.02 * np.sin(1.5 * t))
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    m.reset()
+    record = _recording_predictions(m)
+    frequencies = []
+    for k in range(t.size):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        frequencies.append(m.reference_frequencies)
+    frequencies = np.array(frequencies)
+    assert np.allclose(np.median(frequencies[600:], axis=0)[[1, 3]], [2.0, 1.2], rtol=0.05)
+    assert not frequencies[:, [2, 4, 5]].any()
+    assert np.mean(frequencies[:, 0] > 0) < 0.15
+    # The split's own transient over the run.
+    gain = 1.0 - math.exp(-m.reference_split * DT)
+    inputs = np.column_stack([fy, wx])
+    sustained = np.empty_like(inputs)
+    sustained[0] = inputs[0]
+    for k in range(1, t.size):
+        sustained[k] = sustained[k - 1] + gain * (inputs[k] - sustained[k - 1])
+    transient = inputs - sustained
+    # Errors over the horizon in the truth's rms, at samples from 6 s on: measured median 0.016
+    # (sway) and 0.024 (roll) continued, 0.91 and 0.92 decayed at the fixed 0.5 s.
+    n = record[0][1].shape[0]
+    continued, decayed = [], []
+    for k in range(600, t.size - n, 10):
+        truth = transient[k:k + n]
+        scale = np.sqrt(np.mean(truth ** 2, axis=0))
+        xp = record[k][1][:, [1, 3]]
+        held = record[k][0][[1, 3]] * np.exp(-np.arange(n)[:, None] * DT / m.reference_decay)
+        continued.append(np.sqrt(np.mean((xp - truth) ** 2, axis=0)) / scale)
+        decayed.append(np.sqrt(np.mean((held - truth) ** 2, axis=0)) / scale)
+    continued, decayed = np.array(continued), np.array(decayed)
+    assert np.all(np.median(continued, axis=0) < 0.1)
+    assert np.all(np.median(decayed, axis=0) > 0.8)
+    assert np.all(continued < decayed)
+
+
+def test_the_fitted_oscillation_pays_on_a_dutch_roll_shaped_motion(monkeypatch):
+    # The motion of the last test over 20 s, the MPC with its fitted oscillations against the same
+    # MPC with decays only (no frequency counts as an oscillation): measured 35.5 against 199.2
+    # (176.8 with the fixed decay).
+    import cueing.washout.mpc as mpc_module
+
+    t = np.arange(0, 20.0, DT)
+    motion = _motion(t, fy=1.0 * np.exp(-0.05 * t) * np.sin(2.0 * t),
+                     wx=0.25 * np.exp(-0.05 * t) * np.sin(1.2 * t + 0.5))
+    with_oscillation = evaluate(MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET), motion)
+    monkeypatch.setattr(mpc_module, "ADAPTIVE_MIN_FREQUENCY", math.inf)
+    decays_only = evaluate(MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET), motion)
+    assert with_oscillation.envelope.ok and decays_only.envelope.ok
+    assert with_oscillation.cost.total < 0.5 * decays_only.cost.total
+
+
+def test_a_steps_onset_does_not_read_as_noise():
+    # A 1.5 m/s^2 lateral step has no past at its onset: for the first 0.2 s the sample a lag
+    # before is zero. The fit regresses on that lagged sample, so with no lagged data it keeps the
+    # prior's decay, the fixed 0.5 s (measured: 0.5 at the least); afterwards the step's transient
+    # decays smoothly and reads as slow, not as an oscillation. (Normalising by the current sample's
+    # square instead, as until December 23, 2026, read the onset as 0.30 s, and as 0.03 s, nearly
+    # white noise, with a prior of 0.5 thresholds.)
     t = np.arange(0, 4.0, DT)
     motion = _motion(t, fy=np.where(t >= 2.0, 1.5, 0.0))
     m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
     m.reset()
-    decays = []
+    decays, frequencies = [], []
     for k in range(t.size):
         m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
         decays.append(m.reference_decays[1])
+        frequencies.append(m.reference_frequencies[1])
     after = np.array(decays)[t >= 2.0]
-    assert after.min() > 0.25  # measured 0.30; with a prior of 0.5 thresholds, 0.03
+    assert after.min() > 0.45
     assert after[-1] > m.reference_decay
+    assert not np.any(frequencies)
 
 
 def test_the_adaptive_reference_is_the_exact_response_at_each_inputs_decay():
-    # Each input at a decay of its own, between precomputed ones or on them: the reference's
-    # response to the decaying transient at the cost points, the tilt band's decays at the nodes
-    # and the seat's at the block starts, against the matrix exponential of the pilot with each
-    # input decaying (as the fixed reference is built) and the exponentials themselves.
+    # Each input at a decay of its own: the fit's windowed means set to those of a first-order
+    # process with that decay (a large variance, so the priors do not count), then one sample.
+    # The prediction decays at each input's rate (no oscillation), the tilt band and the seat take
+    # it at the nodes and the block starts, and the reference's response to it at the cost points
+    # is, to 1e-9, the vehicle pilot's recursion (as the running state is advanced) and, to 2 %,
+    # the matrix exponential of the pilot with each input decaying (as the fixed reference is built).
     import scipy.linalg
 
     m = MPCWashout(platform=PLATFORM, seat=None)
     m.reset()
-    target = np.array([0.05, 0.154, 0.5, 1.1, 0.3, 3.7])  # [s]; 0.5 is the prior, on the grid
-    # Set the fit's state so that it yields these decays with no new data (x = 0).
+    target = np.array([0.05, 0.154, 0.5, 1.1, 0.3, 3.7])  # [s]; 0.5 is the prior
     rho = np.exp(-m._ad_lag * DT / target)
-    m._ad_c0[:] = 1.0
-    m._ad_cl[:] = rho * (1.0 + m._ad_prior) - m._ad_rho_prior * m._ad_prior
+    var = 1e6 * m._ad_prior
+    m._ad_sums[:] = var * np.stack([np.ones(6), rho, rho ** 2, np.ones(6), rho, np.ones(6)])
     x = np.array([0.3, -0.2, 0.5, 0.04, -0.03, 0.02])
-    m._ad_past[0] = 0.0
-    rm_x, rr, rb = m._adaptive_response(x, 0)
-    # x entered the fit's windowed means once; the decays moved by about ad_gain, no more.
+    k = 5 * m._ad_lag
+    m._ad_past[(k - m._ad_lag) % m._ad_past.shape[0]] = x * np.exp(m._ad_lag * DT / target)
+    record = _recording_predictions(m)
+    response, rates, blocks = m._adaptive_reference(x, k)
+    xp = record[0][1]
+    assert not m.reference_frequencies.any()
     assert np.allclose(m.reference_decays, target, rtol=0.02)
     tau = m.reference_decays
+    times = np.arange(xp.shape[0]) * DT
+    assert np.allclose(xp, x * np.exp(-times[:, None] / tau), rtol=1e-12, atol=0)
+    assert np.allclose(rates, x[3:5] * np.exp(-(m._node_samples[:, None] - 1) * DT / tau[3:5]), rtol=1e-12)
+    assert np.allclose(blocks, x * np.exp(-m._block_starts[:, None] * DT / tau), rtol=1e-12)
+    # The pilot's recursion over the predicted transient, from rest (the running state is Rx's).
+    state = np.zeros(m._npil)
+    y = [m._Cp @ state + m._Dp @ xp[0]]
+    for j in range(1, xp.shape[0]):
+        state = m._Ad_p @ state + m._Bd_p @ (0.5 * (xp[j - 1] + xp[j]))
+        y.append(m._Cp @ state + m._Dp @ xp[j])
+    recursion = np.concatenate([y[n - 1] for n in m._cost_samples])
+    assert np.allclose(response, recursion, rtol=1e-9, atol=1e-12 * np.abs(recursion).max())
     npil = m._npil
-    exact = np.zeros_like(rm_x)
+    exact = np.zeros_like(response)
     for c in range(6):
         A = np.zeros((npil + 1, npil + 1))
         A[:npil, :npil], A[:npil, npil], A[npil, npil] = m._Ap, m._Bp[:, c], -1.0 / tau[c]
         exact += x[c] * np.concatenate([m._Cp @ scipy.linalg.expm(A * (n - 1) * DT)[:npil, npil]
                                         + math.exp(-(n - 1) * DT / tau[c]) * m._Dp[:, c] for n in m._cost_samples])
-    assert np.linalg.norm(rm_x - exact) < 0.02 * np.linalg.norm(exact)
-    nodes = (m._node_samples - 1) * DT
-    assert np.abs(rr - np.exp(-nodes[:, None] / tau[None, 3:5])).max() < 0.01
-    starts = m._block_starts * DT
-    assert np.abs(rb - np.exp(-starts[:, None] / tau[None, :])).max() < 0.01
+    assert np.linalg.norm(response - exact) < 0.02 * np.linalg.norm(exact)
 
 
 def test_a_huge_sample_does_not_break_the_fit():
@@ -430,8 +533,8 @@ def test_a_huge_sample_does_not_break_the_fit():
 
 def test_the_adaptive_reference_stops_chasing_gusts_and_keeps_a_step():
     # A gusty heave (decay 0.05 s, 1.5 m/s^2 rms) predicted to persist 0.5 s is chased; the
-    # fitted decay lets it go (measured 263 against 367). A step of the same size is sustained:
-    # the prior keeps its onset from reading as noise (1635 against 1641).
+    # fitted decay lets it go (measured 262 against 367). A step of the same size is sustained:
+    # the prior keeps its onset from reading as noise (1633 against 1641).
     rng = np.random.default_rng(2)
     t = np.arange(0, 20.0, DT)
     cost = {}

@@ -63,7 +63,6 @@ __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
 
 
 _G = STANDARD_GRAVITY
-_INPUTS = np.arange(6)
 _DEFAULT_CHANNEL_WEIGHTS = CostWeights()
 
 #: A bound the braking plan exceeds by more than this (m, m/s, m/s^2 or rad/s, by row) counts as a
@@ -101,11 +100,21 @@ PREVIEW_HORIZON, PREVIEW_BLOCKS = 3.0, 16
 #: thresholds rounded to 0.05 m/s^2 and 0.035 rad/s, the decays without 0.5 s): prior 6 / 12 / 25
 #: thresholds 23.2 / 24.4 / 24.5 %; with 12, window 6 s 24.1 %, lag 0.4 s 23.6 %; no prior 20.9 %
 #: (a step's onset, with no past, read as white noise: the common lateral force 613 against 435).
-#: The choice (12, 3 s, 0.2 s) as built: 25.0 %, against 21.7 % with the fixed decay.
+#: The choice (12, 3 s, 0.2 s) as built: 25.0 %, against 21.7 % with the fixed decay. Since the
+#: oscillation fit (below) the first-order fit regresses on the lagged sample (so a step's onset,
+#: with no lagged data, is the prior's exactly): prior 3 / 12 / 25 thresholds 25.9 / 26.5 / 26.4 %.
 ADAPTIVE_LAG, ADAPTIVE_WINDOW, ADAPTIVE_PRIOR = 0.2, 3.0, 12.0
-#: Decay times [s] whose reference responses are precomputed (with ``reference_decay``); an
-#: estimate between two is interpolated in log time, one outside is clamped.
-ADAPTIVE_DECAYS = tuple(float(v) for v in np.geomspace(0.01, 10.0, 25))
+#: The oscillation fit (``adaptive_reference``, a second-order autoregression at ``ADAPTIVE_LAG``
+#: over the same window): the least rms transient it is trusted on, in the pilot's thresholds (an
+#: oscillation the pilot would not feel is not chased), and the lowest angular frequency taken as
+#: an oscillation [rad/s] (a slower one is a decay over the horizon; it also sets how far from
+#: collinear the two lagged samples must be). Measured (23 December 2026, causal, no time budget,
+#: 16 built-in maneuvers, mean cut against the default classical): least rms 3 / 1 / 0.3
+#: thresholds 26.6 / 26.5 / 26.4 % (c172x Dutch roll 97.1 / 93.0 / 93.3); with 1, lowest frequency
+#: 1.5 rad/s 26.5 %. A prototype that shrank the fit towards no oscillation instead of gating it
+#: (26.5 % at 1 threshold) missed slow oscillations: at 1.2 rad/s, 0.24 rad a lag, a shrinkage of a
+#: few per cent turns the roots real.
+ADAPTIVE_OSCILLATION_RMS, ADAPTIVE_MIN_FREQUENCY = 1.0, 0.75
 
 
 @dataclass(frozen=True)
@@ -339,23 +348,35 @@ class MPCWashout:
         0.459 (0.05 s: c172x turbulence 250 -> 226, 737 Dutch roll 25.6 -> 32.0). A gain on
         turbulence, a wash on the mean: not the default.
     adaptive_reference : bool
-        Causal reference: fit each input's decay online (default True; :meth:`_adaptive_response`,
-        :attr:`reference_decays`; with preview there is nothing to predict, and a held input,
-        ``reference_decay`` inf, stays held). Each input's transient part (less its sustained
-        part, with ``reference_split``) is taken as a first-order autoregressive process whose lag-0.2-s
-        autocorrelation over the last 3 s (exponential window) gives its decay time, shrunk
+        Causal reference: predict each input's transient from its own recent past (default True;
+        :meth:`_predicted_transient`, :attr:`reference_decays`, :attr:`reference_frequencies`;
+        with preview there is nothing to predict, and a held input, ``reference_decay`` inf,
+        stays held). Each input's transient part (less its sustained part, with
+        ``reference_split``) is regressed on itself 0.2 s and 0.4 s before over the last 3 s
+        (exponential window; :data:`ADAPTIVE_LAG`, :data:`ADAPTIVE_WINDOW`). Where the
+        second-order fit finds an oscillation (complex roots above :data:`ADAPTIVE_MIN_FREQUENCY`,
+        on a transient of at least :data:`ADAPTIVE_OSCILLATION_RMS` thresholds rms) the input is
+        continued as that damped oscillation: a Dutch roll's sway and roll rate swing on over the
+        horizon instead of dying away. Elsewhere it decays at the first-order fit's rate, shrunk
         towards ``reference_decay`` by a prior worth a transient of 12 thresholds rms
-        (:data:`ADAPTIVE_LAG`, :data:`ADAPTIVE_WINDOW`, :data:`ADAPTIVE_PRIOR`): a gust decays in
-        its own tens of milliseconds, a turn's rate or a step persists, and small or fresh inputs
-        keep the fixed decay. The prior is what keeps a step's onset (no past yet) from reading as
-        noise. Measured (23 December 2026, causal, no time budget) against the fixed decay: mean
-        cut against the default classical over the 16 built-in maneuvers 21.7 -> 25.0 % (c172x
-        turbulence 883 -> 547, below the tuned classical's 597; 737 turbulence 323 -> 319; seat
-        doublet 2984 -> 2939; worse: common lateral force 435 -> 461, otolith doublet 228 -> 233,
-        c172x Dutch roll 103.1 -> 103.6); on eight JSBSim flights outside the library, against
-        the tuned classical, c172x turbulence 1.25 -> 0.95 and 1.58 -> 0.95, F-16 turbulence
-        1.10 -> 0.99, the 737 in turbulence and the turns and pull-up within 0.3 %. The step
-        costs about 0.05 ms more (737 turbulence, median 0.96-1.01 -> 1.03-1.05 ms).
+        (:data:`ADAPTIVE_PRIOR`): a gust decays in its own tens of milliseconds, a turn's rate or
+        a step persists, and small or fresh inputs keep the fixed decay. The prior is what keeps a
+        step's onset (no past yet) from reading as noise. The reference's response to the
+        predicted transient is one precomputed convolution over the horizon's samples.
+        Measured (23 December 2026, causal, no time budget), mean cut against the default
+        classical over the 16 built-in maneuvers: 21.7 % with the fixed decay, 25.0 % with the
+        first-order fit alone (the default until then: c172x turbulence 883 -> 547), 26.5 % with
+        the oscillations (tuning / held-out 22.9 / 34.4 -> 24.9 / 33.5 %; c172x Dutch roll 103.6
+        -> 93.0, below the tuned classical's 101.5; c172x turbulence 547 -> 485, seat doublet 2939
+        -> 2886; worse: 737 Dutch roll 53.6 -> 56.2, 737 turbulence 319 -> 324, 737 speed brake
+        257 -> 261). On eight JSBSim flights outside the library, against the tuned classical, fixed
+        decay / first order / with the oscillations: c172x turbulence 1.25 / 0.95 / 0.91 and 1.58
+        / 0.95 / 0.86, F-16 turbulence 1.10 / 0.99 / 0.99, the 737 in turbulence, the turns and
+        the pull-up within 1 % of each other. Step (737 turbulence, ``bench_mpc``, four runs):
+        median 1.09-1.18 ms, 99th percentile 2.67-3.22 ms; the first-order fit alone, run beside
+        the last, 1.09 and 3.04 (about 0.07 ms more a step, the fit and a 108 x 1200 product).
+        Building the filter takes about 30 ms, against about 115 ms for the first-order fit's
+        grid of precomputed decays.
     terminal_rest : bool
         Keep the braking row ``q'_N = 0`` at the horizon's end (default True; see the Notes,
         **Constraints**). False leaves the end free: the stopping rows still hold.
@@ -415,10 +436,11 @@ class MPCWashout:
     **Reference.** A running state of the vehicle's pilot model, advanced with each vehicle sample
     (the same reduced model, discretised at ``dt``). Causal: the vehicle's perception over the
     horizon is that state's response to a predicted input (precomputed matrices): the current
-    sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest decaying
-    as ``exp(-t / tau)``, with ``tau`` each input's own fitted decay (``adaptive_reference``; the
-    responses precomputed for 25 decays from 0.01 to 10 s and ``reference_decay``, interpolated in
-    log time) or ``reference_decay``. Preview: the vehicle's perception at the node times, from the known future.
+    sample's sustained part (a first-order low-pass at ``reference_split``) held, the rest
+    continued as each input's own fitted damped oscillation or decay (``adaptive_reference``, its
+    response a convolution over the horizon's samples with the pilot driven by interval means as
+    the running state is) or decaying as ``exp(-t / reference_decay)``. Preview: the vehicle's
+    perception at the node times, from the known future.
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
@@ -697,24 +719,39 @@ class MPCWashout:
                 np.exp(-(self._node_samples - 1) * dt / tau), np.exp(-self._block_starts * dt / tau))
 
     def _build_adaptive_reference(self):
-        """The adaptive reference's precomputed responses (see :meth:`_adaptive_response`): row c of
-        ``_ad_rm[g]`` is input c's column of the response at decay g."""
-        dt = self.dt
-        decays = np.array(sorted(set(ADAPTIVE_DECAYS) | {self.reference_decay}))
-        rm, rr, rb = [], [], []
-        for tau in decays:
-            _, R, r_nodes, r_blocks = self._decaying_input_response(tau)
-            rm.append(R.T)
-            rr.append(r_nodes)
-            rb.append(r_blocks)
-        self._ad_log_decays = np.log(decays)
-        self._ad_rm, self._ad_rr, self._ad_rb = (np.ascontiguousarray(v) for v in (rm, rr, rb))
+        """The adaptive reference's convolution (see :meth:`_predicted_transient`): ``_ad_conv`` maps
+        the vehicle input's predicted transient at the horizon's samples (``(N, 6)``, row-major,
+        the current sample first) to the vehicle pilot's response at the cost points, the pilot
+        driven over each interval by the mean of its two end samples as the running state is."""
+        dt, ny, n_pts = self.dt, self._ny, len(self._cost_samples)
+        n = int(max(self._cost_samples.max(), self._node_samples.max()))
+        # P[p] = Cp Ad^p Bd: an interval's mean input seen p samples on.
+        P = np.empty((max(n - 1, 1), ny, 6))
+        X = self._Bd_p.copy()
+        for p in range(P.shape[0]):
+            P[p] = self._Cp @ X
+            X = self._Ad_p @ X
+        # y at cost sample c (offset c - 1 from the current sample) =
+        #   sum_{i < c-1} Cp Ad^(c-2-i) Bd (m_i + m_(i+1)) / 2 + Dp m_(c-1).
+        conv = np.zeros((n_pts, ny, n, 6))
+        for a, c in enumerate(self._cost_samples):
+            c = int(c)
+            if c >= 2:
+                seen = 0.5 * P[c - 2::-1].transpose(1, 0, 2)  # P[c-2-i], i = 0 .. c-2
+                conv[a, :, :c - 1] += seen
+                conv[a, :, 1:c] += seen
+            conv[a, :, c - 1] += self._Dp
+        self._ad_conv = conv.reshape(n_pts * ny, n * 6)
+        self._ad_times = np.arange(n) * dt
         self._ad_gain = dt / ADAPTIVE_WINDOW
-        # The prior's weight in squared input units: the inputs' thresholds (otolith, canals).
-        th_in = [self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
-                                                         "canal_roll", "canal_pitch", "canal_yaw")]
-        self._ad_prior = (ADAPTIVE_PRIOR * np.array(th_in)) ** 2
+        # The priors' weights in squared input units: the inputs' thresholds (otolith, canals).
+        th_in = np.array([self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
+                                                                "canal_roll", "canal_pitch", "canal_yaw")])
+        self._ad_prior = (ADAPTIVE_PRIOR * th_in) ** 2
+        self._ad_osc_square = (ADAPTIVE_OSCILLATION_RMS * th_in) ** 2
         self._ad_rho_prior = math.exp(-self._ad_lag * dt / self.reference_decay)
+        self._ad_min_phase = ADAPTIVE_MIN_FREQUENCY * self._ad_lag * dt
+        self._ad_min_det = 0.5 * math.sin(min(self._ad_min_phase, 0.5 * math.pi)) ** 2
 
     def _build_qp(self):
         dt, nb, ns, npil = self.dt, self.n_blocks, self._ns, self._npil
@@ -973,10 +1010,12 @@ class MPCWashout:
         self.last_desired_pose = None
         self._m_sustained = None
         self._mv_prev = np.zeros(6)
-        self._ad_past = np.zeros((self._ad_lag, 6))  # the last ad_lag transients (a ring)
-        self._ad_c0 = np.zeros(6)  # windowed mean square of each transient
-        self._ad_cl = np.zeros(6)  # and its mean product with itself ad_lag samples before
+        self._ad_past = np.zeros((2 * self._ad_lag + 1, 6))  # the last transients (a ring)
+        # Windowed means of the transient's products x_k x_(k-iL), i = 0 .. 2, and of the lagged
+        # ones, x_(k-L)^2, x_(k-L) x_(k-2L), x_(k-2L)^2, per input.
+        self._ad_sums = np.zeros((6, 6))
         self._ad_decays = np.full(6, self.reference_decay)
+        self._ad_frequencies = np.zeros(6)
         self._split_gain = 0.0 if self.reference_split is None else 1.0 - math.exp(-self.reference_split * self.dt)
         # A fresh solver (its step size rho adapts during a run): the same samples after a reset
         # give the same commands.
@@ -1094,13 +1133,10 @@ class MPCWashout:
                 ms = self._m_sustained
             x = mv if ms is None else mv - ms
             if self._adaptive:
-                rm_x, rr, rb = self._adaptive_response(x, k)
+                rm_x, rates, blocks_m = self._adaptive_reference(x, k)
             else:
-                rm_x, rr, rb = self._Rm @ x, self._Rr[:, None], self._Rr_block[:, None]
+                rm_x, rates, blocks_m = self._Rm @ x, self._Rr[:, None] * x[3:5], self._Rr_block[:, None] * x
             yref = self._Rx @ self._xv
-            rates = rr * x[3:5]
-            if self._nsig:
-                blocks_m = rb * x
             if ms is not None:
                 yref += self._Rm_hold @ ms
                 rates += ms[3:5]
@@ -1141,46 +1177,92 @@ class MPCWashout:
         return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
                               seat_lateral_g=lateral, limited=limited, valid_input=valid)
 
-    def _adaptive_response(self, x: np.ndarray, k: int):
-        """The causal reference's transient part with each input's own decay, fitted online.
+    def _adaptive_reference(self, x: np.ndarray, k: int):
+        """The causal reference's transient part from each input's fitted continuation
+        (:meth:`_predicted_transient`): the vehicle pilot's response to it at the cost points, the
+        roll and pitch rates at the nodes (tilt band, (nb, 2)) and the inputs at the block starts
+        (seat, (n_blocks, 6))."""
+        xp = self._predicted_transient(x, k)
+        return self._ad_conv @ xp.ravel(), xp[self._node_samples - 1, 3:5], xp[self._block_starts]
 
-        ``x`` is the vehicle input's transient (6). Each input is taken as a first-order
-        autoregressive process: its decay time ``-L dt / ln rho`` from ``rho``, its windowed
-        autocorrelation at the lag ``L`` (:data:`ADAPTIVE_LAG`), shrunk towards the fixed
-        ``reference_decay``'s by a prior (:data:`ADAPTIVE_PRIOR`). Returns the reference's response
-        to the decaying transient at the cost points, and the decays at the nodes (tilt band, (nb, 2))
-        and at the block starts (seat, (n_blocks, 6)), interpolated between precomputed decays.
+    def _predicted_transient(self, x: np.ndarray, k: int) -> np.ndarray:
+        """The causal reference's transient over the horizon, each input's continuation fitted online.
+
+        ``x`` is the vehicle input's transient (6) at sample ``k``. Each input is regressed on its
+        own past at the lag ``L`` (:data:`ADAPTIVE_LAG`), over an exponential window
+        (:data:`ADAPTIVE_WINDOW`):
+
+        - first order, ``x_k = rho x_(k-L)``: the decay time ``-L dt / ln rho``, shrunk towards
+          the fixed ``reference_decay``'s ``rho`` by a prior (:data:`ADAPTIVE_PRIOR`);
+        - second order, ``x_k = a1 x_(k-L) + a2 x_(k-2L)``, with no prior but trusted only on a
+          transient of at least :data:`ADAPTIVE_OSCILLATION_RMS` thresholds rms whose lagged
+          samples are not nearly collinear. Where its roots ``r exp(+-i theta)`` are complex with
+          ``theta`` above :data:`ADAPTIVE_MIN_FREQUENCY` ``L dt``, the input oscillates: it is
+          continued as ``r^(t / L dt) (A cos + B sin)(theta t / L dt)`` through its current sample
+          and the one ``L`` before (``r`` at most 1, the amplitude at most twice that of a
+          sinusoid of the window's rms).
+
+        Elsewhere it decays as the first-order fit says. Returns the predicted transient, ``(N,
+        6)`` at the samples ``k .. k + N - 1`` (the current one first); :attr:`reference_decays`
+        and :attr:`reference_frequencies` report the fit.
         """
-        slot = k % self._ad_lag
+        L, n_past = self._ad_lag, self._ad_past.shape[0]
+        past = self._ad_past
+        past[k % n_past] = x
+        x1, x2 = past[(k - L) % n_past], past[(k - 2 * L) % n_past]
         g = self._ad_gain
+        S = self._ad_sums
         with np.errstate(over="ignore", invalid="ignore"):
-            self._ad_c0 += g * (x * x - self._ad_c0)
-            self._ad_cl += g * (x * self._ad_past[slot] - self._ad_cl)
-        self._ad_past[slot] = x
-        lost = ~(np.isfinite(self._ad_c0) & np.isfinite(self._ad_cl))
+            S += g * (np.stack([x * x, x * x1, x * x2, x1 * x1, x1 * x2, x2 * x2]) - S)
+        lost = ~np.isfinite(S).all(axis=0)
         if lost.any():  # a finite but huge sample overflowed the fit: that input starts again
-            self._ad_c0[lost] = self._ad_cl[lost] = self._ad_past[:, lost] = 0.0
-        rho = (self._ad_cl + self._ad_rho_prior * self._ad_prior) / (self._ad_c0 + self._ad_prior)
-        # Shortest decay: the lag's autocorrelation of 1e-3 (0.029 s at 0.2 s), or the prior's.
-        rho = np.clip(rho, min(1e-3, self._ad_rho_prior), 1.0 - 1e-9)
-        grid = self._ad_log_decays
-        decays = np.clip(self._ad_lag * self.dt / -np.log(rho), math.exp(grid[0]), math.exp(grid[-1]))
+            S[:, lost] = past[:, lost] = 0.0
+        s01, s02, s11, s12, s22 = S[1:]
+        rho_p = self._ad_rho_prior
+        # First order; the shortest decay: rho 1e-3 at the lag (0.029 s at 0.2 s), or the prior's.
+        P1 = self._ad_prior
+        rho = np.clip((s01 + rho_p * P1) / (s11 + P1), min(1e-3, rho_p), 1.0 - 1e-9)
+        decays = L * self.dt / -np.log(rho)
+        # Second order (the normal equations in closed form), trusted only on a transient of
+        # enough rms and lagged samples far enough from collinear to resolve the lowest frequency.
+        det = s11 * s22 - s12 * s12
+        fit = (s11 > self._ad_osc_square) & (det > self._ad_min_det * s11 * s22)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a1 = np.where(fit, (s01 * s22 - s12 * s02) / det, 0.0)
+            a2 = np.where(fit, (s11 * s02 - s12 * s01) / det, 0.0)
+        disc = a1 * a1 + 4.0 * a2
+        theta = np.arctan2(np.sqrt(np.maximum(-disc, 0.0)), a1)
+        osc = fit & (disc < 0.0) & (theta > self._ad_min_phase)
+        xp = x * np.exp(-self._ad_times[:, None] / decays)
+        if osc.any():
+            r = np.clip(np.sqrt(np.maximum(-a2[osc], 0.0)), 1e-300, 1.0)
+            th, A, A1 = theta[osc], x[osc], x1[osc]
+            B = (A * np.cos(th) - r * A1) / np.sin(th)
+            cap = 2.0 * np.sqrt(2.0 * S[0, osc])  # twice a sinusoid's of the window's rms
+            lim = np.sqrt(np.maximum(cap * cap - A * A, 0.0))
+            B = np.clip(B, -lim, lim)
+            # r^n (A cos + B sin)(n theta) at n lags: the real part of (A - iB) (r e^(i theta))^n.
+            log_z = np.log(r) + 1j * th
+            xp[:, osc] = ((A - 1j * B) * np.exp(self._ad_times[:, None] / (L * self.dt) * log_z)).real
+            with np.errstate(divide="ignore"):  # r = 1: undamped, an infinite decay time
+                decays[osc] = L * self.dt / -log_z.real
         self._ad_decays = decays
-        pos = np.interp(np.log(decays), grid, np.arange(grid.size))
-        i0 = np.minimum(pos.astype(int), grid.size - 2)
-        w = pos - i0
-        rm_x = self._ad_rm[i0, _INPUTS].T @ ((1.0 - w) * x) + self._ad_rm[i0 + 1, _INPUTS].T @ (w * x)
-        i0r, wr = i0[3:5], w[3:5, None]
-        rr = ((1.0 - wr) * self._ad_rr[i0r] + wr * self._ad_rr[i0r + 1]).T
-        rb = ((1.0 - w[:, None]) * self._ad_rb[i0] + w[:, None] * self._ad_rb[i0 + 1]).T
-        return rm_x, rr, rb
+        self._ad_frequencies = np.where(osc, theta / (L * self.dt), 0.0)
+        return xp
 
     @property
     def reference_decays(self) -> np.ndarray:
-        """The causal reference's current decay time per input [s], (f_x, f_y, f_z, p, q, r): the
-        fitted ones with ``adaptive_reference`` (causal, finite ``reference_decay``), else
-        ``reference_decay`` for each."""
+        """The causal reference's current decay time per input [s], (f_x, f_y, f_z, p, q, r): with
+        ``adaptive_reference`` (causal, finite ``reference_decay``) the fitted ones (an oscillating
+        input's: its envelope's; inf undamped), else ``reference_decay`` for each."""
         return np.array(self._ad_decays if self._adaptive else np.full(6, self.reference_decay))
+
+    @property
+    def reference_frequencies(self) -> np.ndarray:
+        """The angular frequency [rad/s] at which the causal reference continues each input's
+        transient, (f_x, f_y, f_z, p, q, r): 0 where it decays without oscillating (always without
+        ``adaptive_reference``)."""
+        return np.array(self._ad_frequencies if self._adaptive else np.zeros(6))
 
     def _shape_reference(self, y: np.ndarray) -> np.ndarray:
         """The vehicle's linear perception as a target for the simulator's, through the dead zone.

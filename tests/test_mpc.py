@@ -431,6 +431,30 @@ def test_the_adaptive_reference_continues_an_oscillation():
     assert np.all(continued < decayed)
 
 
+def test_a_growing_oscillation_is_held_and_a_jump_is_not_amplified():
+    # A sway growing as exp(0.1 t) at 2 rad/s, then a 3 m/s^2 jump at 8 s. Where the fit finds the
+    # oscillation its continuation is held at its amplitude (r at most 1: an infinite decay time,
+    # measured on 95 % of those samples after 4 s, never a negative one), and never exceeds twice
+    # a sinusoid's of the window's rms or the current sample, the jump's included.
+    t = np.arange(0, 10.0, DT)
+    motion = _motion(t, fy=np.exp(0.1 * t) * np.sin(2.0 * t) + np.where(t >= 8.0, 3.0, 0.0))
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    m.reset()
+    record = _recording_predictions(m)
+    decays, frequencies, squares = [], [], []
+    for k in range(t.size):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        decays.append(m.reference_decays[1])
+        frequencies.append(m.reference_frequencies[1])
+        squares.append(m._ad_sums[0, 1])  # the window's mean square of the sway's transient
+    decays, oscillating = np.array(decays), np.array(frequencies) > 0
+    assert np.all(decays > 0)
+    assert np.mean(np.isinf(decays[400:][oscillating[400:]])) > 0.8
+    for (x, xp), square, osc in zip(record, squares, oscillating):
+        if osc:
+            assert np.abs(xp[:, 1]).max() <= max(abs(x[1]), 2.0 * math.sqrt(2.0 * square)) * (1 + 1e-9)
+
+
 def test_the_fitted_oscillation_pays_on_a_dutch_roll_shaped_motion(monkeypatch):
     # The motion of the last test over 20 s, the MPC with its fitted oscillations against the same
     # MPC with decays only (no frequency counts as an oscillation): measured 35.5 against 199.2
@@ -515,19 +539,21 @@ def test_the_adaptive_reference_is_the_exact_response_at_each_inputs_decay():
     assert np.linalg.norm(response - exact) < 0.02 * np.linalg.norm(exact)
 
 
-def test_a_huge_sample_does_not_break_the_fit():
-    # A finite but absurd sample (1e160 m/s^2) overflows the fit's mean squares; that input's fit
-    # starts again from the prior and the filter goes on, inside the envelope.
+@pytest.mark.parametrize("sample", [1e100, 1e160])
+def test_a_huge_sample_does_not_break_the_fit(sample):
+    # A finite but absurd sample (m/s^2) swamps the fit's mean squares (1e160 overflows them,
+    # 1e100 would overflow their products); that input's fit starts again from the prior and the
+    # filter goes on, inside the envelope, with no overflow (a RuntimeWarning fails the test).
     t = np.arange(0, 1.0, DT)
     motion = _motion(t, fy=0.5 * np.sin(3.0 * t))
     f = motion.specific_force.copy()
-    f[40, 1] = 1e160
+    f[40, 1] = sample
     m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
     m.reset()
     poses = []
     for k in range(t.size):
         poses.append(m.step(t[k], f[k], motion.angular_velocity[k]).pose)
-        assert np.all(np.isfinite(m.reference_decays))
+        assert np.all(m.reference_decays > 0) and np.all(np.isfinite(m.reference_frequencies))
     assert PLATFORM.check(PoseTrajectory(t, np.array(poses))).ok
 
 

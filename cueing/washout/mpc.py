@@ -1199,8 +1199,9 @@ class MPCWashout:
           samples are not nearly collinear. Where its roots ``r exp(+-i theta)`` are complex with
           ``theta`` above :data:`ADAPTIVE_MIN_FREQUENCY` ``L dt``, the input oscillates: it is
           continued as ``r^(t / L dt) (A cos + B sin)(theta t / L dt)`` through its current sample
-          and the one ``L`` before (``r`` at most 1, the amplitude at most twice that of a
-          sinusoid of the window's rms).
+          and the one ``L`` before, ``r`` at most 1 (a growing oscillation is held at its
+          amplitude) and ``B`` clipped so that the amplitude is at most twice that of a sinusoid
+          of the window's rms, or ``|A|`` if that is more.
 
         Elsewhere it decays as the first-order fit says. Returns the predicted transient, ``(N,
         6)`` at the samples ``k .. k + N - 1`` (the current one first); :attr:`reference_decays`
@@ -1214,8 +1215,8 @@ class MPCWashout:
         S = self._ad_sums
         with np.errstate(over="ignore", invalid="ignore"):
             S += g * (np.stack([x * x, x * x1, x * x2, x1 * x1, x1 * x2, x2 * x2]) - S)
-        lost = ~np.isfinite(S).all(axis=0)
-        if lost.any():  # a finite but huge sample overflowed the fit: that input starts again
+        lost = ~(np.abs(S) < 1e150).all(axis=0)  # NaN too; below 1e150 every product stays finite
+        if lost.any():  # a finite but absurd sample (1e75 and more) swamped the fit: that input starts again
             S[:, lost] = past[:, lost] = 0.0
         s01, s02, s11, s12, s22 = S[1:]
         rho_p = self._ad_rho_prior
@@ -1245,7 +1246,7 @@ class MPCWashout:
             log_z = np.log(r) + 1j * th
             xp[:, osc] = ((A - 1j * B) * np.exp(self._ad_times[:, None] / (L * self.dt) * log_z)).real
             with np.errstate(divide="ignore"):  # r = 1: undamped, an infinite decay time
-                decays[osc] = L * self.dt / -log_z.real
+                decays[osc] = np.where(r < 1.0, L * self.dt / -log_z.real, math.inf)
         self._ad_decays = decays
         self._ad_frequencies = np.where(osc, theta / (L * self.dt), 0.0)
         return xp

@@ -456,9 +456,9 @@ def test_a_growing_oscillation_is_held_and_a_jump_is_not_amplified():
 
 
 def test_the_fitted_oscillation_pays_on_a_dutch_roll_shaped_motion(monkeypatch):
-    # The motion of the last test over 20 s, the MPC with its fitted oscillations against the same
-    # MPC with decays only (no frequency counts as an oscillation): measured 35.5 against 199.2
-    # (176.8 with the fixed decay).
+    # The sway and roll of test_the_adaptive_reference_continues_an_oscillation over 20 s, the MPC
+    # with its fitted oscillations against the same MPC with decays only (no frequency counts as an
+    # oscillation): measured 35.5 against 199.2 (176.8 with the fixed decay).
     import cueing.washout.mpc as mpc_module
 
     t = np.arange(0, 20.0, DT)

@@ -742,7 +742,8 @@ class MPCWashout:
                 conv[a, :, 1:c] += seen
             conv[a, :, c - 1] += self._Dp
         self._ad_conv = conv.reshape(n_pts * ny, n * 6)
-        self._ad_times = np.arange(n) * dt
+        self._ad_times = np.arange(n)[:, None] * dt  # (N, 1) the horizon's samples [s]
+        self._ad_lags = self._ad_times / (self._ad_lag * dt)  # and in lags
         self._ad_gain = dt / ADAPTIVE_WINDOW
         # The priors' weights in squared input units: the inputs' thresholds (otolith, canals).
         th_in = np.array([self.pilot.thresholds[c][0] for c in ("otolith_x", "otolith_y", "otolith_z",
@@ -816,13 +817,7 @@ class MPCWashout:
         # augmented with the input as a state, m' = -m / tau_r.
         self._Rx, self._Rm, self._Rr, self._Rr_block = self._decaying_input_response(self.reference_decay)
         # The held (sustained) part's response, for reference_split: the same with no decay.
-        Ah = np.zeros((npil + 6, npil + 6))
-        Ah[:npil, :npil], Ah[:npil, npil:] = self._Ap, self._Bp
-        Rm_hold = np.zeros((n_pts, ny, 6))
-        for i, n in enumerate(self._cost_samples):
-            E = scipy.linalg.expm(Ah * (n - 1) * dt)
-            Rm_hold[i] = self._Cp @ E[:npil, npil:] + self._Dp
-        self._Rm_hold = Rm_hold.reshape(n_pts * ny, 6)
+        self._Rm_hold = self._decaying_input_response(math.inf)[1]
         self._ad_lag = max(1, int(round(ADAPTIVE_LAG / dt)))
         if self._adaptive:
             self._build_adaptive_reference()
@@ -1234,7 +1229,7 @@ class MPCWashout:
         disc = a1 * a1 + 4.0 * a2
         theta = np.arctan2(np.sqrt(np.maximum(-disc, 0.0)), a1)
         osc = fit & (disc < 0.0) & (theta > self._ad_min_phase)
-        xp = x * np.exp(-self._ad_times[:, None] / decays)
+        xp = x * np.exp(-self._ad_times / decays)
         if osc.any():
             r = np.clip(np.sqrt(np.maximum(-a2[osc], 0.0)), 1e-300, 1.0)
             th, A, A1 = theta[osc], x[osc], x1[osc]
@@ -1244,7 +1239,7 @@ class MPCWashout:
             B = np.clip(B, -lim, lim)
             # r^n (A cos + B sin)(n theta) at n lags: the real part of (A - iB) (r e^(i theta))^n.
             log_z = np.log(r) + 1j * th
-            xp[:, osc] = ((A - 1j * B) * np.exp(self._ad_times[:, None] / (L * self.dt) * log_z)).real
+            xp[:, osc] = ((A - 1j * B) * np.exp(self._ad_lags * log_z)).real
             with np.errstate(divide="ignore"):  # r = 1: undamped, an infinite decay time
                 decays[osc] = np.where(r < 1.0, L * self.dt / -log_z.real, math.inf)
         self._ad_decays = decays

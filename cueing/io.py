@@ -39,6 +39,7 @@ e.g. ``"run.csv, line 7, column 4 (specific_force_z_m_s2): expected a finite num
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -46,7 +47,7 @@ import numpy as np
 
 from cueing import validation
 from cueing.errors import InputError
-from cueing.motion import HeadMotion
+from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, HeadMotion
 
 #: Time column [s].
 TIME_COLUMN = "time_s"
@@ -62,6 +63,9 @@ REQUIRED_COLUMNS = (TIME_COLUMN,) + SPECIFIC_FORCE_COLUMNS + ANGULAR_VELOCITY_CO
 ALL_COLUMNS = REQUIRED_COLUMNS + ANGULAR_ACCELERATION_COLUMNS
 #: Columns of a platform pose log.
 POSE_COLUMNS = ("time_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad")
+#: Largest translation [m] a pose log may hold: motion platforms move a metre or less from neutral,
+#: so more is a log in mm (or a corrupt sample), not a pose.
+MAX_POSE_TRANSLATION = 10.0
 #: Columns of a leg-length log.
 LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: First line written by :func:`write_motion`.
@@ -134,11 +138,16 @@ def read_motion(path) -> HeadMotion:
     Raises
     ------
     InputError
-        The file is missing or malformed: the message names the file, the line and the column.
+        The file is missing or malformed, or a specific force or angular velocity is beyond the
+        plausible (:data:`cueing.motion.MAX_SPECIFIC_FORCE`, 50 g, and
+        :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`, 50 rad/s: a log in mm/s^2 or deg/s, say):
+        the message names the file, the line and the column.
     """
     table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
     t = table.column(TIME_COLUMN)
     _check_time(table.name, t, table.line_numbers, table.index[TIME_COLUMN] + 1, uniform=True)
+    table.check_size(SPECIFIC_FORCE_COLUMNS, MAX_SPECIFIC_FORCE, "m/s^2")
+    table.check_size(ANGULAR_VELOCITY_COLUMNS, MAX_ANGULAR_VELOCITY, "rad/s")
     f = table.columns(SPECIFIC_FORCE_COLUMNS)
     w = table.columns(ANGULAR_VELOCITY_COLUMNS)
     alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS) if ANGULAR_ACCELERATION_COLUMNS[0] in table.index else None
@@ -160,12 +169,18 @@ def read_platform_log(path) -> PlatformLog:
     """Read a platform pose log or leg-length log (told apart by the header; layouts above).
 
     Time must be strictly increasing; it need not be uniform (resample explicitly afterwards).
+    A pose's translation is at most :data:`MAX_POSE_TRANSLATION` in size and its angles at most
+    pi (a log in mm or degrees is an InputError naming the cell); legs are checked against the
+    platform's stroke where they are used.
     """
     table = _read_table(path, "platform", POSE_COLUMNS + LEG_COLUMNS[1:], (TIME_COLUMN,), _platform_header_rules)
     t = table.column(TIME_COLUMN)
     _check_time(table.name, t, table.line_numbers, table.index[TIME_COLUMN] + 1, uniform=False)
     kind = "pose" if POSE_COLUMNS[1] in table.index else "legs"
     columns = POSE_COLUMNS[1:] if kind == "pose" else LEG_COLUMNS[1:]
+    if kind == "pose":
+        table.check_size(POSE_COLUMNS[1:4], MAX_POSE_TRANSLATION, "m")
+        table.check_size(POSE_COLUMNS[4:], math.pi, "rad")
     return PlatformLog(table.name, kind, t, table.columns(columns))
 
 
@@ -179,6 +194,17 @@ class _Table:
 
     def columns(self, labels):
         return self.data[:, [self.index[c] for c in labels]]
+
+    def check_size(self, labels, bound: float, unit: str) -> None:
+        """InputError naming the first cell of the columns ``labels`` beyond ``+/-bound``: beyond
+        the plausible, a log in other units (mm, deg, mm/s^2) or a corrupt sample."""
+        beyond = np.abs(self.columns(labels)) > bound
+        if beyond.any():
+            row, k = np.argwhere(beyond)[0]
+            column = self.index[labels[k]]
+            raise InputError(f"{self.name}, line {self.line_numbers[row]}, column {column + 1} ({labels[k]}): expected "
+                             f"at most {bound:g} {unit} in size (beyond is a unit error or a corrupt sample), got "
+                             f"{self.data[row, column]:g}")
 
 
 def _read_table(path, what: str, known, required, header_rules) -> _Table:

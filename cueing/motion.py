@@ -10,6 +10,13 @@ from cueing import validation
 
 #: Standard gravity [m/s^2] (ISO 80000-3).
 STANDARD_GRAVITY = 9.80665
+#: Largest plausible specific-force component at the pilot's head [m/s^2] (50 g) and
+#: angular-velocity component [rad/s]. Beyond them a sample is not motion but garbage (a corrupt
+#: packet, a unit error, a diverged model): a fighter pulls 9 g, an ejection seat about 20 g, and a
+#: spinning aircraft turns at a few rad/s. A motion file is rejected beyond them, the filters' real-
+#: time ``step`` takes such a sample as invalid, and the motion server drops such a packet.
+MAX_SPECIFIC_FORCE = 50.0 * STANDARD_GRAVITY
+MAX_ANGULAR_VELOCITY = 50.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,7 +44,10 @@ class HeadMotion:
     Raises
     ------
     InputError
-        Wrong shapes, NaN or inf samples, time not strictly increasing or not uniform.
+        Wrong shapes, NaN or inf samples, time not strictly increasing or not uniform. (Any finite
+        size is accepted: the felt motion of a platform trajectory that leaves its envelope may
+        be absurd, and is scored as such. Motion read from a file is held to
+        :data:`MAX_SPECIFIC_FORCE` and :data:`MAX_ANGULAR_VELOCITY`: :func:`cueing.io.read_motion`.)
     """
 
     t: np.ndarray

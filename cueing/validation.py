@@ -6,6 +6,8 @@ what came, so that a message reads ``"t: expected strictly increasing samples, g
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cueing.errors import InputError
@@ -71,7 +73,10 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
 
 
 def positive(value, name: str, allow_zero: bool = False) -> float:
-    """A finite positive (or non-negative) scalar parameter, else InputError."""
+    """A finite positive (or non-negative) scalar parameter, else InputError (a string or a bool is
+    no number here, though ``float`` would take it: a TOML ``gain = "0.5"`` or ``true`` is a typo)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise InputError(f"{name}: expected a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -80,6 +85,19 @@ def positive(value, name: str, allow_zero: bool = False) -> float:
         expected = "a finite value >= 0" if allow_zero else "a finite value > 0"
         raise InputError(f"{name}: expected {expected}, got {value!r}")
     return v
+
+
+def finite(value, name: str, unit: str) -> float:
+    """A finite scalar (not a string or a bool) as a float, else InputError naming ``unit``."""
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            pass
+        else:
+            if math.isfinite(v):  # (np.isfinite costs 1 us on a float: a real-time step's)
+                return v
+    raise InputError(f"{name}: expected a finite number [{unit}], got {value!r}")
 
 
 def whole(value, name: str, minimum: int) -> int:

@@ -198,6 +198,29 @@ def test_invalid_input_sample_is_rest_and_flagged():
     assert not command.valid_input and washout.invalid_samples == 1
     np.testing.assert_array_equal(seen[0].specific_force, [0.0, 0.0, -STANDARD_GRAVITY])
     assert washout.step(0.01, [0, 0, -9.8], [0, 0, 0]).valid_input
+    # Beyond the plausible (50 g, 50 rad/s) as for the filters; a bad time is an error, before
+    # the function is called.
+    assert not washout.step(0.02, [1e300, 0, -9.8], [0, 0, 0]).valid_input
+    assert not washout.step(0.03, [0, 0, -9.8], [0, 60.0, 0]).valid_input
+    assert washout.invalid_samples == 3 and len(seen) == 4
+    np.testing.assert_array_equal(seen[3].angular_velocity, [0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="t: expected a finite number"):
+        washout.step(None, [0, 0, -9.8], [0, 0, 0])
+    assert len(seen) == 4
+
+
+def test_run_hands_the_function_a_sample_beyond_the_plausible_as_rest():
+    # As step does (test_invalid_input_sample_is_rest_and_flagged), so that run equals repeated step.
+    t = np.round(np.arange(0, 0.2, DT), 10)
+    f = np.tile([1.0, 0.0, -STANDARD_GRAVITY], (t.size, 1))
+    f[7, 1] = 1e6
+    seen = []
+    washout = CallableWashout(lambda t, s: seen.append((s.specific_force.copy(), s.angular_velocity.copy()))
+                              or np.zeros(6), PLATFORM, DT)
+    washout.run(HeadMotion(t, f, np.zeros((t.size, 3))))
+    np.testing.assert_array_equal(seen[7][0], [0.0, 0.0, -STANDARD_GRAVITY])
+    np.testing.assert_array_equal(seen[6][0], [1.0, 0.0, -STANDARD_GRAVITY])
+    assert len(seen) == t.size
 
 
 def test_sample_is_read_only(short):

@@ -385,6 +385,21 @@ def test_seat_drive_lowers_the_perception_error_on_an_oscillation():
 def test_unknown_seat_drive_is_an_error():
     with pytest.raises(InputError, match="seat_drive"):
         ClassicalWashout(platform=PLATFORM, seat_drive="all")
+    with pytest.raises(InputError, match="seat: expected SustainedForceSeat or None, got str"):
+        ClassicalWashout(platform=PLATFORM, seat="yes")
+
+
+@pytest.mark.parametrize("bad_t", [None, "a", math.nan, [1.0, 2.0], True])
+def test_a_bad_time_is_an_error_before_the_sample_is_taken(bad_t):
+    # The caller's clock, not the vehicle's data: an error (it once raised a TypeError after the
+    # filter had advanced), and the filter's state is as before.
+    tried, twin = ClassicalWashout(platform=PLATFORM), ClassicalWashout(platform=PLATFORM)
+    for w in (tried, twin):
+        w.step(0.0, [2.0, 0.0, -G], [0.0, 0.1, 0.0])
+    with pytest.raises(InputError, match=r"t: expected a finite number \[s\], got"):
+        tried.step(bad_t, [5.0, 0.0, -G], [0.0, 0.0, 0.0])
+    a, b = tried.step(0.01, [2.0, 0.0, -G], [0.0, 0.1, 0.0]), twin.step(0.01, [2.0, 0.0, -G], [0.0, 0.1, 0.0])
+    assert np.array_equal(a.pose, b.pose) and a.t == 0.01
 
 
 def test_missing_samples_are_no_motion(washout):
@@ -412,6 +427,9 @@ def test_params_round_trip_through_toml(tmp_path):
     ("[wobble]\ngain = 1.0\n", r"wobble: unknown key"),
     ("[tilt]\nangle_limit = 2.0\n", r"tilt.angle_limit: expected below pi/2"),
     ("[tilt\n", r"not valid TOML"),
+    # A quoted number or a bool is a typo, not a number (it once built, and step() then raised).
+    ('[surge]\ngain = "0.5"\n', r"surge.gain: expected a number, got '0.5'"),
+    ("[heave]\nhp_zeta = true\n", r"heave.hp_zeta: expected a number, got True"),
 ])
 def test_bad_parameter_files_name_the_key(tmp_path, text, message):
     path = tmp_path / "bad.toml"
@@ -463,3 +481,72 @@ def test_violent_steps_stay_inside(platform_name, params):
     trajectory = washout.run(motion)
     assert platform.check(trajectory).ok
     assert washout.limiter.last_run.limited.any()  # it was the limiter that held it
+
+
+@pytest.mark.parametrize("bad_force, bad_rates", [
+    ([0.0, 1e300, -G], [0.0, 0.0, 0.0]),       # finite, absurd: held the tilt at its limit for 466 s
+    ([1e3, 0.0, -G], [0.0, 0.0, 0.0]),         # 102 g
+    ([0.0, 0.0, -60.0 * G], [0.0, 0.0, 0.0]),
+    ([0.0, 0.0, -G], [0.0, -1e6, 0.0]),
+    ([0.0, 0.0, -G], [0.0, 0.0, 51.0]),        # rad/s
+])
+def test_a_sample_beyond_the_plausible_is_no_motion(bad_force, bad_rates):
+    # A glitch in an otherwise still input: rejected like a NaN, so the filter goes on exactly as
+    # one given rest there (not knocked off neutral for seconds or minutes).
+    glitched, clean = ClassicalWashout(platform=PLATFORM), ClassicalWashout(platform=PLATFORM)
+    for k in range(400):
+        f, w = ([2.0, -1.0, -G], [0.0, 0.0, 0.05]) if k < 100 else ([0.0, 0.0, -G], [0.0, 0.0, 0.0])
+        a = glitched.step(k * 0.01, bad_force if k == 150 else f, bad_rates if k == 150 else w)
+        b = clean.step(k * 0.01, f, w)
+        assert a.valid_input == (k != 150) and b.valid_input
+        assert np.array_equal(a.pose, b.pose) and a.seat_load_g == b.seat_load_g
+        assert a.seat_lateral_g == b.seat_lateral_g
+    assert glitched.invalid_samples == 1
+
+
+def test_run_takes_a_sample_beyond_the_plausible_as_step_does():
+    # A HeadMotion may hold any finite size (a platform's felt motion off its envelope can be
+    # absurd); run takes what step rejects as rest, so both give the same commands and seat.
+    t = np.arange(0.0, 3.0, 0.01)
+    motion = _motion(t, fx=np.where(t > 0.5, 2.0, 0.0), fy=np.where(np.arange(t.size) == 80, 60.0 * G, 0.0),
+                     wz=np.where(np.arange(t.size) == 120, 51.0, 0.1))
+    rest, rates, alpha = (a.copy() for a in (motion.specific_force, motion.angular_velocity,
+                                             motion.angular_acceleration))
+    rest[[80, 120]] = (0.0, 0.0, -G)  # the whole sample, as step takes it
+    rates[[80, 120]] = 0.0
+    alpha[[80, 120]] = 0.0
+    washout = ClassicalWashout(platform=PLATFORM)
+    trajectory, seat = washout.run_with_seat(motion)
+    clean, clean_seat = washout.run_with_seat(HeadMotion(t, rest, rates, alpha))
+    assert np.array_equal(trajectory.pose, clean.pose) and np.array_equal(seat.lateral_g, clean_seat.lateral_g)
+    washout.reset()
+    commands = [washout.step(tk, f, w) for tk, f, w in zip(t, motion.specific_force, motion.angular_velocity)]
+    assert np.array_equal(np.array([c.pose for c in commands]), trajectory.pose)
+    assert np.array_equal(np.array([c.seat_lateral_g for c in commands]), seat.lateral_g)
+    assert washout.invalid_samples == 2
+
+
+@pytest.mark.parametrize("params", [ClassicalParams(), _TUNED_KIND], ids=["defaults", "tuned-kind"])
+def test_a_force_beyond_one_g_tilts_as_one_g(params):
+    # The tilt's input is clipped at 1 g (no tilt gives more): a 20-g and a 40-g spike (within
+    # the plausible 50 g) ask the same of every channel (both beyond the translational input
+    # limits), so the poses are the same, in step and in run. The roll is the tilt's response to a 1-g input
+    # for one sample: at most dt omega / e rad, the peak of a critically damped low-pass's impulse
+    # response (0.32 deg for the defaults; without the clip the 40-g spike rolled them 4.3 deg).
+    t = np.arange(0.0, 6.0, 0.01)
+    poses = []
+    for g_spike in (20.0, 40.0):
+        fy = np.where(np.arange(t.size) == 100, g_spike * G, 0.0)
+        motion = _motion(t, fy=fy)
+        washout = ClassicalWashout(params, platform=PLATFORM)
+        run = washout.run(motion).pose
+        washout.reset()
+        stepped = np.array([washout.step(tk, f, w).pose for tk, f, w in
+                            zip(t, motion.specific_force, motion.angular_velocity)])
+        assert np.array_equal(run, stepped)
+        poses.append(run)
+    assert np.array_equal(poses[0], poses[1])
+    tilt = params.tilt
+    assert tilt.lp_zeta == 1.0
+    assert np.abs(poses[1][:, 3]).max() < 1.001 * 0.01 * tilt.lp_omega / math.e
+    assert np.abs(np.degrees(poses[1][t >= 5.0, 3])).max() < 0.02

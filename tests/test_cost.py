@@ -76,6 +76,9 @@ def test_weights_round_trip_and_bad_weights(tmp_path):
     assert CostWeights.from_toml(weights.to_toml(tmp_path / "w.toml")) == weights
     with pytest.raises(InputError, match="neck: expected a finite value >= 0"):
         CostWeights(neck=-1.0)
+    for typo in ("1", True):  # the cost once raised a NumPy error on them
+        with pytest.raises(InputError, match=f"neck: expected a number, got {typo!r}"):
+            CostWeights(neck=typo)
     (tmp_path / "bad.toml").write_text("vision = 1.0\n")
     with pytest.raises(InputError, match=r"bad.toml: vision: unknown key"):
         CostWeights.from_toml(tmp_path / "bad.toml")

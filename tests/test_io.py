@@ -109,6 +109,11 @@ def _replace_cell(line, column, value):
      r"bad\.csv: expected at least 2 samples after the header, got 1"),
     (lambda h, rows: (h.replace("time_s,", "time_s,time_s,"), rows),
      r"bad\.csv, line 2, column 2: expected each column once, got 'time_s' again"),
+    # Beyond 50 g or 50 rad/s: a log in other units (mm/s^2, deg/s) or a corrupt sample.
+    (lambda h, rows: (h, rows[:2] + [_replace_cell(rows[2], 3, "-9806.65")] + rows[3:]),
+     r"bad\.csv, line 5, column 3 \(specific_force_y_m_s2\): expected at most 490\.3.* m/s\^2 in size .* got -9806\.65"),
+    (lambda h, rows: (h, rows[:4] + [_replace_cell(rows[4], 7, "57.3")] + rows[5:]),
+     r"bad\.csv, line 7, column 7 \(angular_velocity_z_rad_s\): expected at most 50 rad/s in size .* got 57\.3"),
 ])
 def test_malformed_file_names_file_line_and_column(tmp_path, mutate, message):
     header, rows = mutate(HEADER, _good_lines())

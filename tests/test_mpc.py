@@ -12,7 +12,7 @@ from cueing import STANDARD_GRAVITY, HeadMotion, InputError, maneuvers
 from cueing.evaluation import evaluate
 from cueing.washout import ClassicalWashout
 from cueing.washout.mpc import CAUSAL_BLOCKS, CAUSAL_HORIZON, PREVIEW_BLOCKS, PREVIEW_HORIZON, MPCWashout, MPCWeights
-from platforms import PoseTrajectory, load_platform
+from platforms import load_platform
 
 G = STANDARD_GRAVITY
 PLATFORM = load_platform("hexapod-1.2m")
@@ -144,13 +144,26 @@ def test_nan_input_is_no_motion():
         ca = a.step(k * DT, f, rest_w)
         cb = b.step(k * DT, f, rest_w)
     for k in range(50, 120):
-        bad = [(math.nan, 0.0, -G), (0.0, math.inf, -G), None, "garbage"][k % 4]
-        ca = a.step(k * DT, bad, rest_w)
+        bad, bad_w = [((math.nan, 0.0, -G), rest_w), ((0.0, math.inf, -G), rest_w), (None, rest_w),
+                      ("garbage", rest_w), ((1e300, 0.0, -G), rest_w), (rest_f, (0.0, -51.0, 0.0))][k % 6]
+        ca = a.step(k * DT, bad, bad_w)
         cb = b.step(k * DT, rest_f, rest_w)
         assert not ca.valid_input and cb.valid_input
         assert np.array_equal(ca.pose, cb.pose)
         assert np.all(np.isfinite(ca.pose))
     assert a.invalid_samples == 70 and a.stats.invalid_input == 70
+
+
+def test_a_bad_time_is_an_error_before_the_sample_is_taken():
+    tried = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    twin = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    for m in (tried, twin):
+        m.step(0.0, (2.0, 0.0, -G), (0.0, 0.1, 0.0))
+    for bad_t in (None, "0.01", math.inf):
+        with pytest.raises(InputError, match=r"t: expected a finite number \[s\]"):
+            tried.step(bad_t, (5.0, 0.0, -G), (0.0, 0.0, 0.0))
+    a, b = tried.step(DT, (2.0, 0.0, -G), (0.0, 0.1, 0.0)), twin.step(DT, (2.0, 0.0, -G), (0.0, 0.1, 0.0))
+    assert np.array_equal(a.pose, b.pose)
 
 
 def test_preview_moves_before_the_step_and_causal_does_not(mpc, mpc_preview):
@@ -539,22 +552,25 @@ def test_the_adaptive_reference_is_the_exact_response_at_each_inputs_decay():
     assert np.linalg.norm(response - exact) < 0.02 * np.linalg.norm(exact)
 
 
-@pytest.mark.parametrize("sample", [1e100, 1e160])
+@pytest.mark.parametrize("sample", [1e100, 1e160, 60.0 * G])
 def test_a_huge_sample_does_not_break_the_fit(sample):
-    # A finite but absurd sample (m/s^2) swamps the fit's mean squares (1e160 overflows them,
-    # 1e100 would overflow their products); that input's fit starts again from the prior and the
-    # filter goes on, inside the envelope, with no overflow (a RuntimeWarning fails the test).
+    # A finite but absurd sample (m/s^2) would swamp the fit's mean squares (1e160 overflows them,
+    # 1e100 their products) and the pilot's state (a 1e300 one left the QP "non convex" for good):
+    # beyond 50 g it is no motion, so the fit and the commands go on as if the sample were rest.
     t = np.arange(0, 1.0, DT)
     motion = _motion(t, fy=0.5 * np.sin(3.0 * t))
     f = motion.specific_force.copy()
     f[40, 1] = sample
-    m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
-    m.reset()
-    poses = []
+    rest = f.copy()
+    rest[40] = (0.0, 0.0, -G)
+    glitched = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    clean = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
     for k in range(t.size):
-        poses.append(m.step(t[k], f[k], motion.angular_velocity[k]).pose)
-        assert np.all(m.reference_decays > 0) and np.all(np.isfinite(m.reference_frequencies))
-    assert PLATFORM.check(PoseTrajectory(t, np.array(poses))).ok
+        a = glitched.step(t[k], f[k], motion.angular_velocity[k])
+        b = clean.step(t[k], rest[k], motion.angular_velocity[k])
+        assert a.valid_input == (k != 40) and np.array_equal(a.pose, b.pose)
+        assert np.array_equal(glitched.reference_decays, clean.reference_decays)
+    assert glitched.invalid_samples == 1 and glitched.stats.fallbacks == 0
 
 
 def test_the_adaptive_reference_stops_chasing_gusts_and_keeps_a_step():

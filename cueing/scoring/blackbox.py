@@ -23,15 +23,17 @@ the honest score of the filter as written.
 ``limit=True`` (what a live server must do): every pose goes through the project's
 :class:`~cueing.washout.limiter.SafetyLimiter` (the ``limiter`` attribute) before it leaves, so the
 platform stays inside its envelope whatever the filter asks; ``WashoutCommand.limited`` says when
-it changed a pose. ``run`` gives the same poses as repeated ``step`` (the limiter's own guarantee).
+it changed a pose (an angle beyond +/-pi it passes on as its equivalent within, unflagged). ``run`` gives the same poses as repeated ``step`` (the limiter's own guarantee).
 The team's filter never sees the limited pose (it is open loop, as a black box must be).
 
 Inputs
 ------
 Both wrappers start at rest (the platform at neutral, the filter reset) and follow the classical
-washout's conventions for the real-time loop: a sample that is not three finite numbers per vector
-is taken as rest (f = (0, 0, -g), no rotation), counted in ``invalid_samples`` and flagged
-``valid_input=False``, so the team's filter washes out rather than receiving garbage. When
+washout's conventions for the real-time loop: a sample that is not three finite numbers per vector,
+or is beyond the plausible (50 g, 50 rad/s: :func:`~cueing.washout.classical.vehicle_sample`), is
+taken as rest (f = (0, 0, -g), no rotation), counted in ``invalid_samples`` and flagged
+``valid_input=False``, so the team's filter washes out rather than receiving garbage (``run``
+hands such samples of a motion on as rest too). When
 ``step`` is given no ``angular_acceleration``, it is the backward difference of the angular
 velocity (``(w[k] - w[k-1]) / dt``, ``w[-1] = 0`` after a reset): the future sample that
 :class:`~cueing.motion.HeadMotion`'s central difference uses is not known in real time. Pass
@@ -111,7 +113,7 @@ from cueing import io as motion_io
 from cueing import validation
 from cueing.errors import CueingError, InputError, SolverError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
-from cueing.washout.classical import WashoutCommand
+from cueing.washout.classical import WashoutCommand, plausible_motion, vehicle_sample
 from cueing.washout.limiter import SafetyLimiter
 from platforms import POSE_NAMES, PoseTrajectory, StewartPlatform, load_platform
 
@@ -195,21 +197,22 @@ class _BlackBox:
         self._w_prev = (0.0, 0.0, 0.0)
 
     def _input(self, specific_force, angular_velocity, angular_acceleration):
-        """(f, w, alpha, valid) as float tuples; rest when the sample is not finite numbers."""
-        try:
-            fx, fy, fz = specific_force
-            wx, wy, wz = angular_velocity
-            f = (float(fx), float(fy), float(fz))
-            w = (float(wx), float(wy), float(wz))
+        """(f, w, alpha, valid) as float tuples; rest when the sample is not finite numbers or is
+        beyond the plausible (:func:`~cueing.washout.classical.vehicle_sample`, as for the filters)."""
+        sample = vehicle_sample(specific_force, angular_velocity)
+        valid = sample is not None
+        if valid:
+            f, w = sample[:3], sample[3:]
             if angular_acceleration is None:
                 p = self._w_prev
                 a = ((w[0] - p[0]) / self.dt, (w[1] - p[1]) / self.dt, (w[2] - p[2]) / self.dt)
             else:
-                ax, ay, az = angular_acceleration
-                a = (float(ax), float(ay), float(az))
-            valid = math.isfinite(sum(f) + sum(w) + sum(a))
-        except (TypeError, ValueError):
-            valid = False
+                try:
+                    ax, ay, az = angular_acceleration
+                    a = (float(ax), float(ay), float(az))
+                    valid = math.isfinite(sum(a))
+                except (TypeError, ValueError):
+                    valid = False
         if not valid:
             self.invalid_samples += 1
             f, w, a = _REST_FORCE, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
@@ -217,12 +220,13 @@ class _BlackBox:
         return f, w, a, valid
 
     def _check_motion(self, motion) -> HeadMotion:
+        """``motion`` checked, with the samples ``step`` would reject as rest (:func:`plausible_motion`)."""
         if not isinstance(motion, HeadMotion):
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; "
                              f"resample explicitly")
-        return motion
+        return plausible_motion(motion)
 
     def _command(self, t: float, pose: np.ndarray, valid: bool) -> WashoutCommand:
         limited = False
@@ -351,8 +355,13 @@ class CallableWashout(_BlackBox):
             Vehicle motion at the pilot's head [m/s^2], [rad/s], head axes.
         angular_acceleration : array_like, shape (3,), optional
             [rad/s^2]; default the backward difference of the angular velocity.
+
+        Raises
+        ------
+        InputError
+            ``t`` not a finite number (before the sample is taken).
         """
-        t = float(t)
+        t = validation.finite(t, "t", "s")
         f, w, a, valid = self._input(specific_force, angular_velocity, angular_acceleration)
         pose = self._call(t, MotionSample(_readonly(f), _readonly(w), _readonly(a)))
         return self._command(t, pose, valid)
@@ -810,7 +819,7 @@ class ExternalWashout(_BlackBox):
         if self.mode != "stream":
             raise InputError(f"step: expected mode='stream' for the real-time loop, got mode={self.mode!r} "
                              f"(batch mode runs whole maneuvers with run())")
-        t = float(t)
+        t = validation.finite(t, "t", "s")
         if self.process is None:  # the first step, or after close() or an error: a new program, from rest
             self._reset_state()
             self._index = 0

@@ -84,13 +84,10 @@ from dataclasses import dataclass
 from urllib.parse import parse_qs, urlsplit
 
 from cueing.errors import InputError
+# A component beyond these (50 g, 50 rad/s) is garbage, not motion: the packet is dropped ("range").
+from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY
 
-STANDARD_GRAVITY = 9.80665
 FOOT = 0.3048
-
-#: Largest plausible |specific force| component [m/s^2] and |body rate| [rad/s]; beyond: garbage.
-MAX_SPECIFIC_FORCE = 50.0 * STANDARD_GRAVITY
-MAX_RATE = 50.0
 
 #: Drop reasons, in the order the statistics print them.
 DROP_REASONS = ("source", "size", "format", "version", "nonfinite", "range", "stale", "duplicate")
@@ -120,7 +117,7 @@ def _checked(t, force, rates, seq=None) -> Sample:
     values = (*force, *rates) if t is None else (t, *force, *rates)
     if not all(math.isfinite(v) for v in values):
         raise PacketError("nonfinite")
-    if any(abs(v) > MAX_SPECIFIC_FORCE for v in force) or any(abs(v) > MAX_RATE for v in rates):
+    if any(abs(v) > MAX_SPECIFIC_FORCE for v in force) or any(abs(v) > MAX_ANGULAR_VELOCITY for v in rates):
         raise PacketError("range")
     return Sample(t, tuple(force), tuple(rates), seq)
 

@@ -34,7 +34,7 @@ import numpy as np
 from cueing import toml_io, validation
 from cueing.errors import InputError
 from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_sample
-from cueing.motion import STANDARD_GRAVITY, HeadMotion
+from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
 from cueing.washout import loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
@@ -265,7 +265,8 @@ class WashoutCommand(NamedTuple):
     limited : bool
         The safety limiter changed the pose.
     valid_input : bool
-        False when the sample was missing or not finite and was taken as no motion.
+        False when the sample was missing, not finite or beyond the plausible (50 g, 50 rad/s:
+        :func:`vehicle_sample`) and was taken as no motion.
     """
 
     t: float
@@ -278,16 +279,41 @@ class WashoutCommand(NamedTuple):
 
 def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None:
     """One real-time input sample as six floats ``(fx, fy, fz, wx, wy, wz)`` [m/s^2, rad/s], or None
-    when it is missing, malformed or not finite (the filters then take it as no motion and count
-    it in ``invalid_samples``)."""
+    when it is missing, malformed, not finite or beyond the plausible (a specific-force component
+    beyond :data:`~cueing.motion.MAX_SPECIFIC_FORCE`, a rate beyond
+    :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`); the filters then take it as no motion and count
+    it in ``invalid_samples``. Left in, one absurd sample would swamp a filter's state for minutes
+    (a 1e300 lateral force held the classical tilt at its limit for 466 s)."""
     try:
         fx, fy, fz = specific_force
         wx, wy, wz = angular_velocity
         sample = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
     except (TypeError, ValueError):
         return None
-    # NaN and inf propagate through the sum (and so does a sum that overflows: garbage too).
-    return sample if math.isfinite(sum(sample)) else None
+    f_max, w_max = MAX_SPECIFIC_FORCE, MAX_ANGULAR_VELOCITY
+    # NaN fails every comparison, so it is rejected with inf and the out-of-range values.
+    if (abs(fx) <= f_max and abs(fy) <= f_max and abs(fz) <= f_max
+            and abs(wx) <= w_max and abs(wy) <= w_max and abs(wz) <= w_max):
+        return sample
+    return None
+
+
+def plausible_motion(motion: HeadMotion) -> HeadMotion:
+    """``motion`` with each sample that :func:`vehicle_sample` rejects (a component beyond
+    :data:`~cueing.motion.MAX_SPECIFIC_FORCE` or :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`) as
+    rest: upright, no rotation, no angular acceleration; ``motion`` itself when there is none. What
+    a filter's ``run`` takes, so that it gives what ``step`` gives sample by sample. (A
+    ``HeadMotion`` may hold any finite size: the felt motion of a platform that leaves its
+    envelope can be absurd, and is scored as such.)"""
+    f, w = motion.specific_force, motion.angular_velocity
+    beyond = (np.abs(f) > MAX_SPECIFIC_FORCE).any(axis=1) | (np.abs(w) > MAX_ANGULAR_VELOCITY).any(axis=1)
+    if not beyond.any():
+        return motion
+    f, w, alpha = f.copy(), w.copy(), motion.angular_acceleration.copy()
+    f[beyond] = (0.0, 0.0, -STANDARD_GRAVITY)
+    w[beyond] = 0.0
+    alpha[beyond] = 0.0
+    return HeadMotion(motion.t, f, w, alpha)
 
 
 class Request(NamedTuple):
@@ -348,7 +374,8 @@ class ClassicalWashout:
     ``step`` and ``run`` give the same commands (to round-off): the linear channels share their
     Tustin coefficients, the tilt rate limit and the safety limiter run the same per-sample code.
     The filter starts at rest: the vehicle at 1 g without rotation, the platform at neutral.
-    A missing or non-finite sample is taken as no motion (rest), so the platform washes out.
+    A missing, non-finite or implausible sample (:func:`vehicle_sample`; ``run`` the same,
+    :func:`plausible_motion`) is taken as no motion (rest), so the platform washes out.
     """
 
     def __init__(self, params: ClassicalParams | None = None, platform="hexapod-1.2m", dt: float = 0.01,
@@ -364,6 +391,8 @@ class ClassicalWashout:
             raise InputError(f"params: expected ClassicalParams, got {type(params).__name__}")
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
+        if seat is not None and not isinstance(seat, SustainedForceSeat):
+            raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.params = params
         self.platform = platform
         self.dt = validation.sample_time(dt)
@@ -564,7 +593,13 @@ class ClassicalWashout:
             Vehicle angular velocity [rad/s], head axes.
         angular_acceleration : ignored
             Accepted for the washout protocol; the classical washout uses rates only.
+
+        Raises
+        ------
+        InputError
+            ``t`` not a finite number (before the filter has taken the sample).
         """
+        t = validation.finite(t, "t", "s")
         sample = vehicle_sample(specific_force, angular_velocity)
         valid = sample is not None
         if not valid:
@@ -579,9 +614,9 @@ class ClassicalWashout:
         for i, w in enumerate((wx, wy, wz)):
             u = min(max(self._gains_r[i] * w, -self._limits_r[i]), self._limits_r[i])
             pose[3 + i] = self._spring_step(3 + i, u) if self._stiffening[3 + i] else self._rotational[i].step(u)
-        gain = self.params.tilt.gain
-        lp_sway = self._tilt_lp[0].step(gain * dev[1])
-        lp_surge = self._tilt_lp[1].step(gain * dev[0])
+        gain, g = self.params.tilt.gain, STANDARD_GRAVITY
+        lp_sway = self._tilt_lp[0].step(min(max(gain * dev[1], -g), g))  # see request()
+        lp_surge = self._tilt_lp[1].step(min(max(gain * dev[0], -g), g))
         roll_target, pitch_target = self._tilt_target_step(lp_sway, lp_surge)
         roll_tilt = self._tilt_step(0, roll_target)
         pitch_tilt = self._tilt_step(1, pitch_target)
@@ -601,7 +636,7 @@ class ClassicalWashout:
             sustained_y = self._sustained_lp[0].step(dev[1])
             sustained_z = self._sustained_lp[1].step(dev[2])
             load, lateral = self._seat_command(sustained_y, sustained_z, roll_tilt)
-        return WashoutCommand(t=float(t), pose=safe, seat_load_g=load, seat_lateral_g=lateral,
+        return WashoutCommand(t=t, pose=safe, seat_load_g=load, seat_lateral_g=lateral,
                               limited=bool(self.limiter.last_limited), valid_input=valid)
 
     # -- whole maneuvers ---------------------------------------------------------------------
@@ -622,6 +657,7 @@ class ClassicalWashout:
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
         self.reset()
+        motion = plausible_motion(motion)
         n = len(motion)
         dev = motion.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
         poses = np.zeros((n, 6))
@@ -630,9 +666,14 @@ class ClassicalWashout:
             poses[:, i] = self._channel_run(i, u)
             w = np.clip(self._gains_r[i] * motion.angular_velocity[:, i], -self._limits_r[i], self._limits_r[i])
             poses[:, 3 + i] = self._channel_run(3 + i, w)
-        gain = self.params.tilt.gain
-        lp_sway = self._tilt_lp[0].run(gain * dev[:, 1])
-        lp_surge = self._tilt_lp[1].run(gain * dev[:, 0])
+        # The tilt's input is clipped at 1 g: no tilt gives more (asin saturates), and more kept
+        # the low-pass high long after the force had gone. It changes the response to inputs
+        # beyond 1 g only (none in the built-in maneuvers, whose commands are bit-identical): on a
+        # 2-s 3.5-g surge the pitch 5.4 s after it is 1.1 deg instead of 3.6, its peak 7.87
+        # instead of 7.88 deg; a one-sample 40-g lateral spike rolls 0.32 deg instead of 4.3.
+        gain, g = self.params.tilt.gain, STANDARD_GRAVITY
+        lp_sway = self._tilt_lp[0].run(np.clip(gain * dev[:, 1], -g, g))
+        lp_surge = self._tilt_lp[1].run(np.clip(gain * dev[:, 0], -g, g))
         roll_target, pitch_target = self._tilt_targets(lp_sway, lp_surge)
         tilt = np.column_stack([self._tilt_run(0, roll_target), self._tilt_run(1, pitch_target)])
         poses[:, 3:5] += tilt
@@ -650,7 +691,7 @@ class ClassicalWashout:
         poses = request.poses
         self.last_desired_pose = poses
         self.limiter.reset()
-        dev = motion.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
+        dev = plausible_motion(motion).specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
         safe = self.limiter.run(poses)
         trajectory = PoseTrajectory(motion.t, safe)
         if self.seat is None:

@@ -198,7 +198,8 @@ class MPCStats:
     soft_violations : int
         Samples whose bounds had to be widened (by more than ``WIDEN_TOL``) to admit the braking plan.
     invalid_input : int
-        Samples that were missing or not finite and were taken as no motion.
+        Samples that were missing, not finite or beyond the plausible (50 g, 50 rad/s) and were
+        taken as no motion.
     iterations : int
         Total OSQP iterations.
     last_status : str
@@ -1079,8 +1080,14 @@ class MPCWashout:
             Vehicle angular velocity [rad/s], head axes.
         angular_acceleration : ignored
             The pilot model takes the rates (the canals in rate form).
+
+        Raises
+        ------
+        InputError
+            ``t`` not a finite number (before the filter has taken the sample).
         """
         started = time.perf_counter()  # the QP's budget (time_limit) runs from here
+        t = validation.finite(t, "t", "s")
         sample = vehicle_sample(specific_force, angular_velocity)
         valid = sample is not None
         if valid:
@@ -1169,7 +1176,7 @@ class MPCWashout:
         self._u_prev = u0
         self._mv_prev = mv
         self.stats.steps += 1
-        return WashoutCommand(t=float(t), pose=np.array(safe, dtype=float), seat_load_g=load,
+        return WashoutCommand(t=t, pose=np.array(safe, dtype=float), seat_load_g=load,
                               seat_lateral_g=lateral, limited=limited, valid_input=valid)
 
     def _adaptive_reference(self, x: np.ndarray, k: int):
@@ -1208,11 +1215,8 @@ class MPCWashout:
         x1, x2 = past[(k - L) % n_past], past[(k - 2 * L) % n_past]
         g = self._ad_gain
         S = self._ad_sums
-        with np.errstate(over="ignore", invalid="ignore"):
-            S += g * (np.stack([x * x, x * x1, x * x2, x1 * x1, x1 * x2, x2 * x2]) - S)
-        lost = ~(np.abs(S) < 1e150).all(axis=0)  # NaN too; below 1e150 every product stays finite
-        if lost.any():  # a finite but absurd sample (1e75 and more) swamped the fit: that input starts again
-            S[:, lost] = past[:, lost] = 0.0
+        # The inputs are within 50 g and 50 rad/s (step rejects the rest), so no product overflows.
+        S += g * (np.stack([x * x, x * x1, x * x2, x1 * x1, x1 * x2, x2 * x2]) - S)
         s01, s02, s11, s12, s22 = S[1:]
         rho_p = self._ad_rho_prior
         # First order; the shortest decay: rho 1e-3 at the lag (0.029 s at 0.2 s), or the prior's.

@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from cueing.errors import ToolkitError
+from cueing.errors import InputError, ToolkitError
 
 SIGPIPE_STATUS = 128 + 13
 """Exit status when stdout's reader has gone: 128 + SIGPIPE, what a shell shows for a tool it killed."""
@@ -100,6 +100,7 @@ def _run(args) -> int:
     platform = load_platform(args.platform)
     washout = _washout(args, platform)
     out = Path(args.out)
+    _refuse_to_overwrite("--out", [out / name for name in ("trajectory.csv", "legs.csv")], [args.maneuver, args.params])
     out.mkdir(parents=True, exist_ok=True)
     ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
@@ -122,12 +123,25 @@ def _run(args) -> int:
     return 0
 
 
+def _refuse_to_overwrite(option: str, outputs, inputs) -> None:
+    """An InputError if one of ``outputs`` (paths this command writes) is one of ``inputs`` (the
+    files it reads): ``cueing score --json vehicle.csv`` once replaced the log by its score."""
+    from pathlib import Path
+
+    read = {Path(p).resolve() for p in inputs if p is not None and Path(p).exists()}
+    for path in outputs:
+        if Path(path).resolve() in read:
+            raise InputError(f"{option}: expected a file other than the inputs, got {str(path)!r}, which this command "
+                             "reads; it would be overwritten")
+
+
 def _score(args) -> int:
     import json
     from pathlib import Path
 
     from cueing.scoring.logs import score_logs, write_report
 
+    _refuse_to_overwrite("--json", [args.json] if args.json else [], [args.vehicle, args.simulator])
     score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
                        platform_at_rest=args.platform_at_rest)
     report = write_report(score, args.out, args.platform)
@@ -248,6 +262,14 @@ def main(argv: list[str] | None = None) -> int:
         # last flush does not fail again, and the status is a SIGPIPE death's, as a shell shows it.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return SIGPIPE_STATUS
+    except OSError as error:
+        if error.filename is None:
+            raise  # not a path of the user's: a real failure
+        # A path the user gave that cannot be read or written: --out naming a file, --params a
+        # directory, a directory that cannot be made. What was written before it stays.
+        path = error.filename if error.filename2 is None else f"{error.filename} -> {error.filename2}"
+        print(f"cueing: error: {path}: {error.strerror or error}", file=sys.stderr)
+        return 2
 
 
 def _stdout_reader_gone() -> bool:

@@ -340,8 +340,9 @@ class StewartPlatform:
     ------
     InputError
         On a wrong shape or a non-finite value, two coincident joints on one side, a non-positive
-        limit, ``leg_min >= leg_max``, a neutral leg not strictly inside ``(leg_min, leg_max)``, or
-        a geometry singular at the neutral pose.
+        limit, ``leg_min >= leg_max``, a neutral leg not strictly inside ``(leg_min, leg_max)``, the
+        platform's joints below the base's at neutral (a z-up geometry given as z down), or a
+        geometry singular at the neutral pose.
 
     Notes
     -----
@@ -381,6 +382,11 @@ class StewartPlatform:
         base = _geometry_array(self.base_joints, "base_joints", (6, 3))
         plat = _geometry_array(self.platform_joints, "platform_joints", (6, 3))
         neutral = _geometry_array(self.neutral_position, "neutral_position", (3,))
+        # The platform's joints above the base's (z down: smaller z); level, it is singular (below).
+        height = float(np.mean(base[:, 2]) - np.mean(neutral[2] + plat[:, 2]))
+        if height < 0.0:
+            raise InputError(f"neutral_position: expected the platform's joints above the base's (z down), got them "
+                             f"{-height:g} m below; a file in z-up axes says axes = \"x-forward-y-left-z-up\"")
         for name, joints in (("base_joints", base), ("platform_joints", plat)):
             dist = np.linalg.norm(joints[:, None, :] - joints[None, :, :], axis=-1)
             dist[np.diag_indices(6)] = np.inf
@@ -759,7 +765,8 @@ class StewartPlatform:
         ----------
         n_grid : int
             Grid points per direction used to bracket the first crossing (translations up to
-            ``3 leg_max`` m, angles up to pi rad) before Brent's method refines it to ~1e-13.
+            ``3 leg_max`` m, angles up to pi rad) before Brent's method refines it to ~1e-13; at
+            least 10.
 
         Returns
         -------
@@ -772,6 +779,11 @@ class StewartPlatform:
         angles and leg interference are not considered. For documentation and box-limited filters.
         """
         from scipy.optimize import brentq
+
+        if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 10:
+            # 0 or 1 left every limit at inf, "no limit" to what boxes with them; 2 stepped over the
+            # first crossing (a heave limit of 2 m on hexapod-1.2m, whose legs allow 0.21)
+            raise InputError(f"n_grid: expected a whole number >= 10, got {n_grid!r}")
 
         def g(s, k):
             q = np.zeros((np.size(s), 6))

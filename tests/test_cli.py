@@ -128,6 +128,49 @@ def test_a_broken_pipe_that_is_not_stdout_is_not_swallowed(monkeypatch, capsys):
         main(["maneuvers", "list"])
 
 
+def test_a_path_that_cannot_be_used_is_an_error_not_a_traceback(tmp_path, capsys, monkeypatch):
+    # Each ended in an OSError's traceback: --out naming a file, --params a directory, an export
+    # to a directory; and a path that is not the user's (no filename) is still a failure.
+    import cueing.cli as cli
+
+    a_file, a_dir = tmp_path / "afile", tmp_path / "adir"
+    a_file.write_text("")
+    a_dir.mkdir()
+    for argv, path in ((["run", "--maneuver", "seed-otolith-impulse", "--out", str(a_file)], a_file),
+                       (["run", "--maneuver", "seed-otolith-impulse", "--params", str(a_dir), "--out", str(a_dir)], a_dir),
+                       (["maneuvers", "export", "seed-otolith-impulse", str(a_dir)], a_dir)):
+        assert main(argv) == 2
+        assert f"cueing: error: {path}: " in capsys.readouterr().err
+    assert a_file.read_text() == ""
+    # A maneuver file named as run's own output, in --out: refused, not overwritten.
+    assert main(["maneuvers", "export", "seed-otolith-impulse", str(a_dir / "trajectory.csv")]) == 0
+    capsys.readouterr()
+    before = (a_dir / "trajectory.csv").read_bytes()
+    assert main(["run", "--maneuver", str(a_dir / "trajectory.csv"), "--out", str(a_dir)]) == 2
+    assert "--out: expected a file other than the inputs" in capsys.readouterr().err
+    assert (a_dir / "trajectory.csv").read_bytes() == before
+
+    def fails(args):
+        raise OSError(5, "a device of the command's own")
+
+    monkeypatch.setattr(cli, "_maneuvers_list", fails)
+    with pytest.raises(OSError, match="own"):
+        main(["maneuvers", "list"])
+
+
+def test_serve_duration_must_be_a_positive_number(capsys):
+    for duration in ("nan", "0", "-1"):  # nan ran forever; 0 and -1 returned at once, status 0
+        assert main(["serve", "--duration", duration, "--input", "native://127.0.0.1:0"]) == 2
+        assert "--duration: expected a positive number of seconds" in capsys.readouterr().err
+
+
+def test_tune_checks_the_optimums_interval_before_it_tunes(tmp_path, capsys):
+    # It was found bad only after the whole tune, in the optimum's table (and ignored without --optimum).
+    assert main(["tune", "--optimum", "--optimum-interval", "0", "--out", str(tmp_path / "t")]) == 2
+    assert "--optimum-interval: expected a positive number of seconds, got 0.0" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
 def test_run_reports_a_bad_parameter_file_without_a_traceback(tmp_path):
     params = tmp_path / "p.toml"
     params.write_text("[surge]\nwobble = 0.4\n")

@@ -86,6 +86,14 @@ def test_another_rate_with_dropped_samples_and_an_offset_is_resampled(logs, tmp_
     ("time_s,leg1_m,leg2_m,leg3_m,leg4_m,leg5_m,leg6_m\n100,1.21,1.21,1.21,1.21,1.21,1.21\n"
      "101,1.21,1.21,1.21,1.21,1.21,1.21\n", r"expected a log overlapping"),
     ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,leg1_m\n", r"mixed with leg1_m"),
+    # Beyond any platform's pose: a log in mm or degrees, or a corrupt sample (1e300 was scored inf).
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad\n0,0,0,0,0,0,0\n0.01,0,1e300,0,0,0,0\n",
+     r"line 3, column 3 \(y_m\): expected at most 10 m in size .* got 1e\+300"),
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad\n0,0,0,0,0,0,0\n0.01,0,0,0,0,-5.7,0\n",
+     r"line 3, column 6 \(pitch_rad\): expected at most 3.14159 rad in size .* got -5.7"),
+    # Three samples of a 40-s run (or a log in ms): once scored, perfectly, on their 0.02 s.
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad\n0,0,0,0,0,0,0\n0.01,0,0,0,0,0,0\n0.02,0,0,0,0,0,0\n",
+     r"expected at least 4 samples within the overlap with .*vehicle.csv \(0 to 0.02 s\), got 3"),
 ])
 def test_malformed_simulator_logs_name_file_line_and_column(logs, tmp_path, text, message):
     path = tmp_path / "sim.csv"
@@ -93,6 +101,18 @@ def test_malformed_simulator_logs_name_file_line_and_column(logs, tmp_path, text
     with pytest.raises(InputError, match=message) as error:
         score_logs(logs / "vehicle.csv", path, PLATFORM, HEAD)
     assert "sim.csv" in str(error.value)
+
+
+def test_score_command_never_writes_over_its_input(logs, tmp_path):
+    vehicle = tmp_path / "vehicle.csv"
+    vehicle.write_bytes((logs / "vehicle.csv").read_bytes())
+    before = vehicle.read_bytes()
+    result = subprocess.run([sys.executable, "-m", "cueing.cli", "score", "--vehicle", str(vehicle), "--simulator",
+                             str(logs / "pose.csv"), "--out", str(tmp_path / "score"), "--json", str(vehicle)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "--json: expected a file other than the inputs" in result.stderr
+    assert vehicle.read_bytes() == before
 
 
 def test_score_command_writes_table_report_and_json(logs, tmp_path):

@@ -447,12 +447,44 @@ def test_mpc_filter_is_lazy_with_a_clear_error():
             server.close()
 
 
-def test_bad_configuration_is_an_input_error():
-    for kw in ({"input": "tcp://127.0.0.1:0"}, {"output": "udp://127.0.0.1"}, {"format": "xml"},
-               {"loss_timeout_s": 0.0}, {"flush_s": 2.0}, {"filter": "kalman"},
-               {"input": "xplane://127.0.0.1:0?version=9"}):
-        with pytest.raises(InputError):
-            MotionServer(ServerConfig(**{"input": "native://127.0.0.1:0", **kw}))
+@pytest.mark.parametrize("kw, message", [
+    ({"input": "tcp://127.0.0.1:0"}, "input: expected a URL scheme"), ({"output": "udp://127.0.0.1"}, "with a port"),
+    ({"format": "xml"}, "format"), ({"loss_timeout_s": 0.0}, "loss_timeout_s: expected a positive number"),
+    ({"flush_s": 2.0}, "flush_s"), ({"filter": "kalman"}, "kalman"), ({"input": "xplane://127.0.0.1:0?version=9"}, "version"),
+    # Accepted once, and then the server ran on: commands that never left (a name that does not
+    # resolve stalled the loop for 8 s), telemetry dropped from every sender, a fade switched off.
+    ({"output": "udp://no.such.host.invalid:6000"}, r"output: expected a udp://HOST:PORT \(IPv4\) commands can be sent to"),
+    ({"output": "udp://999.1.1.1:6000"}, "output: expected a udp://HOST:PORT"),
+    ({"output": "udp://127.0.0.1:0"}, "port 0 is no destination"),
+    ({"output": "udp://255.255.255.255:6000"}, "output: expected a udp://HOST:PORT"),
+    ({"allow": ("localhost",)}, "allow: expected IPv4 addresses .* got 'localhost'"),
+    ({"allow": ("127.0.0.0/8",)}, "allow: expected IPv4 addresses"),
+    ({"allow": ("::1",)}, "allow: expected IPv4 addresses"),   # the input socket is IPv4: never matched
+    ({"allow": ("127.000.0.1",)}, "allow: expected IPv4 addresses"),  # compared as the source's string
+    ({"loss_timeout_s": 1e9}, "loss_timeout_s: expected at most 5 s"),
+    ({"fade_s": 1e9}, "fade_s: expected at most 60 s"), ({"ramp_s": 61.0}, "ramp_s: expected at most 60 s"),
+    ({"input": "xplane://127.0.0.1:0?subscribe=127.0.0.1:49000&rate=abc"}, r"input \?rate=: expected a whole number"),
+    ({"input": "xplane://127.0.0.1:0?subscribe=127.0.0.1:49000&rate=1000000000"}, r"input \?rate=: expected"),
+])
+def test_bad_configuration_is_an_input_error(kw, message):
+    with pytest.raises(InputError, match=message):
+        MotionServer(ServerConfig(**{"input": "native://127.0.0.1:0", **kw}))
+
+
+def test_a_session_never_overwrites_an_earlier_sessions_logs(tmp_path):
+    for name in ("vehicle.csv", "session.json"):
+        earlier = tmp_path / name
+        earlier.write_text("an earlier session\n")
+        with pytest.raises(InputError, match=f"log: expected a directory without an earlier session's logs.*{name}"):
+            MotionServer(ServerConfig(input="native://127.0.0.1:0", log_dir=str(tmp_path)))
+        assert earlier.read_text() == "an earlier session\n"
+        earlier.unlink()
+    # A start that fails (here on its output) leaves nothing that would refuse the next one.
+    with pytest.raises(InputError, match="output"):
+        MotionServer(ServerConfig(input="native://127.0.0.1:0", output="udp://127.0.0.1:0", log_dir=str(tmp_path)))
+    assert not list(tmp_path.iterdir())
+    MotionServer(ServerConfig(input="native://127.0.0.1:0", log_dir=str(tmp_path))).close()
+    assert (tmp_path / "session.json").exists()
 
 
 def _phase_lock_run(lock):

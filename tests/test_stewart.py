@@ -395,6 +395,11 @@ def test_excursion_limits(hexapod):
             assert hexapod.within_stroke(pose)
             assert hexapod.within_stroke(0.999 * pose)
             assert not hexapod.within_stroke(1.001 * pose, rtol=0.0)
+    coarse = hexapod.excursion_limits(10)  # a coarse grid brackets the same crossings
+    np.testing.assert_allclose([coarse.negative, coarse.positive], [ex.negative, ex.positive], rtol=0, atol=1e-12)
+    for n_grid in (0, 2, 2.5):  # 0 gave every limit inf ("no limit"), 2 a heave limit of 2 m
+        with pytest.raises(InputError, match="n_grid: expected a whole number >= 10"):
+            hexapod.excursion_limits(n_grid)
     # the geometry is symmetric about the x-z plane: sway, roll and yaw limits are symmetric
     for k in (1, 3, 5):
         assert ex.negative[k] == pytest.approx(-ex.positive[k], abs=1e-9)
@@ -424,6 +429,8 @@ def make(**changes):
     (dict(platform_joints=np.full((6, 3), np.inf)), r"platform_joints: expected finite"),
     (dict(leg_max=1.2), r"neutral_position: expected every neutral leg strictly inside"),
     (dict(neutral_position=[0.0, 0.0, -0.5]), r"neutral_position: expected every neutral leg"),
+    # z up without saying so: the platform hangs below its base (it loaded, and moved upside down)
+    (dict(neutral_position=[0.0, 0.0, HEIGHT]), r"neutral_position: expected the platform.s joints above the base.s .* 0.9055 m below"),
     (dict(leg_min=-1.0), r"leg_min: expected a positive"),
     (dict(leg_max=1.0), r"leg_max: expected more than leg_min"),
     (dict(leg_speed_max=-0.5), r"leg_speed_max: expected a positive"),

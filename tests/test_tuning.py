@@ -230,6 +230,12 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
     (dict(free=["surge.gain"], fixed={"surge.gain": 0.5}), "surge.gain"),
     (dict(bounds={"tilt.pivot": (0.5, 1.5)}), r"tilt.pivot: expected a finite value >= 0 and <= 1 "),
     (dict(fixed={"tilt.angle_limit": math.pi / 2}), r"tilt.angle_limit: expected a finite value > 0 and < 1.5708"),
+    # Raw errors, or accepted: a time limit of 0 or -1 stopped the search early, nan was ignored.
+    (dict(polish="a"), r"polish: expected a finite number \[-\], got 'a'"),
+    (dict(margin="2 %"), r"margin: expected a finite number \[-\], got '2 %'"),
+    (dict(time_limit=-1.0), r"time_limit: expected a finite value > 0, got -1.0"),
+    (dict(time_limit=math.nan), r"time_limit: expected a finite value > 0"),
+    (dict(scheduler="foo"), r"scheduler: could not reach the Dask scheduler at 'foo'"),
 ])
 def test_bad_parameters_are_input_errors(kwargs, match):
     with pytest.raises(InputError, match=match):

@@ -24,6 +24,10 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import Pilot
 from platforms import PoseTrajectory, StewartPlatform, load_platform
 
+#: Fewest simulator samples within the overlap that a log is scored on: a cubic spline through
+#: fewer invents the motion (a log in ms once left one sample in, "resampled" onto 500).
+MIN_OVERLAP_SAMPLES = 4
+
 #: Motion channels compared for the delay and the gain/phase (felt against vehicle).
 MOTION_CHANNELS = ("specific_force_x", "specific_force_y", "specific_force_z",
                    "angular_velocity_x", "angular_velocity_y", "angular_velocity_z")
@@ -195,8 +199,14 @@ def align(vehicle: HeadMotion, log: io.PlatformLog, platform: StewartPlatform, v
     start, end = max(t_v[0], log.t[0]), min(t_v[-1], log.t[-1])
     if end - start < 2 * vehicle.dt:
         raise InputError(f"{log.name}: expected a log overlapping {vehicle_name} in time ({t_v[0]:g} to "
-                         f"{t_v[-1]:g} s), got {log.t[0]:g} to {log.t[-1]:g} s")
+                         f"{t_v[-1]:g} s) by two sample times ({2 * vehicle.dt:g} s) or more, got {log.t[0]:g} to "
+                         f"{log.t[-1]:g} s")
     eps = 1e-9 * max(1.0, abs(end))
+    inside = (log.t >= start - eps) & (log.t <= end + eps)
+    if inside.sum() < MIN_OVERLAP_SAMPLES:
+        raise InputError(f"{log.name}: expected at least {MIN_OVERLAP_SAMPLES} samples within the overlap with "
+                         f"{vehicle_name} ({start:g} to {end:g} s), got {int(inside.sum())}: too few to resample "
+                         "(a log in ms, or one cut short?)")
     keep = (t_v >= start - eps) & (t_v <= end + eps)
     t = t_v[keep]
     cropped = HeadMotion(t, vehicle.specific_force[keep], vehicle.angular_velocity[keep],
@@ -205,7 +215,6 @@ def align(vehicle: HeadMotion, log: io.PlatformLog, platform: StewartPlatform, v
     steps = np.diff(log.t)
     median = float(np.median(steps))
     gaps = int(np.sum(steps > 1.5 * median))
-    inside = (log.t >= start - eps) & (log.t <= end + eps)
     same_grid = inside.sum() == t.size and np.allclose(log.t[inside], t, rtol=0, atol=1e-9)
     if same_grid:
         pose = pose_log[inside]

@@ -10,8 +10,11 @@ Wiring (in ``cueing/cli.py``)::
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
+
+from cueing.errors import InputError
 
 
 def add_serve_arguments(parser) -> None:
@@ -50,6 +53,8 @@ def serve_command(args) -> int:
     """Run ``cueing serve`` with parsed ``args``; SIGINT/SIGTERM return the platform to neutral and exit."""
     from cueing.server.server import MotionServer, ServerConfig
 
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InputError(f"--duration: expected a positive number of seconds (or none: until Ctrl-C), got {args.duration!r}")
     config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
                           params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
                           output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,

@@ -25,13 +25,20 @@ import os
 from pathlib import Path
 
 from cueing import io
+from cueing.errors import InputError
 
 INPUT_COLUMNS = ("arrival_s", "source", "bytes", "verdict", "packet_time_s", "fx_m_s2", "fy_m_s2", "fz_m_s2",
                  "p_rad_s", "q_rad_s", "r_rad_s")
 
 
 class SessionLog:
-    """Writes the session files of a directory (created if missing)."""
+    """Writes the session files of a directory (created if missing).
+
+    Raises
+    ------
+    InputError
+        The directory holds an earlier session's files: a session never overwrites another's.
+    """
 
     def __init__(self, directory):
         self.directory = Path(os.fspath(directory))
@@ -40,6 +47,12 @@ class SessionLog:
         self.pose_path = self.directory / "pose.csv"
         self.legs_path = self.directory / "legs.csv"
         self.inputs_path = self.directory / "inputs.csv"
+        session = self.directory / "session.json"  # what the server writes at its close
+        earlier = [p.name for p in (self.vehicle_path, self.pose_path, self.legs_path, self.inputs_path, session)
+                   if p.exists()]
+        if earlier:
+            raise InputError(f"log: expected a directory without an earlier session's logs, got {str(self.directory)!r} "
+                             f"holding {', '.join(earlier)}; choose another --log directory or move them")
         self._vehicle = self._open(self.vehicle_path, io.COMMENT + " (cueing serve: session time)",
                                    io.REQUIRED_COLUMNS)
         self._pose = self._open(self.pose_path, "# cueing platform pose log: pose relative to neutral, base frame "

@@ -41,6 +41,7 @@ Safety design
 from __future__ import annotations
 
 import collections
+import ipaddress
 import json
 import math
 import select
@@ -64,6 +65,12 @@ INPUT_SCHEMES = tuple(protocols.DECODERS)
 OUTPUT_SCHEMES = ("udp",)
 #: Largest datagram read [bytes]; anything longer is truncated by the kernel and dropped as "size".
 MAX_DATAGRAM = 65536
+#: Longest telemetry loss [s] before the fade to neutral, and longest ramp-in or fade [s], that a
+#: configuration may ask for: beyond them the fade, a safety function, is as good as switched off.
+MAX_LOSS_TIMEOUT_S = 5.0
+MAX_RAMP_S = 60.0
+#: X-Plane's RREF subscription rates [Hz] the input accepts.
+XPLANE_RATES = (1, 1000)
 #: Datagrams read per loop pass at most (so a flood cannot starve the output ticks).
 MAX_BATCH = 256
 
@@ -142,6 +149,18 @@ class ServerConfig:
                 raise InputError(f"{name}: expected a positive number, got {v!r}")
         if self.flush_s > 1.0:
             raise InputError(f"flush_s: expected at most 1 s (a crash may lose at most a second), got {self.flush_s!r}")
+        # A longer loss timeout would keep a platform engaged on a simulator that has gone.
+        for name, most in (("loss_timeout_s", MAX_LOSS_TIMEOUT_S), ("ramp_s", MAX_RAMP_S), ("fade_s", MAX_RAMP_S)):
+            if getattr(self, name) > most:
+                raise InputError(f"{name}: expected at most {most:g} s, got {getattr(self, name)!r}")
+        for address in self.allow:
+            try:
+                # As a datagram's source arrives on the (IPv4) input socket: canonical dotted quads.
+                if not (isinstance(address, str) and str(ipaddress.IPv4Address(address)) == address):
+                    raise ValueError
+            except ValueError:
+                raise InputError(f"allow: expected IPv4 addresses as dotted quads (a sender's, as its datagrams "
+                                 f"arrive: 127.0.0.1), got {address!r}") from None
         if self.output_rate_hz > 5000 or self.filter_rate_hz > 5000:
             raise InputError("output_rate_hz, filter_rate_hz: expected at most 5000 Hz")
 
@@ -263,8 +282,15 @@ class MotionServer:
         self.latencies = collections.deque(maxlen=200_000)
         self._stop_requested = False
         self._closed = False
-        self.log = SessionLog(config.log_dir) if config.log_dir else None
-        self._open_sockets()
+        self._open_sockets()  # first: a start that fails on an address leaves no session files behind
+        try:
+            self.log = SessionLog(config.log_dir) if config.log_dir else None
+        except BaseException:
+            if self._xplane_target is not None:
+                self._xplane_subscribe(0)
+            self.sock.close()
+            self.out_sock.close()
+            raise
         self._reset_state()
 
     # ------------------------------------------------------------------ sockets
@@ -281,14 +307,37 @@ class MotionServer:
             self.sock.close()
             raise InputError(f"input: could not bind {ep.host}:{ep.port}: {exc}") from None
         self.out_sock.setblocking(False)
-        self.out_address = (self.output_endpoint.host, self.output_endpoint.port)
+        self.out_address = self._output_address()
         self.input_address = self.sock.getsockname()
         self._xplane_target = None
         if ep.scheme == "xplane" and "subscribe" in ep.query:
             sub = protocols.parse_url("udp://" + ep.query["subscribe"], ("udp",), "input ?subscribe=")
             self._xplane_target = (sub.host, sub.port)
-            self._xplane_rate = int(ep.query.get("rate", "50"))
+            rate = ep.query.get("rate", "50")
+            if not (rate.isascii() and rate.isdigit() and XPLANE_RATES[0] <= int(rate) <= XPLANE_RATES[1]):
+                self.sock.close()
+                self.out_sock.close()
+                raise InputError(f"input ?rate=: expected a whole number of Hz from {XPLANE_RATES[0]} to "
+                                 f"{XPLANE_RATES[1]}, got {rate!r}")
+            self._xplane_rate = int(rate)
             self._xplane_subscribe(self._xplane_rate)
+
+    def _output_address(self) -> tuple[str, int]:
+        """The commands' destination, resolved once (a name resolved at every send stalls the loop
+        for seconds when it does not resolve) and checked to be one a datagram can go to."""
+        ep = self.output_endpoint
+        try:
+            if not 0 < ep.port < 65536:
+                raise OSError(f"port {ep.port} is no destination")
+            address = socket.getaddrinfo(ep.host, ep.port, socket.AF_INET, socket.SOCK_DGRAM)[0][4]
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+                probe.connect(address)  # refuses a broadcast address (no SO_BROADCAST) and no route
+        except (OSError, UnicodeError) as exc:
+            self.sock.close()
+            self.out_sock.close()
+            raise InputError(f"output: expected a udp://HOST:PORT (IPv4) commands can be sent to, got "
+                             f"{self.config.output!r} ({exc})") from None
+        return address
 
     def _xplane_subscribe(self, rate: int):
         for request in protocols.xplane_rref_requests(rate):

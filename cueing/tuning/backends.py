@@ -72,7 +72,7 @@ class DaskBackend:
         if self._own:
             try:
                 self.client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as error:
+            except (OSError, TimeoutError, ValueError) as error:  # ValueError: no port, a bad address
                 raise InputError(f"scheduler: could not reach the Dask scheduler at {scheduler!r} ({error})") from None
         else:
             self.client = scheduler

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -100,6 +101,9 @@ def tune_command(args) -> int:
     from cueing.washout import ClassicalParams
     from cueing.washout.mpc import MPCWeights
 
+    if args.optimum and not (math.isfinite(args.optimum_interval) and args.optimum_interval > 0):
+        # checked first: a bad one was found only after the whole tune, in the optimum's table
+        raise InputError(f"--optimum-interval: expected a positive number of seconds, got {args.optimum_interval!r}")
     out = Path(args.out)
     checkpoint = out / "checkpoint.json"
     if checkpoint.exists() and not args.resume:

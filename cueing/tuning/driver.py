@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cueing import toml_io
+from cueing import toml_io, validation
 from cueing.cost import CostWeights
 from cueing.errors import InputError
 from cueing.evaluation import DEFAULT_HEAD_POSITION
@@ -372,10 +372,14 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     space = ParameterSpace(bounds=bounds, fixed=fixed, start=start, tilt_rate_max=tilt_rate_max)
     if not (isinstance(budget, (int, np.integer)) and not isinstance(budget, bool) and budget >= 10):
         raise InputError(f"budget: expected a whole number of evaluations >= 10, got {budget!r}")
-    if not (0.0 <= float(polish) < 1.0):
+    polish = validation.finite(polish, "polish", "-")
+    if not 0.0 <= polish < 1.0:
         raise InputError(f"polish: expected a share of the budget in [0, 1), got {polish!r}")
-    if not (0.0 <= float(margin) < 1.0):
+    margin = validation.finite(margin, "margin", "-")
+    if not 0.0 <= margin < 1.0:
         raise InputError(f"margin: expected a fraction in [0, 1), got {margin!r}")
+    if time_limit is not None:  # 0 and -1 stopped after the first population, nan was ignored
+        time_limit = validation.positive(time_limit, "time_limit")
     if popsize is None:
         popsize = default_popsize
     popsize = int(min(popsize, max(5, budget // 4)))

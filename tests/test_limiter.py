@@ -178,16 +178,31 @@ def test_shorter_sample_time():
 
 
 def test_wrapped_angles(platform):
-    """Angles a multiple of 2 pi away give the same legs: passed on as they are, and limited safely."""
+    """Angles a multiple of 2 pi away give the same legs: passed on as their equivalent within
+    +/-pi (the commanded angles stay continuous), and limited safely."""
     rng = np.random.default_rng(7)
-    q = smooth_from_rest(rng, platform, DT, 200, 0.3)
+    smooth = smooth_from_rest(rng, platform, DT, 200, 0.3)
+    q = smooth.copy()
     q[:, 3:] += 2 * np.pi * np.array([3, -1000, 2e5])
     q[100:, 0] = 2.0  # then a step far beyond the surge limit
     limiter = SafetyLimiter(platform, DT)
     out = limiter.run(q)
     assert_safe(platform, DT, out)
-    assert np.array_equal(out[:100], q[:100])
+    np.testing.assert_allclose(out[:100], smooth[:100], rtol=0, atol=1e-9)  # 2 pi 2e5 rad keeps 1e-10
+    assert np.abs(np.diff(out[:, 3:], axis=0)).max() < 0.01
     assert limiter.last_run.limited[100:].all() and limiter.fallback_count == 0
+    limiter.reset()
+    assert np.array_equal(np.array([limiter.step(row) for row in q]), out)
+
+
+def test_a_request_a_turn_away_moves_the_shortest_way(platform):
+    # Roll 2 pi + 0.1 from neutral: the legs of roll 0.1, reached at the leg limits and never as
+    # a 2 pi jump of the commanded roll once they are (it was 0.0955, 0.0978, 6.3832, 0.1011).
+    limiter = SafetyLimiter(platform, DT)
+    out = np.array([limiter.step([0, 0, 0, 2 * np.pi + 0.1, 0, 0]) for _ in range(200)])
+    assert_safe(platform, DT, out)
+    assert np.abs(np.diff(out[:, 3])).max() < 0.02
+    assert out[-1, 3] == pytest.approx(0.1, abs=1e-12)
 
 
 # --------------------------------------------------------------------------- invalid requests

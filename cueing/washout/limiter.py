@@ -3,7 +3,8 @@
 Whatever a washout filter (or a bug, or a network glitch) asks for, the commanded legs stay
 inside their stroke, speed and acceleration limits, measured exactly the way
 :meth:`platforms.stewart.StewartPlatform.check` measures them on the output trajectory. Inside the
-limits the limiter is transparent: it returns the requested pose unchanged, bit for bit.
+limits the limiter is transparent: it returns the requested pose unchanged, bit for bit (an angle
+beyond +/-pi as its equivalent within it).
 
 The limiter works in leg space, one leg at a time, with plain Python floats (it runs in the
 real-time loop: a few microseconds when transparent, a forward-kinematics solve when limiting).
@@ -75,6 +76,14 @@ def _positive_float(value, name: str, unit: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise InputError(f"{name}: expected a positive finite number [{unit}], got {value!r}")
     return v
+
+
+def _wrapped_angles(angles) -> list[float]:
+    """Each angle [rad] beyond +/-pi as its equivalent within it (the same rotation: adding 2 pi to
+    one Euler angle changes nothing), the others as they are. A request of roll 2 pi + 0.1 has the
+    legs of roll 0.1: passed through as it came, it was a one-sample 2 pi jump of the commanded
+    pose (and 314 rad/s in the felt motion) between two limited samples."""
+    return [math.remainder(v, 2.0 * math.pi) if abs(v) > math.pi else v for v in angles]
 
 
 class SafetyLimiter:
@@ -394,7 +403,8 @@ class SafetyLimiter:
         return 2.0 * distance / (dt + math.sqrt(dt * dt + 2.0 * distance / self.accel_max))
 
     def _parse(self, pose) -> tuple[float, ...] | None:
-        """The request as six finite floats, or None when it is not a finite (6,) pose."""
+        """The request as six finite floats, or None when it is not a finite (6,) pose; angles
+        beyond +/-pi as their equivalent within it (:func:`_wrapped_angles`)."""
         if type(pose) is np.ndarray and pose.shape == (6,) and pose.dtype == np.float64:
             q = tuple(pose.tolist())
         else:
@@ -408,6 +418,8 @@ class SafetyLimiter:
         for v in q:
             if not math.isfinite(v):
                 return None
+        if abs(q[3]) > math.pi or abs(q[4]) > math.pi or abs(q[5]) > math.pi:
+            q = q[:3] + tuple(_wrapped_angles(q[3:]))
         return q
 
     def step(self, pose_desired) -> np.ndarray:
@@ -538,6 +550,11 @@ class SafetyLimiter:
             raise InputError(f"poses: expected a numeric array of shape (T, 6), got {type(poses).__name__}") from exc
         if a.ndim != 2 or a.shape[1] != 6:
             raise InputError(f"poses: expected shape (T, 6), got {a.shape}")
+        beyond = (np.abs(a[:, 3:]) > math.pi).any(axis=1) & np.isfinite(a).all(axis=1)
+        if beyond.any():  # step()'s _parse, on the (valid) rows that need it
+            a = a.copy()
+            for k in np.flatnonzero(beyond).tolist():
+                a[k, 3:] = _wrapped_angles(a[k, 3:].tolist())
         n = a.shape[0]
         out = np.empty((n, 6))
         limited = np.zeros(n, dtype=bool)

@@ -253,6 +253,31 @@ def test_compile_without_a_compiler_warns_and_uses_the_virtual_machine(monkeypat
     assert not problem.compiled and not list(tmp_path.glob("*.so"))
 
 
+def test_a_compiler_that_fails_warns_and_keeps_the_virtual_machine(monkeypatch, tmp_path):
+    import shutil
+    import stat
+
+    import cueing.washout.optimal as optimal
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no gcc here")
+    # A compiler that builds every library but the Hessian's (say, out of memory on the largest).
+    fake = tmp_path / "fake-cc"
+    fake.write_text('#!/bin/sh\ncase "$*" in *interval_hess*) echo "cc1: out of memory" >&2; exit 1;; esac\n'
+                    f'exec {shutil.which("gcc")} "$@"\n')
+    fake.chmod(fake.stat().st_mode | stat.S_IXUSR)
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(cache))
+    monkeypatch.setenv("CC", str(fake))
+    with pytest.warns(UserWarning, match="compiling interval_hess failed .*cc1: out of memory"):
+        problem = optimal.OptimalProblem(21, 0.01, PLATFORM, interval=0.02, compile=True)
+    assert not problem.compiled
+    # The libraries that did build are kept for the next build; no index names an incomplete set.
+    assert sorted(p.name.split("-")[0] for p in cache.glob("interval_*.so")) == ["interval_grad", "interval_jac",
+                                                                                  "interval_value"]
+    assert not list(cache.glob("interval-*.json"))
+
+
 @pytest.mark.parametrize("kwargs, match", [
     (dict(solver="snopt"), "solver: expected 'ipopt' or 'fatrop'"),
     (dict(stage_intervals=0), "stage_intervals: expected a whole number >= 1"),

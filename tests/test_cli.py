@@ -137,7 +137,8 @@ def test_a_path_that_cannot_be_used_is_an_error_not_a_traceback(tmp_path, capsys
     a_file.write_text("")
     a_dir.mkdir()
     for argv, path in ((["run", "--maneuver", "seed-otolith-impulse", "--out", str(a_file)], a_file),
-                       (["run", "--maneuver", "seed-otolith-impulse", "--params", str(a_dir), "--out", str(a_dir)], a_dir),
+                       (["run", "--maneuver", "seed-otolith-impulse", "--params", str(a_dir),
+                         "--out", str(a_dir)], a_dir),
                        (["maneuvers", "export", "seed-otolith-impulse", str(a_dir)], a_dir)):
         assert main(argv) == 2
         assert f"cueing: error: {path}: " in capsys.readouterr().err

@@ -450,10 +450,12 @@ def test_mpc_filter_is_lazy_with_a_clear_error():
 @pytest.mark.parametrize("kw, message", [
     ({"input": "tcp://127.0.0.1:0"}, "input: expected a URL scheme"), ({"output": "udp://127.0.0.1"}, "with a port"),
     ({"format": "xml"}, "format"), ({"loss_timeout_s": 0.0}, "loss_timeout_s: expected a positive number"),
-    ({"flush_s": 2.0}, "flush_s"), ({"filter": "kalman"}, "kalman"), ({"input": "xplane://127.0.0.1:0?version=9"}, "version"),
+    ({"flush_s": 2.0}, "flush_s"), ({"filter": "kalman"}, "kalman"),
+    ({"input": "xplane://127.0.0.1:0?version=9"}, "version"),
     # Accepted once, and then the server ran on: commands that never left (a name that does not
     # resolve stalled the loop for 8 s), telemetry dropped from every sender, a fade switched off.
-    ({"output": "udp://no.such.host.invalid:6000"}, r"output: expected a udp://HOST:PORT \(IPv4\) commands can be sent to"),
+    ({"output": "udp://no.such.host.invalid:6000"},
+     r"output: expected a udp://HOST:PORT \(IPv4\) commands can be sent to"),
     ({"output": "udp://999.1.1.1:6000"}, "output: expected a udp://HOST:PORT"),
     ({"output": "udp://127.0.0.1:0"}, "port 0 is no destination"),
     ({"output": "udp://255.255.255.255:6000"}, "output: expected a udp://HOST:PORT"),

@@ -430,7 +430,8 @@ def make(**changes):
     (dict(leg_max=1.2), r"neutral_position: expected every neutral leg strictly inside"),
     (dict(neutral_position=[0.0, 0.0, -0.5]), r"neutral_position: expected every neutral leg"),
     # z up without saying so: the platform hangs below its base (it loaded, and moved upside down)
-    (dict(neutral_position=[0.0, 0.0, HEIGHT]), r"neutral_position: expected the platform.s joints above the base.s .* 0.9055 m below"),
+    (dict(neutral_position=[0.0, 0.0, HEIGHT]),
+     r"neutral_position: expected the platform.s joints above the base.s .* 0.9055 m below"),
     (dict(leg_min=-1.0), r"leg_min: expected a positive"),
     (dict(leg_max=1.0), r"leg_max: expected more than leg_min"),
     (dict(leg_speed_max=-0.5), r"leg_speed_max: expected a positive"),

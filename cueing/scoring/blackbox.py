@@ -23,7 +23,8 @@ the honest score of the filter as written.
 ``limit=True`` (what a live server must do): every pose goes through the project's
 :class:`~cueing.washout.limiter.SafetyLimiter` (the ``limiter`` attribute) before it leaves, so the
 platform stays inside its envelope whatever the filter asks; ``WashoutCommand.limited`` says when
-it changed a pose (an angle beyond +/-pi it passes on as its equivalent within, unflagged). ``run`` gives the same poses as repeated ``step`` (the limiter's own guarantee).
+it changed a pose (an angle beyond +/-pi it passes on as its equivalent within, unflagged).
+``run`` gives the same poses as repeated ``step`` (the limiter's own guarantee).
 The team's filter never sees the limited pose (it is open loop, as a black box must be).
 
 Inputs

@@ -54,7 +54,8 @@ def serve_command(args) -> int:
     from cueing.server.server import MotionServer, ServerConfig
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise InputError(f"--duration: expected a positive number of seconds (or none: until Ctrl-C), got {args.duration!r}")
+        raise InputError(f"--duration: expected a positive number of seconds (or none: until Ctrl-C), "
+                         f"got {args.duration!r}")
     config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
                           params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
                           output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,

@@ -68,6 +68,8 @@ class HeadMotion:
         for name, value in (("t", t), ("specific_force", f), ("angular_velocity", w),
                             ("angular_acceleration", alpha), ("dt", dt)):
             if isinstance(value, np.ndarray):
+                if value.flags.writeable and value is getattr(self, name):
+                    value = value.copy()  # the caller's own array: freeze a copy, not theirs
                 value.setflags(write=False)
             object.__setattr__(self, name, value)
 

@@ -41,6 +41,18 @@ def test_bad_input_names_the_argument(kwargs, message):
         HeadMotion(**args)
 
 
+def test_the_callers_arrays_stay_theirs():
+    # The motion is read-only; it once made the caller's own arrays read-only too.
+    t, f, w = np.arange(10) * 0.1, np.zeros((10, 3)), np.zeros((10, 3))
+    m = HeadMotion(t, f, w)
+    f[0, 0], w[0, 0], t[0] = 1.0, 2.0, -1.0
+    assert m.specific_force[0, 0] == 0.0 and m.angular_velocity[0, 0] == 0.0 and m.t[0] == 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        m.specific_force[0, 0] = 1.0
+    again = HeadMotion(m.t, m.specific_force, m.angular_velocity, m.angular_acceleration)
+    assert again.specific_force is m.specific_force  # a frozen array is shared, not copied
+
+
 def test_nan_sample_is_reported_with_its_index():
     f = np.zeros((10, 3))
     f[7, 1] = np.nan

@@ -259,7 +259,8 @@ class WashoutCommand(NamedTuple):
     t : float
         Sample time [s].
     pose : ndarray, shape (6,)
-        Platform pose [x, y, z, roll, pitch, yaw] [m, rad], inside the envelope.
+        Platform pose [x, y, z, roll, pitch, yaw] [m, rad], inside the envelope (the safety
+        limiter's output; only a black box scored with ``limit=False`` passes its own poses).
     seat_load_g, seat_lateral_g : float
         Sustained-force seat command [g] (1 g = sitting still), NaN without a seat.
     limited : bool

@@ -297,6 +297,16 @@ class MotionServer:
 
     def _open_sockets(self):
         ep = self.input_endpoint
+        # The addresses are checked before any socket opens, so a bad one leaves none open.
+        self.out_address = self._output_address()
+        self._xplane_target = None
+        if ep.scheme == "xplane" and "subscribe" in ep.query:
+            sub = protocols.parse_url("udp://" + ep.query["subscribe"], ("udp",), "input ?subscribe=")
+            rate = ep.query.get("rate", "50")
+            if not (rate.isascii() and rate.isdigit() and XPLANE_RATES[0] <= int(rate) <= XPLANE_RATES[1]):
+                raise InputError(f"input ?rate=: expected a whole number of Hz from {XPLANE_RATES[0]} to "
+                                 f"{XPLANE_RATES[1]}, got {rate!r}")
+            self._xplane_target, self._xplane_rate = (sub.host, sub.port), int(rate)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
@@ -307,19 +317,8 @@ class MotionServer:
             self.sock.close()
             raise InputError(f"input: could not bind {ep.host}:{ep.port}: {exc}") from None
         self.out_sock.setblocking(False)
-        self.out_address = self._output_address()
         self.input_address = self.sock.getsockname()
-        self._xplane_target = None
-        if ep.scheme == "xplane" and "subscribe" in ep.query:
-            sub = protocols.parse_url("udp://" + ep.query["subscribe"], ("udp",), "input ?subscribe=")
-            self._xplane_target = (sub.host, sub.port)
-            rate = ep.query.get("rate", "50")
-            if not (rate.isascii() and rate.isdigit() and XPLANE_RATES[0] <= int(rate) <= XPLANE_RATES[1]):
-                self.sock.close()
-                self.out_sock.close()
-                raise InputError(f"input ?rate=: expected a whole number of Hz from {XPLANE_RATES[0]} to "
-                                 f"{XPLANE_RATES[1]}, got {rate!r}")
-            self._xplane_rate = int(rate)
+        if self._xplane_target is not None:
             self._xplane_subscribe(self._xplane_rate)
 
     def _output_address(self) -> tuple[str, int]:
@@ -333,8 +332,6 @@ class MotionServer:
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
                 probe.connect(address)  # refuses a broadcast address (no SO_BROADCAST) and no route
         except (OSError, UnicodeError) as exc:
-            self.sock.close()
-            self.out_sock.close()
             raise InputError(f"output: expected a udp://HOST:PORT (IPv4) commands can be sent to, got "
                              f"{self.config.output!r} ({exc})") from None
         return address

@@ -174,8 +174,10 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     assert compiled_cache_directory() == tmp_path
     old_solver = tmp_path / "optimal_motion-0123456789abcdef01234567.casadi"  # an earlier version's cache
     old_solver.write_bytes(b"\0" * 100)
-    motion = _head("jsbsim-c172x-dutch-roll", 4.0)
-    kw = dict(interval=0.05)  # 5 samples per interval: a small library to compile
+    # 2 samples per interval and 2 s: small libraries to compile (the stage of 2 intervals' Hessian
+    # still takes most of the test's time) and a quick solve.
+    motion = _head("jsbsim-c172x-dutch-roll", 2.0)
+    kw = dict(interval=0.02)
     reference = optimal_motion(motion, PLATFORM, **kw)
     others = {"ipopt, stages of 3 intervals": dict(stage_intervals=3),
               "fatrop": dict(solver="fatrop", stage_intervals=1),

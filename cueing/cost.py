@@ -107,6 +107,8 @@ class PerceptionError:
 
     def __init__(self, pilot: Pilot | None = None, weights: CostWeights | None = None):
         self.pilot = Pilot() if pilot is None else pilot
+        if not isinstance(self.pilot, Pilot):
+            raise InputError(f"pilot: expected Pilot or None, got {type(self.pilot).__name__}")
         self.weights = CostWeights() if weights is None else weights
         if not isinstance(self.weights, CostWeights):
             raise InputError(f"weights: expected CostWeights, got {type(self.weights).__name__}")

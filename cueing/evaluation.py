@@ -131,6 +131,10 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     if not isinstance(platform, StewartPlatform):
         platform = load_platform(platform)
     pilot = Pilot() if pilot is None else pilot
+    if not isinstance(pilot, Pilot):
+        raise InputError(f"pilot: expected Pilot or None, got {type(pilot).__name__}")
+    if not callable(getattr(washout, "run", None)):
+        raise InputError(f"washout: expected a filter with run(motion) -> PoseTrajectory, got {type(washout).__name__}")
     if hasattr(washout, "run_with_seat"):
         trajectory, seat_command = washout.run_with_seat(motion)
     else:
@@ -143,7 +147,14 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     extra = None
     if seat_command is not None and seat is not None:
         extra = seat_pressure_change(seat, motion.t, seat_command.load_g, seat_command.lateral_g)
-    vehicle = pilot.perceive(motion) if vehicle is None else vehicle
+    if vehicle is None:
+        vehicle = pilot.perceive(motion)
+    elif not isinstance(vehicle, Perception):
+        raise InputError(f"vehicle: expected Perception or None, got {type(vehicle).__name__}")
+    elif not vehicle.is_perception_of(pilot, motion):
+        # Another maneuver's, or another pilot's, on the same time base would be scored silently.
+        raise InputError("vehicle: expected this pilot's perception of this maneuver, pilot.perceive(maneuver); "
+                         "got that of another motion, pilot or start")
     simulator = simulator_perception(pilot, felt, trajectory, seat_pressure=extra)
     cost = PerceptionError(pilot, weights)(vehicle, simulator)
     return Evaluation(cost=cost, envelope=envelope, trajectory=trajectory, felt=felt, vehicle=vehicle,

@@ -7,6 +7,7 @@ what came, so that a message reads ``"t: expected strictly increasing samples, g
 from __future__ import annotations
 
 import math
+import reprlib
 
 import numpy as np
 
@@ -63,7 +64,10 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
 
     Returns the signal as float64; NaN or inf raise with the first bad sample's index.
     """
-    x = np.asarray(x, dtype=float)
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected numbers, got {reprlib.repr(x)}") from None
     expected = (n_samples,) if width is None else (n_samples, width)
     if x.shape != expected:
         shape = "(T,)" if width is None else f"(T, {width})"

@@ -93,6 +93,26 @@ def _positive(value, name: str, unit: str) -> float:
     return v
 
 
+def _relative_tolerance(value, name: str) -> float:
+    """A non-negative finite relative tolerance (not a string or a bool), else InputError."""
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            pass
+        else:
+            if np.isfinite(v) and v >= 0:
+                return v
+    raise InputError(f"{name}: expected a non-negative relative tolerance, got {value!r}")
+
+
+def _whole(value, name: str, minimum: int) -> int:
+    """A whole number (a Python or NumPy integer, not a bool) of at least ``minimum``, else InputError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name}: expected a whole number >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def rotation_matrix(angles) -> np.ndarray:
     """Rotation matrices ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (platform frame -> base frame).
 
@@ -586,10 +606,10 @@ class StewartPlatform:
         workspace.
         """
         target, single = _as_pose(lengths, "lengths")
-        if not (np.isfinite(tol) and tol > 0):
-            raise InputError(f"tol: expected a positive tolerance [m], got {tol!r}")
-        if int(max_iter) != max_iter or max_iter < 1:
-            raise InputError(f"max_iter: expected a positive integer, got {max_iter!r}")
+        if isinstance(tol, (str, bytes, bool, np.bool_)):
+            raise InputError(f"tol: expected a positive number [m], got {tol!r}")
+        tol = _positive(tol, "tol", "m")
+        max_iter = _whole(max_iter, "max_iter", 1)
         if np.any(target <= 0):
             k = int(np.argwhere(target <= 0)[0, 0])
             raise InputError(f"lengths: expected positive leg lengths, got {target[k].tolist()} at sample {k}")
@@ -662,6 +682,7 @@ class StewartPlatform:
         -------
         bool or ndarray of bool, shape (T,)
         """
+        rtol = _relative_tolerance(rtol, "rtol")
         L = np.atleast_2d(self.leg_lengths(pose))
         ok = np.all((L >= self.leg_min * (1 - rtol)) & (L <= self.leg_max * (1 + rtol)), axis=1)
         return bool(ok[0]) if np.ndim(pose) == 1 else ok
@@ -703,8 +724,7 @@ class StewartPlatform:
         """
         if not isinstance(trajectory, PoseTrajectory):
             raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
-        if not (np.isfinite(rtol) and rtol >= 0):
-            raise InputError(f"rtol: expected a non-negative relative tolerance, got {rtol!r}")
+        rtol = _relative_tolerance(rtol, "rtol")
         t, dt = trajectory.t, trajectory.dt
         L = self.leg_lengths(trajectory.pose)
         v = np.diff(L, axis=0) / dt
@@ -780,10 +800,9 @@ class StewartPlatform:
         """
         from scipy.optimize import brentq
 
-        if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 10:
-            # 0 or 1 left every limit at inf, "no limit" to what boxes with them; 2 stepped over the
-            # first crossing (a heave limit of 2 m on hexapod-1.2m, whose legs allow 0.21)
-            raise InputError(f"n_grid: expected a whole number >= 10, got {n_grid!r}")
+        # 0 or 1 left every limit at inf, "no limit" to what boxes with them; 2 stepped over the
+        # first crossing (a heave limit of 2 m on hexapod-1.2m, whose legs allow 0.21)
+        n_grid = _whole(n_grid, "n_grid", 10)
 
         def g(s, k):
             q = np.zeros((np.size(s), 6))

@@ -84,6 +84,11 @@ def test_weights_round_trip_and_bad_weights(tmp_path):
         CostWeights.from_toml(tmp_path / "bad.toml")
 
 
+def test_a_pilot_that_is_no_pilot_is_named():
+    with pytest.raises(InputError, match="pilot: expected Pilot or None, got str"):
+        PerceptionError(pilot="gum1973")  # once an AttributeError on .thresholds
+
+
 def test_time_bases_must_match(pilot):
     a = pilot.perceive(HeadMotion.at_rest(np.arange(100) * 0.01))
     b = pilot.perceive(HeadMotion.at_rest(np.arange(120) * 0.01))

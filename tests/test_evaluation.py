@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cueing import STANDARD_GRAVITY, HeadMotion
+from cueing import STANDARD_GRAVITY, HeadMotion, InputError, Pilot, maneuvers
 from cueing.evaluation import evaluate
 from cueing.perception import CHANNELS
 from cueing.washout import ClassicalWashout
@@ -21,6 +21,38 @@ def test_a_still_vehicle_on_a_still_platform_costs_zero():
     assert ev.cost.total == 0.0 and ev.envelope.ok
     np.testing.assert_allclose(ev.felt.specific_force, HeadMotion.at_rest(t).specific_force, atol=1e-12)
     assert ev.seat_pressure is None
+
+
+def test_a_vehicle_perception_of_another_motion_pilot_or_start_is_refused():
+    # On the same time base the cost once took any of them and scored the filter against it.
+    motion = maneuvers.load("seed-otolith-impulse")
+    pilot = Pilot()
+    own = evaluate(_Neutral(), motion, platform="hexapod-1.2m")
+    # Its own perception, computed by the caller once (as a tune does), or of an equal motion: the same score.
+    again = evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=pilot.perceive(motion))
+    assert again.cost.total == own.cost.total
+    copy = HeadMotion(motion.t.copy(), motion.specific_force.copy(), motion.angular_velocity.copy())
+    assert evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=pilot.perceive(copy)).cost.total == own.cost.total
+    mirrored = HeadMotion(motion.t, motion.specific_force * [1, -1, 1], motion.angular_velocity)
+    others = {"another motion": pilot.perceive(mirrored),
+              "another pilot": Pilot("reid-nahon").perceive(motion),
+              "another start": pilot.perceive(motion, past_specific_force=[0.0, 1.0, -STANDARD_GRAVITY])}
+    for label, vehicle in others.items():
+        with pytest.raises(InputError, match="vehicle: expected this pilot's perception of this maneuver"):
+            evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=vehicle)
+    with pytest.raises(InputError, match="vehicle: expected Perception or None, got ndarray"):
+        evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=own.vehicle.perceived)
+
+
+@pytest.mark.parametrize("washout, pilot, match", [
+    (None, None, "washout: expected a filter with run\\(motion\\) -> PoseTrajectory, got NoneType"),
+    (object(), None, "washout: expected a filter with run\\(motion\\) -> PoseTrajectory, got object"),
+    (_Neutral(), "gum1973", "pilot: expected Pilot or None, got str"),
+])
+def test_a_bad_washout_or_pilot_is_named(washout, pilot, match):
+    # Once AttributeErrors from inside evaluate.
+    with pytest.raises(InputError, match=match):
+        evaluate(washout, "seed-otolith-impulse", platform="hexapod-1.2m", pilot=pilot)
 
 
 def test_a_platform_that_stays_still_misses_every_cue_the_vehicle_gives():

@@ -294,6 +294,16 @@ def test_bad_sizes_are_named(options, message):
         MPCWashout(platform=PLATFORM, **options)
 
 
+@pytest.mark.parametrize("settings, message", [
+    ([("max_iter", 1)], "osqp_settings: expected a dict of OSQP settings or None, got list"),
+    ({"max_itre": 1}, r"osqp_settings: OSQP refused \{'max_itre': 1\}: .*max_itre"),
+])
+def test_bad_osqp_settings_are_named(settings, message):
+    # A list once raised dict()'s TypeError, an unknown key OSQP's ValueError at the solver's setup.
+    with pytest.raises(InputError, match=message):
+        MPCWashout(platform=PLATFORM, osqp_settings=settings).run(_motion(np.arange(50) * DT))
+
+
 def test_default_channel_weights_are_the_cost_weights():
     from cueing.cost import CostWeights
 

@@ -8,6 +8,7 @@ data files; tests/test_platform_files.py checks the files against the same table
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -178,6 +179,29 @@ def test_fk_raises_when_a_sample_does_not_converge(hexapod):
         hexapod.forward_kinematics(lengths, max_iter=1)
     # with enough steps the same input converges
     hexapod.forward_kinematics(lengths)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(tol="abc"), r"tol: expected a positive number \[m\], got 'abc'"),
+    (dict(tol=None), r"tol: expected a positive number \[m\], got None"),
+    (dict(tol=0.0), r"tol: expected a positive finite number \[m\], got 0.0"),
+    (dict(max_iter="x"), r"max_iter: expected a whole number >= 1, got 'x'"),
+    (dict(max_iter=math.nan), r"max_iter: expected a whole number >= 1, got nan"),
+    (dict(max_iter=2.5), r"max_iter: expected a whole number >= 1, got 2.5"),
+    (dict(max_iter=True), r"max_iter: expected a whole number >= 1, got True"),
+])
+def test_fk_bad_tolerance_or_step_count_is_named(hexapod, kwargs, match):
+    # A string or NaN once raised NumPy's TypeError or int()'s ValueError.
+    with pytest.raises(InputError, match=match):
+        hexapod.forward_kinematics(hexapod.neutral_legs, **kwargs)
+
+
+@pytest.mark.parametrize("rtol", ["x", None, -1e-9, math.inf, True])
+def test_a_bad_envelope_tolerance_is_named(hexapod, rtol):
+    trajectory = PoseTrajectory(np.arange(5) * 0.01, np.zeros((5, 6)))
+    for check in (lambda: hexapod.check(trajectory, rtol=rtol), lambda: hexapod.within_stroke(np.zeros(6), rtol=rtol)):
+        with pytest.raises(InputError, match=f"rtol: expected a non-negative relative tolerance, got {rtol!r}"):
+            check()
 
 
 def test_fk_rejects_lengths_outside_stroke(hexapod):

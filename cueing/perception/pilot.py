@@ -108,6 +108,9 @@ class Perception:
         ``{channel: (positive, negative)}`` threshold magnitudes, in channel units, around ``rest``.
     rest : dict
         ``{channel: value}`` perceived sitting still upright (``REST``).
+    origin : tuple or None
+        What :meth:`Pilot.perceive` made it of: ``(params, motion, past_specific_force,
+        seat_pressure)``; None for one made by hand. See :meth:`is_perception_of`.
 
     ``perception["canal_yaw"]`` is the perceived column of that channel.
     """
@@ -119,6 +122,19 @@ class Perception:
     rest: dict = field(default_factory=lambda: dict(REST))
     names: tuple = CHANNELS
     units: dict = field(default_factory=lambda: dict(UNITS))
+    origin: tuple | None = field(default=None, repr=False)
+
+    def is_perception_of(self, pilot: "Pilot", motion: HeadMotion) -> bool:
+        """Whether this is what ``pilot.perceive(motion)`` gives: the same parameters and motion,
+        from the steady state of its first sample, with no extra seat pressure (True for a
+        perception made by hand, whose origin is unknown)."""
+        if self.origin is None:
+            return True
+        params, source, past, seat_pressure = self.origin
+        same_motion = source is motion or all(
+            np.array_equal(getattr(source, name), getattr(motion, name))
+            for name in ("t", "specific_force", "angular_velocity", "angular_acceleration"))
+        return params == pilot.params and same_motion and past is None and seat_pressure is None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.perceived[:, self.index(name)]
@@ -233,7 +249,8 @@ class Pilot:
         for k in range(2):
             linear[:, 7 + k], perceived[:, 7 + k] = self.seat.perceive(
                 forces[:, k], dt, None if past_forces is None else past_forces[k])
-        return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds))
+        return Perception(t=motion.t, perceived=perceived, linear=linear, thresholds=dict(self.thresholds),
+                          origin=(self.params, motion, past, extra))
 
     def linear_system(self, seat_force_inputs: bool = False) -> control.StateSpace:
         """One continuous state space from the six motion inputs to the nine linear perceived channels.

@@ -7,6 +7,7 @@ import math
 import os
 import time
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,15 @@ _DEFAULTS = {CLASSICAL.name: (DEFAULT_BUDGET, DEFAULT_POPSIZE, DEFAULT_MARGIN),
              MPC.name: (MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE, MPC_MARGIN)}
 
 
+def _mapping(value, name: str) -> dict:
+    """``value`` (None: empty) as a dict of ``{parameter name: ...}``, else InputError."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise InputError(f"{name}: expected a dict {{parameter name: ...}} or None, got {type(value).__name__}")
+    return dict(value)
+
+
 def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | None = None,
                  tilt_rate_max: float = math.radians(2.0)) -> dict:
     """The ``fixed=`` of the :class:`ParameterSpace` for a tune searching ``free``.
@@ -136,7 +146,7 @@ def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | Non
 
     family = family_of(start)
     CATALOGUE, NAMES = family.catalogue, family.names
-    bounds, fixed = dict(bounds or {}), dict(fixed or {})
+    bounds, fixed = _mapping(bounds, "bounds"), _mapping(fixed, "fixed")
     explicit = free is not None
     if free is None:  # the default set, less what is fixed
         default = DEFAULT_FREE if family is CLASSICAL else NAMES
@@ -145,9 +155,12 @@ def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | Non
         free = tuple(n for n, entry in CATALOGUE.items() if entry[2] is not None)
     elif isinstance(free, str):
         free = (free,)
-    free = tuple(free)
+    try:
+        free = tuple(free)
+    except TypeError:
+        raise InputError(f"free: expected a parameter name, a list of names or 'all', got {free!r}") from None
     for n in free:
-        if n not in CATALOGUE:
+        if not isinstance(n, str) or n not in CATALOGUE:
             raise InputError(f"free: unknown parameter {n!r} of the {family.name} washout; expected one of "
                              f"{', '.join(NAMES)}")
     for n in free:
@@ -365,6 +378,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")
     weights = CostWeights() if weights is None else weights
+    head_position = validation.signal(head_position, 3, None, "head_position")
     if not isinstance(platform, StewartPlatform):
         platform = load_platform(platform)
     tilt_rate_max = min(min(pilot.thresholds[f"canal_{a}"]) for a in ("roll", "pitch"))

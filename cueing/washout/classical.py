@@ -262,7 +262,10 @@ class WashoutCommand(NamedTuple):
         Platform pose [x, y, z, roll, pitch, yaw] [m, rad], inside the envelope (the safety
         limiter's output; only a black box scored with ``limit=False`` passes its own poses).
     seat_load_g, seat_lateral_g : float
-        Sustained-force seat command [g] (1 g = sitting still), NaN without a seat.
+        Sustained-force seat command [g] (1 g = sitting still), NaN without a seat. The load is
+        within the seat's range of operation; the lateral force is as asked, and the seat's
+        allocation (:meth:`~platforms.seat.SustainedForceSeat.allocate`) scales it down to what
+        the seat can give at that load.
     limited : bool
         The safety limiter changed the pose.
     valid_input : bool

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -581,6 +582,9 @@ class MPCWashout:
         self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         self.time_limit = validation.positive(time_limit, "time_limit")
         self.max_iter = validation.whole(max_iter, "max_iter", 1)
+        if osqp_settings is not None and not isinstance(osqp_settings, Mapping):
+            raise InputError(f"osqp_settings: expected a dict of OSQP settings or None, "
+                             f"got {type(osqp_settings).__name__}")
         self.osqp_settings = dict(osqp_settings or {})
         self.stroke_margin = validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
         if not 0 < limit_fraction <= 1:
@@ -983,7 +987,10 @@ class MPCWashout:
                         adaptive_rho=True, adaptive_rho_interval=25, scaling=10)
         settings.update(self.osqp_settings)
         self._solver = osqp.OSQP()
-        self._solver.setup(self._P, self._q, A, self._l, self._u, **settings)
+        try:
+            self._solver.setup(self._P, self._q, A, self._l, self._u, **settings)
+        except (TypeError, ValueError) as exc:  # an unknown setting, or one of the wrong type
+            raise InputError(f"osqp_settings: OSQP refused {self.osqp_settings!r}: {exc}") from exc
         self._settings = settings
 
     # ------------------------------------------------------------------ state

@@ -3,13 +3,81 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
+import re
 import sys
 
 from cueing.errors import InputError, ToolkitError
 
 SIGPIPE_STATUS = 128 + 13
 """Exit status when stdout's reader has gone: 128 + SIGPIPE, what a shell shows for a tool it killed."""
+
+
+# The library argument names a message starts with: one name or several, before a colon or a space
+# (``name_or_path: ...``, ``output_rate_hz, filter_rate_hz: ...``, ``bounds surge.gain: ...``).
+_ARGUMENT_NAMES = re.compile(r"[a-z][a-z_]*(?:, [a-z][a-z_]*)*(?=[: ?]|$)")
+
+
+def with_options(message: str, options: dict) -> str:
+    """``message`` with the library argument names it starts with replaced by the options a user typed.
+
+    Parameters
+    ----------
+    message : str
+        An InputError's message, e.g. ``"name_or_path: expected a built-in platform ..."``.
+    options : dict of str to str or None
+        Library argument name -> option, e.g. ``{"name_or_path": "--platform"}``. None: a name the
+        library gives the value of the option named before it, dropped (with ``{"maneuvers": "--maneuvers",
+        "name": None}``, ``"maneuvers: name: expected ..."`` is ``"--maneuvers: expected ..."``).
+
+    Returns
+    -------
+    str
+        The message naming the options; ``message`` itself if it starts with no name of ``options``
+        (a file's path, a parameter's key).
+    """
+    def leading(text):  # the names ``text`` starts with, if every one is in ``options``
+        match = _ARGUMENT_NAMES.match(text)
+        return match if match and all(n in options for n in match[0].split(", ")) else None
+
+    named, rest, match = [], message, leading(message)
+    while match:
+        option = ", ".join(options[n] for n in match[0].split(", ") if options[n] is not None)
+        if option and option not in named:
+            named.append(option)
+        rest = rest[match.end():]
+        match = leading(rest[2:]) if rest.startswith(": ") else None
+        if match:
+            rest = rest[2:]
+    return ": ".join(named) + rest if named else message
+
+
+@contextlib.contextmanager
+def naming_options(options: dict):
+    """Re-raise an InputError whose message starts with a library argument name with the option instead.
+
+    The library's messages name its own arguments (``name_or_path``, ``head_position``,
+    ``loss_timeout_s``), right for a caller of the library; a user of a command typed ``--platform``,
+    ``--head``, ``--loss-timeout``. ``options`` as for :func:`with_options`.
+    """
+    try:
+        yield
+    except InputError as error:
+        message = with_options(str(error), options)
+        if message == str(error):
+            raise
+        raise InputError(message) from None
+
+
+# Library argument names -> the options of the commands (see naming_options); ``command`` is the
+# COMMAND of ``--filter external:COMMAND``. Each map is for the calls it wraps only: "name" is the
+# maneuver's in evaluate() but a platform file's own name in load_platform().
+_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter"}
+_SCORE_OPTIONS = {"name_or_path": "--platform", "head_position": "--head"}
+_OMCT_OPTIONS = {**_SETUP_OPTIONS, "head_position": "--head"}
+_RUN_OPTIONS = {**_OMCT_OPTIONS, "maneuver": "--maneuver", "name": "--maneuver"}
 
 
 def _figures(args) -> int:
@@ -36,9 +104,15 @@ def _maneuvers_list(args) -> int:
 
 
 def _maneuvers_export(args) -> int:
+    from pathlib import Path
+
     from cueing import maneuvers
     from cueing.io import write_motion
 
+    # A directory is left to the write, whose OSError says so.
+    if not args.force and Path(args.file).exists() and not Path(args.file).is_dir():
+        raise InputError(f"{args.file}: expected a file that does not exist, got an existing one; pass --force to "
+                         "overwrite it")
     motion = maneuvers.load(args.name)
     path = write_motion(args.file, motion)
     print(f"wrote {args.name} ({len(motion)} samples, {motion.duration:.1f} s at {1 / motion.dt:g} Hz) to {path}")
@@ -50,9 +124,42 @@ def _head(text: str):
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z in metres, got {text!r}")
+    # nan and inf read as numbers; refused here, not later by the library under its own argument name
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers X,Y,Z in metres, got {text!r}")
     return tuple(values)
+
+
+def _numbers(text: str) -> bool:
+    """True for comma-separated numbers starting with '-', e.g. ``-0.3,0,-1``."""
+    if not text.startswith("-") or "," not in text:
+        return False
+    try:
+        [float(v) for v in text.split(",")]
+    except ValueError:
+        return False
+    return True
+
+
+def _head_values_joined(argv: list[str]) -> list[str]:
+    """``argv`` with ``--head -0.3,0,-1`` as ``--head=-0.3,0,-1``.
+
+    argparse takes a value starting with '-' that is not a single negative number for an option and
+    stops with "--head: expected one argument"; a head below the platform's origin has a negative Z.
+    Nothing after ``--`` (positional arguments, as argparse reads them) is touched.
+    """
+    joined, k = [], 0
+    while k < len(argv):
+        if argv[k] == "--":
+            joined.extend(argv[k:])
+            break
+        if argv[k] == "--head" and k + 1 < len(argv) and _numbers(argv[k + 1]):
+            joined.append(f"--head={argv[k + 1]}")
+            k += 2
+            continue
+        joined.append(argv[k])
+        k += 1
+    return joined
 
 
 FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program reading a "
@@ -97,12 +204,14 @@ def _run(args) -> int:
     from cueing.evaluation import evaluate
     from platforms import load_platform
 
-    platform = load_platform(args.platform)
-    washout = _washout(args, platform)
+    with naming_options(_SETUP_OPTIONS):
+        platform = load_platform(args.platform)
+        washout = _washout(args, platform)
     out = Path(args.out)
     _refuse_to_overwrite("--out", [out / name for name in ("trajectory.csv", "legs.csv")], [args.maneuver, args.params])
     out.mkdir(parents=True, exist_ok=True)
-    ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
+    with naming_options(_RUN_OPTIONS):
+        ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
     io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
     plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: {args.filter} on {platform.name}")
@@ -142,8 +251,9 @@ def _score(args) -> int:
     from cueing.scoring.logs import score_logs, write_report
 
     _refuse_to_overwrite("--json", [args.json] if args.json else [], [args.vehicle, args.simulator])
-    score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
-                       platform_at_rest=args.platform_at_rest)
+    with naming_options(_SCORE_OPTIONS):
+        score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
+                           platform_at_rest=args.platform_at_rest)
     report = write_report(score, args.out, args.platform)
     if args.json:
         Path(args.json).write_text(json.dumps(score.to_json_dict(), indent=2))
@@ -161,10 +271,11 @@ def _omct(args) -> int:
     from cueing.scoring.omct import plot_omct, run_omct
     from platforms import load_platform
 
-    platform = load_platform(args.platform)
-    washout = _washout(args, platform)
-    print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
-    result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
+    with naming_options(_OMCT_OPTIONS):
+        platform = load_platform(args.platform)
+        washout = _washout(args, platform)
+        print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
+        result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     table = result.table()
@@ -240,11 +351,13 @@ def build_parser() -> argparse.ArgumentParser:
     export = man_sub.add_parser("export", help="write a maneuver as a motion CSV log")
     export.add_argument("name", help="maneuver name (see 'cueing maneuvers list')")
     export.add_argument("file", help="output CSV path")
+    export.add_argument("--force", action="store_true", help="overwrite the output file if it exists")
     export.set_defaults(run=_maneuvers_export)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = _head_values_joined(sys.argv[1:] if argv is None else list(argv))
     args = build_parser().parse_args(argv)
     try:
         status = args.run(args)

@@ -307,7 +307,13 @@ def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int, 
         return
     dt = float((t[-1] - t[0]) / (t.size - 1))
     off = np.abs(steps - dt) > validation.UNIFORM_TIME_RTOL * dt + 1e-12
-    if off.any():
+    if off.any():  # refused as HeadMotion refuses it (the mean step); located against the median step:
+        # one dropped or doubled sample moves the mean off every step, and the first step was named,
+        # while the median is still the sample time of all the others.
+        median = float(np.median(steps))
+        off_median = np.abs(steps - median) > validation.UNIFORM_TIME_RTOL * median + 1e-12
+        if off_median.any():
+            dt, off = median, off_median
         k = int(np.argmax(off)) + 1
         raise InputError(f"{name}, line {line_numbers[k]}, {label}: expected uniform sampling "
                          f"(dt = {dt:.6g} s), got a step of {steps[k - 1]:.6g} s from line "

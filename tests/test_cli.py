@@ -247,3 +247,127 @@ def test_omct_command_on_an_external_filter(tmp_path):
     assert len(figures["frequencies_rad_s"]) == 12 and "surge" in figures["tests"]
     assert (tmp_path / "o" / "omct.png").stat().st_size > 10_000
     assert "surge" in (tmp_path / "o" / "omct.txt").read_text()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--maneuver", "seed-otolith-impulse", "--platform", "nosuch"], "--platform: expected a built-in platform"),
+    (["run", "--maneuver", "nosuch"], "--maneuver: expected a maneuver name"),
+    (["run", "--maneuver", "seed-otolith-impulse", "--filter", "external:/nonexistent/filter"],
+     "--filter: expected a program that can be started"),
+    (["score", "--vehicle", "v.csv", "--simulator", "s.csv", "--platform", "nosuch"],
+     "--platform: expected a built-in platform"),
+    (["omct", "--platform", "nosuch"], "--platform: expected a built-in platform"),
+    (["tune", "--platform", "nosuch"], "--platform: expected a built-in platform"),
+    (["tune", "--maneuvers", "nosuch"], "--maneuvers: expected a maneuver name"),
+    (["tune", "--held-out", "nosuch"], "--held-out: expected a maneuver name"),
+    (["tune", "--budget", "3"], "--budget: expected a whole number of evaluations >= 10, got 3"),
+    (["tune", "--time-limit", "-1"], "--time-limit: expected a finite value > 0"),
+    (["tune", "--fix", "bogus=1"], "--fix: unknown parameter 'bogus'"),
+    (["tune", "--bound", "surge.hp_omega=3:1"], "--bound surge.hp_omega: lower bound 3 is above the upper bound 1"),
+    (["serve", "--platform", "nosuch"], "--platform: expected a built-in platform"),
+    (["serve", "--loss-timeout", "99"], "--loss-timeout: expected at most 5 s, got 99.0"),
+    (["serve", "--rate", "9000"], "--rate, --filter-rate: expected at most 5000 Hz"),
+    (["serve", "--fade", "99"], "--fade: expected at most 60 s, got 99.0"),
+])
+def test_an_error_names_the_option_the_user_typed(tmp_path, capsys, monkeypatch, argv, message):
+    # The library names its own arguments (name_or_path, loss_timeout_s, held_out, 'maneuvers: name: ...'),
+    # which the user of the command never typed.
+    monkeypatch.chdir(tmp_path)  # tune's default --out and score's default report directory
+    if argv[0] == "serve":
+        argv = [*argv, "--input", "native://127.0.0.1:0", "--duration", "0.1", "--quiet"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"cueing: error: {message}"), err
+    assert "Traceback" not in err
+
+
+def test_option_names_replace_only_the_library_names_a_message_starts_with():
+    from cueing.cli import with_options
+
+    options = {"maneuvers": "--maneuvers", "name": None, "head_position": "--head", "fixed": "--fix",
+               "bounds": "--bound", "input": "--input"}
+    assert with_options("head_position: expected finite values", options) == "--head: expected finite values"
+    assert with_options("maneuvers: name: expected a maneuver name, got 'x'", options) == \
+        "--maneuvers: expected a maneuver name, got 'x'"
+    assert with_options("bounds, fixed: every parameter is fixed", options) == "--bound, --fix: every parameter is fixed"
+    assert with_options("fixed: fixed surge.gain: expected a number", options) == "--fix surge.gain: expected a number"
+    assert with_options("input ?rate=: expected a whole number", options) == "--input ?rate=: expected a whole number"
+    # A file's path, a parameter's key, a name not of this command, or a lone dropped name: as they were.
+    for message in ("maneuvers.csv, line 3: expected", "fixed.toml: no such parameter file",
+                    "surge.gain: unknown key", "name_or_path: expected", "name: expected a maneuver name"):
+        assert with_options(message, options) == message
+
+
+@pytest.mark.parametrize("command", [["run", "--maneuver", "seed-otolith-impulse"],
+                                     ["score", "--vehicle", "v.csv", "--simulator", "s.csv"], ["omct"]])
+def test_head_takes_a_negative_value_after_a_space(monkeypatch, capsys, command):
+    # `--head -0.3,0,-1` ended in "argument --head: expected one argument": argparse reads a value
+    # starting with '-' that is not one negative number as an option.
+    import cueing.cli as cli
+
+    heads = []
+    for handler in ("_run", "_score", "_omct"):
+        monkeypatch.setattr(cli, handler, lambda args: heads.append(args.head) or 0)
+    assert main([*command, "--head", "-0.3,0,-1"]) == 0
+    monkeypatch.setattr(sys, "argv", ["cueing", *command, "--head", "-1e-1,0.2,-1.5"])  # the console entry point
+    assert main() == 0
+    assert heads == [(-0.3, 0.0, -1.0), (-0.1, 0.2, -1.5)]
+    # Not three numbers: the head's own message, not argparse's "expected one argument".
+    with pytest.raises(SystemExit) as stop:
+        main([*command, "--head", "-0.3,0"])
+    assert stop.value.code == 2
+    assert "argument --head: expected three finite numbers X,Y,Z in metres, got '-0.3,0'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("head", ["nan,0,-1", "0,inf,-1"])
+def test_head_must_be_finite(capsys, head):
+    # nan read as a number and the library refused it later as "head_position: ...".
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "--maneuver", "seed-otolith-impulse", f"--head={head}"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --head: expected three finite numbers X,Y,Z in metres, got '{head}'" in err
+    assert "head_position" not in err
+
+
+def test_tune_refuses_a_parameter_bounded_or_fixed_twice(tmp_path, capsys, monkeypatch):
+    # The second --bound of a name replaced the first, silently.
+    import cueing.tuning.driver as driver
+
+    tuned = []
+
+    class Tuned(Exception):
+        pass
+
+    def tune(*args, bounds=None, **kwargs):
+        tuned.append(bounds)
+        raise Tuned
+
+    monkeypatch.setattr(driver, "tune", tune)
+    out = tmp_path / "t"
+    assert main(["tune", "--bound", "surge.hp_omega=0.5:3", "--bound", "sway.gain=0.2:0.8",
+                 "--bound", "surge.hp_omega=1:2", "--out", str(out)]) == 2
+    assert "cueing: error: --bound surge.hp_omega: expected one LOWER:UPPER, got two (0.5:3 and 1:2)" in \
+        capsys.readouterr().err
+    assert tuned == [] and not out.exists()
+    with pytest.raises(Tuned):  # two names: both bounds reach the tune
+        main(["tune", "--bound", "surge.hp_omega=0.5:3", "--bound", "sway.gain=0.2:0.8", "--out", str(out)])
+    assert tuned == [{"surge.hp_omega": (0.5, 3.0), "sway.gain": (0.2, 0.8)}]
+    assert main(["tune", "--fix", "surge.gain=0.5", "--fix", "surge.gain=0.7", "--out", str(out)]) == 2
+    assert "cueing: error: --fix surge.gain: expected one VALUE, got two (0.5 and 0.7)" in capsys.readouterr().err
+    assert len(tuned) == 1 and not out.exists()
+
+
+def test_maneuvers_export_refuses_to_overwrite_a_file_without_force(tmp_path, capsys):
+    from cueing import maneuvers
+    from cueing.io import read_motion
+
+    path = tmp_path / "kept.csv"
+    path.write_text("a user's own file\n")
+    assert main(["maneuvers", "export", "seed-otolith-impulse", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"cueing: error: {path}: expected a file that does not exist, got an existing one; pass --force "
+                   "to overwrite it\n")
+    assert path.read_text() == "a user's own file\n"
+    assert main(["maneuvers", "export", "seed-otolith-impulse", str(path), "--force"]) == 0
+    assert (read_motion(path).specific_force == maneuvers.load("seed-otolith-impulse").specific_force).all()

@@ -138,3 +138,37 @@ def _write_named(tmp_path, name, text):
 def test_write_rejects_non_motion(tmp_path):
     with pytest.raises(InputError, match="motion: expected HeadMotion, got ndarray"):
         write_motion(tmp_path / "x.csv", np.zeros((3, 7)))
+
+
+def _without(lines, number, cut=None):
+    """``lines`` (line 1 first) without line ``number``, or with its cells after the first ``cut`` dropped."""
+    k = number - 1
+    if cut is None:
+        return lines[:k] + lines[k + 1:]
+    return lines[:k] + [",".join(lines[k].split(",")[:cut])] + lines[k + 1:]
+
+
+@pytest.mark.parametrize("motion, number", [
+    (maneuvers.load("seed-otolith-impulse"), 50),  # as `cueing maneuvers export` writes it: 6001 samples
+    (maneuvers.load("seed-otolith-impulse"), 6000),
+    (_motion(300), 4),
+    (_motion(6), 6),
+])
+def test_a_missing_sample_names_the_line_after_the_gap(tmp_path, motion, number):
+    # The spacing was checked against the mean step, which one missing sample moves off every step: the
+    # message named the first sample's step (line 4) wherever the gap was.
+    lines = write_motion(tmp_path / "m.csv", motion).read_text().splitlines()
+    path = _write(tmp_path, _without(lines, number))
+    # Line ``number`` is now the sample after the gap (line 1 the comment, line 2 the header).
+    with pytest.raises(InputError, match=rf"bad\.csv, line {number}, column 1 \(time_s\): expected uniform sampling "
+                                         rf"\(dt = 0\.01 s\), got a step of 0\.02 s from line {number - 1};"):
+        read_motion(path)
+
+
+@pytest.mark.parametrize("number", [3, 50, 6003])
+def test_a_short_sample_names_its_line(tmp_path, number):
+    lines = write_motion(tmp_path / "m.csv", maneuvers.load("seed-otolith-impulse")).read_text().splitlines()
+    path = _write(tmp_path, _without(lines, number, cut=9))
+    with pytest.raises(InputError, match=rf"bad\.csv, line {number}: expected 10 cells \(as the header on line 2\), "
+                                         "got 9$"):
+        read_motion(path)

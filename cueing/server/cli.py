@@ -17,6 +17,14 @@ import sys
 from cueing.errors import InputError
 
 
+#: Fields of :class:`~cueing.server.server.ServerConfig` (and argument names of what it calls) -> the
+#: options of ``cueing serve`` (see :func:`cueing.cli.naming_options`).
+SERVE_OPTIONS = {"input": "--input", "output": "--output", "format": "--format", "filter": "--filter",
+                 "params": "--params", "platform": "--platform", "name_or_path": "--platform",
+                 "filter_rate_hz": "--filter-rate", "output_rate_hz": "--rate", "loss_timeout_s": "--loss-timeout",
+                 "ramp_s": "--ramp", "fade_s": "--fade", "allow": "--allow", "log_dir": "--log"}
+
+
 def add_serve_arguments(parser) -> None:
     """The options of ``cueing serve`` on an argparse (sub)parser."""
     parser.add_argument("--input", default="fg-native://127.0.0.1:5502",
@@ -51,17 +59,19 @@ def add_serve_arguments(parser) -> None:
 
 def serve_command(args) -> int:
     """Run ``cueing serve`` with parsed ``args``; SIGINT/SIGTERM return the platform to neutral and exit."""
+    from cueing.cli import naming_options
     from cueing.server.server import MotionServer, ServerConfig
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration: expected a positive number of seconds (or none: until Ctrl-C), "
                          f"got {args.duration!r}")
-    config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
-                          params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
-                          output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,
-                          fade_s=args.fade, allow=tuple(args.allow), log_dir=args.log,
-                          status=not args.quiet)
-    server = MotionServer(config)
+    with naming_options(SERVE_OPTIONS):
+        config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
+                              params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
+                              output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,
+                              fade_s=args.fade, allow=tuple(args.allow), log_dir=args.log,
+                              status=not args.quiet)
+        server = MotionServer(config)
     host, port = server.input_address
     print(f"cueing serve: {server.input_endpoint.scheme} on {host}:{port} -> {config.output} ({config.format}), "
           f"{config.filter} filter at {1 / server.dt_filter:g} Hz, commands at {config.output_rate_hz:g} Hz; "

@@ -38,6 +38,25 @@ def _bound(text: str):
         raise argparse.ArgumentTypeError(f"expected NAME=LOWER:UPPER, e.g. surge.hp_omega=0.5:3, got {text!r}") from None
 
 
+#: Argument names of :func:`cueing.tuning.tune` (and of what it calls) -> the options of ``cueing tune``
+#: (see :func:`cueing.cli.naming_options`); ``name`` is the maneuver loader's for an item of ``maneuvers``.
+TUNE_OPTIONS = {"maneuvers": "--maneuvers", "held_out": "--held-out", "name": None, "name_or_path": "--platform",
+                "filter": "--filter", "budget": "--budget", "popsize": "--popsize", "seed": "--seed",
+                "margin": "--margin", "time_limit": "--time-limit", "free": "--free", "fixed": "--fix",
+                "bounds": "--bound", "workers": "--workers", "scheduler": "--scheduler", "resume": "--resume"}
+
+
+def _once(pairs, option: str, what: str, show) -> dict:
+    """``{name: value}`` of an option's repeated NAME=... ``pairs``; a name given twice is an
+    InputError (dict() kept the last of two, silently)."""
+    values = {}
+    for name, value in pairs:
+        if name in values:
+            raise InputError(f"{option} {name}: expected one {what}, got two ({show(values[name])} and {show(value)})")
+        values[name] = value
+    return values
+
+
 def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``cueing tune``."""
     from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE, MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE
@@ -95,6 +114,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
 
 def tune_command(args) -> int:
     """Run ``cueing tune`` from parsed arguments; writes params.toml, result.json, report.md and plots."""
+    from cueing.cli import naming_options
     from cueing.tuning.driver import tune
     from cueing.tuning.report import write_report
     from cueing.tuning.search import CHECKPOINT_FORMAT, TuningInterrupted
@@ -104,6 +124,8 @@ def tune_command(args) -> int:
     if args.optimum and not (math.isfinite(args.optimum_interval) and args.optimum_interval > 0):
         # checked first: a bad one was found only after the whole tune, in the optimum's table
         raise InputError(f"--optimum-interval: expected a positive number of seconds, got {args.optimum_interval!r}")
+    bounds = _once(args.bound, "--bound", "LOWER:UPPER", lambda pair: f"{pair[0]:g}:{pair[1]:g}")
+    fixed = _once(args.fix, "--fix", "VALUE", lambda value: f"{value:g}")
     out = Path(args.out)
     checkpoint = out / "checkpoint.json"
     if checkpoint.exists() and not args.resume:
@@ -121,11 +143,12 @@ def tune_command(args) -> int:
     if args.free:
         free = "all" if args.free == ["all"] else args.free
     try:
-        result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
-                      bounds=dict(args.bound) or None, fixed=dict(args.fix) or None, budget=args.budget,
-                      popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                      checkpoint=checkpoint, resume=args.resume, margin=args.margin,
-                      drop_infeasible=args.drop_infeasible, progress=not args.quiet, time_limit=args.time_limit)
+        with naming_options(TUNE_OPTIONS):
+            result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
+                          bounds=bounds or None, fixed=fixed or None, budget=args.budget,
+                          popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                          checkpoint=checkpoint, resume=args.resume, margin=args.margin,
+                          drop_infeasible=args.drop_infeasible, progress=not args.quiet, time_limit=args.time_limit)
     except TuningInterrupted as stop:
         print(f"cueing tune: {stop}", file=sys.stderr)
         return 130

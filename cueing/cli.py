@@ -20,7 +20,7 @@ SIGPIPE_STATUS = 128 + 13
 _ARGUMENT_NAMES = re.compile(r"[a-z][a-z_]*(?:, [a-z][a-z_]*)*(?=[: ?]|$)")
 
 
-def with_options(message: str, options: dict) -> str:
+def with_options(message: str, options: dict, typed=frozenset()) -> str:
     """``message`` with the library argument names it starts with replaced by the options a user typed.
 
     Parameters
@@ -31,6 +31,9 @@ def with_options(message: str, options: dict) -> str:
         Library argument name -> option, e.g. ``{"name_or_path": "--platform"}``. None: a name the
         library gives the value of the option named before it, dropped (with ``{"maneuvers": "--maneuvers",
         "name": None}``, ``"maneuvers: name: expected ..."`` is ``"--maneuvers: expected ..."``).
+    typed : set of str
+        The values the user typed: a message that starts with one (``--params output``, a file's
+        path) names that, not an argument, and is left as it is.
 
     Returns
     -------
@@ -40,7 +43,7 @@ def with_options(message: str, options: dict) -> str:
     """
     def leading(text):  # the names ``text`` starts with, if every one is in ``options``
         match = _ARGUMENT_NAMES.match(text)
-        return match if match and all(n in options for n in match[0].split(", ")) else None
+        return match if match and all(n in options and n not in typed for n in match[0].split(", ")) else None
 
     named, rest, match = [], message, leading(message)
     while match:
@@ -55,17 +58,21 @@ def with_options(message: str, options: dict) -> str:
 
 
 @contextlib.contextmanager
-def naming_options(options: dict):
+def naming_options(options: dict, args=None):
     """Re-raise an InputError whose message starts with a library argument name with the option instead.
 
     The library's messages name its own arguments (``name_or_path``, ``head_position``,
     ``loss_timeout_s``), right for a caller of the library; a user of a command typed ``--platform``,
-    ``--head``, ``--loss-timeout``. ``options`` as for :func:`with_options`.
+    ``--head``, ``--loss-timeout``. ``options`` as for :func:`with_options`; ``args``, the parsed
+    arguments, give its ``typed`` values.
     """
+    typed = set()
+    for value in vars(args).values() if args is not None else ():
+        typed.update(map(str, value) if isinstance(value, (list, tuple)) else [str(value)])
     try:
         yield
     except InputError as error:
-        message = with_options(str(error), options)
+        message = with_options(str(error), options, typed)
         if message == str(error):
             raise
         raise InputError(message) from None
@@ -109,8 +116,9 @@ def _maneuvers_export(args) -> int:
     from cueing import maneuvers
     from cueing.io import write_motion
 
-    # A directory is left to the write, whose OSError says so.
-    if not args.force and Path(args.file).exists() and not Path(args.file).is_dir():
+    # A regular file only: a directory is left to the write, whose OSError says so, and a device or
+    # a pipe (/dev/stdout, >(gzip > f.gz)) is written to as before.
+    if not args.force and Path(args.file).is_file():
         raise InputError(f"{args.file}: expected a file that does not exist, got an existing one; pass --force to "
                          "overwrite it")
     motion = maneuvers.load(args.name)
@@ -204,13 +212,13 @@ def _run(args) -> int:
     from cueing.evaluation import evaluate
     from platforms import load_platform
 
-    with naming_options(_SETUP_OPTIONS):
+    with naming_options(_SETUP_OPTIONS, args):
         platform = load_platform(args.platform)
         washout = _washout(args, platform)
     out = Path(args.out)
     _refuse_to_overwrite("--out", [out / name for name in ("trajectory.csv", "legs.csv")], [args.maneuver, args.params])
     out.mkdir(parents=True, exist_ok=True)
-    with naming_options(_RUN_OPTIONS):
+    with naming_options(_RUN_OPTIONS, args):
         ev = evaluate(washout, args.maneuver, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
     io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
@@ -251,7 +259,7 @@ def _score(args) -> int:
     from cueing.scoring.logs import score_logs, write_report
 
     _refuse_to_overwrite("--json", [args.json] if args.json else [], [args.vehicle, args.simulator])
-    with naming_options(_SCORE_OPTIONS):
+    with naming_options(_SCORE_OPTIONS, args):
         score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
                            platform_at_rest=args.platform_at_rest)
     report = write_report(score, args.out, args.platform)
@@ -271,7 +279,7 @@ def _omct(args) -> int:
     from cueing.scoring.omct import plot_omct, run_omct
     from platforms import load_platform
 
-    with naming_options(_OMCT_OPTIONS):
+    with naming_options(_OMCT_OPTIONS, args):
         platform = load_platform(args.platform)
         washout = _washout(args, platform)
         print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)

@@ -130,11 +130,21 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
         platform = getattr(washout, "platform", None) or "hexapod-1.2m"
     if not isinstance(platform, StewartPlatform):
         platform = load_platform(platform)
+    if not callable(getattr(washout, "run", None)):
+        raise InputError(f"washout: expected a filter with run(motion) -> PoseTrajectory, got {type(washout).__name__}")
+    head = validation.signal(head_position, 3, None, "head_position")
     pilot = Pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot or None, got {type(pilot).__name__}")
-    if not callable(getattr(washout, "run", None)):
-        raise InputError(f"washout: expected a filter with run(motion) -> PoseTrajectory, got {type(washout).__name__}")
+    if vehicle is None:
+        vehicle = pilot.perceive(motion)
+    elif not isinstance(vehicle, Perception):
+        raise InputError(f"vehicle: expected Perception or None, got {type(vehicle).__name__}")
+    elif not vehicle.is_perception_of(pilot, motion):
+        # Another maneuver's, or another pilot's, on the same time base would be scored silently.
+        # Checked (as the rest) before the filter runs: an optimum's run can take minutes.
+        raise InputError("vehicle: expected this pilot's perception of this maneuver, pilot.perceive(maneuver); "
+                         "got that of another motion, pilot or start")
     if hasattr(washout, "run_with_seat"):
         trajectory, seat_command = washout.run_with_seat(motion)
     else:
@@ -142,19 +152,11 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     if not isinstance(trajectory, PoseTrajectory):
         raise InputError(f"washout: expected run() to return a PoseTrajectory, got {type(trajectory).__name__}")
     envelope = platform.check(trajectory)
-    felt = felt_motion(trajectory, validation.signal(head_position, 3, None, "head_position"))
+    felt = felt_motion(trajectory, head)
     seat = getattr(washout, "seat", None)
     extra = None
     if seat_command is not None and seat is not None:
         extra = seat_pressure_change(seat, motion.t, seat_command.load_g, seat_command.lateral_g)
-    if vehicle is None:
-        vehicle = pilot.perceive(motion)
-    elif not isinstance(vehicle, Perception):
-        raise InputError(f"vehicle: expected Perception or None, got {type(vehicle).__name__}")
-    elif not vehicle.is_perception_of(pilot, motion):
-        # Another maneuver's, or another pilot's, on the same time base would be scored silently.
-        raise InputError("vehicle: expected this pilot's perception of this maneuver, pilot.perceive(maneuver); "
-                         "got that of another motion, pilot or start")
     simulator = simulator_perception(pilot, felt, trajectory, seat_pressure=extra)
     cost = PerceptionError(pilot, weights)(vehicle, simulator)
     return Evaluation(cost=cost, envelope=envelope, trajectory=trajectory, felt=felt, vehicle=vehicle,

@@ -1,3 +1,4 @@
+import os
 import subprocess
 import sys
 
@@ -296,6 +297,16 @@ def test_option_names_replace_only_the_library_names_a_message_starts_with():
     for message in ("maneuvers.csv, line 3: expected", "fixed.toml: no such parameter file",
                     "surge.gain: unknown key", "name_or_path: expected", "name: expected a maneuver name"):
         assert with_options(message, options) == message
+    # A value the user typed that reads like an argument's name (a file called "input"): as it was.
+    assert with_options("input: no such parameter file", options, typed={"input"}) == "input: no such parameter file"
+
+
+def test_a_parameter_file_named_like_an_option_keeps_its_name(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    argv = ["serve", "--params", "output", "--input", "native://127.0.0.1:0", "--duration", "0.1", "--quiet"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cueing: error: output: "), err  # once "--output: no such parameter file"
 
 
 @pytest.mark.parametrize("command", [["run", "--maneuver", "seed-otolith-impulse"],
@@ -371,3 +382,5 @@ def test_maneuvers_export_refuses_to_overwrite_a_file_without_force(tmp_path, ca
     assert path.read_text() == "a user's own file\n"
     assert main(["maneuvers", "export", "seed-otolith-impulse", str(path), "--force"]) == 0
     assert (read_motion(path).specific_force == maneuvers.load("seed-otolith-impulse").specific_force).all()
+    # A device is no file to keep: written to as before (/dev/stdout, a shell's >(gzip > f.gz)).
+    assert main(["maneuvers", "export", "seed-otolith-impulse", os.devnull]) == 0

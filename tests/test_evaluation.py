@@ -32,11 +32,17 @@ def test_a_vehicle_perception_of_another_motion_pilot_or_start_is_refused():
     again = evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=pilot.perceive(motion))
     assert again.cost.total == own.cost.total
     copy = HeadMotion(motion.t.copy(), motion.specific_force.copy(), motion.angular_velocity.copy())
-    assert evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=pilot.perceive(copy)).cost.total == own.cost.total
+    # An equal motion, its own first sample as the past, a zero extra seat pressure: the same perception.
+    for same in (pilot.perceive(copy), pilot.perceive(motion, past_specific_force=motion.specific_force[0]),
+                 pilot.perceive(motion, seat_pressure=np.zeros((len(motion), 2)))):
+        assert evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=same).cost.total == own.cost.total
     mirrored = HeadMotion(motion.t, motion.specific_force * [1, -1, 1], motion.angular_velocity)
+    turning = HeadMotion(motion.t, motion.specific_force, motion.angular_velocity + [0.0, 0.0, 0.1])
     others = {"another motion": pilot.perceive(mirrored),
+              "another rotation": pilot.perceive(turning),
               "another pilot": Pilot("reid-nahon").perceive(motion),
-              "another start": pilot.perceive(motion, past_specific_force=[0.0, 1.0, -STANDARD_GRAVITY])}
+              "another start": pilot.perceive(motion, past_specific_force=[0.0, 1.0, -STANDARD_GRAVITY]),
+              "a seat pressure": pilot.perceive(motion, seat_pressure=np.full((len(motion), 2), 100.0))}
     for label, vehicle in others.items():
         with pytest.raises(InputError, match="vehicle: expected this pilot's perception of this maneuver"):
             evaluate(_Neutral(), motion, platform="hexapod-1.2m", vehicle=vehicle)

@@ -295,11 +295,13 @@ def test_bad_sizes_are_named(options, message):
 
 
 @pytest.mark.parametrize("settings, message", [
-    ([("max_iter", 1)], "osqp_settings: expected a dict of OSQP settings or None, got list"),
+    (5, "osqp_settings: expected a dict of OSQP settings or None, got int"),
     ({"max_itre": 1}, r"osqp_settings: OSQP refused \{'max_itre': 1\}: .*max_itre"),
+    ({"eps_abs": "x"}, r"osqp_settings: OSQP refused \{'eps_abs': 'x'\}: a value of the wrong type$"),
+    ({"rho": -1.0}, r"osqp_settings: OSQP refused \{'rho': -1.0\}: a value out of its range"),
 ])
 def test_bad_osqp_settings_are_named(settings, message):
-    # A list once raised dict()'s TypeError, an unknown key OSQP's ValueError at the solver's setup.
+    # Once dict()'s TypeError, or OSQP's ValueError, TypeError (its whole signature) or OSQPException.
     with pytest.raises(InputError, match=message):
         MPCWashout(platform=PLATFORM, osqp_settings=settings).run(_motion(np.arange(50) * DT))
 

@@ -237,10 +237,11 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
     (dict(time_limit=math.nan), r"time_limit: expected a finite value > 0"),
     (dict(scheduler="foo"), r"scheduler: could not reach the Dask scheduler at 'foo'"),
     # Raw TypeErrors and ValueErrors from inside the tune (the last two were caught already).
+    (dict(bounds=[("surge.gain", (0.3, 0.4)), ("surge.gain",)]), r"bounds: expected a dict .* got list"),
     (dict(free=5), r"free: expected a parameter name, a list of names or 'all', got 5"),
     (dict(free=[5]), r"free: unknown parameter 5 of the classical washout"),
     (dict(bounds="x"), r"bounds: expected a dict \{parameter name: ...\} or None, got str"),
-    (dict(fixed=[("surge.gain", 0.5)]), r"fixed: expected a dict \{parameter name: ...\} or None, got list"),
+    (dict(fixed=[0.5]), r"fixed: expected a dict \{parameter name: ...\} or None, got list"),
     (dict(head_position="abc"), r"head_position: expected numbers, got 'abc'"),
     (dict(weights={"neck": 1.0}), r"weights: expected CostWeights, got dict"),
     (dict(seat="yes"), r"seat: expected SustainedForceSeat or None, got str"),

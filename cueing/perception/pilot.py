@@ -126,15 +126,17 @@ class Perception:
 
     def is_perception_of(self, pilot: "Pilot", motion: HeadMotion) -> bool:
         """Whether this is what ``pilot.perceive(motion)`` gives: the same parameters and motion,
-        from the steady state of its first sample, with no extra seat pressure (True for a
-        perception made by hand, whose origin is unknown)."""
+        from the steady state of its first sample (no past, or that sample's), with no extra seat
+        pressure (none, or zero). True for a perception made by hand, whose origin is unknown."""
         if self.origin is None:
             return True
         params, source, past, seat_pressure = self.origin
         same_motion = source is motion or all(
             np.array_equal(getattr(source, name), getattr(motion, name))
             for name in ("t", "specific_force", "angular_velocity", "angular_acceleration"))
-        return params == pilot.params and same_motion and past is None and seat_pressure is None
+        return (params == pilot.params and same_motion
+                and (past is None or np.array_equal(past, motion.specific_force[0]))
+                and (seat_pressure is None or not np.any(seat_pressure)))
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.perceived[:, self.index(name)]

@@ -65,7 +65,7 @@ def serve_command(args) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration: expected a positive number of seconds (or none: until Ctrl-C), "
                          f"got {args.duration!r}")
-    with naming_options(SERVE_OPTIONS):
+    with naming_options(SERVE_OPTIONS, args):
         config = ServerConfig(input=args.input, output=args.output, format=args.format, filter=args.filter,
                               params=args.params, platform=args.platform, filter_rate_hz=args.filter_rate,
                               output_rate_hz=args.rate, loss_timeout_s=args.loss_timeout, ramp_s=args.ramp,

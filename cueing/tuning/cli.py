@@ -143,7 +143,7 @@ def tune_command(args) -> int:
     if args.free:
         free = "all" if args.free == ["all"] else args.free
     try:
-        with naming_options(TUNE_OPTIONS):
+        with naming_options(TUNE_OPTIONS, args):
             result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
                           bounds=bounds or None, fixed=fixed or None, budget=args.budget,
                           popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,

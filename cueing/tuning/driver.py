@@ -7,7 +7,6 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -127,9 +126,10 @@ def _mapping(value, name: str) -> dict:
     """``value`` (None: empty) as a dict of ``{parameter name: ...}``, else InputError."""
     if value is None:
         return {}
-    if not isinstance(value, Mapping):
-        raise InputError(f"{name}: expected a dict {{parameter name: ...}} or None, got {type(value).__name__}")
-    return dict(value)
+    try:  # what dict() takes, pairs as well
+        return dict(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a dict {{parameter name: ...}} or None, got {type(value).__name__}") from None
 
 
 def resolve_free(start, free=None, bounds: dict | None = None, fixed: dict | None = None,

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -582,10 +581,11 @@ class MPCWashout:
         self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         self.time_limit = validation.positive(time_limit, "time_limit")
         self.max_iter = validation.whole(max_iter, "max_iter", 1)
-        if osqp_settings is not None and not isinstance(osqp_settings, Mapping):
+        try:
+            self.osqp_settings = dict(osqp_settings or {})
+        except (TypeError, ValueError):
             raise InputError(f"osqp_settings: expected a dict of OSQP settings or None, "
-                             f"got {type(osqp_settings).__name__}")
-        self.osqp_settings = dict(osqp_settings or {})
+                             f"got {type(osqp_settings).__name__}") from None
         self.stroke_margin = validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
         if not 0 < limit_fraction <= 1:
             raise InputError(f"limit_fraction: expected in (0, 1], got {limit_fraction!r}")
@@ -989,8 +989,15 @@ class MPCWashout:
         self._solver = osqp.OSQP()
         try:
             self._solver.setup(self._P, self._q, A, self._l, self._u, **settings)
-        except (TypeError, ValueError) as exc:  # an unknown setting, or one of the wrong type
-            raise InputError(f"osqp_settings: OSQP refused {self.osqp_settings!r}: {exc}") from exc
+        except ValueError as exc:  # an unknown setting
+            raise InputError(f"osqp_settings: OSQP refused {self.osqp_settings!r}: {exc}") from None
+        except TypeError:  # pybind's message is the whole signature
+            raise InputError(f"osqp_settings: OSQP refused {self.osqp_settings!r}: a value of the wrong type") from None
+        except osqp.OSQPException as exc:
+            if exc.args != (2,):  # 2: settings validation; the rest is this filter's QP, not the caller's
+                raise
+            raise InputError(f"osqp_settings: OSQP refused {self.osqp_settings!r}: a value out of its range "
+                             "(OSQP printed which)") from None
         self._settings = settings
 
     # ------------------------------------------------------------------ state

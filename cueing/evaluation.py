@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,13 +59,16 @@ def seat_pressure_change(seat: SustainedForceSeat, t: np.ndarray, load_g: np.nda
     maneuvers, and within the seat's own pneumatics for commands the washout's low-pass has smoothed.
     """
     alloc = seat.allocate(load_g, lateral_g)
-    rest = seat.allocate(1.0, 0.0)
     area = seat.params.tuberosity_area / 2.0
-    change = (alloc.block_forces - rest.block_forces) / area
-    dt = float(t[1] - t[0])
-    tau = seat.time_constant
-    lag = DiscreteFilter([1.0], [tau, 1.0], dt)
+    change = (alloc.block_forces - seat.rest_block_forces) / area
+    lag = _seat_lag(seat.time_constant, float(t[1] - t[0]))
     return np.column_stack([lag.run(change[:, k]) for k in range(2)])
+
+
+@functools.lru_cache(maxsize=16)
+def _seat_lag(tau: float, dt: float) -> DiscreteFilter:
+    """The seat's first-order lag ``1 / (tau s + 1)`` at ``dt`` (its ``run`` keeps no state)."""
+    return DiscreteFilter([1.0], [tau, 1.0], dt)
 
 
 def simulator_perception(pilot: Pilot, felt: HeadMotion, trajectory: PoseTrajectory,

@@ -577,6 +577,10 @@ class SustainedForceSeat:
         self._k_fill = nrt * a_fill / volume    # R_fill = k_fill * Psi(p_s, p)   [Pa/s per kg/(s m^2)]
         self._k_vent = nrt * a_vent / volume
         self._band = np.array([p.compartment_pressure_band] * 14 + [p.block_pressure_band] * 2)
+        # Figures of the 1-g operating point, computed on first use: a tune asks for them once per
+        # maneuver and candidate (about 0.4 ms each time, 3 % of a candidate).
+        self._tau_1g = None
+        self._rest_forces = None
 
     # ---------------------------------------------------------------------------------------------
     # static allocation
@@ -780,7 +784,19 @@ class SustainedForceSeat:
         1/tau_vent) (they are equal within 0.2 % with the default valve sizes): the time constant
         of :meth:`linear_system`.
         """
-        return self._block_tau(1.0)
+        if self._tau_1g is None:
+            self._tau_1g = self._block_tau(1.0)
+        return self._tau_1g
+
+    @property
+    def rest_block_forces(self) -> np.ndarray:
+        """Block forces [N] (left, right) of the static allocation at 1 g with no lateral force:
+        ``allocate(1.0, 0.0).block_forces``, computed once (read-only)."""
+        if self._rest_forces is None:
+            forces = self.allocate(1.0, 0.0).block_forces
+            forces.setflags(write=False)
+            self._rest_forces = forces
+        return self._rest_forces
 
     def _block_tau(self, load_g):
         tc = self.time_constants(load_g)

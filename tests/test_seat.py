@@ -232,6 +232,16 @@ def test_time_constant_is_the_analytic_orifice_capacitance_value():
     assert SEAT.time_constant == pytest.approx(tc.fill[14], rel=0.01)
 
 
+def test_the_cached_1g_figures_are_those_computed_afresh():
+    seat = SustainedForceSeat(SeatParams(block_vent_diameter=P.block_vent_diameter * 1.5))
+    tc = seat.time_constants(1.0)
+    assert seat.time_constant == seat.time_constant == 2.0 / (1.0 / tc.fill[14] + 1.0 / tc.vent[14])
+    assert seat.time_constant != SEAT.time_constant  # its own, not the first seat's
+    rest = seat.rest_block_forces
+    np.testing.assert_array_equal(rest, seat.allocate(1.0, 0.0).block_forces)
+    assert rest.shape == (2,) and not rest.flags.writeable  # shared by every caller: not to be changed
+
+
 def test_linear_system_named_signals_gain_and_pole():
     sys = SEAT.linear_system()
     assert sys.input_labels == ["load_g_command"]

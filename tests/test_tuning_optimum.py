@@ -71,22 +71,24 @@ def test_cueing_tune_optimum_writes_the_ratio_table(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_filter_below_a_coarse_optimum_triggers_finer_solves_until_the_grid_converges(tmp_path):
-    # On a 0.8-s grid the optimum cannot follow a 0.5-Hz sway doublet that the filters can: the
+    # On a 0.4-s grid the optimum cannot follow a 0.5-Hz sway doublet that the filters can: the
     # table must halve the grid while that lowers the cost by more than GRID_TOLERANCE or a filter
     # is still below it, down to FINEST_INTERVAL, and keep the lowest cost.
     from cueing.tuning.optimum import FINEST_INTERVAL, GRID_TOLERANCE
 
+    COARSE = 0.4  # (0.8 s took IPOPT 4 times as long, for the same test: 43 s)
+
     motions = [("seed-lateral-aircraft", maneuvers.load("seed-lateral-aircraft"))]
-    coarse = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False, refine=False)
+    coarse = ratio_table(motions, PLATFORM, ClassicalParams(), interval=COARSE, workers=1, progress=False, refine=False)
     entry = coarse["seed-lateral-aircraft"]
     lowest = min(entry[f]["cost"] for f in FILTERS if f in entry)
-    assert lowest < entry["optimum"]["cost"]  # the premise: 0.8 s is too coarse here
-    refined = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False,
+    assert lowest < entry["optimum"]["cost"]  # the premise: 0.4 s is too coarse here
+    refined = ratio_table(motions, PLATFORM, ClassicalParams(), interval=COARSE, workers=1, progress=False,
                           cache=tmp_path / "c.json")["seed-lateral-aircraft"]
     optimum = refined["optimum"]
     grids = optimum["grids"]
-    assert [g for g, _ in grids] == pytest.approx([0.8 / 2**k for k in range(len(grids))])
-    assert len(grids) >= 2 and optimum["grid_s"] < 0.8
+    assert [g for g, _ in grids] == pytest.approx([COARSE / 2**k for k in range(len(grids))])
+    assert len(grids) >= 2 and optimum["grid_s"] < COARSE
     assert optimum["coarse"]["cost"] == pytest.approx(entry["optimum"]["cost"])
     assert optimum["cost"] == min(c for _, c in grids) < entry["optimum"]["cost"]
     # Stopped because converged with no filter below, or at the finest grid.
@@ -95,7 +97,7 @@ def test_a_filter_below_a_coarse_optimum_triggers_finer_solves_until_the_grid_co
     assert converged or grids[-1][0] == pytest.approx(FINEST_INTERVAL)
     cached = json.loads((tmp_path / "c.json").read_text())
     assert len(cached) == len(grids) + ("warm_start" in optimum)  # every grid kept, and a solve from a filter
-    again = ratio_table(motions, PLATFORM, ClassicalParams(), interval=0.8, workers=1, progress=False,
+    again = ratio_table(motions, PLATFORM, ClassicalParams(), interval=COARSE, workers=1, progress=False,
                         cache=tmp_path / "c.json")["seed-lateral-aircraft"]
     assert again["optimum"]["from_cache"] and again["optimum"]["cost"] == optimum["cost"]
 

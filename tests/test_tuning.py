@@ -355,6 +355,31 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
         tune_command(_args(*argv))
 
 
+def test_a_new_tune_keeps_a_finished_one_with_other_parameters(tmp_path, capsys):
+    # A finished tune in --out was replaced by the next one, whatever its options: computed work lost.
+    from cueing.tuning.report import REPORT_FILES
+
+    out = tmp_path / "tune"
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet"]
+    assert tune_command(_args(*argv)) == 0
+    # What the tune writes is what it would keep (the report's list is the report's files).
+    assert sorted(p.name for p in out.iterdir()) == sorted([*TuneResult.FILES, *REPORT_FILES, "checkpoint.json"])
+    params = (out / "params.toml").read_bytes()
+    # A rerun with the same options: the same parameters, replaced in place.
+    assert tune_command(_args(*argv)) == 0
+    assert not list(out.glob("earlier-*")) and (out / "params.toml").read_bytes() == params
+    first = {name: (out / name).read_bytes() for name in TuneResult.FILES + ("report.md",)}
+    # Other options, other parameters: the first tune is moved aside, byte for byte.
+    assert tune_command(_args(*argv, "--seed", "3", "--bound", "sway.gain=0.2:0.3")) == 0
+    (kept,) = out.glob("earlier-*")
+    assert f"it is kept in {kept}" in capsys.readouterr().err
+    assert {name: (kept / name).read_bytes() for name in first} == first
+    assert sorted(p.name for p in kept.iterdir()) == sorted([*TuneResult.FILES, *REPORT_FILES])
+    assert ClassicalParams.from_toml(out / "params.toml") != ClassicalParams.from_toml(kept / "params.toml")
+    assert 0.2 <= ClassicalParams.from_toml(out / "params.toml").sway.gain <= 0.3
+
+
 # ---------------------------------------------------------------------- parallel backends
 @pytest.mark.slow
 def test_attribution_puts_one_channel_back_to_its_start_values(small_tune):

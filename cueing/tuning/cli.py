@@ -57,6 +57,35 @@ def _once(pairs, option: str, what: str, show) -> dict:
     return values
 
 
+def _keep_earlier_tune(out: Path, result) -> None:
+    """Move an earlier finished tune's files in ``out`` to ``out/earlier-<its time>/`` unless its
+    parameters are ``result``'s (a rerun): a tune with other options would replace them, and a
+    finished tune is computed work. The optima cache stays (its entries are reused by key)."""
+    import time
+
+    from cueing.tuning.report import REPORT_FILES
+
+    earlier = out / "result.json"
+    if not earlier.is_file():
+        return
+    try:
+        same = type(result.params).from_toml(out / "params.toml") == result.params
+    except (InputError, OSError):
+        same = False  # unreadable: kept, not judged
+    if same:
+        return
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(earlier.stat().st_mtime))
+    keep, n = out / f"earlier-{stamp}", 1
+    while keep.exists():
+        n += 1
+        keep = out / f"earlier-{stamp}-{n}"
+    keep.mkdir()
+    for name in (*type(result).FILES, *REPORT_FILES):
+        if (out / name).is_file():
+            (out / name).replace(keep / name)
+    print(f"cueing tune: {out} held a finished tune with other parameters; it is kept in {keep}", file=sys.stderr)
+
+
 def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``cueing tune``."""
     from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE, MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE
@@ -152,6 +181,7 @@ def tune_command(args) -> int:
     except TuningInterrupted as stop:
         print(f"cueing tune: {stop}", file=sys.stderr)
         return 130
+    _keep_earlier_tune(out, result)
     if args.optimum:
         from cueing import maneuvers as library
         from cueing.tuning.optimum import ratio_table

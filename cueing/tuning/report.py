@@ -34,6 +34,11 @@ def _bar_pair(ax, labels, before, after, ylabel):
     ax.legend(fontsize=8)
 
 
+#: What :func:`write_report` writes into its directory.
+REPORT_FILES = ("report.md", "channels.png", "leg_use.png", "convergence.png", "perception_before.png",
+                "perception_after.png", "legs_after.png")
+
+
 def write_report(result: TuneResult, directory, platform=None, maneuver: str | None = None, motions=None) -> Path:
     """Write ``report.md`` and its PNG plots into ``directory`` (next to ``result.save``'s files).
 

@@ -185,6 +185,9 @@ class TuneResult:
                 "before": self.before, "after": self.after, "history": self.history,
                 "optimum": self.optimum, "attribution": self.attribution}
 
+    #: What :meth:`save` writes into its directory.
+    FILES = ("params.toml", "result.json")
+
     def save(self, directory) -> Path:
         """Write ``params.toml`` (for ``ClassicalParams.from_toml`` or ``MPCWeights.from_toml``, and
         ``cueing run --params``) and ``result.json`` (every figure) to ``directory``; returns the directory."""

@@ -355,7 +355,8 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
         tune_command(_args(*argv))
 
 
-def test_a_new_tune_keeps_a_finished_one_with_other_parameters(tmp_path, capsys):
+@pytest.mark.slow
+def test_a_new_tune_keeps_a_finished_one_with_other_results(tmp_path, capsys):
     # A finished tune in --out was replaced by the next one, whatever its options: computed work lost.
     from cueing.tuning.report import REPORT_FILES
 
@@ -378,6 +379,16 @@ def test_a_new_tune_keeps_a_finished_one_with_other_parameters(tmp_path, capsys)
     assert sorted(p.name for p in kept.iterdir()) == sorted([*TuneResult.FILES, *REPORT_FILES])
     assert ClassicalParams.from_toml(out / "params.toml") != ClassicalParams.from_toml(kept / "params.toml")
     assert 0.2 <= ClassicalParams.from_toml(out / "params.toml").sway.gain <= 0.3
+    # The same parameters with another held-out set are another result; so is one whose params.toml
+    # is not even text (kept, not a traceback after the tune).
+    second = (out / "params.toml").read_bytes()
+    assert tune_command(_args(*argv, "--seed", "3", "--bound", "sway.gain=0.2:0.3",
+                              "--held-out", "seed-common-lateral-force")) == 0
+    assert len(list(out.glob("earlier-*"))) == 2 and (out / "params.toml").read_bytes() == second
+    (out / "params.toml").write_bytes(b"\xff\xfe")
+    assert tune_command(_args(*argv)) == 0
+    kept = [p / "params.toml" for p in out.glob("earlier-*")]
+    assert len(kept) == 3 and b"\xff\xfe" in [p.read_bytes() for p in kept]
 
 
 # ---------------------------------------------------------------------- parallel backends

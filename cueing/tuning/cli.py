@@ -57,22 +57,34 @@ def _once(pairs, option: str, what: str, show) -> dict:
     return values
 
 
+def _same_tune(out: Path, result) -> bool:
+    """Whether ``out`` holds ``result`` already: its ``params.toml`` reads as the same parameters,
+    and its ``result.json`` has the same filter, maneuver sets and costs (and an optimum table only
+    if ``result`` has one). Anything unreadable is another tune's."""
+    try:
+        if type(result.params).from_toml(out / "params.toml") != result.params:  # a hand edit counts too
+            return False
+        earlier, now = json.loads((out / "result.json").read_text()), result.as_dict()
+        if earlier.get("optimum") and not now.get("optimum"):
+            return False
+        # As JSON text: NaN equals NaN there, and floats round-trip exactly.
+        return all(json.dumps(earlier.get(key), sort_keys=True) == json.dumps(now.get(key), sort_keys=True)
+                   for key in ("filter", "params", "tuning", "held_out", "before", "after"))
+    except Exception:  # noqa: BLE001 - whatever is wrong with the earlier files, they are kept, not judged
+        return False
+
+
 def _keep_earlier_tune(out: Path, result) -> None:
-    """Move an earlier finished tune's files in ``out`` to ``out/earlier-<its time>/`` unless its
-    parameters are ``result``'s (a rerun): a tune with other options would replace them, and a
-    finished tune is computed work. The optima cache stays (its entries are reused by key)."""
+    """Move an earlier finished tune's files in ``out`` to ``out/earlier-<its time>/`` unless it
+    is ``result`` itself (a rerun, :func:`_same_tune`): a tune with other options would replace
+    them, and a finished tune is computed work. The optima cache stays (its entries are reused by
+    key)."""
     import time
 
     from cueing.tuning.report import REPORT_FILES
 
     earlier = out / "result.json"
-    if not earlier.is_file():
-        return
-    try:
-        same = type(result.params).from_toml(out / "params.toml") == result.params
-    except (InputError, OSError):
-        same = False  # unreadable: kept, not judged
-    if same:
+    if not earlier.is_file() or _same_tune(out, result):
         return
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(earlier.stat().st_mtime))
     keep, n = out / f"earlier-{stamp}", 1
@@ -83,7 +95,7 @@ def _keep_earlier_tune(out: Path, result) -> None:
     for name in (*type(result).FILES, *REPORT_FILES):
         if (out / name).is_file():
             (out / name).replace(keep / name)
-    print(f"cueing tune: {out} held a finished tune with other parameters; it is kept in {keep}", file=sys.stderr)
+    print(f"cueing tune: {out} held a finished tune with other results; it is kept in {keep}", file=sys.stderr)
 
 
 def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:

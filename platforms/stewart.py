@@ -93,9 +93,14 @@ def _positive(value, name: str, unit: str) -> float:
     return v
 
 
+#: What ``float`` takes but a tolerance must not be (as ``cueing.validation``'s, which platforms
+#: does not import).
+_NOT_NUMBERS = (str, bytes, bool, np.bool_)
+
+
 def _relative_tolerance(value, name: str) -> float:
     """A non-negative finite relative tolerance (not a string or a bool), else InputError."""
-    if not isinstance(value, (str, bytes, bool, np.bool_)):
+    if not isinstance(value, _NOT_NUMBERS):
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -606,7 +611,7 @@ class StewartPlatform:
         workspace.
         """
         target, single = _as_pose(lengths, "lengths")
-        if isinstance(tol, (str, bytes, bool, np.bool_)):
+        if isinstance(tol, _NOT_NUMBERS):
             raise InputError(f"tol: expected a positive number [m], got {tol!r}")
         tol = _positive(tol, "tol", "m")
         max_iter = _whole(max_iter, "max_iter", 1)

@@ -949,7 +949,7 @@ class MPCWashout:
         if self.seat is None:
             return
         seat = self.seat
-        rest = seat.allocate(1.0, 0.0).block_forces
+        rest = seat.rest_block_forces
         dn = (seat.allocate(1.1, 0.0).block_forces - rest) / 0.1   # (2,) N/g
         dy = (seat.allocate(1.0, 0.05).block_forces - rest) / 0.05  # (2,) N/g lateral
         span = seat.operating_range()

@@ -187,7 +187,9 @@ class SeatParams:
         0.12 m [assumed; adult inter-tuberosity distance is roughly 0.10-0.14 m].
     com_height : float
         Height of the centre of mass of the seated body above the seat plane, h [m], for the
-        lateral moment balance. 0.25 m [assumed; trunk-head-arms segment of a seated adult].
+        lateral moment balance. 0.20 m [assumed; the h of the pilot model's lateral load transfer
+        (``cueing.perception.PilotParams.seat_lateral_transfer`` = 2 M_b h / s), so that the seat's
+        lateral g moves as much load between the tuberosities as a vehicle's: one body, one h].
     cushion_stiffness : float
         Aircraft seat-cushion spring constant per half-body, K_s [N/m]; the seat plane lowers by
         (load_g - 1) (W/2) / K_s to reproduce the aircraft cushion's deflection. 1.21e4 N/m [seed,
@@ -238,7 +240,7 @@ class SeatParams:
     compartment_y: tuple = _Y
     compartment_volume: tuple = _VOLUME
     tuberosity_spacing: float = 0.12
-    com_height: float = 0.25
+    com_height: float = 0.20
     cushion_stiffness: float = 1.21e4
     piston_area: float = math.pi / 4.0 * 0.05 ** 2
     piston_volume: float = math.pi / 4.0 * 0.05 ** 2 * 0.045

@@ -25,6 +25,18 @@ def test_steady_start_holds_a_constant_input():
     np.testing.assert_allclose(y[:, 0], 2.5 * control.dcgain(sys), rtol=1e-9)
 
 
+def test_zero_input_after_a_steady_past_is_its_free_response():
+    # An input that is zero throughout still starts from its steady past: the state's free decay.
+    sys = control.StateSpace(*control.ssdata(_second_order()), inputs=["u"], outputs=["y"])
+    t = np.arange(0, 10, 0.01)
+    y = LinearPart(sys).simulate(np.zeros((t.size, 1)), 0.01, initial=[1.5])[:, 0]
+    x0 = -np.linalg.solve(sys.A, sys.B[:, 0]) * 1.5  # the steady state of the input 1.5
+    # Between samples Tustin takes the input as linear: the step from 1.5 to 0 is at -dt/2.
+    fine = np.arange(0, 10.01, 0.0005)
+    reference = np.interp(t + 0.005, fine, control.initial_response(sys, fine, x0).outputs)
+    np.testing.assert_allclose(y, reference, atol=1e-3 * abs(reference).max())
+
+
 def test_slow_poles_stay_accurate():
     # Canal-like poles 1/30 and 0.0625 rad/s: a polynomial form would lose digits at 1 kHz.
     sys = control.ss(control.tf([30.0, 0.0], [1.0, 0.0625 + 1 / 30, 0.0625 / 30]))

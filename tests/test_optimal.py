@@ -301,7 +301,9 @@ def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
     low, high = seat_force_region(seat)
     p = seat.params
     largest = seat.operating_range().max_load_g * p.tuberosity_force_1g   # 550 N: the compartments' whole load
-    assert 0.0 < low <= 5.0 and largest - 25.0 <= high < largest
+    # Near the corners: 10 N / 505 N (a block near zero force tilts the pan to its stroke end;
+    # near the largest sum the compartments' share of the load runs out)
+    assert 0.0 < low <= 10.0 and largest - 50.0 <= high < largest
     rng = np.random.default_rng(3)
     left, right = rng.uniform(low, high - low, (2, 40000))
     keep = left + right <= high

@@ -37,6 +37,18 @@ def test_reid_nahon_otolith_bode_point():
     assert np.degrees(np.angle(h)) == pytest.approx(-27.1, abs=0.2)
 
 
+@pytest.mark.parametrize("axis, benson", [("x", 0.063), ("y", 0.057), ("z", 0.154)])
+def test_reid_nahon_otolith_perceives_a_sustained_stimulus_at_bensons_threshold(axis, benson):
+    # Benson et al. 1986's thresholds are of the stimulus (literature.md section 2): a sustained
+    # step 10 % above one is perceived, 10 % below is not (on the output, whose DC gain is 0.4).
+    otolith = Otolith(OtolithParams.preset("reid-nahon", axis))
+    t = np.arange(0, 60, 0.01)
+    for factor, felt in ((1.1, True), (0.9, False)):
+        u = np.where(t > 1.0, factor * benson, 0.0)
+        perceived = otolith.simulate(t, u).perceived_specific_force
+        assert (np.abs(perceived[-100:]) > 0).all() == felt, factor
+
+
 @pytest.mark.parametrize("axis, gain, phase", [("roll", 0.981, 5.5), ("yaw", 0.990, 1.8)])
 def test_reid_nahon_canal_bode_points(axis, gain, phase):
     # literature.md [D]: velocity form at 1 rad/s.
@@ -108,29 +120,32 @@ def test_the_body_model_at_1_g_and_3_g_gives_appendix_c_tuberosity_pressures():
         SeatPressureParams(tuberosity_share=1.5)
 
 
-def test_a_seat_g_and_a_vehicle_g_feel_the_same_on_the_tuberosities():
-    """The sustained-force seat imitates load factor by tuberosity pressure (Appendix C: 13.7 kPa
-    per g). Its +0.3 g must feel as the vehicle's +0.3 g does in the seat channels: same load
-    change per g in the body model and in the applied pressure."""
+@pytest.mark.parametrize("load_g, lateral_g", [(1.3, 0.0), (1.0, 0.1), (1.0, -0.1)])
+def test_a_seat_g_and_a_vehicle_g_feel_the_same_on_the_tuberosities(load_g, lateral_g):
+    """The sustained-force seat imitates load factor and lateral force by tuberosity pressure
+    (Appendix C: 13.7 kPa per g). Its +0.3 g, or 0.1 g to a side, must feel as the vehicle's does
+    in the seat channels: the same load change per g in the body model and in the applied
+    pressure, and the same lateral moment balance (one body: one centre-of-mass height)."""
     from platforms import SustainedForceSeat
 
     pilot = Pilot()
     t = np.arange(0, 6, 0.01)
     step = t > 1.0
     f = np.zeros((t.size, 3))
-    f[:, 2] = -STANDARD_GRAVITY * np.where(step, 1.3, 1.0)
+    f[:, 1] = STANDARD_GRAVITY * np.where(step, lateral_g, 0.0)
+    f[:, 2] = -STANDARD_GRAVITY * np.where(step, load_g, 1.0)
     by_vehicle = pilot.perceive(HeadMotion(t, f, np.zeros_like(f)))
     seat = SustainedForceSeat()
-    per_side = (seat.allocate(1.3, 0.0).block_forces - seat.allocate(1.0, 0.0).block_forces) / (
+    per_side = (seat.allocate(load_g, lateral_g).block_forces - seat.allocate(1.0, 0.0).block_forces) / (
         seat.params.tuberosity_area / 2.0)
     extra = np.where(step[:, None], per_side, 0.0)
     by_seat = pilot.perceive(HeadMotion.at_rest(t), seat_pressure=extra)
     for channel in ("seat_left", "seat_right"):
-        peak_vehicle, peak_seat = by_vehicle.linear[:, CHANNELS.index(channel)].max(), \
-            by_seat.linear[:, CHANNELS.index(channel)].max()
+        vehicle, seat_only = (p.linear[:, CHANNELS.index(channel)] for p in (by_vehicle, by_seat))
+        peak_vehicle = vehicle[np.argmax(np.abs(vehicle))]
         # 0.3 g on the seated 13.7 kPa is 4.1 kPa before adaptation: well above the 3.4 % threshold.
-        assert peak_vehicle > 0.1 * pilot.params.seat.seated_pressure
-        assert peak_seat == pytest.approx(peak_vehicle, rel=0.02)
+        assert abs(peak_vehicle) > 0.1 * pilot.params.seat.seated_pressure
+        assert seat_only[np.argmax(np.abs(seat_only))] == pytest.approx(peak_vehicle, rel=0.02)
 
 
 def test_seat_threshold_favours_stressing():

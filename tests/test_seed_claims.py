@@ -13,6 +13,9 @@ def test_canal_impulse_turns_negative_20_to_25_s_after_it_ends():
     impulse_end = 6.0
     first_negative = case.t[np.flatnonzero(perceived < 0)[0]]
     # Seed: "about 25 seconds after the positive impulse input ends"; the issue asks 20-25 s.
+    # The linear model crosses zero 19.25 s after the end (19.55 s with the delay); the 2-deg/s
+    # threshold moves the first perceived negative later by an amount that depends on the
+    # impulse's size, which the seed does not give (case: 10 deg/s^2; 5 gives 26.3 s, 50 20.05 s).
     assert 20.0 <= first_negative - impulse_end <= 25.0
     assert perceived.max() > 0.3  # a clear positive sensation first (rad/s)
     # The cupula itself never goes negative: the reversal is adaptation.
@@ -40,6 +43,13 @@ def test_otolith_impulse_settles_and_removal_is_negative():
     after = p[t > 26.0]
     assert after.min() < -threshold  # removal sensed as a negative acceleration
     assert -after.min() < p.max()    # weaker than the onset
+    # Linear dynamics mirror the removal's undershoot on the onset's overshoot (the dead zone
+    # cancels; 4 % short: the level still decays at 25 s). With Young & Meiry's 13.2-s lead (the
+    # seed names the lead, not its value) the overshoot is 1.0 of the sustained level, so the
+    # seed's "slight" negative comes out as large as the level itself: a known deviation (a lead
+    # of 8 s would give a third of it).
+    assert -after.min() == pytest.approx(p.max() - before_removal.mean(), rel=0.06)
+    assert -after.min() > 0.9 * before_removal.mean()
 
 
 def test_otolith_doublet_enhanced_negative():
@@ -57,6 +67,15 @@ def _gain_at(name, hz):
 def test_vestibular_models_fall_off_beyond_0_1_hz(name):
     # Between 0.1 Hz and 1 Hz the gain falls by more than half (Fig. 26, 27).
     assert _gain_at(name, 1.0) < 0.5 * _gain_at(name, 0.1)
+
+
+def test_otolith_is_up_to_0_1_hz_and_the_canal_peaks_below():
+    # The otolith's gain peaks near 0.1 Hz (poles 0.03 and 0.24 Hz, lead zero 0.012 Hz). The
+    # canal's, for acceleration input, peaks near 0.01 Hz (adaptation 30 s, pole 0.0625 rad/s)
+    # and is at 0.16 of its peak by 0.1 Hz: the seed's "falling off beyond 0.1 hertz" fits it
+    # only as "falls there too".
+    assert _gain_at("otolith", 0.1) > max(_gain_at("otolith", hz) for hz in (0.01, 0.03, 0.3, 1.0))
+    assert _gain_at("canal", 0.01) > 5 * _gain_at("canal", 0.1)
 
 
 @pytest.mark.parametrize("name", ["neck_spindle", "seat_pressure"])
@@ -109,11 +128,20 @@ def test_lateral_aircraft_lags():
     # Seed: otolith about 0.5 s. We get 0.37 s (phase of the model at the 2.5 rad/s mode).
     assert 0.3 <= otolith_lag <= 0.6
     # Seed: canal about 0.25 s. We get 0.38 s: 0.08 s of canal dynamics plus the seed's own
-    # 0.3 s central delay, which the seed's 0.25 s cannot include in full.
+    # 0.3 s central delay, which the seed's 0.25 s cannot include in full (the seed's numbers
+    # disagree with each other: see the strict xfail below).
     assert 0.3 <= canal_lag <= 0.45
     linear = SemicircularCanal().with_params(delay=0.0, threshold=0.0).simulate(
         case.t, case.inputs["yaw_acceleration"]).perceived_angular_velocity
     assert seed_report.lag_s(case.inputs["yaw_rate"], linear) == pytest.approx(canal_lag - 0.3, abs=0.011)
+
+
+@pytest.mark.xfail(strict=True, reason="known deviation: the seed's canal lags its aircraft's yaw rate by about "
+                   "0.25 s, less than its own 0.3-s central delay; the model lags 0.38 s")
+def test_lateral_aircraft_canal_lag_is_the_seeds_quarter_second():
+    case = seed_report.lateral_aircraft()
+    canal_lag = seed_report.lag_s(case.inputs["yaw_rate"], case.outputs["perceived_yaw_rate"])
+    assert canal_lag == pytest.approx(0.25, abs=0.05)
 
 
 def test_neck_and_seat_respond_before_the_otolith():

@@ -128,8 +128,8 @@ class LinearPart:
                     continue
                 uj = u[:, j]
                 if steady_start:
-                    if not uj.any():
-                        continue
+                    if past[j] == 0.0 and not uj.any():
+                        continue  # at rest and staying there; a steady past of its own decays
                     sos, zi = entry
                     # sosfilt wants writable buffers; the cached sections are never modified.
                     y[:, col] += sps.sosfilt(sos, uj, zi=zi * past[j])[0]

@@ -152,7 +152,16 @@ class NeckMuscleSpindle:
     passive omega_n, zeta are read as the tissue alone (K_n, B_n), gravity being the seed's
     separate "inner positive feedback loop"; this reading gives a position servo with DC gain
     1.02, where folding gravity into omega_n would give 0.68 and not the seed's "follows
-    voluntary commands".
+    voluntary commands". (The passive head with gravity alone is then unstable, a pole at
+    +0.25 rad/s: the servo holds it up.)
+
+    The closed loop is lightly damped: poles -2.46 +- 16.15j rad/s (zeta 0.15, 2.6 Hz). The
+    spindle's gain to the disturbance peaks there at 4.4 times its DC gain, and a 4-s torque pulse
+    overshoots its plateau by about 80 % and rings for about a second. The threshold is set at DC
+    (see :class:`NeckParams`), so in threshold units the neck is 8.5 times as sensitive as the
+    lateral otolith at 2 Hz and 19 times at 2.6 Hz: a missing lateral cue near 2-3 Hz costs
+    mostly neck error. The seed's Figure 35 ("very representative of the disturbance input") is
+    not in its text to check the ringing against.
 
     References
     ----------

@@ -33,7 +33,8 @@ class OtolithParams:
     delay : float
         Processing delay [s]. None in Gum 1973's otolith model (Figure 10): 0.
     threshold : float
-        Threshold on the perceived specific force [m/s^2]. Gum 1973: about 0.005 g.
+        Threshold on the perceived specific force [m/s^2] (the output's units: a stimulus
+        threshold times ``dc_gain``). Gum 1973: about 0.005 g.
     """
 
     a: float = 0.19
@@ -59,15 +60,20 @@ class OtolithParams:
 
         ``"gum1973"``: the seed's values on every axis. ``"reid-nahon"``: Young & Meiry's
         0.4 (13.2 s + 1) / ((5.33 s + 1)(0.66 s + 1)) and the thresholds of Benson et al. 1986
-        (x 0.063, y 0.057, z 0.154 m/s^2), literature.md section 2.
+        (x 0.063, y 0.057, z 0.154 m/s^2), literature.md section 2. Benson's are thresholds of
+        the stimulus; the dead zone acts on the perceived output, whose DC gain is 0.4, so the
+        preset's threshold is 0.4 times Benson's: a sustained stimulus at Benson's threshold
+        reaches it (at his value itself the threshold would be 2.5 times his).
         """
         presets.check(name)
         if axis not in ("x", "y", "z"):
             raise InputError(f"axis: expected 'x', 'y' or 'z', got {axis!r}")
         if name == presets.GUM1973:
             return cls()
-        threshold = {"x": 0.063, "y": 0.057, "z": 0.154}[axis]
-        return cls(a=1.0 / 5.33, b=1.0 / 0.66, lead_time_constant=13.2, dc_gain=0.4, threshold=threshold)
+        dc_gain = 0.4
+        stimulus_threshold = {"x": 0.063, "y": 0.057, "z": 0.154}[axis]
+        return cls(a=1.0 / 5.33, b=1.0 / 0.66, lead_time_constant=13.2, dc_gain=dc_gain,
+                   threshold=dc_gain * stimulus_threshold)
 
 
 @dataclass(frozen=True, eq=False)

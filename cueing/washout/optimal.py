@@ -290,10 +290,11 @@ def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
     ``(low, high)``: every pair with ``F_left >= low``, ``F_right >= low`` and ``F_left + F_right
     <= high`` is a command :meth:`~platforms.SustainedForceSeat.allocate` takes without clipping
     (checked on a grid of about 2 N, from ``low`` = :data:`_SEAT_FORCE_MARGIN` and the largest sum
-    of the range of operation less that margin, lowered until the check holds). The seat's whole
+    of the range of operation less that margin, narrowed by that margin at the end that clips
+    until the check holds). The seat's whole
     range is not convex (near zero force a block's lateral share is limited by the stroke and the
     compartments' pressure, near the largest sum by the compartments' load), so the offline
-    optimum keeps to this convex part of it: 5 N / 530 N by default, against 0 N / 550 N at the
+    optimum keeps to this convex part of it: 10 N / 505 N by default, against 0 N / 550 N at the
     range's corners.
 
     Parameters
@@ -305,16 +306,22 @@ def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
     (float, float)
         The lowest block force and the highest sum of the two [N].
     """
-    low = _SEAT_FORCE_MARGIN
+    step = _SEAT_FORCE_MARGIN
+    low = step
     high = seat.operating_range().max_load_g * seat.params.tuberosity_force_1g - low
     while high > 4 * low:
         total = np.linspace(2 * low, high, 256)[:, None]
         share = np.linspace(-1.0, 1.0, 257)[None, :] * (total - 2 * low)   # F_left - F_right
         total, share = (a.ravel() for a in np.broadcast_arrays(total, share))
-        allocation = seat.allocate(*_seat_load(seat, (total + share) / 2, (total - share) / 2))
-        if not allocation.clipped.any():
+        clipped = seat.allocate(*_seat_load(seat, (total + share) / 2, (total - share) / 2)).clipped
+        if not clipped.any():
             return float(low), float(high)
-        high -= low
+        # Clipped at small loads (one block near zero force: the seat pan tilts to its stroke
+        # end) raises the lowest force; at large ones, lowers the highest sum.
+        if (total[clipped] < 0.5 * (2 * low + high)).any():
+            low += step
+        else:
+            high -= step
     raise InputError("seat: its range of operation leaves no block-force region for the offline optimum")
 
 

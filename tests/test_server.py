@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cueing.errors import InputError
+from cueing.errors import CueingError, InputError
 from cueing.server import MotionServer, ServerConfig, decode_output, encode_fg_native, encode_native
 from cueing.server import protocols as P
 from platforms import PoseTrajectory, load_platform
@@ -217,6 +217,45 @@ class _SlowWashout:
         return self.inner.step(t, f, w)
 
 
+class _FailingWashout(_SlowWashout):
+    """The classical washout, until its 120th step: then each step raises, or returns no pose."""
+
+    def __init__(self, failure):
+        super().__init__()
+        self.failure = failure
+
+    def step(self, t, f, w):
+        self.calls += 1
+        if self.calls < 120:
+            return self.inner.step(t, f, w)
+        if self.failure == "raises":
+            raise RuntimeError("the team's filter broke")
+        return object() if self.failure == "no pose" else self.inner.step(t, f, w)._replace(pose="x")
+
+
+@pytest.mark.parametrize("failure", ["raises", "no pose", "not numeric"])
+def test_a_filter_that_fails_mid_motion_is_brought_back_to_neutral(failure):
+    # A team's own filter that fails while the platform is out at speed must not take the
+    # commands with it: they brake back to neutral within the limits, and the session stops
+    # with the cause.
+    rx = Receiver()
+    run = Running(_config(rx, format="legs-bin"), washout=_FailingWashout(failure))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, run.address, 0.0, 2.0, 0, scale=2.0)
+        run.thread.join(15.0)
+    finally:
+        tx.close()
+        rx.close()
+    assert not run.thread.is_alive()
+    assert isinstance(run.error, CueingError) and "washout: its step raised" in str(run.error)
+    assert run.server.stats.filter_errors > 0
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.01  # it was well away from neutral
+    np.testing.assert_allclose(legs[-3:], np.tile(PLATFORM.neutral_legs, (3, 1)), atol=1e-9)
+
+
 def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_path):
     # A filter step that overruns makes the loop skip steps (never burst through them); the
     # session's vehicle log must still be on the filter's uniform time base, or it cannot be scored.
@@ -239,6 +278,32 @@ def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_pat
     np.testing.assert_allclose(vehicle.t, dt * np.arange(1, len(vehicle) + 1), rtol=0, atol=1e-9)
     assert len(vehicle) == stats.filter_steps + stats.skipped_steps
     assert f"(skipped {stats.skipped_steps})" in run.server.stats_text()
+
+
+def test_pose_log_holds_only_the_commands_sent(tmp_path):
+    # A send that fails (here EACCES: a broadcast address without SO_BROADCAST) reaches no
+    # platform, so the session's pose and leg logs, what scoring reads, leave it out.
+    rx = Receiver()
+    run = Running(_config(rx, log_dir=str(tmp_path)))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        seq = _send_motion(tx, run.address, 0.0, 0.6, 0)
+        destination = run.server.out_address
+        run.server.out_address = ("255.255.255.255", destination[1])
+        seq = _send_motion(tx, run.address, 0.6, 0.3, seq)
+        run.server.out_address = destination
+        _send_motion(tx, run.address, 0.9, 0.6, seq)
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
+    stats = run.server.stats
+    assert stats.send_errors > 10
+    received = np.array([decode_output(d)["t"] for _, d in rx.packets])
+    poses = np.loadtxt(tmp_path / "pose.csv", delimiter=",", comments="#", skiprows=2)
+    legs = np.loadtxt(tmp_path / "legs.csv", delimiter=",", comments="#", skiprows=2)
+    assert len(poses) == len(legs) == stats.sent == len(received)
+    np.testing.assert_array_equal(poses[:, 0], received)
 
 
 def test_loss_fade_and_return_startup_and_shutdown(tmp_path):

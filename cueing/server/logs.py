@@ -10,7 +10,7 @@ bit for bit):
   unknown and the row is the rest sample (0, 0, -9.80665, 0, 0, 0); ``inputs.csv`` says when.
 - ``pose.csv`` and ``legs.csv``: every command sent, in the :mod:`cueing.io` pose and leg-length
   layouts (``io.read_platform_log``), at the output ticks (session time [s]; a tick the loop
-  missed is absent, so the time base may have gaps).
+  missed, or whose send failed, is absent, so the time base may have gaps).
 - ``inputs.csv``: every datagram received: arrival (session time [s]), source address, size,
   verdict (``ok`` or a drop reason), the packet's own time and the decoded values (empty when
   dropped).

@@ -65,7 +65,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from cueing.errors import InputError
+from cueing.errors import CueingError, InputError
 from cueing.server import protocols
 from cueing.server.logs import SessionLog
 from cueing.server.protocols import DROP_REASONS, PacketError
@@ -264,6 +264,7 @@ class ServerStats:
     dropped: dict = field(default_factory=lambda: {r: 0 for r in DROP_REASONS})
     sent: int = 0
     send_errors: int = 0
+    filter_errors: int = 0
     late_ticks: int = 0
     filter_steps: int = 0
     skipped_steps: int = 0
@@ -318,6 +319,7 @@ class MotionServer:
         self.step_times = collections.deque(maxlen=200_000)
         self.latencies = collections.deque(maxlen=200_000)
         self._stop_requested = False
+        self.filter_error: str | None = None  # the first exception a washout's step raised
         self._closed = False
         self._open_sockets()  # first: a start that fails on an address leaves no session files behind
         try:
@@ -511,6 +513,10 @@ class MotionServer:
             self.close()
             if self.config.status:
                 sys.stderr.write("\n")
+        if self.filter_error is not None:
+            raise CueingError(f"washout: its step raised {self.filter_error}; the platform was brought back to "
+                              f"neutral within its limits and the session stopped ({self.stats.filter_errors} "
+                              f"failed steps)")
         return self.stats
 
     def _phase_shift(self, previous: float | None, arrival: float, shifts: collections.deque) -> float:
@@ -629,9 +635,18 @@ class MotionServer:
             f = (g * x[0], g * x[1], -G + g * (x[2] + G))
             w = (g * x[3], g * x[4], g * x[5])
         start = time.perf_counter()
-        cmd = self.washout.step(tau, f, w)
+        try:
+            cmd = self.washout.step(tau, f, w)
+            pose = np.asarray(cmd.pose, dtype=float)
+        except Exception as exc:  # noqa: BLE001 - a team's own filter must not stop the commands mid-motion
+            # No pose (the limiter takes it as a request for neutral: it brakes and returns within
+            # the limits), and the session fades out and stops; run() then raises with the cause.
+            self.stats.filter_errors += 1
+            if self.filter_error is None:
+                self.filter_error = f"{type(exc).__name__}: {exc} (at session time {tau:.3f} s)"
+            self._stop_requested = True
+            pose = np.full(6, np.nan)
         self.step_times.append(time.perf_counter() - start)
-        pose = np.asarray(cmd.pose, dtype=float)
         self._filter_prev = self._filter_pose
         self._filter_pose = pose if pose.shape == (6,) else np.full(6, np.nan)
         self._filter_time = tau
@@ -662,7 +677,12 @@ class MotionServer:
             self.engagement = e
         if self.engagement == 0.0 and target == 0.0 and not self._filter_clean:
             # faded out: restart the filter from rest, so that the return ramps in from a clean neutral
+            # (its own limiter too, if it has one: it models the filter's commands, not the platform,
+            # which the output limiter holds)
             self.washout.reset()
+            inner = getattr(self.washout, "limiter", None)
+            if isinstance(inner, SafetyLimiter):
+                inner.reset()
             self._filter_pose = np.zeros(6)
             self._filter_prev = np.zeros(6)
             self._history = collections.deque([(self._filter_time, np.zeros(6))], maxlen=4)
@@ -700,8 +720,10 @@ class MotionServer:
             payload = self.encoder(t, safe, legs, self.stats.sent, self._input_seq, flags)
             self.out_sock.sendto(payload, self.out_address)
             self.stats.sent += 1
+            delivered = True
         except OSError:
             self.stats.send_errors += 1
+            delivered = False
         sent = time.perf_counter() - self._t0
         if self._pending:
             self.latencies.extend(sent - a for a in self._pending)
@@ -711,7 +733,7 @@ class MotionServer:
             self.stats.min_margin_m = margin
         self._margin = margin
         self.last_command = (t, safe, list(legs))
-        if self.log:
+        if self.log and delivered:  # the pose log holds what the platform was sent: scoring reads it so
             self.log.command(t, safe.tolist(), legs)
 
     # ------------------------------------------------------------------ reporting
@@ -726,6 +748,7 @@ class MotionServer:
         sys.stderr.write(f"\r{now:7.1f} s  in {s.received} ok {s.valid} dropped {s.dropped_total}"
                          f"{' (' + drops + ')' if drops else ''}  out {s.sent}"
                          f"{f' SEND ERRORS {s.send_errors}' if s.send_errors else ''}"
+                         f"{f' FILTER ERRORS {s.filter_errors}' if s.filter_errors else ''}"
                          f"{f' late {s.late_ticks}' if s.late_ticks else ''}  step p99 {p99:.3f} ms  "
                          f"margin {1e3 * getattr(self, '_margin', math.nan):.0f} mm  {state}   ")
         sys.stderr.flush()
@@ -748,7 +771,8 @@ class MotionServer:
         lines += [f"  dropped {k:<10} {v}" for k, v in d["dropped"].items() if v]
         lines.append(f"commands sent {d['sent']} (send errors {d['send_errors']}, late ticks {d['late_ticks']}, "
                      f"limited {d['limited']})")
-        lines.append(f"filter steps {d['filter_steps']} (skipped {d['skipped_steps']}), telemetry losses {d['losses']}, "
+        lines.append(f"filter steps {d['filter_steps']} (skipped {d['skipped_steps']}), failed {d['filter_errors']}, "
+                     f"telemetry losses {d['losses']}, "
                      f"time resyncs {d['resyncs']}")
         for key, label in (("step_time", "filter step"), ("packet_to_command", "packet in to command out")):
             p = d[key]

@@ -137,8 +137,10 @@ def test_placeholders_give_the_same_as_stdin_stdout(short):
 def test_callable_around_classical_step_reproduces_classical_run(dutch_roll):
     classical = ClassicalWashout(platform=PLATFORM, dt=DT)
     inner = ClassicalWashout(platform=PLATFORM, dt=DT)
+    # A filter's reset keeps its limiter's state (a platform's, moving or not): a replay on the
+    # inner filter's virtual platform resets that too.
     wrapped = CallableWashout(lambda t, s: inner.step(t, s.specific_force, s.angular_velocity).pose,
-                              PLATFORM, DT, name="classical.step", reset=inner)
+                              PLATFORM, DT, name="classical.step", reset=lambda: (inner.reset(), inner.limiter.reset()))
     first = wrapped.run(dutch_roll)
     inner.step(0.0, [5.0, 0, -9.0], [0.3, 0, 0])  # dirty the inner state: run must reset it
     again = wrapped.run(dutch_roll)

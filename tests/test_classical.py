@@ -489,6 +489,7 @@ def test_violent_steps_stay_inside(platform_name, params):
     ([0.0, 0.0, -60.0 * G], [0.0, 0.0, 0.0]),
     ([0.0, 0.0, -G], [0.0, -1e6, 0.0]),
     ([0.0, 0.0, -G], [0.0, 0.0, 51.0]),        # rad/s
+    ([10**400, 0.0, -G], [0.0, 0.0, 0.0]),     # an int no float holds
 ])
 def test_a_sample_beyond_the_plausible_is_no_motion(bad_force, bad_rates):
     # A glitch in an otherwise still input: rejected like a NaN, so the filter goes on exactly as
@@ -517,7 +518,9 @@ def test_run_takes_a_sample_beyond_the_plausible_as_step_does():
     alpha[[80, 120]] = 0.0
     washout = ClassicalWashout(platform=PLATFORM)
     trajectory, seat = washout.run_with_seat(motion)
+    assert washout.invalid_samples == 2  # counted as step counts them
     clean, clean_seat = washout.run_with_seat(HeadMotion(t, rest, rates, alpha))
+    assert washout.invalid_samples == 0
     assert np.array_equal(trajectory.pose, clean.pose) and np.array_equal(seat.lateral_g, clean_seat.lateral_g)
     washout.reset()
     commands = [washout.step(tk, f, w) for tk, f, w in zip(t, motion.specific_force, motion.angular_velocity)]
@@ -550,3 +553,29 @@ def test_a_force_beyond_one_g_tilts_as_one_g(params):
     assert tilt.lp_zeta == 1.0
     assert np.abs(poses[1][:, 3]).max() < 1.001 * 0.01 * tilt.lp_omega / math.e
     assert np.abs(np.degrees(poses[1][t >= 5.0, 3])).max() < 0.02
+
+
+@pytest.mark.parametrize("kind", ["classical", "mpc"])
+def test_a_reset_mid_motion_brakes_back_to_neutral_and_a_run_leaves_the_platform_where_it_was(kind):
+    # The filter's reset is not the platform's: out at 0.16 m and moving, the commands after a
+    # reset must brake back to neutral within the limits (the limiter restarting at neutral made
+    # a one-sample jump of 0.165 m, 16.5 m/s). A whole-maneuver run on the same filter starts from
+    # neutral and hands the limiter back its state.
+    from cueing.washout.mpc import MPCWashout
+
+    make = ClassicalWashout if kind == "classical" else MPCWashout
+    washout = make(platform=PLATFORM, dt=0.01, seat=None)
+    poses = []
+    for k in range(800):
+        if k == 150:
+            washout.run(HeadMotion.at_rest(np.arange(0.0, 1.0, 0.01)))
+            washout.reset()
+        f = (0.0, 2.0 * STANDARD_GRAVITY if 10 <= k < 150 else 0.0, -STANDARD_GRAVITY)
+        poses.append(washout.step(k * 0.01, f, (0.0, 0.0, 0.0)).pose)
+    poses = np.array(poses)
+    assert np.abs(PLATFORM.leg_lengths(poses[149]) - PLATFORM.neutral_legs).max() > 0.05  # far out
+    report = PLATFORM.check(PoseTrajectory(0.01 * np.arange(802), np.vstack([np.zeros((2, 6)), poses])))
+    assert report.ok, report.violations[:3]
+    # Back to neutral (the classical's within 2 s, to the bit; the MPC, whose plan starts where
+    # the limiter says the platform is, washes out slower: legs within 2 cm after 6.5 s).
+    assert np.abs(PLATFORM.leg_lengths(poses[-1]) - PLATFORM.neutral_legs).max() < 0.03

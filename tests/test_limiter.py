@@ -238,7 +238,8 @@ def test_nan_burst_mid_motion_is_braked_not_dropped(platform):
 
 
 @pytest.mark.parametrize("bad", [np.full(6, np.nan), [np.inf, 0, 0, 0, 0, 0], np.zeros(5), np.zeros((2, 6)),
-                                 "surge", None, [0, 0, 0, 0, 0, float("-inf")], np.zeros(7)])
+                                 "surge", None, [0, 0, 0, 0, 0, float("-inf")], np.zeros(7),
+                                 [10**400, 0, 0, 0, 0, 0]])
 def test_step_never_raises_on_garbage(bad):
     platform = load_platform("hexapod-1.2m")
     limiter = SafetyLimiter(platform, DT)

@@ -328,6 +328,15 @@ def test_unreachable_maneuver_is_named_or_dropped():
     assert "surge-hold" in result.options["dropped"]
 
 
+def test_a_maneuver_that_starts_moving_is_unreachable_from_neutral_at_rest():
+    # The platform starts at neutral and at rest: a maneuver whose log starts mid-roll (0.6 rad/s)
+    # asks the roll channel to start at speed at once. Only the limiter could hold that inside,
+    # so no parameter set is feasible, and the tune says which maneuver and why, before searching.
+    rolling = HeadMotion(SWAY.t, SWAY.specific_force, np.tile([0.6, 0.0, 0.0], (len(SWAY), 1)))
+    with pytest.raises(InputError, match=r"rolling: .*acceleration limit.*at t = 0 s"):
+        tune({"rolling": rolling, "surge-hold": SURGE}, free=FREE, budget=20, popsize=5, **QUIET)
+
+
 # ---------------------------------------------------------------------- result files and the CLI
 def test_result_saves_and_loads(small_tune, tmp_path):
     small_tune.save(tmp_path)

@@ -236,7 +236,7 @@ class _BlackBox:
                     ax, ay, az = angular_acceleration
                     a = (float(ax), float(ay), float(az))
                     valid = math.isfinite(sum(a))
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):  # 10**400 is an int no float holds
                     valid = False
         if not valid:
             self.invalid_samples += 1

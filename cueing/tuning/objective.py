@@ -200,7 +200,18 @@ class _Replay:
 
 
 def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object]:
-    """(largest use, its kind, the report) of a pose array on time base ``t``."""
+    """(largest use, its kind, the report) of a pose array on time base ``t``.
+
+    The poses are checked after two samples at neutral, at rest (at ``t[0] - 2 dt`` and
+    ``t[0] - dt``): the safety limiter and the platform start there, so a first pose away from
+    neutral, or moving, is a jump in speed and acceleration that the check must see (a
+    maneuver starting mid-roll asked 0.3 rad/s at once, passed the check alone and was held
+    inside by the limiter).
+    """
+    t = np.asarray(t, dtype=float)
+    dt = (t[-1] - t[0]) / (t.size - 1) if t.size > 1 else 1.0
+    t = np.concatenate([[t[0] - 2.0 * dt, t[0] - dt], t])
+    pose = np.vstack([np.zeros((2, 6)), np.asarray(pose, dtype=float)])
     report = platform.check(PoseTrajectory(t, pose))
     uses = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
             "acceleration": float(np.max(report.acceleration_use))}

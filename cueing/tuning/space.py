@@ -32,7 +32,10 @@ parameter          default bounds   note
 The tilt-rate constraint of the issue ("the tilt rate below the rotation threshold") is met by
 construction: the tilt channel's rate limit is what bounds its rate, and its upper bound is the
 smallest canal threshold of the pilot. Bounds or a fixed value above that threshold are an
-:class:`~cueing.errors.InputError`, so no tuned filter can tilt faster than the pilot can feel.
+:class:`~cueing.errors.InputError`, so no tuned filter tilts faster than that threshold. That
+is a bound on the tilt's rate, not on what the canals make of it: a tilt that reverses at the
+limit rate is felt briefly (the canal's response to a change of rate overshoots; a reversal at
+2 deg/s is perceived at up to 2.8 deg/s), and the perception error's canal channels score it.
 (The rotational channels' own rates are *intended* cues, judged by the perception error.)
 
 The MPC washout's weights (:class:`~cueing.washout.mpc.MPCWeights`) form the second family, with

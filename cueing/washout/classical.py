@@ -13,9 +13,12 @@
       the spring loop of :mod:`cueing.washout.loops`, compiled where a C compiler is)
 
 The channels work in the platform's base frame with head axes taken as base axes (the
-Reid & Nahon transformations L_IS and T_s are the identity at the platform's small angles);
-the felt motion (:func:`cueing.felt_motion.felt_motion`) is exact, so the perception error shows
-what that approximation costs.
+Reid & Nahon transformations L_IS and T_s taken as the identity). That also leaves out the
+gravity that the rotational channels' own angles tilt into the felt force, g sin(angle): first
+order in the angle, the order of the cues (on the C172 roll into a turn the defaults' roll
+gives up to 0.65 m/s^2 of false lateral force, against the vehicle's 0.47). The felt motion
+(:func:`cueing.felt_motion.felt_motion`) is exact, so the perception error scores it, and the
+residual seat drive makes up part of it.
 
 References
 ----------
@@ -292,7 +295,7 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
         fx, fy, fz = specific_force
         wx, wy, wz = angular_velocity
         sample = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # 10**400 is an int no float holds
         return None
     f_max, w_max = MAX_SPECIFIC_FORCE, MAX_ANGULAR_VELOCITY
     # NaN fails every comparison, so it is rejected with inf and the out-of-range values.
@@ -302,6 +305,13 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
     return None
 
 
+def implausible_samples(motion: HeadMotion) -> np.ndarray:
+    """(T,) bool: the samples of ``motion`` that :func:`vehicle_sample` rejects (a component beyond
+    :data:`~cueing.motion.MAX_SPECIFIC_FORCE` or :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`)."""
+    f, w = motion.specific_force, motion.angular_velocity
+    return (np.abs(f) > MAX_SPECIFIC_FORCE).any(axis=1) | (np.abs(w) > MAX_ANGULAR_VELOCITY).any(axis=1)
+
+
 def plausible_motion(motion: HeadMotion) -> HeadMotion:
     """``motion`` with each sample that :func:`vehicle_sample` rejects (a component beyond
     :data:`~cueing.motion.MAX_SPECIFIC_FORCE` or :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`) as
@@ -309,10 +319,10 @@ def plausible_motion(motion: HeadMotion) -> HeadMotion:
     a filter's ``run`` takes, so that it gives what ``step`` gives sample by sample. (A
     ``HeadMotion`` may hold any finite size: the felt motion of a platform that leaves its
     envelope can be absurd, and is scored as such.)"""
-    f, w = motion.specific_force, motion.angular_velocity
-    beyond = (np.abs(f) > MAX_SPECIFIC_FORCE).any(axis=1) | (np.abs(w) > MAX_ANGULAR_VELOCITY).any(axis=1)
+    beyond = implausible_samples(motion)
     if not beyond.any():
         return motion
+    f, w = motion.specific_force, motion.angular_velocity
     f, w, alpha = f.copy(), w.copy(), motion.angular_acceleration.copy()
     f[beyond] = (0.0, 0.0, -STANDARD_GRAVITY)
     w[beyond] = 0.0
@@ -442,7 +452,10 @@ class ClassicalWashout:
         self.reset()
 
     def reset(self) -> None:
-        """Back to rest at neutral."""
+        """The filter back to rest at neutral; its safety limiter keeps the platform's state, so
+        commands after a reset while the platform moves brake it back to neutral within the
+        limits. (Whole maneuvers, :meth:`run`, start the limiter at neutral at rest and give it
+        back its state after.)"""
         for f in (*self._translational, *self._rotational, *self._tilt_lp, *self._sustained_lp,
                   *(first for first in self._first_order if first is not None)):
             f.reset()
@@ -450,7 +463,9 @@ class ClassicalWashout:
         self._spring = [(0.0, 0.0)] * 6  # stiffening channels: position (or angle), its rate
         self._spring_input = [0.0] * 6  # and their last input
         self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
-        self.limiter.reset()
+        # The limiter keeps the platform's state: after a reset mid-motion the commands brake back
+        # to neutral within the limits (a reset of it too made one 16-m/s jump there).
+        self.limiter.reset_counts()
         self.invalid_samples = 0
         self.last_desired_pose = None
 
@@ -526,7 +541,9 @@ class ClassicalWashout:
         """Tilt angles [rad] whose gravity component gives the low-passed specific force [m/s^2],
         within the angle limit (arrays, one sample or all).
 
-        Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi).
+        Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi)
+        (ZYX angles give -g sin(phi) cos(theta): with both tilts the roll delivers 2-3 % less
+        lateral force than the target, at the 15-deg limit on both 3.4 %; left as is).
         NumPy's ``arcsin`` in both ``step`` and ``run`` (not ``math.asin`` in one of them): the
         two then agree to the last bit on any machine, whatever NumPy's SIMD loop is there.
         """
@@ -661,6 +678,7 @@ class ClassicalWashout:
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
         self.reset()
+        self.invalid_samples = int(np.count_nonzero(implausible_samples(motion)))  # as step counts them
         motion = plausible_motion(motion)
         n = len(motion)
         dev = motion.specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
@@ -694,9 +712,9 @@ class ClassicalWashout:
         :meth:`request` of ``motion``: the platform trajectory and the seat command."""
         poses = request.poses
         self.last_desired_pose = poses
-        self.limiter.reset()
         dev = plausible_motion(motion).specific_force + np.array([0.0, 0.0, STANDARD_GRAVITY])
-        safe = self.limiter.run(poses)
+        with self.limiter.from_neutral():
+            safe = self.limiter.run(poses)
         trajectory = PoseTrajectory(motion.t, safe)
         if self.seat is None:
             return trajectory, None
@@ -712,5 +730,11 @@ class ClassicalWashout:
         return trajectory, SeatCommand(motion.t, load, lateral)
 
     def run(self, motion: HeadMotion) -> PoseTrajectory:
-        """The platform trajectory for a whole maneuver (from rest; resets first)."""
+        """The platform trajectory for a whole maneuver (from rest; resets first).
+
+        After it the limiter's counters and flags (``limiter.limited_count``, ``limiter.last_run``)
+        and ``invalid_samples`` describe the run, and the limiter is back in the state it had
+        before (a platform being stepped is where it was); the filter's stepping state does not
+        continue the run: call :meth:`reset` before stepping again.
+        """
         return self.run_with_seat(motion)[0]

@@ -14,6 +14,7 @@ transparent stretches through in one vectorised pass and steps only around the l
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -197,7 +198,12 @@ class SafetyLimiter:
     (``SolverError``, e.g. near a singular pose), the limiter tries the maximum-braking legs
     ``L[k-1] + vb dt``; if that fails too it holds the previous pose (``v[k] = 0``, which keeps the
     stroke and the speed limit but may exceed the acceleration limit when the legs were moving).
-    Both are flagged (``last_fallback``) and counted; neither was seen in the tests.
+    Both are flagged (``last_fallback``) and counted. Neither is seen in the tests, but both are
+    reachable: ``hexapod-24in``'s stroke box reaches past its workspace boundary (a singular
+    surface, about 4 mm from three corners of the box), and a request held at
+    ``[0.67, 0, 0.381, 0, 0.51, 0]`` drives the limiter there, where the held pose gives 18.8 m/s^2
+    against its 6.9. The limiter has no guard on the Jacobian's
+    conditioning yet.
 
     **What limiting does to the motion.** Clipping each leg on its own changes the shape of the
     pose (a pure surge request may come out with some pitch and heave), not only its size. That is
@@ -255,11 +261,39 @@ class SafetyLimiter:
     # ------------------------------------------------------------------ state
 
     def reset(self) -> None:
-        """Back to the neutral pose at rest (``L[-1] = L[-2] = neutral legs``); counters to zero."""
+        """Back to the neutral pose at rest (``L[-1] = L[-2] = neutral legs``); counters to zero.
+
+        Only for a platform that is at neutral and at rest: the next command starts from there.
+        A filter's own ``reset`` keeps the limiter's state (:meth:`reset_counts`), so a reset
+        while the platform moves brakes it back to neutral rather than jumping there.
+        """
         self._L = list(self._neutral_legs)  # L[k-1]
         self._v = [0.0] * 6  # v[k-1] = (L[k-1] - L[k-2]) / dt
         self._Ld = list(self._neutral_legs)  # desired legs of the previous request
         self._pose = self._neutral_pose  # previous output pose (FK warm start)
+        self.reset_counts()
+
+    @contextlib.contextmanager
+    def from_neutral(self):
+        """Within: the limiter starts at neutral at rest (a whole maneuver, offline); after: back
+        in the state it had before (the platform's, if one is being stepped), with the run's
+        counters, flags and :attr:`last_run`."""
+        saved = (list(self._L), list(self._v), list(self._Ld), self._pose)
+        self.reset()
+        try:
+            yield self
+        finally:
+            self._L, self._v, self._Ld, self._pose = saved
+
+    def motion_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(pose [m, rad], pose rate [m/s, rad/s]) of the last command: where the platform is and
+        how it moves, the rate from the legs' speeds through the Jacobian at that pose."""
+        pose = np.array(self._pose, dtype=float)
+        rate = np.linalg.solve(self.platform.jacobian(pose), np.array(self._v, dtype=float))
+        return pose, rate
+
+    def reset_counts(self) -> None:
+        """Counters and flags to zero; the state (the platform's last commands) stays."""
         self.last_limited = False
         self.last_invalid = False
         self.last_fallback = False
@@ -411,7 +445,7 @@ class SafetyLimiter:
         else:
             try:
                 a = np.asarray(pose, dtype=float)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):  # 10**400 is an int no float holds
                 return None
             if a.shape != (6,):
                 return None

@@ -1007,8 +1007,12 @@ class MPCWashout:
     # ------------------------------------------------------------------ state
 
     def reset(self) -> None:
-        """Back to rest at neutral: platform, pilot states, plan, counters, limiter."""
+        """Back to rest at neutral: platform model, pilot states, plan, counters; the safety limiter
+        keeps the platform's state (a reset mid-motion brakes back to neutral, never jumps)."""
         self._s = np.zeros(self._ns)
+        # The platform model starts where the limiter says the platform is (at neutral at rest
+        # unless the reset came mid-motion: then the plan brakes from there, not from neutral).
+        self._s[:6], self._s[6:12] = self.limiter.motion_state()
         self._xv = np.zeros(self._npil)
         self._started = False
         self._u_prev = np.zeros(6)
@@ -1018,7 +1022,7 @@ class MPCWashout:
         self._k = 0
         self._J_ref = None
         self.jacobian_updates = 0
-        self.limiter.reset()
+        self.limiter.reset_counts()  # it keeps the platform's state: a reset mid-motion brakes, never jumps
         self.stats = MPCStats()
         self.invalid_samples = 0
         self.last_desired_pose = None
@@ -1491,9 +1495,6 @@ class MPCWashout:
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:
             raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
-        self.reset()
-        if self.preview:
-            self.set_preview(motion)
         n = len(motion)
         poses = np.empty((n, 6))
         desired = np.empty((n, 6))
@@ -1502,12 +1503,16 @@ class MPCWashout:
         flags = np.zeros((3, n), dtype=bool)  # the limiter's limited, invalid, fallback
         f, w = motion.specific_force, motion.angular_velocity
         limiter = self.limiter
-        for k in range(n):
-            c = self.step(motion.t[k], f[k], w[k])
-            poses[k] = c.pose
-            desired[k] = self._requested
-            load[k], lateral[k] = c.seat_load_g, c.seat_lateral_g
-            flags[:, k] = limiter.last_limited, limiter.last_invalid, limiter.last_fallback
+        with limiter.from_neutral():
+            self.reset()
+            if self.preview:
+                self.set_preview(motion)
+            for k in range(n):
+                c = self.step(motion.t[k], f[k], w[k])
+                poses[k] = c.pose
+                desired[k] = self._requested
+                load[k], lateral[k] = c.seat_load_g, c.seat_lateral_g
+                flags[:, k] = limiter.last_limited, limiter.last_invalid, limiter.last_fallback
         self.last_desired_pose = desired
         # Stepped, not run, through the limiter: its per-sample record is made here (the OMCT reads
         # which samples of its window it changed).

@@ -115,7 +115,9 @@ def test_large_steps(platform, dof, sign):
     report = assert_safe(platform, DT, out)
     assert np.array_equal(out[:k0], q[:k0])
     assert limiter.last_run.limited[k0:].all()
-    assert report.stroke_use.max() > 0.99  # it went as far as it could
+    legs = platform.leg_lengths(out)
+    # it went as far as it could (to the limiter's box: 10 mm in from the stroke on hexapod-24in)
+    assert max(legs.max() - limiter.length_max, limiter.length_min - legs.min()) > -0.005
     assert report.acceleration_use.max() > 0.99  # and as fast as allowed
     assert np.abs(limiter.leg_velocity).max() < 1e-9  # at rest at the end
     assert out[-1, dof] * sign > 0  # in the requested direction
@@ -570,6 +572,44 @@ def test_bad_arguments():
 
 def test_limits_are_just_inside_the_platform_limits(platform):
     limiter = SafetyLimiter(platform, DT, margin=1e-6)
-    assert limiter.length_min == platform.leg_min + 1e-6 and limiter.length_max == platform.leg_max - 1e-6
+    inward = 1e-6 + limiter.conditioned_margin
+    assert limiter.length_min == platform.leg_min + inward and limiter.length_max == platform.leg_max - inward
     assert 0 < platform.leg_speed_max - limiter.speed_max < 1e-6 * platform.leg_speed_max
     assert 0 < platform.leg_accel_max - limiter.accel_max < 1e-6 * platform.leg_accel_max
+
+
+@pytest.mark.parametrize("name, inward", [("hexapod-1.2m", 0.0), ("hexapod-24in", 0.010)])
+def test_every_leg_combination_the_limiter_allows_is_a_well_conditioned_pose(name, inward):
+    # The limiter clips each leg on its own, so any combination inside its box may be asked of the
+    # forward kinematics. hexapod-24in's whole stroke box reaches past a singular surface (three of
+    # its corners have no pose near neutral): the limiter keeps 10 mm in from each end there.
+    from cueing.washout.limiter import MIN_JACOBIAN_RATIO
+
+    platform = load_platform(name)
+    limiter = SafetyLimiter(platform, DT)
+    assert limiter.conditioned_margin == pytest.approx(inward, abs=1e-12)
+    rng = np.random.default_rng(1)
+    legs = rng.uniform(limiter.length_min, limiter.length_max, (4000, 6))
+    corners = np.where(rng.random((4000, 6)) < 0.5, limiter.length_min, limiter.length_max)
+    for box in (legs, corners):
+        poses = platform.forward_kinematics(box, max_iter=50)
+        ratio = np.abs(np.linalg.det(platform.jacobian(poses))) / abs(np.linalg.det(platform.jacobian(np.zeros(6))))
+        assert ratio.min() >= MIN_JACOBIAN_RATIO and np.abs(poses[:, 3:]).max() < 0.5 * math.pi
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.002])
+def test_a_request_held_near_the_singular_corner_stays_inside_the_limits(dt):
+    # Held here, hexapod-24in's full stroke box led the limiter to legs its forward kinematics could
+    # not solve, and the fallback's held pose broke the acceleration limit (18.8 m/s^2 against 6.9).
+    platform = load_platform("hexapod-24in")
+    limiter = SafetyLimiter(platform, dt)
+    requests = np.tile([0.67, 0.0, 0.381, 0.0, 0.51, 0.0], (int(3.0 / dt), 1))
+    out = limiter.run(requests)
+    assert not limiter.last_run.fallback.any()
+    assert_safe(platform, dt, out)
+
+
+def test_a_stroke_with_singular_combinations_everywhere_is_refused():
+    platform = load_platform("hexapod-1.2m").with_limits(name="long-stroke", leg_min=1.0, leg_max=2.0)
+    with pytest.raises(InputError, match=r"platform: expected a stroke whose legs can take every combination"):
+        SafetyLimiter(platform, DT)

@@ -15,6 +15,7 @@ transparent stretches through in one vectorised pass and steps only around the l
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -24,7 +25,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from cueing.errors import InputError, SolverError
 from platforms.stewart import StewartPlatform
 
-__all__ = ["SafetyLimiter", "LimiterRecord"]
+__all__ = ["SafetyLimiter", "LimiterRecord", "conditioned_margin"]
 
 #: Relative margin on the speed and acceleration limits, on top of the check's own 1e-9 tolerance.
 LIMIT_RTOL = 1e-9
@@ -47,6 +48,75 @@ FK_MAX_ITER = 8
 #: The vectorised scan passes a sample through only when it is transparent with this much to spare;
 #: any sample closer to a bound is left to step() itself.
 SCAN_TOL = 1e-12
+
+#: Least ``|det J| / |det J(neutral)|`` the limiter's leg box may reach (see
+#: :func:`conditioned_margin`): well away from a singular pose, where forward kinematics fails.
+MIN_JACOBIAN_RATIO = 0.15
+
+#: Step [m] by which :func:`conditioned_margin` narrows the leg box.
+CONDITIONED_STEP = 1e-3
+
+_CONDITIONED = {}  # platform geometry -> conditioned_margin
+
+
+def _leg_box_points(low: float, high: float) -> np.ndarray:
+    """(640, 6) leg vectors of the box [low, high]^6: its 64 corners and three points on each of
+    its 192 edges."""
+    unit = [np.array(c, dtype=float) for c in itertools.product((0.0, 1.0), repeat=6)]
+    edges = []
+    for corner in unit:
+        for j in np.flatnonzero(corner == 0.0):
+            for f in (0.25, 0.5, 0.75):
+                p = corner.copy()
+                p[j] = f
+                edges.append(p)
+    return low + np.array(unit + edges) * (high - low)
+
+
+def conditioned_margin(platform: StewartPlatform) -> float:
+    """Distance [m] from each stroke end that keeps every leg vector of the limiter well-conditioned.
+
+    The limiter lets each leg go anywhere in its stroke, so every combination of the six must be a
+    pose it can solve for, well away from a singular one. Checked on the box's corners and edges
+    (:func:`_leg_box_points`): forward kinematics, continued out from neutral, converges, with ``|det J|`` at least
+    :data:`MIN_JACOBIAN_RATIO` of neutral's and the angles within 90 deg (the physical assembly).
+    The box is narrowed by :data:`CONDITIONED_STEP` until that holds: 0 on ``hexapod-1.2m`` (its
+    corners at 0.54), 10 mm on ``hexapod-24in``, whose whole stroke box reaches past a singular
+    surface (a request held there drove the limiter to a pose its forward kinematics could not
+    solve, and the held pose of the fallback gave 18.8 m/s^2 against 6.9). Cached per geometry.
+
+    Raises
+    ------
+    InputError
+        Even a quarter of the stroke in from each end is not well-conditioned.
+    """
+    key = (np.asarray(platform.base_joints, dtype=float).tobytes(),
+           np.asarray(platform.platform_joints, dtype=float).tobytes(),
+           np.asarray(platform.neutral_position, dtype=float).tobytes(), float(platform.leg_min),
+           float(platform.leg_max))
+    if key in _CONDITIONED:
+        return _CONDITIONED[key]
+    neutral = abs(float(np.linalg.det(platform.jacobian(np.zeros(6)))))
+    quarter = 0.25 * (platform.leg_max - platform.leg_min)
+    steps = 0
+    while (margin := steps * CONDITIONED_STEP) <= quarter:
+        legs = _leg_box_points(platform.leg_min + margin, platform.leg_max - margin)
+        poses = np.zeros((legs.shape[0], 6))
+        try:  # continued out from neutral, so that each solve stays on the physical assembly
+            for f in (0.25, 0.5, 0.75, 1.0):
+                poses = platform.forward_kinematics(platform.neutral_legs + f * (legs - platform.neutral_legs),
+                                                    guess=poses, max_iter=50)
+        except SolverError:
+            poses = None
+        if poses is not None and np.abs(poses[:, 3:]).max() < 0.5 * math.pi:
+            ratio = np.abs(np.linalg.det(platform.jacobian(poses))) / neutral
+            if ratio.min() >= MIN_JACOBIAN_RATIO:
+                _CONDITIONED[key] = margin
+                return margin
+        steps += 1
+    raise InputError(f"platform: expected a stroke whose legs can take every combination of lengths away from a "
+                     f"singular pose, got {platform.name!r}, singular or unsolvable even {quarter:.3g} m in from "
+                     f"each stroke end")
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,12 +268,14 @@ class SafetyLimiter:
     (``SolverError``, e.g. near a singular pose), the limiter tries the maximum-braking legs
     ``L[k-1] + vb dt``; if that fails too it holds the previous pose (``v[k] = 0``, which keeps the
     stroke and the speed limit but may exceed the acceleration limit when the legs were moving).
-    Both are flagged (``last_fallback``) and counted. Neither is seen in the tests, but both are
-    reachable: ``hexapod-24in``'s stroke box reaches past its workspace boundary (a singular
-    surface, about 4 mm from three corners of the box), and a request held at
-    ``[0.67, 0, 0.381, 0, 0.51, 0]`` drives the limiter there, where the held pose gives 18.8 m/s^2
-    against its 6.9. The limiter has no guard on the Jacobian's
-    conditioning yet.
+    Both are flagged (``last_fallback``) and counted. To keep them out of reach the limiter's leg
+    box is the stroke narrowed by :func:`conditioned_margin`, so that every combination of legs in
+    it is a well-conditioned pose: ``hexapod-24in``'s whole stroke box reaches past a singular
+    surface (about 4 mm from three of its corners), where a request held at
+    ``[0.67, 0, 0.381, 0, 0.51, 0]`` drove the limiter to a pose it could not solve for and the
+    held pose gave 18.8 m/s^2 against its 6.9; with 10 mm in from each end it holds. (The box is
+    checked on its corners and edges, not everywhere: a platform whose singular surface cuts
+    into the box's interior only would still reach the fallback.)
 
     **What limiting does to the motion.** Clipping each leg on its own changes the shape of the
     pose (a pure surge request may come out with some pitch and heave), not only its size. That is
@@ -232,8 +304,10 @@ class SafetyLimiter:
         self.platform = platform
         self.dt = dt
         self.margin = margin
-        self.length_min = platform.leg_min + margin
-        self.length_max = platform.leg_max - margin
+        # Every combination of legs in the box must be a well-conditioned pose (conditioned_margin).
+        self.conditioned_margin = conditioned_margin(platform)
+        self.length_min = platform.leg_min + margin + self.conditioned_margin
+        self.length_max = platform.leg_max - margin - self.conditioned_margin
         neutral = platform.neutral_legs
         if not (neutral.min() > self.length_min and neutral.max() < self.length_max):
             raise InputError(f"margin: expected a margin that keeps every neutral leg inside the stroke "

@@ -15,7 +15,8 @@ import pytest
 
 from cueing.errors import InputError
 from cueing.server import protocols as P
-from platforms import load_platform
+from cueing.washout.limiter import pose_reach
+from platforms import PoseTrajectory, load_platform
 
 sys.path.insert(0, str(Path(__file__).parent / "data"))
 from jsbsim_fg_client import FOOT, FlightGearClient  # noqa: E402
@@ -240,8 +241,8 @@ _FIELD = re.compile(r"<(\d+)>|\{(\w+):(\d+)(le)?\}")
 
 def _template_ranges(platform) -> dict:
     """Axis -> the (low, high) a template field scales onto 0 .. 2^BITS - 1 (the module docstring's)."""
-    ex = platform.excursion_limits()
-    ranges = {a: (ex.negative[k], ex.positive[k]) for k, a in enumerate(P.POSE_AXES)}
+    low, high = pose_reach(platform)
+    ranges = {a: (low[k], high[k]) for k, a in enumerate(P.POSE_AXES)}
     ranges.update({a: (platform.leg_min, platform.leg_max) for a in P.LEG_AXES})
     return ranges
 
@@ -264,18 +265,47 @@ def _decode_template(spec: str, data: bytes, ranges: dict):
     return [values.get(a) for a in P.POSE_AXES], [values.get(a) for a in P.LEG_AXES]
 
 
+@pytest.mark.parametrize("name", ["hexapod-1.2m", "hexapod-24in"])
+def test_a_pose_template_covers_every_pose_the_limiter_commands(name):
+    # Scaled onto the single-axis excursion limits, a pose template clamped reachable poses: a
+    # smooth command inside the envelope decoded to legs 4.5 mm out of the stroke, and a surge
+    # oscillation across the clamp to 26 m/s^2. Its ranges are the limiter box's reach now.
+    from cueing.washout.limiter import SafetyLimiter
+
+    platform = load_platform(name)
+    limiter = SafetyLimiter(platform, 0.01)
+    low, high = pose_reach(platform)
+    rng = np.random.default_rng(3)
+    legs = rng.uniform(limiter.length_min, limiter.length_max, (4000, 6))
+    corners = np.where(rng.random((4000, 6)) < 0.5, limiter.length_min, limiter.length_max)
+    for box in (legs, corners):
+        poses = platform.forward_kinematics(box, max_iter=50)
+        assert (poses > low).all() and (poses < high).all()
+    # The review's command, through a 32-bit pose template and back: what the platform decodes is
+    # what was sent, inside the envelope.
+    spec = "template:<255>{x:32}{y:32}{z:32}{roll:32}{pitch:32}{yaw:32}"
+    enc = P.Encoder(spec, platform)
+    t = 0.01 * np.arange(600)
+    target = np.array([0.2747, 0.0429, 0.0863, 0.0182, 0.1533, -0.0735])
+    sent = limiter.run(target * (0.5 - 0.5 * np.cos(np.pi * np.minimum(t / 4.0, 1.0)))[:, None])
+    ranges = _template_ranges(platform)
+    decoded = np.array([_decode_template(spec, enc(0.0, q, platform.leg_lengths(q)), ranges)[0] for q in sent])
+    np.testing.assert_allclose(decoded, sent, atol=1e-8)
+    assert platform.check(PoseTrajectory(t, decoded)).ok
+
+
 def test_leg_quantum_bounds_the_leg_error_of_a_pose_template():
     # What the server's limiter leaves as headroom: the legs of the decoded pose are within it.
     platform = load_platform("hexapod-1.2m")
-    ex = platform.excursion_limits()
+    low, high = pose_reach(platform)
     rng = np.random.default_rng(7)
-    poses = rng.uniform(ex.negative, ex.positive, (4000, 6))
+    poses = rng.uniform(low, high, (4000, 6))
     radius = np.linalg.norm(platform.platform_joints, axis=1).max()
     ranges = _template_ranges(platform)
     for spec, bits in (("template:<255>{x:8}{y:8}{z:8}{roll:8}{pitch:8}{yaw:8}", (8,) * 6),
                        ("template:{x:16}{y:16le}{z:8}{roll:16}{pitch:24}{yaw:8}", (16, 16, 8, 16, 24, 8))):
         enc = P.Encoder(spec, platform)
-        half = (ex.positive - ex.negative) / (2.0 ** np.array(bits) - 1) / 2
+        half = (high - low) / (2.0 ** np.array(bits) - 1) / 2
         assert enc.leg_quantum_m == pytest.approx(half[:3].sum() + radius * half[3:].sum(), rel=1e-12)
         legs = platform.leg_lengths(poses)
         decoded = np.array([_decode_template(spec, enc(0.0, q, L), ranges)[0] for q, L in zip(poses, legs)])
@@ -300,8 +330,8 @@ def test_leg_quantum_of_a_leg_template_is_half_a_step_and_of_a_float_format_zero
         error = np.abs(decoded - legs).max()
         assert enc.leg_quantum_m * 0.9 < error <= enc.leg_quantum_m * (1 + 1e-9)
     # Legs and pose fields together: the larger of the two bounds; an axis twice: its coarser field.
-    ex = platform.excursion_limits()
-    half_x8, half_leg8 = (ex.positive[0] - ex.negative[0]) / 255 / 2, platform.stroke / 255 / 2
+    low, high = pose_reach(platform)
+    half_x8, half_leg8 = (high[0] - low[0]) / 255 / 2, platform.stroke / 255 / 2
     quantum = {spec: P.Encoder("template:" + spec, platform).leg_quantum_m
                for spec in ("{leg1:8}{x:16}", "{leg1:32}{x:8}", "{x:16}{x:8}", "<1><2>")}
     assert quantum == {"{leg1:8}{x:16}": half_leg8, "{leg1:32}{x:8}": pytest.approx(half_x8, rel=1e-12),

@@ -71,7 +71,9 @@ little-endian::
 is a literal byte, ``{axis:BITS}`` an unsigned big-endian integer of 8, 16, 24 or 32 bits (append
 ``le`` for little-endian, ``{x:16le}``) scaling the axis's range linearly onto ``0 .. 2^BITS - 1``
 (clamped). Axes ``leg1``..``leg6`` range over ``[leg_min, leg_max]``; ``x, y, z, roll, pitch,
-yaw`` over the platform's excursion limits (``StewartPlatform.excursion_limits``). A template's
+yaw`` over what the safety limiter's commands can reach on each (``cueing.washout.limiter.pose_reach``:
+the range over the whole leg box, widened by 5 %; the single-axis excursion limits, used before,
+clamped reachable poses, and the platform decoded legs up to 4.5 mm out of the stroke). A template's
 datagram is at most 65507 bytes (:data:`MAX_UDP_PAYLOAD`); what its rounding can move a leg by is
 ``Encoder.leg_quantum_m``.
 """
@@ -88,6 +90,7 @@ from urllib.parse import parse_qs, urlsplit
 from cueing.errors import InputError
 # A component beyond these (50 g, 50 rad/s) is garbage, not motion: the packet is dropped ("range").
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY
+from cueing.washout.limiter import pose_reach
 
 FOOT = 0.3048
 
@@ -370,8 +373,8 @@ class Encoder:
           most the sum over the pose fields present of half the field's step times that factor
           (an axis in two fields counts once, with its coarser field).
 
-        It bounds rounding only: a pose beyond a template axis's range (the platform's excursion
-        limit on that axis alone) is clamped to it, by more than this.
+        It bounds rounding only: a pose beyond a template axis's range would be clamped to it, by
+        more than this; the ranges cover every pose the limiter commands (:func:`pose_reach`).
 
     Raises
     ------
@@ -413,8 +416,8 @@ _TOKEN = re.compile(r"<(\d+)>|\{(\w+):(\d+)(le)?\}")
 
 
 def _parse_template(text: str, platform) -> list:
-    ex = platform.excursion_limits()
-    ranges = {a: (float(ex.negative[k]), float(ex.positive[k])) for k, a in enumerate(POSE_AXES)}
+    low, high = pose_reach(platform)
+    ranges = {a: (float(low[k]), float(high[k])) for k, a in enumerate(POSE_AXES)}
     ranges.update({a: (float(platform.leg_min), float(platform.leg_max)) for a in LEG_AXES})
     items, pos = [], 0
     for m in _TOKEN.finditer(text):

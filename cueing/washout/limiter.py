@@ -25,7 +25,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from cueing.errors import InputError, SolverError
 from platforms.stewart import StewartPlatform
 
-__all__ = ["SafetyLimiter", "LimiterRecord", "conditioned_margin"]
+__all__ = ["SafetyLimiter", "LimiterRecord", "conditioned_margin", "pose_reach"]
 
 #: Relative margin on the speed and acceleration limits, on top of the check's own 1e-9 tolerance.
 LIMIT_RTOL = 1e-9
@@ -56,7 +56,10 @@ MIN_JACOBIAN_RATIO = 0.15
 #: Step [m] by which :func:`conditioned_margin` narrows the leg box.
 CONDITIONED_STEP = 1e-3
 
-_CONDITIONED = {}  # platform geometry -> conditioned_margin
+#: Share of each pose coordinate's span by which :func:`pose_reach` widens it on both sides.
+REACH_WIDENING = 0.05
+
+_CONDITIONED = {}  # platform geometry -> (conditioned_margin, the poses of its box's corners and edges)
 
 
 def _leg_box_points(low: float, high: float) -> np.ndarray:
@@ -90,6 +93,25 @@ def conditioned_margin(platform: StewartPlatform) -> float:
     InputError
         Even a quarter of the stroke in from each end is not well-conditioned.
     """
+    return _conditioned_box(platform)[0]
+
+
+def pose_reach(platform: StewartPlatform) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high), shape (6,) each: the range of each pose coordinate [m, rad] over the limiter's
+    leg box (the stroke less :func:`conditioned_margin`), widened by :data:`REACH_WIDENING` of its
+    span on both sides: what a command of the limiter may reach on each axis with the others
+    free. From the poses of the box's corners and edges (the extremes of a coordinate are at
+    legs on their limits); 4000 random leg vectors of the box stay inside it on the built-in
+    platforms. On ``hexapod-1.2m`` it reaches up to 27 % past the single-axis excursion limits.
+    """
+    margin, poses = _conditioned_box(platform)
+    low, high = poses.min(axis=0), poses.max(axis=0)
+    span = high - low
+    return low - REACH_WIDENING * span, high + REACH_WIDENING * span
+
+
+def _conditioned_box(platform: StewartPlatform) -> tuple[float, np.ndarray]:
+    """(:func:`conditioned_margin`, the (640, 6) poses of that box's corners and edge points)."""
     key = (np.asarray(platform.base_joints, dtype=float).tobytes(),
            np.asarray(platform.platform_joints, dtype=float).tobytes(),
            np.asarray(platform.neutral_position, dtype=float).tobytes(), float(platform.leg_min),
@@ -111,8 +133,8 @@ def conditioned_margin(platform: StewartPlatform) -> float:
         if poses is not None and np.abs(poses[:, 3:]).max() < 0.5 * math.pi:
             ratio = np.abs(np.linalg.det(platform.jacobian(poses))) / neutral
             if ratio.min() >= MIN_JACOBIAN_RATIO:
-                _CONDITIONED[key] = margin
-                return margin
+                _CONDITIONED[key] = margin, poses
+                return margin, poses
         steps += 1
     raise InputError(f"platform: expected a stroke whose legs can take every combination of lengths away from a "
                      f"singular pose, got {platform.name!r}, singular or unsolvable even {quarter:.3g} m in from "

@@ -24,6 +24,7 @@ from cueing.tuning.result import TuneResult, summarise
 from cueing.tuning.search import Progress, Search, TuningInterrupted, read_checkpoint
 from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
+from platforms.seat import SeatParams
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
 DEFAULT_TUNING = (
@@ -258,6 +259,14 @@ def _attribution(ctx: Context, start, tuned, free) -> dict:
     return out
 
 
+def _settings(params) -> dict:
+    """``toml_io.to_dict(params)`` without the fields left at None (derived ones, such as a threshold
+    from the model's gain): ``toml_io.from_dict`` gives them back as the defaults they were."""
+    def strip(d):
+        return {k: strip(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+    return strip(toml_io.to_dict(params))
+
+
 def _unreachable(ctx: Context) -> dict:
     """{maneuver: reason} for the maneuvers even the most conservative parameter set cannot keep inside.
 
@@ -490,6 +499,10 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                  "margin": float(margin), "envelope": bool(envelope), "backend": backend_name,
                  "dropped": dropped, "at_bounds": space.at_bounds(best.x),
                  "tilt_rate_max_deg_s": math.degrees(space.tilt_rate_max),
+                 # what the report's time histories are scored with, as the tune scored them
+                 "head_position": [float(v) for v in common["head_position"]],
+                 "pilot": _settings(pilot.params), "weights": _settings(weights),
+                 "seat": None if seat is None else ("default" if seat.params == SeatParams() else "custom"),
                  "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
         elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished",
         attribution=attribution)

@@ -832,6 +832,12 @@ class SustainedForceSeat:
         and vent time constants (:attr:`time_constant`, 79 ms by default). Valid for pressure
         errors inside the controller's proportional band (about +-0.9 g for the blocks); larger
         steps are slew-limited and slower than this model.
+
+        Away from 1 g the small-signal response depends on its direction, and the one time
+        constant matches neither: filling takes 79 ms at every load, venting 156 ms at 0.25 g and
+        46 ms at 3 g (63 % of a 0.02-g step: 79 ms measured at 2.5 g against the model's 62 ms,
+        140 ms at 0.3 g against 101 ms). At 1 g the two agree within 1 %; the evaluation and the
+        MPC use 1 g.
         """
         import control
 
@@ -878,7 +884,10 @@ class SustainedForceSeat:
             Commanded lateral specific force [g] (positive right); zero if omitted.
         max_step : float
             Largest integration sub-step [s]; each sample interval is split into
-            ceil(dt / max_step) equal sub-steps.
+            ceil(dt / max_step) equal sub-steps. The default 10 ms suits the blocks (79 ms) but
+            not the compartments (5-44 ms): on a 1-to-3 g step their pressures are about 10 %
+            off (546 Pa on a 5.4-kPa swing) against 10-us steps, the blocks' about 1 %; use
+            1 ms or less where the compartments matter.
 
         Returns
         -------

@@ -174,16 +174,16 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     assert compiled_cache_directory() == tmp_path
     old_solver = tmp_path / "optimal_motion-0123456789abcdef01234567.casadi"  # an earlier version's cache
     old_solver.write_bytes(b"\0" * 100)
-    # 2 samples per interval and 2 s: small libraries to compile (the stage of 2 intervals' Hessian
-    # still takes most of the test's time) and a quick solve.
+    # 2 samples per interval and 2 s: small libraries to compile and a quick solve. Compiled on
+    # stages of one interval only (the compiled stage of 2, the default, took 40 of this test's
+    # 60 s; stages of several intervals are checked uncompiled, the compiling is the same code).
     motion = _head("jsbsim-c172x-dutch-roll", 2.0)
     kw = dict(interval=0.02)
     reference = optimal_motion(motion, PLATFORM, **kw)
     others = {"ipopt, stages of 3 intervals": dict(stage_intervals=3),
               "fatrop": dict(solver="fatrop", stage_intervals=1),
               "fatrop, stages of 4 intervals": dict(solver="fatrop", stage_intervals=4),
-              "fatrop, compiled": dict(solver="fatrop", compile=True, stage_intervals=1),
-              "fatrop, compiled stages of 2 intervals": dict(solver="fatrop", compile=True, stage_intervals=2)}
+              "fatrop, compiled": dict(solver="fatrop", compile=True, stage_intervals=1)}
     for label, options in others.items():
         result = optimal_motion(motion, PLATFORM, **kw, **options)
         assert result.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), label
@@ -194,14 +194,13 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
     libraries = sorted(tmp_path.glob("interval_*.so"))
     assert not old_solver.exists()
     assert len(list(tmp_path.glob("fatrop_ocp-*.so"))) == 1   # Fatrop's OCP interface, compiled once
-    # One library per function (the values and the derivatives) and stage shape (1 and 2
-    # intervals), and an index of them per stage shape.
-    assert [p.name.split("-")[0] for p in libraries] == [f"interval_{name}" for name in ("grad", "hess", "jac", "value")
-                                                         for _ in range(2)]
-    assert len(list(tmp_path.glob("interval-*.json"))) == 2
+    # One library per function (the values and the derivatives) of the stage shape, and an index.
+    assert [p.name.split("-")[0] for p in libraries] == [f"interval_{name}" for name in ("grad", "hess", "jac", "value")]
+    assert len(list(tmp_path.glob("interval-*.json"))) == 1
     stamps = [os.stat(p).st_mtime_ns for p in libraries]
     # Built again (another maneuver length, the same interval): the compiled libraries are reused.
-    problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, **kw)
+    problem = OptimalProblem(len(motion) - 37, motion.dt, PLATFORM, solver="fatrop", compile=True, stage_intervals=1,
+                             **kw)
     assert problem.compiled and sorted(tmp_path.glob("interval_*.so")) == libraries
     assert [os.stat(p).st_mtime_ns for p in libraries] == stamps
     # Libraries the indexes name are gone: they are compiled again (the same source, the same
@@ -210,7 +209,7 @@ def test_fatrop_stages_and_compiled_derivatives_find_the_ipopt_optimum(tmp_path,
         if library.name.startswith("interval_value"):
             library.unlink()
     OptimalProblem(len(motion), motion.dt, PLATFORM, solver="fatrop", compile=True, stage_intervals=1, **kw)
-    again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled stages of 2 intervals"])
+    again = optimal_motion(motion, PLATFORM, **kw, **others["fatrop, compiled"])
     assert sorted(tmp_path.glob("interval_*.so")) == libraries
     assert again.objective == pytest.approx(reference.objective, rel=3e-3)
 

@@ -37,7 +37,8 @@ def from_dict(cls, data, where: str = ""):
     Parameters
     ----------
     cls : type
-        A (frozen) dataclass whose fields are numbers, strings, bools or nested dataclasses.
+        A (frozen) dataclass whose fields are numbers, strings, bools, tuples of numbers or nested
+        dataclasses.
     data : dict
     where : str
         Prefix for error messages (file name and enclosing table).
@@ -54,6 +55,10 @@ def from_dict(cls, data, where: str = ""):
         kind = hints.get(name)
         if dataclasses.is_dataclass(kind):
             kwargs[name] = from_dict(kind, value, f"{where}{name}.")
+        elif kind is tuple and isinstance(value, (list, tuple)):  # a tuple of numbers (an array field)
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+                raise InputError(f"{where}{name}: expected an array of numbers, got {value!r}")
+            kwargs[name] = tuple(float(v) for v in value)
         elif isinstance(value, bool) or not isinstance(value, (int, float, str)):
             if kind is bool and isinstance(value, bool):
                 kwargs[name] = value

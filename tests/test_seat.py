@@ -410,3 +410,16 @@ def test_bad_simulate_inputs():
         SEAT.linear_system(load_g=5.0)
     with pytest.raises(InputError, match="params"):
         SustainedForceSeat(params={"body_seat_weight": 550})
+
+
+def test_seat_parameters_round_trip_through_a_dict():
+    # What a tune records of its seat (its JSON result) gives the same seat back.
+    import json
+
+    from cueing import toml_io
+
+    params = SeatParams(com_height=0.3, compartment_area=tuple(0.9 * a for a in SeatParams().compartment_area))
+    back = toml_io.from_dict(SeatParams, json.loads(json.dumps(toml_io.to_dict(params))))
+    assert back == params and isinstance(back.compartment_area, tuple)
+    with pytest.raises(InputError, match=r"compartment_area: expected an array of numbers, got \[0.1, 'x'\]"):
+        toml_io.from_dict(SeatParams, {"compartment_area": [0.1, "x"]})

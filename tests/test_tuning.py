@@ -350,20 +350,25 @@ def test_result_saves_and_loads(small_tune, tmp_path):
         TuneResult.load(tmp_path / "elsewhere")
 
 
-def test_the_reports_time_histories_are_scored_as_the_tune_scored():
+@pytest.mark.parametrize("seat", ["none", "custom"])
+def test_the_reports_time_histories_are_scored_as_the_tune_scored(seat, tmp_path):
     # The report's time histories were evaluated with the default pilot, weights, head and seat,
     # whatever the tune had used: their cost differed from the tune's own tables.
     from cueing.cost import CostWeights
     from cueing.perception import Pilot
     from cueing.tuning.report import _evaluations
+    from platforms import SeatParams, SustainedForceSeat
 
-    result = tune({"sway-doublet": SWAY}, free=FREE, budget=10, popsize=5, seed=1, start=START, seat=None,
-                  head_position=(0.0, 0.0, -0.6), weights=CostWeights(neck=0.2, otolith_y=3.0),
-                  pilot=Pilot("reid-nahon"), **QUIET)
+    custom = SustainedForceSeat(SeatParams(com_height=0.3, tuberosity_spacing=0.14))
+    result = tune({"sway-doublet": SWAY}, free=FREE, budget=10, popsize=5, seed=1, start=START,
+                  seat=None if seat == "none" else custom, head_position=(0.0, 0.0, -0.6),
+                  weights=CostWeights(neck=0.2, otolith_y=3.0), pilot=Pilot("reid-nahon"), **QUIET)
+    result.save(tmp_path)
+    result = TuneResult.load(tmp_path)  # what a report of a saved tune reads
     before, after = _evaluations(result, "sway-doublet", PLATFORM, SWAY)
     assert before.cost.total == pytest.approx(result.before["sway-doublet"]["total"], rel=1e-9)
     assert after.cost.total == pytest.approx(result.after["sway-doublet"]["total"], rel=1e-9)
-    assert after.seat_command is None
+    assert (after.seat_command is None) == (seat == "none")
 
 
 def test_report_has_figures_and_plots(small_tune, tmp_path):

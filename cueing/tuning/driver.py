@@ -24,7 +24,6 @@ from cueing.tuning.result import TuneResult, summarise
 from cueing.tuning.search import Progress, Search, TuningInterrupted, read_checkpoint
 from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
-from platforms.seat import SeatParams
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
 DEFAULT_TUNING = (
@@ -502,7 +501,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                  # what the report's time histories are scored with, as the tune scored them
                  "head_position": [float(v) for v in common["head_position"]],
                  "pilot": _settings(pilot.params), "weights": _settings(weights),
-                 "seat": None if seat is None else ("default" if seat.params == SeatParams() else "custom"),
+                 "seat": None if seat is None else _settings(seat.params),
                  "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
         elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished",
         attribution=attribution)

@@ -14,19 +14,20 @@ from cueing.tuning.result import TuneResult, _cut, _short
 def _evaluations(result: TuneResult, name: str, platform, motion=None):
     """Evaluate start and tuned parameters on one maneuver (for the time-history plots), with the
     tune's pilot, weights, head position and seat (a result saved before they were recorded: the
-    defaults; a custom seat: the default seat, as the report says)."""
+    defaults)."""
     from cueing import maneuvers, toml_io
     from cueing.cost import CostWeights
     from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate
     from cueing.perception import Pilot, PilotParams
     from cueing.tuning.objective import make_washout
-    from platforms import SustainedForceSeat
+    from platforms import SeatParams, SustainedForceSeat
 
     options = result.options
     head = options.get("head_position", DEFAULT_HEAD_POSITION)
     pilot = Pilot(toml_io.from_dict(PilotParams, options["pilot"])) if "pilot" in options else Pilot()
     weights = toml_io.from_dict(CostWeights, options["weights"]) if "weights" in options else None
-    seat = None if options.get("seat", "default") is None else SustainedForceSeat()
+    seat = options.get("seat", {})
+    seat = None if seat is None else SustainedForceSeat(toml_io.from_dict(SeatParams, seat))
     motion = maneuvers.load(name) if motion is None else motion
     return [evaluate(make_washout(p, platform, motion.dt, seat, pilot, head), motion, platform, pilot=pilot,
                      weights=weights, head_position=head)
@@ -204,9 +205,7 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
               f"![perception per channel]({channels_png.name})", "",
               f"![leg use]({use_png.name})", "",
               f"![convergence]({convergence_png.name})", "",
-              f"Time histories on {_short(maneuver, 60)} (the tuning maneuver with the largest cut)"
-              + (", drawn with the default seat (the tune's own seat parameters are not in its result)"
-                 if result.options.get("seat") == "custom" else "") + ":", "",
+              f"Time histories on {_short(maneuver, 60)} (the tuning maneuver with the largest cut):", "",
               "![perception, start](perception_before.png)", "", "![perception, tuned](perception_after.png)", "",
               "![legs, tuned](legs_after.png)", "",
               ("Files: `params.toml` (load with `MPCWeights.from_toml` or `cueing run --filter mpc --params`), "

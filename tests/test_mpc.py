@@ -796,6 +796,25 @@ def test_the_optimum_is_at_or_below_the_mpc_and_the_classical():
         assert best.cost.total <= other.cost.total * (1 + 1e-6) + 1e-9, type(washout).__name__
 
 
+def test_the_mpcs_seat_forces_are_the_allocations_over_the_whole_range():
+    # The MPC's fast seat forces clipped only a block's force at zero: above about 3.1 g, where
+    # the allocation gives less lateral force (the compartments' pressure runs out), they were up
+    # to 780 N off.
+    m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET)
+    seat = m.seat
+    span = seat.operating_range()
+    rng = np.random.default_rng(5)
+    load = rng.uniform(span.min_load_g, span.max_load_g, 3000)
+    load[:300] = rng.uniform(3.0, span.max_load_g, 300)
+    lateral = rng.uniform(-1.0, 1.0, 3000)
+    allocation = seat.allocate(load, lateral)
+    expected = (allocation.block_forces - seat.rest_block_forces) * (
+        m.pilot.params.seat.load_area / (seat.params.tuberosity_area / 2.0))
+    fast = np.array([m._seat_force(n, ny) for n, ny in zip(load, lateral)])
+    scale = np.abs(expected).max()
+    assert np.abs(fast - expected).max() < 0.005 * scale  # 1.8 N of 1300
+
+
 def test_the_seat_in_the_prediction_model_is_the_seat_the_evaluation_sees():
     # The MPC's seat states (the force the sustained-force seat adds on each side, through its
     # small-signal lag) against what evaluate() derives from the seat commands it sent: the same

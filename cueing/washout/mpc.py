@@ -963,16 +963,25 @@ class MPCWashout:
         area_ratio = pp.seat.load_area / (seat.params.tuberosity_area / 2.0)
         self._seat_dn = (-pp.seat.body_mass) / (0.5 * (dn[0] + dn[1]) * area_ratio)  # g per m/s^2 of df_z
         self._seat_dy = pp.seat_lateral_transfer / (0.5 * (dy[0] - dy[1]) * area_ratio)  # g per m/s^2 of df_y
-        self._seat_alloc = (rest, dn, dy, area_ratio)
+        # The largest lateral force the allocation gives at each load, either way (a block cannot
+        # pull; near the largest load the compartments' pressure runs out first): a table of its
+        # square, which is about linear where it falls to zero at the largest load (a square root).
+        loads = np.linspace(span.min_load_g, span.max_load_g, 1001)
+        reach = [seat.allocate(loads, np.full(loads.size, side)).lateral_g ** 2 for side in (-10.0, 10.0)]
+        self._seat_alloc = (rest, dn, dy, area_ratio, loads, reach[0], reach[1])
 
     def _seat_force(self, load: float, lateral: float) -> np.ndarray:
         """Force-equivalent [N] (pressure change x the pilot's load area) of a seat command on (left, right).
 
-        The allocation linearised at 1 g, with what a block cannot do: push below zero (the other
-        side then carries the whole load, as :meth:`SustainedForceSeat.allocate` does); 1000x
-        cheaper than the allocation itself, which the 100-Hz loop cannot afford.
+        The block forces are linear in the load and the lateral force; the lateral force is first
+        scaled to what the allocation gives at that load (:meth:`SustainedForceSeat.allocate`: a
+        block cannot push below zero, and above about 3.1 g the compartments' pressure allows less;
+        a table over the range, interpolated on its square). 1000x cheaper than the allocation itself, which the
+        100-Hz loop cannot afford.
         """
-        rest, dn, dy, area_ratio = self._seat_alloc
+        rest, dn, dy, area_ratio, loads, left_sq, right_sq = self._seat_alloc
+        lateral = min(max(lateral, -math.sqrt(float(np.interp(load, loads, left_sq)))),
+                      math.sqrt(float(np.interp(load, loads, right_sq))))
         total = rest.sum() + dn.sum() * (load - 1.0)
         left = min(max(rest[0] + dn[0] * (load - 1.0) + dy[0] * lateral, 0.0), total)
         return (np.array([left, total - left]) - rest) * area_ratio

@@ -123,6 +123,11 @@ class PerceptionError:
         for name, p in (("vehicle", vehicle), ("simulator", simulator)):
             if not isinstance(p, Perception):
                 raise InputError(f"{name}: expected Perception, got {type(p).__name__}")
+            # The errors are in this pilot's thresholds: another pilot's perception (another model
+            # or preset) would be scored silently in the wrong units (3.4x on a reid-nahon pair).
+            if p.origin is not None and p.origin[0] != self.pilot.params:
+                raise InputError(f"{name}: expected a perception by this cost's pilot (its thresholds are the "
+                                 f"errors' units), got one by a pilot with other parameters")
         if vehicle.t.shape != simulator.t.shape or not np.allclose(vehicle.t, simulator.t, rtol=0, atol=1e-9):
             raise InputError("simulator: expected the vehicle's time base; resample explicitly")
         rest = np.array([vehicle.rest[name] for name in CHANNELS])

@@ -109,7 +109,7 @@ def _maneuver(maneuver) -> HeadMotion:
 
 
 def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weights: CostWeights | None = None,
-             head_position=DEFAULT_HEAD_POSITION, vehicle: Perception | None = None) -> Evaluation:
+             head_position=None, vehicle: Perception | None = None) -> Evaluation:
     """Run ``washout`` on ``maneuver`` and score what the pilot feels.
 
     Parameters
@@ -124,8 +124,12 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     pilot : Pilot, optional
         Default ``Pilot()`` (gum1973).
     weights : CostWeights, optional
-    head_position : array_like, shape (3,)
-        Pilot's head in the platform frame [m].
+    head_position : array_like, shape (3,), optional
+        Pilot's head in the platform frame [m]. Default: the washout's own ``head_position`` (the
+        head its tilt pivot, residual seat or prediction model works with), else
+        :data:`~cueing.felt_motion.DEFAULT_HEAD_POSITION` (1 m above the platform's origin). (The
+        default was that 1 m whatever the washout's: a filter built for a 1.4-m head was scored
+        at 1 m, 5 % off on the 737 Dutch roll.)
     vehicle : Perception, optional
         The vehicle's perception if already computed (tuning scores many filters on one maneuver).
     """
@@ -136,6 +140,9 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
         platform = load_platform(platform)
     if not callable(getattr(washout, "run", None)):
         raise InputError(f"washout: expected a filter with run(motion) -> PoseTrajectory, got {type(washout).__name__}")
+    if head_position is None:
+        head_position = getattr(washout, "head_position", None)
+        head_position = DEFAULT_HEAD_POSITION if head_position is None else head_position
     head = validation.signal(head_position, 3, None, "head_position")
     pilot = Pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):

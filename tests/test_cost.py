@@ -94,3 +94,18 @@ def test_time_bases_must_match(pilot):
     b = pilot.perceive(HeadMotion.at_rest(np.arange(120) * 0.01))
     with pytest.raises(InputError, match="simulator: expected the vehicle's time base"):
         PerceptionError(pilot)(a, b)
+
+
+def test_another_pilots_perception_is_refused(pilot):
+    # The errors are in the cost's pilot's thresholds: a reid-nahon pair scored by the gum1973
+    # cost (or the other way round) came out 3.4x off, with no error.
+    t = np.arange(0, 10, 0.01)
+    motion = _lateral_motion(2.0, t)
+    other = Pilot("reid-nahon")
+    theirs = other.perceive(motion), other.perceive(HeadMotion.at_rest(t))
+    assert PerceptionError(other)(*theirs).total > 0
+    for cost, label in ((PerceptionError(pilot), "vehicle"), (PerceptionError(pilot, CostWeights(neck=2.0)), "vehicle")):
+        with pytest.raises(InputError, match=f"{label}: expected a perception by this cost's pilot"):
+            cost(*theirs)
+    with pytest.raises(InputError, match="simulator: expected a perception by this cost's pilot"):
+        PerceptionError(pilot)(pilot.perceive(motion), theirs[1])

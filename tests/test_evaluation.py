@@ -100,6 +100,20 @@ def test_platform_is_taken_from_the_washout():
     assert ev.envelope.ok and ev.trajectory.pose.shape[1] == 6
 
 
+def test_the_head_is_taken_from_the_washout():
+    # A filter built for a 1.4-m head (its tilt pivot and residual seat work there) was scored at
+    # the default 1 m: 5 % off on the 737 Dutch roll. Now at its own head, unless told otherwise.
+    from cueing.felt_motion import felt_motion
+
+    head = (0.0, 0.0, -1.4)
+    washout = ClassicalWashout(platform="hexapod-1.2m", head_position=head)
+    own = evaluate(washout, "jsbsim-737-dutch-roll")
+    np.testing.assert_allclose(own.felt.specific_force, felt_motion(own.trajectory, head).specific_force)
+    at_one_metre = evaluate(washout, "jsbsim-737-dutch-roll", head_position=(0.0, 0.0, -1.0))
+    assert own.cost.total != pytest.approx(at_one_metre.cost.total, rel=0.01)
+    assert own.cost.total == evaluate(washout, "jsbsim-737-dutch-roll", head_position=head).cost.total
+
+
 class _Lurch:
     """A washout whose first command is a 40-ms lateral lurch of 1 m/s^2 (then it coasts and stops),
     from a platform tilted 2 deg in roll at rest."""

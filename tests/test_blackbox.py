@@ -23,7 +23,7 @@ from cueing.evaluation import evaluate
 from cueing.scoring import blackbox
 from cueing.scoring.blackbox import CallableWashout, ExternalWashout, MotionSample
 from cueing.washout import ClassicalWashout, WashoutCommand
-from platforms import load_platform
+from platforms import PoseTrajectory, load_platform
 
 PROGRAM = Path(__file__).parent / "data" / "external_filter.py"
 BATCH = [sys.executable, str(PROGRAM)]
@@ -597,3 +597,19 @@ def test_absurd_program_pose_is_the_filters_error_unless_limited(mode, column, v
     with ExternalWashout(command, PLATFORM, DT, mode=mode, limit=True) as limited:
         trajectory = limited.run(short)
     assert PLATFORM.check(trajectory).ok and np.abs(trajectory.pose).max() > 1e-3  # limited, not ignored
+
+
+def test_a_reset_mid_motion_brakes_back_to_neutral():
+    # The wrapper's limiter kept no state across a reset: out at 0.16 m of sway and moving, the
+    # next command was at neutral (11.2 m/s of leg speed against 0.5).
+    resets = []  # the function holds 0.16 m of sway until its second reset (the first: at its start)
+    wrapped = CallableWashout(lambda t, s: [0.0, 0.16 if len(resets) < 2 else 0.0, 0, 0, 0, 0], PLATFORM, DT,
+                              name="sway", reset=lambda: resets.append(None), limit=True)
+    poses = [wrapped.step(k * DT, [0.0, 0.0, -9.80665], [0.0, 0.0, 0.0]).pose for k in range(200)]
+    wrapped.reset()
+    poses += [wrapped.step((200 + k) * DT, [0.0, 0.0, -9.80665], [0.0, 0.0, 0.0]).pose for k in range(400)]
+    poses = np.array(poses)
+    assert abs(poses[199, 1]) > 0.1
+    report = PLATFORM.check(PoseTrajectory(DT * np.arange(602), np.vstack([np.zeros((2, 6)), poses])))
+    assert report.ok, report.violations[:2]
+    np.testing.assert_allclose(poses[-1], 0.0, atol=1e-9)

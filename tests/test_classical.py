@@ -564,15 +564,21 @@ def test_a_reset_mid_motion_brakes_back_to_neutral_and_a_run_leaves_the_platform
     from cueing.washout.mpc import MPCWashout
 
     make = ClassicalWashout if kind == "classical" else MPCWashout
-    washout = make(platform=PLATFORM, dt=0.01, seat=None)
-    poses = []
+    washout = make(platform=PLATFORM, dt=0.01)
+    poses, lateral = [], []
     for k in range(800):
         if k == 150:
             washout.run(HeadMotion.at_rest(np.arange(0.0, 1.0, 0.01)))
             washout.reset()
         f = (0.0, 2.0 * STANDARD_GRAVITY if 10 <= k < 150 else 0.0, -STANDARD_GRAVITY)
-        poses.append(washout.step(k * 0.01, f, (0.0, 0.0, 0.0)).pose)
+        command = washout.step(k * 0.01, f, (0.0, 0.0, 0.0))
+        poses.append(command.pose)
+        lateral.append(command.seat_lateral_g)
     poses = np.array(poses)
+    # The seat after the reset: no jump read from neutral (the residual drive read a 0.16-m one:
+    # -239 g of lateral force asked, a 3.1-g load). 0.89 g is the residual of the platform's tilt
+    # (felt, and no longer asked for), while it brakes back.
+    assert np.abs(lateral[150:160]).max() < 1.0
     assert np.abs(PLATFORM.leg_lengths(poses[149]) - PLATFORM.neutral_legs).max() > 0.05  # far out
     report = PLATFORM.check(PoseTrajectory(0.01 * np.arange(802), np.vstack([np.zeros((2, 6)), poses])))
     assert report.ok, report.violations[:3]

@@ -840,3 +840,20 @@ def test_the_seat_in_the_prediction_model_is_the_seat_the_evaluation_sees():
     assert scale > 50.0  # the seat works here (N)
     # The model's state is one sample ahead of the evaluation's filter (it includes this sample).
     assert np.abs(sigma[:-1] - force[1:]).max() < 0.05 * scale
+
+
+def test_on_hexapod_24in_the_mpc_plans_inside_its_limiters_box():
+    # The limiter keeps 10 mm in from hexapod-24in's stroke ends (conditioned_margin); the MPC
+    # planned to 2 mm from them, and the limiter changed 530 of these 800 samples.
+    from platforms import load_platform
+
+    platform = load_platform("hexapod-24in")
+    t = np.arange(0, 8, DT)
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    f[50:400, 0] = 0.6 * G
+    f[400:, 1] = -0.6 * G
+    washout = MPCWashout(platform=platform, dt=DT, seat=None, time_limit=NO_BUDGET)
+    trajectory = washout.run(HeadMotion(t, f, np.zeros((t.size, 3))))
+    legs = platform.leg_lengths(trajectory.pose)
+    assert washout.limiter.limited_count == 0
+    assert legs.max() > washout.limiter.length_max - 0.01 or legs.min() < washout.limiter.length_min + 0.01  # near it

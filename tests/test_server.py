@@ -224,16 +224,24 @@ class _FailingWashout(_SlowWashout):
         super().__init__()
         self.failure = failure
 
+    def reset(self):
+        if self.failure == "reset raises too" and self.calls >= 120:
+            raise RuntimeError("and so does its reset")
+        self.inner.reset()
+
     def step(self, t, f, w):
         self.calls += 1
         if self.calls < 120:
             return self.inner.step(t, f, w)
-        if self.failure == "raises":
+        if self.failure in ("raises", "reset raises too"):
             raise RuntimeError("the team's filter broke")
-        return object() if self.failure == "no pose" else self.inner.step(t, f, w)._replace(pose="x")
+        if self.failure == "no pose":
+            return object()
+        bad = {"not numeric": "x", "NaN": np.full(6, np.nan), "shape": np.zeros(5)}[self.failure]
+        return self.inner.step(t, f, w)._replace(pose=bad)
 
 
-@pytest.mark.parametrize("failure", ["raises", "no pose", "not numeric"])
+@pytest.mark.parametrize("failure", ["raises", "no pose", "not numeric", "NaN", "shape", "reset raises too"])
 def test_a_filter_that_fails_mid_motion_is_brought_back_to_neutral(failure):
     # A team's own filter that fails while the platform is out at speed must not take the
     # commands with it: they brake back to neutral within the limits, and the session stops

@@ -217,7 +217,7 @@ class _BlackBox:
         self._w_prev = (0.0, 0.0, 0.0)
 
     def _reset_state(self) -> None:
-        self.limiter.reset()
+        self.limiter.reset_counts()  # it keeps the platform's state: a reset mid-motion brakes, never jumps
         self.invalid_samples = 0
         self._w_prev = (0.0, 0.0, 0.0)
 
@@ -264,7 +264,8 @@ class _BlackBox:
     def _trajectory(self, motion: HeadMotion, poses: np.ndarray) -> PoseTrajectory:
         self._w_prev = tuple(float(v) for v in motion.angular_velocity[-1])
         if self.limit:
-            poses = self.limiter.run(poses)
+            with self.limiter.from_neutral():  # a whole maneuver starts at neutral, at rest
+                poses = self.limiter.run(poses)
         return PoseTrajectory(motion.t, poses)
 
 

@@ -635,20 +635,19 @@ class MotionServer:
             f = (g * x[0], g * x[1], -G + g * (x[2] + G))
             w = (g * x[3], g * x[4], g * x[5])
         start = time.perf_counter()
-        try:
-            cmd = self.washout.step(tau, f, w)
-            pose = np.asarray(cmd.pose, dtype=float)
-        except Exception as exc:  # noqa: BLE001 - a team's own filter must not stop the commands mid-motion
-            # No pose (the limiter takes it as a request for neutral: it brakes and returns within
-            # the limits), and the session fades out and stops; run() then raises with the cause.
-            self.stats.filter_errors += 1
-            if self.filter_error is None:
-                self.filter_error = f"{type(exc).__name__}: {exc} (at session time {tau:.3f} s)"
-            self._stop_requested = True
-            pose = np.full(6, np.nan)
+        pose = np.full(6, np.nan)  # no pose: the limiter takes it as a request for neutral and brakes
+        if self.filter_error is None:  # a filter that failed is not called again
+            try:
+                cmd = self.washout.step(tau, f, w)
+                pose = np.asarray(cmd.pose, dtype=float)
+                if pose.shape != (6,) or not np.isfinite(pose).all():
+                    raise ValueError(f"its command's pose is not six finite numbers: {pose.tolist()!r}")
+            except Exception as exc:  # noqa: BLE001 - a team's own filter must not stop the commands mid-motion
+                self._filter_failed(exc, tau)
+                pose = np.full(6, np.nan)
         self.step_times.append(time.perf_counter() - start)
         self._filter_prev = self._filter_pose
-        self._filter_pose = pose if pose.shape == (6,) else np.full(6, np.nan)
+        self._filter_pose = pose
         self._filter_time = tau
         self._history.append((tau, self._filter_pose))
         self._filter_clean = False
@@ -658,6 +657,15 @@ class MotionServer:
             self._applied.clear()
         if self.log:
             self.log.vehicle(tau, REST if self._lost else x)
+
+    def _filter_failed(self, exc: Exception, tau: float) -> None:
+        """A washout's step (or reset) raised or gave no pose: count it, keep the first cause, and
+        stop the session (it fades out, the limiter bringing the platform back to neutral); run()
+        then raises with the cause."""
+        self.stats.filter_errors += 1
+        if self.filter_error is None:
+            self.filter_error = f"{type(exc).__name__}: {exc} (at session time {tau:.3f} s)"
+        self._stop_requested = True
 
     def _advance(self, now: float) -> None:
         """Engagement and loss handling at session time ``now``."""
@@ -679,10 +687,15 @@ class MotionServer:
             # faded out: restart the filter from rest, so that the return ramps in from a clean neutral
             # (its own limiter too, if it has one: it models the filter's commands, not the platform,
             # which the output limiter holds)
-            self.washout.reset()
+            # (the limiter first: an MPC's reset starts its model where its limiter says it is)
             inner = getattr(self.washout, "limiter", None)
             if isinstance(inner, SafetyLimiter):
                 inner.reset()
+            if self.filter_error is None:  # a filter that failed is not called again
+                try:
+                    self.washout.reset()
+                except Exception as exc:  # noqa: BLE001 - as a failed step: stop, then raise the cause
+                    self._filter_failed(exc, self._filter_time)
             self._filter_pose = np.zeros(6)
             self._filter_prev = np.zeros(6)
             self._history = collections.deque([(self._filter_time, np.zeros(6))], maxlen=4)

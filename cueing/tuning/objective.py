@@ -39,6 +39,7 @@ from cueing.felt_motion import felt_motion
 from cueing.perception import Pilot, PilotParams
 from cueing.tuning.space import ParameterSpace
 from cueing.washout import ClassicalWashout
+from cueing.washout.limiter import conditioned_margin
 from cueing.washout.mpc import MPCWashout, MPCWeights
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat
 
@@ -206,8 +207,12 @@ def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object
     ``t[0] - dt``): the safety limiter and the platform start there, so a first pose away from
     neutral, or moving, is a jump in speed and acceleration that the check must see (a
     maneuver starting mid-roll asked 0.3 rad/s at once, passed the check alone and was held
-    inside by the limiter).
+    inside by the limiter). The stroke is the limiter's, less its conditioned margin
+    (:func:`~cueing.washout.limiter.conditioned_margin`, 10 mm on hexapod-24in).
     """
+    inward = conditioned_margin(platform)
+    if inward > 0.0:  # the safety limiter's box: a request beyond it is one the limiter changes
+        platform = platform.with_limits(leg_min=platform.leg_min + inward, leg_max=platform.leg_max - inward)
     t = np.asarray(t, dtype=float)
     dt = (t[-1] - t[0]) / (t.size - 1) if t.size > 1 else 1.0
     t = np.concatenate([[t[0] - 2.0 * dt, t[0] - dt], t])

@@ -462,10 +462,14 @@ class ClassicalWashout:
         self._tilt = [(0.0, 0.0), (0.0, 0.0)]  # roll, pitch tilt: angle [rad], its step (rate x dt)
         self._spring = [(0.0, 0.0)] * 6  # stiffening channels: position (or angle), its rate
         self._spring_input = [0.0] * 6  # and their last input
-        self._applied = ([0.0] * 6, [0.0] * 6)  # the last two applied poses (at rest at neutral before)
         # The limiter keeps the platform's state: after a reset mid-motion the commands brake back
         # to neutral within the limits (a reset of it too made one 16-m/s jump there).
         self.limiter.reset_counts()
+        # The last two applied poses (the residual seat's felt motion), where the limiter says the
+        # platform is: at rest at neutral, unless the reset came mid-motion (then from neutral the
+        # seat read a 0.16-m jump, a 3.1-g command).
+        pose, rate = self.limiter.motion_state()
+        self._applied = ((pose - rate * self.dt).tolist(), pose.tolist())
         self.invalid_samples = 0
         self.last_desired_pose = None
 

@@ -332,8 +332,9 @@ class SafetyLimiter:
         self.length_max = platform.leg_max - margin - self.conditioned_margin
         neutral = platform.neutral_legs
         if not (neutral.min() > self.length_min and neutral.max() < self.length_max):
+            inward = f" (with the conditioned margin of {self.conditioned_margin:g} m)" if self.conditioned_margin else ""
             raise InputError(f"margin: expected a margin that keeps every neutral leg inside the stroke "
-                             f"[{platform.leg_min:g} + margin, {platform.leg_max:g} - margin] m, got {margin!r} m")
+                             f"[{platform.leg_min:g} + margin, {platform.leg_max:g} - margin] m{inward}, got {margin!r} m")
         self.speed_max = platform.leg_speed_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt
         self.accel_max = platform.leg_accel_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt**2
         if self.speed_max < 0.5 * platform.leg_speed_max or self.accel_max < 0.5 * platform.leg_accel_max:

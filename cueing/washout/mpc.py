@@ -57,7 +57,7 @@ from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, vehicle_sample
-from cueing.washout.limiter import LimiterRecord, SafetyLimiter
+from cueing.washout.limiter import LimiterRecord, SafetyLimiter, conditioned_margin
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
@@ -937,8 +937,11 @@ class MPCWashout:
         self._u = np.full(nc, np.inf)
         pl = self.platform
         frac = self.limit_fraction
-        self._Lmax = pl.leg_max - self.stroke_margin
-        self._Lmin = pl.leg_min + self.stroke_margin
+        # within the safety limiter's box (the stroke less its conditioned margin, 10 mm on
+        # hexapod-24in), or the limiter would act on plans the MPC thinks inside
+        inward = self.stroke_margin + conditioned_margin(pl)
+        self._Lmax = pl.leg_max - inward
+        self._Lmin = pl.leg_min + inward
         self._Vmax = frac * pl.leg_speed_max
         self._Amax = frac * pl.leg_accel_max
         # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
@@ -1498,8 +1501,11 @@ class MPCWashout:
     def run_with_seat(self, motion: HeadMotion) -> tuple[PoseTrajectory, SeatCommand | None]:
         """The platform trajectory and the seat command for a whole maneuver (from rest; resets
         first). Exactly the commands of repeated :meth:`step` calls (with the preview loaded from
-        ``motion`` when ``preview=True``); what the safety limiter did on each sample is in
-        ``limiter.last_run``, as after a classical washout's run."""
+        ``motion`` when ``preview=True``) from neutral at rest; what the safety limiter did on
+        each sample is in ``limiter.last_run``, as after a classical washout's run. The limiter
+        is then back in the state it had before (a platform being stepped is where it was); the
+        filter's own state is the run's end, so call :meth:`reset` before stepping again (its
+        model then starts where the limiter says the platform is)."""
         if not isinstance(motion, HeadMotion):
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
         if abs(motion.dt - self.dt) > 1e-9 * self.dt:

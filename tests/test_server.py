@@ -621,10 +621,16 @@ def test_serve_command_runs_and_prints_stats(capsys, tmp_path):
     finally:
         th.join()
         rx.close()
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert "packets received" in text and "packet in to command out" in text
     assert rx.packets and all(len(d) == 16 and d[:2] == b"\xff\xff" for _, d in rx.packets)
-    assert json.loads((tmp_path / "session.json").read_text())["valid"] > 0
+    session = json.loads((tmp_path / "session.json").read_text())
+    assert session["valid"] > 0
+    # The template's ranges, what the platform scales its integers back with, printed and logged.
+    stroke = [PLATFORM.leg_min, PLATFORM.leg_max]
+    assert session["template_ranges"] == {f"leg{k}": stroke for k in range(1, 7)}
+    assert f"template ranges: leg1 {stroke[0]:g} .. {stroke[1]:g}" in captured.err
 
 
 def test_mpc_filter_is_lazy_with_a_clear_error():

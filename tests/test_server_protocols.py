@@ -240,10 +240,12 @@ _FIELD = re.compile(r"<(\d+)>|\{(\w+):(\d+)(le)?\}")
 
 
 def _template_ranges(platform) -> dict:
-    """Axis -> the (low, high) a template field scales onto 0 .. 2^BITS - 1 (the module docstring's)."""
+    """Axis -> the (low, high) a template field scales onto 0 .. 2^BITS - 1 (the module docstring's:
+    the reach, rounded out to mm and mrad)."""
     low, high = pose_reach(platform)
-    ranges = {a: (low[k], high[k]) for k, a in enumerate(P.POSE_AXES)}
+    ranges = {a: (math.floor(1e3 * low[k]) / 1e3, math.ceil(1e3 * high[k]) / 1e3) for k, a in enumerate(P.POSE_AXES)}
     ranges.update({a: (platform.leg_min, platform.leg_max) for a in P.LEG_AXES})
+    assert ranges == P.template_ranges(platform)
     return ranges
 
 
@@ -285,6 +287,7 @@ def test_a_pose_template_covers_every_pose_the_limiter_commands(name):
     # what was sent, inside the envelope.
     spec = "template:<255>{x:32}{y:32}{z:32}{roll:32}{pitch:32}{yaw:32}"
     enc = P.Encoder(spec, platform)
+    assert enc.ranges == {a: r for a, r in _template_ranges(platform).items() if a in P.POSE_AXES}
     t = 0.01 * np.arange(600)
     target = np.array([0.2747, 0.0429, 0.0863, 0.0182, 0.1533, -0.0735])
     sent = limiter.run(target * (0.5 - 0.5 * np.cos(np.pi * np.minimum(t / 4.0, 1.0)))[:, None])
@@ -297,7 +300,8 @@ def test_a_pose_template_covers_every_pose_the_limiter_commands(name):
 def test_leg_quantum_bounds_the_leg_error_of_a_pose_template():
     # What the server's limiter leaves as headroom: the legs of the decoded pose are within it.
     platform = load_platform("hexapod-1.2m")
-    low, high = pose_reach(platform)
+    ranges = _template_ranges(platform)
+    low, high = (np.array([ranges[a][i] for a in P.POSE_AXES]) for i in (0, 1))
     rng = np.random.default_rng(7)
     poses = rng.uniform(low, high, (4000, 6))
     radius = np.linalg.norm(platform.platform_joints, axis=1).max()
@@ -330,8 +334,8 @@ def test_leg_quantum_of_a_leg_template_is_half_a_step_and_of_a_float_format_zero
         error = np.abs(decoded - legs).max()
         assert enc.leg_quantum_m * 0.9 < error <= enc.leg_quantum_m * (1 + 1e-9)
     # Legs and pose fields together: the larger of the two bounds; an axis twice: its coarser field.
-    low, high = pose_reach(platform)
-    half_x8, half_leg8 = (high[0] - low[0]) / 255 / 2, platform.stroke / 255 / 2
+    (low, high) = _template_ranges(platform)["x"]
+    half_x8, half_leg8 = (high - low) / 255 / 2, platform.stroke / 255 / 2
     quantum = {spec: P.Encoder("template:" + spec, platform).leg_quantum_m
                for spec in ("{leg1:8}{x:16}", "{leg1:32}{x:8}", "{x:16}{x:8}", "<1><2>")}
     assert quantum == {"{leg1:8}{x:16}": half_leg8, "{leg1:32}{x:8}": pytest.approx(half_x8, rel=1e-12),

@@ -122,6 +122,9 @@ def serve_command(args) -> int:
     print(f"cueing serve: {server.input_endpoint.scheme} on {host}:{port} -> {config.output} ({config.format}), "
           f"{config.filter} filter at {1 / server.dt_filter:g} Hz, commands at {config.output_rate_hz:g} Hz; "
           f"Ctrl-C returns to neutral and stops", file=sys.stderr, flush=True)
+    if server.encoder.ranges:  # what the platform must scale the template's integers back with
+        ranges = ", ".join(f"{axis} {lo:g} .. {hi:g}" for axis, (lo, hi) in server.encoder.ranges.items())
+        print(f"template ranges: {ranges}", file=sys.stderr, flush=True)
 
     def handler(signum, frame):
         server.stop()

@@ -71,9 +71,11 @@ little-endian::
 is a literal byte, ``{axis:BITS}`` an unsigned big-endian integer of 8, 16, 24 or 32 bits (append
 ``le`` for little-endian, ``{x:16le}``) scaling the axis's range linearly onto ``0 .. 2^BITS - 1``
 (clamped). Axes ``leg1``..``leg6`` range over ``[leg_min, leg_max]``; ``x, y, z, roll, pitch,
-yaw`` over what the safety limiter's commands can reach on each (``cueing.washout.limiter.pose_reach``:
-the range over the whole leg box, widened by 5 %; the single-axis excursion limits, used before,
-clamped reachable poses, and the platform decoded legs up to 4.5 mm out of the stroke). A template's
+yaw`` over what the safety limiter's commands can reach on each (:func:`template_ranges`: the range
+over the whole leg box, widened by 5 % and rounded out to mm and mrad; ``cueing serve`` prints the
+ranges of its template at the start and writes them in session.json; the single-axis excursion
+limits, used before, clamped reachable poses, and the platform decoded legs up to 4.5 mm out of the
+stroke). A template's
 datagram is at most 65507 bytes (:data:`MAX_UDP_PAYLOAD`); what its rounding can move a leg by is
 ``Encoder.leg_quantum_m``.
 """
@@ -358,6 +360,9 @@ class Encoder:
 
     Attributes
     ----------
+    ranges : dict
+        A template's fields: axis -> (low, high) [m or rad] it scales onto its integers
+        (:func:`template_ranges`); empty for the other formats.
     leg_quantum_m : float
         Read-only. A bound [m] on how far the encoding's rounding can move any leg of what a
         platform decodes from the leg length the command was made for: the headroom the server's
@@ -389,10 +394,13 @@ class Encoder:
         if spec in ("legs", "pose", "legs-bin", "pose-bin"):
             self.kind = spec.split("-")[0]
             self._template = None
+            self.ranges = {}
         elif spec.startswith("template:"):
             self.kind = "template"
             self._template = _parse_template(spec[len("template:"):], platform)
             self._leg_quantum_m = _template_leg_quantum(self._template, platform)
+            axes = POSE_AXES + LEG_AXES
+            self.ranges = {axes[item[0]]: (item[1], item[2]) for item in self._template if type(item) is not bytes}
         else:
             raise InputError(f"format: expected 'legs', 'pose', 'legs-bin', 'pose-bin' or 'template:...', got {spec!r}")
         self.binary = spec.endswith("-bin")
@@ -415,10 +423,19 @@ class Encoder:
 _TOKEN = re.compile(r"<(\d+)>|\{(\w+):(\d+)(le)?\}")
 
 
-def _parse_template(text: str, platform) -> list:
+def template_ranges(platform) -> dict:
+    """Axis -> (low, high) [m or rad] a template field of that axis scales onto ``0 .. 2^BITS - 1``:
+    legs over their stroke; pose axes over :func:`~cueing.washout.limiter.pose_reach`, rounded
+    out to whole millimetres and milliradians (numbers a receiver can be configured with; ``cueing
+    serve`` prints them and writes them in its session.json)."""
     low, high = pose_reach(platform)
-    ranges = {a: (float(low[k]), float(high[k])) for k, a in enumerate(POSE_AXES)}
+    ranges = {a: (math.floor(1e3 * low[k]) / 1e3, math.ceil(1e3 * high[k]) / 1e3) for k, a in enumerate(POSE_AXES)}
     ranges.update({a: (float(platform.leg_min), float(platform.leg_max)) for a in LEG_AXES})
+    return ranges
+
+
+def _parse_template(text: str, platform) -> list:
+    ranges = template_ranges(platform)
     items, pos = [], 0
     for m in _TOKEN.finditer(text):
         if m.start() != pos:

@@ -776,6 +776,7 @@ class MotionServer:
         out["min_margin_m"] = None if math.isinf(s.min_margin_m) else s.min_margin_m
         out["config"] = {k: (v if isinstance(v, (str, int, float, bool, type(None), list, tuple)) else str(v))
                          for k, v in asdict(self.config).items()}
+        out["template_ranges"] = {axis: list(r) for axis, r in self.encoder.ranges.items()}
         return out
 
     def stats_text(self) -> str:

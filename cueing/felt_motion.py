@@ -49,7 +49,9 @@ def felt_motion(trajectory: PoseTrajectory, head_position) -> HeadMotion:
         Platform pose ``[x, y, z, roll, pitch, yaw]`` relative to the neutral pose in the base
         frame, with its first and second time derivatives (``velocity``, ``acceleration``; these
         are Euler-angle rates and accelerations, not body rates). Analytic derivatives give exact
-        results; derivatives the trajectory derived by ``numpy.gradient`` carry its O(dt^2) error.
+        results; derivatives the trajectory derived by ``numpy.gradient`` carry its error (see
+        :class:`~platforms.trajectory.PoseTrajectory`: second order inside, first order at the two
+        ends; on the built-in maneuvers it moves the perception error by at most 0.1 %).
     head_position : array_like, shape (3,)
         Position of the pilot's head in the platform frame [m], e.g. ``(0, 0, -1.0)`` for a head
         1 m above the platform frame origin (z down). Required: it depends on the cockpit and

@@ -33,8 +33,8 @@ class HeadMotion:
     angular_velocity : array_like, shape (T, 3)
         Head angular velocity [rad/s] about the head axes (roll p, pitch q, yaw r rates).
     angular_acceleration : array_like, shape (T, 3), optional
-        Angular acceleration [rad/s^2]; derived from ``angular_velocity`` by second-order central
-        differences (``numpy.gradient``) when not given.
+        Angular acceleration [rad/s^2]; derived from ``angular_velocity`` by central differences
+        (``numpy.gradient``: second order inside, first order at the two ends) when not given.
 
     Attributes
     ----------

@@ -74,7 +74,7 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
     """
     try:
         x = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
         raise InputError(f"{name}: expected numbers, got {reprlib.repr(x)}") from None
     expected = (n_samples,) if width is None else (n_samples, width)
     if x.shape != expected:
@@ -94,7 +94,7 @@ def positive(value, name: str, allow_zero: bool = False) -> float:
         raise InputError(f"{name}: expected a number, got {value!r}")
     try:
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
         raise InputError(f"{name}: expected a number, got {value!r}") from None
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         expected = "a finite value >= 0" if allow_zero else "a finite value > 0"
@@ -107,7 +107,7 @@ def finite(value, name: str, unit: str) -> float:
     if not isinstance(value, _NOT_NUMBERS):
         try:
             v = float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
             pass
         else:
             if math.isfinite(v):  # (np.isfinite costs 1 us on a float: a real-time step's)

@@ -60,7 +60,11 @@ class PoseTrajectory:
         Derived with :func:`numpy.gradient` on the uniform time base when omitted.
     acceleration : array_like, shape (T, 6), optional
         Second time derivative of ``pose`` [m/s^2, rad/s^2]. Derived with :func:`numpy.gradient`
-        of ``velocity`` when omitted.
+        of ``velocity`` when omitted: a five-point stencil, whose error on a sinusoid's
+        acceleration is (omega dt)^2 / 3 inside (4 times the three-point second difference's), first
+        order at the two ends, and which reads a sample-to-sample alternation as no acceleration
+        (the envelope check's second difference does see it). Pass analytic derivatives when they
+        are known.
 
     Attributes
     ----------

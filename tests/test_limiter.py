@@ -565,7 +565,7 @@ def test_bad_arguments():
     with pytest.raises(InputError, match="platform"):
         SafetyLimiter("hexapod-1.2m", DT)
     limiter = SafetyLimiter(platform, DT)
-    for bad in (np.zeros(6), np.zeros((3, 5)), "poses"):
+    for bad in (np.zeros(6), np.zeros((3, 5)), "poses", [[10**400, 0, 0, 0, 0, 0]]):
         with pytest.raises(InputError, match="poses"):
             limiter.run(bad)
 

@@ -93,3 +93,10 @@ def test_signal_arguments_are_checked():
         signals.pulse(np.arange(10.0), duration=-1)
     with pytest.raises(InputError, match="frequency_rad_s"):
         signals.sine(np.arange(10.0), frequency_rad_s=0)
+
+
+def test_an_int_no_float_holds_is_an_input_error():
+    # 10**400 raised OverflowError from numpy's conversion, not the InputError naming the argument.
+    t = np.arange(3) * 0.01
+    with pytest.raises(InputError, match="specific_force: expected numbers"):
+        HeadMotion(t, [[10**400, 0.0, -9.8]] * 3, np.zeros((3, 3)))

@@ -678,7 +678,7 @@ class SafetyLimiter:
         """
         try:
             a = np.asarray(poses, dtype=float)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int no float holds
             raise InputError(f"poses: expected a numeric array of shape (T, 6), got {type(poses).__name__}") from exc
         if a.ndim != 2 or a.shape[1] != 6:
             raise InputError(f"poses: expected shape (T, 6), got {a.shape}")

@@ -684,10 +684,9 @@ class MotionServer:
                 e = max(target, e - elapsed / self.config.fade_s)
             self.engagement = e
         if self.engagement == 0.0 and target == 0.0 and not self._filter_clean:
-            # faded out: restart the filter from rest, so that the return ramps in from a clean neutral
-            # (its own limiter too, if it has one: it models the filter's commands, not the platform,
-            # which the output limiter holds)
-            # (the limiter first: an MPC's reset starts its model where its limiter says it is)
+            # faded out: restart the filter from rest, so that the return ramps in from a clean neutral;
+            # its own limiter first, if it has one (it models the filter's commands, not the platform,
+            # which the output limiter holds; an MPC's reset starts its model where that limiter is)
             inner = getattr(self.washout, "limiter", None)
             if isinstance(inner, SafetyLimiter):
                 inner.reset()

@@ -104,7 +104,7 @@ def pose_reach(platform: StewartPlatform) -> tuple[np.ndarray, np.ndarray]:
     legs on their limits); 4000 random leg vectors of the box stay inside it on the built-in
     platforms. On ``hexapod-1.2m`` it reaches up to 27 % past the single-axis excursion limits.
     """
-    margin, poses = _conditioned_box(platform)
+    poses = _conditioned_box(platform)[1]
     low, high = poses.min(axis=0), poses.max(axis=0)
     span = high - low
     return low - REACH_WIDENING * span, high + REACH_WIDENING * span

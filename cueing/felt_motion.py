@@ -236,7 +236,7 @@ def euler_rates(angles, angular_velocity) -> np.ndarray:
 def _head_position(value) -> np.ndarray:
     try:
         r = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"head_position: expected a 3-vector [m], got {value!r}") from None
     if r.shape != (3,):
         raise InputError(f"head_position: expected shape (3,), got {r.shape}")
@@ -248,7 +248,7 @@ def _head_position(value) -> np.ndarray:
 def _matrix(value, name: str, rows: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name}: expected a numeric array of shape (T, 3), got {type(value).__name__}") from None
     if a.ndim != 2 or a.shape[1] != 3 or (rows is not None and a.shape[0] != rows):
         expected = "(T, 3)" if rows is None else f"({rows}, 3)"

@@ -53,6 +53,10 @@ def from_dict(cls, data, where: str = ""):
     kwargs = {}
     for name, value in data.items():
         kind = hints.get(name)
+        for v in value if isinstance(value, (list, tuple)) else (value,):
+            if isinstance(v, int) and not isinstance(v, bool) and abs(v) > sys.float_info.max:  # TOML's ints have no bound
+                raise InputError(f"{where}{name}: expected a number a float holds, got an integer of "
+                                 f"{len(str(abs(v)))} digits")
         if dataclasses.is_dataclass(kind):
             kwargs[name] = from_dict(kind, value, f"{where}{name}.")
         elif kind is tuple and isinstance(value, (list, tuple)):  # a tuple of numbers (an array field)

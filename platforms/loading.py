@@ -136,7 +136,7 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
                 shape = _GEOMETRY[key]
                 try:
                     a = np.array(value, dtype=float)
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):
                     fail(f"{section}.{key}", f"expected numbers in shape {shape}, got {value!r}")
                 if a.shape != shape:
                     fail(f"{section}.{key}", f"expected shape {shape}, got {a.shape}")
@@ -144,6 +144,9 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
             else:
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     fail(f"{section}.{key}", f"expected a number, got {value!r}")
+                if isinstance(value, int) and abs(value) > sys.float_info.max:  # TOML's integers have no bound
+                    digits = len(str(abs(value)))
+                    fail(f"{section}.{key}", f"expected a number a float holds, got an integer of {digits} digits")
                 kwargs[key] = float(value)
     try:
         return StewartPlatform(**kwargs)

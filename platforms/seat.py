@@ -27,6 +27,7 @@ This module imports nothing from ``cueing``.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -275,7 +276,7 @@ class SeatParams:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                 raise InputError(f"{f.name}: expected a number, got {value!r}")
-            if not math.isfinite(value) or value <= 0:
+            if not _finite(value) or value <= 0:
                 raise InputError(f"{f.name}: expected a finite value > 0, got {value!r}")
             object.__setattr__(self, f.name, float(value))
         for name in ("compartment_area", "compartment_volume"):
@@ -316,7 +317,7 @@ class SeatParams:
 def _is_numeric_seq(value) -> bool:
     try:
         np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return False
     return True
 
@@ -912,7 +913,7 @@ class SustainedForceSeat:
         t = _as_time(t)
         n = _as_series(command_load_g, "command_load_g", t.shape)
         ny = np.zeros_like(t) if lateral_g is None else _as_series(lateral_g, "lateral_g", t.shape)
-        if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
+        if not (isinstance(max_step, (int, float)) and _finite(max_step) and max_step > 0):
             raise InputError(f"max_step: expected a finite number > 0 s, got {max_step!r}")
         ref = self.allocate(n, ny)
         p_ref = self._reference_pressures(ref)
@@ -951,7 +952,7 @@ class SustainedForceSeat:
 def _as_command(value, name):
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name}: expected a number or a 1-D array of numbers [g], got {value!r}") from None
     if arr.ndim > 1:
         raise InputError(f"{name}: expected a scalar or shape (T,), got shape {arr.shape}")
@@ -970,7 +971,7 @@ def _as_series(value, name, shape):
 def _as_time(t):
     try:
         t = np.asarray(t, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"t: expected a 1-D array of times [s], got {t!r}") from None
     if t.ndim != 1 or t.size < 2:
         raise InputError(f"t: expected shape (T,) with T >= 2, got shape {t.shape}")
@@ -984,9 +985,15 @@ def _as_time(t):
     return t
 
 
+def _finite(value) -> bool:
+    """Whether a number is finite: ``math.isfinite``, but False for an int no float holds (on
+    which ``math.isfinite`` raises OverflowError)."""
+    return abs(value) <= sys.float_info.max
+
+
 def _operating_point(seat, load_g, name):
     if isinstance(load_g, bool) or not isinstance(load_g, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(load_g):
+            or not _finite(load_g):
         raise InputError(f"{name}: expected a finite number [g], got {load_g!r}")
     rng = seat.operating_range()
     if not rng.min_load_g <= load_g <= rng.max_load_g:

@@ -55,9 +55,18 @@ _JOINT_EPS = 1e-6
 
 # --------------------------------------------------------------------------- helpers
 
+def _brief(value) -> str:
+    """``value``'s repr, cut to 80 characters (a message names a bad argument, it does not print it)."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _as_pose(pose, name: str = "pose") -> tuple[np.ndarray, bool]:
     """``pose`` as a finite float (T, 6) array and whether it was a single (6,) pose."""
-    a = np.asarray(pose, dtype=float)
+    try:
+        a = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
+        raise InputError(f"{name}: expected numbers of shape (6,) or (T, 6), got {_brief(pose)}") from None
     single = a.ndim == 1
     if not ((a.ndim == 1 and a.shape[0] == 6) or (a.ndim == 2 and a.shape[1] == 6)):
         raise InputError(f"{name}: expected shape (6,) or (T, 6), got {a.shape}")
@@ -73,7 +82,7 @@ def _as_pose(pose, name: str = "pose") -> tuple[np.ndarray, bool]:
 def _geometry_array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
     try:
         a = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: expected a numeric array of shape {shape}, got {value!r}") from exc
     if a.shape != shape:
         raise InputError(f"{name}: expected shape {shape}, got {a.shape}")
@@ -86,7 +95,7 @@ def _geometry_array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
 def _positive(value, name: str, unit: str) -> float:
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: expected a positive number [{unit}], got {value!r}") from exc
     if not (np.isfinite(v) and v > 0):
         raise InputError(f"{name}: expected a positive finite number [{unit}], got {value!r}")
@@ -103,7 +112,7 @@ def _relative_tolerance(value, name: str) -> float:
     if not isinstance(value, _NOT_NUMBERS):
         try:
             v = float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             pass
         else:
             if np.isfinite(v) and v >= 0:
@@ -130,7 +139,10 @@ def rotation_matrix(angles) -> np.ndarray:
     -------
     ndarray, shape (3, 3) or (T, 3, 3)
     """
-    a = np.asarray(angles, dtype=float)
+    try:
+        a = np.asarray(angles, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"angles: expected numbers of shape (3,) or (T, 3), got {_brief(angles)}") from None
     if not (a.ndim in (1, 2) and a.shape[-1] == 3):
         raise InputError(f"angles: expected shape (3,) or (T, 3), got {a.shape}")
     if not np.all(np.isfinite(a)):

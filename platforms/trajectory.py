@@ -31,7 +31,7 @@ def _as_signal(value, name: str, n: int, T: int | None) -> np.ndarray:
     """``value`` as a finite float array of shape ``(T, n)``, or an InputError naming ``name``."""
     try:
         a = np.array(value, dtype=float)  # a copy: the trajectory owns its data
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: expected a numeric array of shape (T, {n}), got {type(value).__name__}") from exc
     if a.ndim != 2 or a.shape[1] != n or (T is not None and a.shape[0] != T):
         rows = "T" if T is None else str(T)
@@ -93,7 +93,7 @@ class PoseTrajectory:
     def __post_init__(self):
         try:
             t = np.array(self.t, dtype=float)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"t: expected a numeric array of shape (T,), got {type(self.t).__name__}") from exc
         if t.ndim != 1:
             raise InputError(f"t: expected shape (T,), got {t.shape}")

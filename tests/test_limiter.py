@@ -559,7 +559,7 @@ def test_fk_failure_falls_back_to_braking(monkeypatch):
 def test_bad_arguments():
     platform = load_platform("hexapod-1.2m")
     for kwargs in (dict(dt=0.0), dict(dt=-0.01), dict(dt=float("nan")), dict(dt="fast"), dict(dt=1e-7),
-                   dict(dt=DT, margin=-1e-6), dict(dt=DT, margin=0.2)):
+                   dict(dt=DT, margin=-1e-6), dict(dt=DT, margin=0.2), dict(dt=10**400), dict(dt=DT, margin=10**400)):
         with pytest.raises(InputError):
             SafetyLimiter(platform, **kwargs)
     with pytest.raises(InputError, match="platform"):

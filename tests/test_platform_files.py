@@ -116,6 +116,11 @@ def test_user_file_in_project_axes(tmp_path):
     (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.4633, -1.0525, 0.0]", 1), r"base_joints: expected six distinct"),
     (lambda s: s.replace("leg_max = 1.4", "leg_max = 1.2"), r"neutral_position: expected every neutral leg"),
     (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = -0.4"), r"leg_speed_max: expected a positive"),
+    # TOML's integers have no bound: one no float holds raised OverflowError (a traceback in cueing run).
+    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1" + "0" * 400),
+     r"limits\.leg_speed_max: expected a number a float holds, got an integer of 401 digits"),
+    (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.6798, -0.9275, 1" + "0" * 400 + "]", 1),
+     r"geometry\.base_joints: expected numbers in shape \(6, 3\)"),
 ])
 def test_malformed_user_file_names_file_and_key(tmp_path, edit, pattern):
     path = tmp_path / "bad.toml"

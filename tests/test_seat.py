@@ -367,6 +367,7 @@ def test_simulate_shapes():
     (dict(temperature=float("nan")), "temperature"),
     (dict(compartment_y=(0.0,) * 14), "compartment_y"),
     (dict(tuberosity_force_1g=600.0), "tuberosity_force_1g"),
+    (dict(piston_volume=10**400), "piston_volume"),   # an int no float holds (OverflowError before)
 ])
 def test_bad_params_raise_input_error_naming_the_argument(change, name):
     with pytest.raises(InputError, match=name):
@@ -384,6 +385,7 @@ def test_params_are_frozen():
     ((1.0, float("inf")), "lateral_g"),
     ((np.ones(3), np.ones(4)), "lateral_g"),
     (("heavy",), "load_g"),
+    ((10**400,), "load_g"),   # an int no float holds (OverflowError before)
 ])
 def test_bad_allocate_commands(args, name):
     with pytest.raises(InputError, match=name):
@@ -406,6 +408,11 @@ def test_bad_simulate_inputs():
         SEAT.simulate(t, np.ones_like(t), np.ones((t.size, 2)))
     with pytest.raises(InputError, match="max_step"):
         SEAT.simulate(t, np.ones_like(t), max_step=0.0)
+    # An int no float holds raised OverflowError (math.isfinite) here and in linear_system.
+    with pytest.raises(InputError, match="max_step"):
+        SEAT.simulate(t, np.ones_like(t), max_step=10**400)
+    with pytest.raises(InputError, match="load_g"):
+        SEAT.linear_system(10**400)
     with pytest.raises(InputError, match="load_g"):
         SEAT.linear_system(load_g=5.0)
     with pytest.raises(InputError, match="params"):

@@ -204,6 +204,25 @@ def test_a_bad_envelope_tolerance_is_named(hexapod, rtol):
             check()
 
 
+BIG = 10**400  # an int no float holds: float() and NumPy raise OverflowError
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda h: h.leg_lengths([BIG, 0, 0, 0, 0, 0]), "pose"),
+    (lambda h: h.within_stroke([[0, 0, 0, 0, 0, BIG]]), "pose"),
+    (lambda h: rotation_matrix([0.0, BIG, 0.0]), "angles"),
+    (lambda h: h.with_limits(leg_speed_max=BIG), "leg_speed_max"),
+    (lambda h: dataclasses.replace(h, leg_max=BIG), "leg_max"),
+    (lambda h: dataclasses.replace(h, neutral_position=[0.0, 0.0, -BIG]), "neutral_position"),
+    (lambda h: PoseTrajectory([0.0, BIG], np.zeros((2, 6))), "t"),
+    (lambda h: PoseTrajectory([0.0, 0.01], [[BIG, 0, 0, 0, 0, 0]] * 2), "pose"),
+])
+def test_an_int_no_float_holds_is_an_input_error_naming_the_argument(hexapod, call, name):
+    # Each raised OverflowError before (the review of session 26 fixed HeadMotion and the limiter's run only).
+    with pytest.raises(InputError, match=rf"^{name}: expected"):
+        call(hexapod)
+
+
 def test_fk_rejects_lengths_outside_stroke(hexapod):
     lengths = np.tile(hexapod.neutral_legs, (4, 1))
     lengths[2, 5] = hexapod.leg_max + 0.01

@@ -357,7 +357,7 @@ class CallableWashout(_BlackBox):
             raise SolverError(f"{where}: expected a pose, got {type(exc).__name__}: {exc}") from exc
         try:
             pose = np.array(out, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InputError(f"{where}: expected a pose of shape (6,) [x, y, z, roll, pitch, yaw] "
                              f"[m, rad], got {_describe(out)}") from None
         if pose.shape != (6,):

@@ -368,7 +368,7 @@ def _per_frequency(value, name: str, nf: int, unit: str | None) -> np.ndarray:
     (float), or with ``unit`` None flags (bool); else an InputError naming ``name``."""
     try:
         a = None if isinstance(value, (str, bytes)) else np.asarray(value)
-    except (TypeError, ValueError):  # ragged
+    except (TypeError, ValueError, OverflowError):  # ragged
         a = None
     # np.asarray takes "1.5" and True as numbers and "no" as a flag: only real numbers or bools here.
     ok = a is not None and a.ndim <= 1 and a.size in (1, nf) and a.dtype.kind in ("b" if unit is None else "iuf")
@@ -473,7 +473,7 @@ def _frequency_grid(frequencies) -> np.ndarray:
     the unwrapping from the top assume), as a float array, else an InputError."""
     try:
         f = np.array(frequencies, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         f = None
     if (f is None or f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0)
             or np.any(np.diff(f) <= 0)):
@@ -493,7 +493,7 @@ def _log_time(t) -> np.ndarray:
     of the median step, else an InputError naming ``t``."""
     try:
         t = np.asarray(t, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"t: expected numbers [s], got {reprlib.repr(t)}") from None
     t, steps = validation.increasing_times(t, "t", minimum=3)
     # The median is the sample time even when a dropped sample moves the mean off every step; the
@@ -554,7 +554,7 @@ class OMCTLog:
             raise InputError(f"{path}: expected columns t, vehicle, simulator, got {got}")
         try:
             cols = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "vehicle", "simulator")}
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"{path}: expected numbers in t, vehicle, simulator: {exc}") from exc
         return cls(**cols)
 

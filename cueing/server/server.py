@@ -178,7 +178,8 @@ class ServerConfig:
         for name in ("filter_rate_hz", "output_rate_hz", "loss_timeout_s", "ramp_s", "fade_s", "resync_s",
                      "flush_s", "stop_timeout_s"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            # (abs(v) <= max: math.isfinite raises OverflowError on an int no float holds)
+            if not (isinstance(v, (int, float)) and abs(v) <= sys.float_info.max and v > 0):
                 raise InputError(f"{name}: expected a positive number, got {v!r}")
         if self.flush_s > 1.0:
             raise InputError(f"flush_s: expected at most 1 s (a crash may lose at most a second), got {self.flush_s!r}")

@@ -194,7 +194,7 @@ def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited
     lo, hi, _, unit = family.catalogue[name]
     try:
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{what} {name}: expected a number [{unit}], got {value!r}") from None
     if unlimited and v == math.inf and name in UNLIMITED_AT_INF:
         return v

@@ -164,7 +164,7 @@ class LimiterRecord:
 def _positive_float(value, name: str, unit: str) -> float:
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: expected a positive number [{unit}], got {value!r}") from exc
     if not (math.isfinite(v) and v > 0):
         raise InputError(f"{name}: expected a positive finite number [{unit}], got {value!r}")
@@ -319,7 +319,7 @@ class SafetyLimiter:
         dt = _positive_float(dt, "dt", "s")
         try:
             margin = float(margin)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"margin: expected a non-negative number [m], got {margin!r}") from exc
         if not (math.isfinite(margin) and margin >= 0):
             raise InputError(f"margin: expected a non-negative finite number [m], got {margin!r}")

@@ -450,7 +450,10 @@ def test_a_stop_waits_for_a_fade_longer_than_the_stop_timeout():
     _assert_envelope(legs, run.server.dt_out)
     assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9  # at neutral, at rest
     stopping = np.array([bool(o["flags"] & P.FLAG_STOPPING) for o in out])
-    assert stopping.sum() * run.server.dt_out > 1.9  # the whole fade was sent
+    # The whole fade was sent: 2 s from the stop's first command to the last (timed at arrival: a
+    # tick a loaded machine misses is skipped, so a count of the commands would read it short).
+    arrived = np.array([t for t, _ in rx.packets])
+    assert arrived[-1] - arrived[np.argmax(stopping)] > 1.9
 
 
 _LEG_TEMPLATE_16 = "template:<67>" + "".join(f"{{leg{k}:16}}" for k in range(1, 7))
@@ -664,6 +667,7 @@ def test_mpc_filter_is_lazy_with_a_clear_error():
     ({"allow": ("::1",)}, "allow: expected IPv4 addresses"),   # the input socket is IPv4: never matched
     ({"allow": ("127.000.0.1",)}, "allow: expected IPv4 addresses"),  # compared as the source's string
     ({"loss_timeout_s": 1e9}, "loss_timeout_s: expected at most 5 s"),
+    ({"fade_s": 10**400}, "fade_s: expected a positive number"),   # an int no float holds (OverflowError before)
     ({"fade_s": 1e9}, "fade_s: expected at most 60 s"), ({"ramp_s": 61.0}, "ramp_s: expected at most 60 s"),
     # A stop, a loss or the end of a duration waited for the next tick: at 0.001 Hz, for minutes.
     ({"output_rate_hz": 0.001}, "output_rate_hz: expected at least 10 Hz"),
@@ -727,14 +731,22 @@ def _phase_lock_run(lock):
 def test_phase_lock_steps_just_after_each_packet(lock):
     """At the filter's own rate, a locked schedule makes a packet wait well under half a period."""
     # The premise is packets sent mid-period. A loaded machine can make the sender late, and then
-    # even unlocked packets wait little: such a run says nothing, so it is repeated (up to 3 runs).
-    for _ in range(3):
+    # even unlocked packets wait little: such a run says nothing. It can also wake the server
+    # late, and then locked packets wait longer (a median of 3.6 ms in 1 run of 8 at a load
+    # average of 4.4 on 2 cores): the lock is judged on the best of up to 5 runs. A lock that
+    # does not work leaves every run at about 5 ms.
+    runs = []
+    for _ in range(5):
         waits, phases = _phase_lock_run(lock)
-        if 3e-3 < np.median(phases) < 7e-3:
+        runs.append((round(1e3 * np.median(phases), 1), round(1e3 * np.median(waits), 2)))
+        if 3e-3 < np.median(phases) < 7e-3 and (not lock or np.median(waits) < 2.5e-3):
             break
     else:
-        pytest.fail(f"the sender missed its schedule in 3 runs (median phase {1e3 * np.median(phases):.1f} ms, "
-                    "expected 5 ms): the machine is too loaded for this test")
+        if not any(3.0 < phase < 7.0 for phase, _ in runs):
+            pytest.fail(f"the sender missed its schedule in 5 runs (median phases {[p for p, _ in runs]} ms, "
+                        "expected 5 ms): the machine is too loaded for this test")
+        pytest.fail(f"locked packets waited {[w for _, w in runs]} ms on the median in 5 runs "
+                    f"(phases {[p for p, _ in runs]} ms)")
     if lock:
         assert np.median(waits) < 2.5e-3   # steps right after the packets
     else:

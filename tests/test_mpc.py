@@ -12,7 +12,7 @@ from cueing import STANDARD_GRAVITY, HeadMotion, InputError, maneuvers
 from cueing.evaluation import evaluate
 from cueing.washout import ClassicalWashout
 from cueing.washout.mpc import CAUSAL_BLOCKS, CAUSAL_HORIZON, PREVIEW_BLOCKS, PREVIEW_HORIZON, MPCWashout, MPCWeights
-from platforms import load_platform
+from platforms import PoseTrajectory, load_platform
 
 G = STANDARD_GRAVITY
 PLATFORM = load_platform("hexapod-1.2m")
@@ -314,6 +314,58 @@ def test_solver_failing_mid_motion_uses_the_shifted_plan_then_brakes(monkeypatch
     # Braking: by the end of the failures the platform has stopped.
     v = np.diff(trajectory.pose, axis=0) / DT
     assert np.abs(v[390:398]).max() < 1e-6
+
+
+def test_a_sustained_surge_then_sway_stays_inside_its_own_leg_rows():
+    # 0.6 g of surge for 3.5 s, then 0.6 g of sway: the plan sits at its stroke rows for seconds.
+    # With the first node's legs linearised at the current pose their curvature erred the same
+    # way every step, the plan crept past its rows and the limiter acted on 93 samples (210 with
+    # the rows inside the limiter's box); the first node's legs are now exact at its pose.
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    t = np.arange(0, 8.0, DT)
+    motion = _motion(t, fx=np.where((t >= 0.5) & (t < 4.0), 0.6 * G, 0.0), fy=np.where(t >= 4.0, -0.6 * G, 0.0))
+    trajectory = m.run(motion)
+    assert m.stats.solved == t.size
+    assert m.limiter.limited_count == 0
+    assert PLATFORM.check(PoseTrajectory(t, m.last_desired_pose)).ok
+    # The premise: the plan uses the stroke (a leg within 3 mm of the stroke's end).
+    legs = PLATFORM.leg_lengths(trajectory.pose)
+    assert min(PLATFORM.leg_max - legs.max(), legs.min() - PLATFORM.leg_min) < 3e-3
+
+
+def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_box(monkeypatch):
+    # On hexapod-24in the limiter's box is 10 mm inside the stroke (conditioned_margin). The check
+    # that keeps the shifted plan after a solver failure compared the legs' stopping reach with
+    # the stroke: it kept a plan whose reach was 7.1 mm past the box, and the limiter acted on 90
+    # samples (0 now; a surge then a sway of 0.6 g, the solver failing for 1.5 s from 4.2 s).
+    import osqp
+
+    platform = load_platform("hexapod-24in")
+    m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET)
+    t = np.arange(0, 8.0, DT)
+    motion = _motion(t, fx=np.where((t >= 0.5) & (t < 4.0), 0.6 * G, 0.0), fy=np.where(t >= 4.0, -0.6 * G, 0.0))
+    solve = osqp.OSQP.solve
+    calls = {"n": 0}
+
+    def flaky(self, *args, **kwargs):
+        calls["n"] += 1
+        if 420 <= calls["n"] < 570:
+            raise RuntimeError("solver stub: forced failure")
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(osqp.OSQP, "solve", flaky)
+    box = (m.limiter.length_min, m.limiter.length_max)
+    worst = -np.inf   # how far past the box the stopping reach was where the plan was kept [m]
+    m.reset()
+    for k in range(t.size):
+        s = m._s
+        if m._stopping_holds(s):
+            reach = platform.leg_lengths(s[:6]) + m._c_stop * (platform.jacobian(s[:6]) @ s[6:12])
+            worst = max(worst, reach.max() - box[1], box[0] - reach.min())
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+    assert m.stats.shifted_plan > 0 and m.stats.braking > 0
+    assert worst < 0.0
+    assert m.limiter.limited_count == 0
 
 
 # -- the weights --------------------------------------------------------------------------------

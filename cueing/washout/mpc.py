@@ -57,7 +57,7 @@ from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, vehicle_sample
-from cueing.washout.limiter import LimiterRecord, SafetyLimiter, conditioned_margin
+from cueing.washout.limiter import LimiterRecord, SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
@@ -406,15 +406,17 @@ class MPCWashout:
     seat's force ``sigma`` (2, see **Seat**). Input: the pose accelerations ``u = q''`` (6). The pilot
     is driven by the felt motion at the head, linearised for small angles::
 
-        f_x = u_x + g theta - h_z u_theta + h_y u_psi ...   (f = a - g R^T e_z + alpha x r_h)
+        f_x = u_x + g theta + h_z u_theta - h_y u_psi ...   (f = a - g R^T e_z + alpha x r_h)
         f_y = u_y - g phi   + ...
         f_z - f_rest = u_z
         omega = [phi', theta', psi']
 
     with ``alpha x r_h`` the tangential acceleration of the head at ``r_h`` (the lever arm) and the
     centripetal term dropped. The pilot's own state is advanced every sample with the exact felt
-    motion of the applied pose (:func:`cueing.felt_motion.felt_motion`'s equations, but for the
-    angular acceleration's product terms, of the order of the rates squared: with them, measured
+    motion of the applied pose (:func:`cueing.felt_motion.felt_motion`'s equations, but for part
+    of the body angular acceleration: it takes ``[u_phi, u_theta cos(phi), u_psi cos(phi) cos(theta)]``
+    and leaves out the products of the rates and the cross terms ``-u_psi sin(theta)``,
+    ``u_psi sin(phi) cos(theta)`` and ``-u_theta sin(phi)``; with the rates' products, measured
     over the 16 built-in maneuvers, every cost within 0.3 % but the 737 Dutch roll causal, 66.3 ->
     65.1, and the c172x Dutch roll with preview, 71.4 -> 73.0); the difference
     between the exact and the linearised felt motion at the current state is held over the horizon
@@ -939,9 +941,8 @@ class MPCWashout:
         frac = self.limit_fraction
         # within the safety limiter's box (the stroke less its conditioned margin, 10 mm on
         # hexapod-24in), or the limiter would act on plans the MPC thinks inside
-        inward = self.stroke_margin + conditioned_margin(pl)
-        self._Lmax = pl.leg_max - inward
-        self._Lmin = pl.leg_min + inward
+        self._box = (self.limiter.length_min, self.limiter.length_max)
+        self._Lmin, self._Lmax = self._box[0] + self.stroke_margin, self._box[1] - self.stroke_margin
         self._Vmax = frac * pl.leg_speed_max
         self._Amax = frac * pl.leg_accel_max
         # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
@@ -1091,7 +1092,7 @@ class MPCWashout:
         sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
         sp_, cp_ = math.sin(psi), math.cos(psi)
         w = np.array([dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct])
-        alpha = np.array([u[3], u[4] * cf, u[5] * cf * ct])  # leading terms
+        alpha = np.array([u[3], u[4] * cf, u[5] * cf * ct])  # leading terms (see the class Notes)
         R = np.array([[cp_ * ct, cp_ * st * sf - sp_ * cf, cp_ * st * cf + sp_ * sf],
                       [sp_ * ct, sp_ * st * sf + cp_ * cf, sp_ * st * cf - cp_ * sf],
                       [-st, ct * sf, ct * cf]])
@@ -1340,6 +1341,12 @@ class MPCWashout:
         c = self._c_stop
         free_q = (self._Pq @ s - q0) @ J.T  # (nb, 6): leg change of the free motion
         free_v = (self._Pv @ s) @ J.T
+        # The first node's exactly, at the free motion's pose there: linearised at the current
+        # pose, the legs' curvature errs the same way every step on a curved path, and a plan at
+        # its bounds crept past them (the limiter acted on 93 samples of a 0.6-g surge then sway).
+        q1 = self._Pq[0] @ s
+        free_q[0] = self.platform.leg_lengths(q1) - L0
+        free_v[0] = self.platform.jacobian(q1) @ (self._Pv[0] @ s)
         free_r = self._Pv[:, 3:5, :] @ s    # (nb, 2)
         lo, hi = self._l, self._u
         hi[r["stroke"]] = self._Lmax - L0 - free_q[0]
@@ -1465,14 +1472,13 @@ class MPCWashout:
         return self.braking_acceleration(s[0:6], s[6:12])
 
     def _stopping_holds(self, s) -> bool:
-        """The exact legs at state ``s`` meet the stopping rows (``L + c v`` inside the stroke less
-        half the plan's margin): braking from here stops inside the stroke."""
+        """The exact legs at state ``s`` meet the stopping rows (``L + c v`` inside the limiter's box
+        less half the plan's margin): braking from here stops inside that box."""
         q, qd = s[0:6], s[6:12]
         legs = self.platform.leg_lengths(q)
         reach = legs + self._c_stop * (self.platform.jacobian(q) @ qd)
         m = 0.5 * self.stroke_margin
-        pl = self.platform
-        return bool(np.all(reach <= pl.leg_max - m) and np.all(reach >= pl.leg_min + m))
+        return bool(np.all(reach <= self._box[1] - m) and np.all(reach >= self._box[0] + m))
 
     def braking_acceleration(self, q, qd) -> np.ndarray:
         """Pose acceleration of one sample of braking towards rest (the fallback manoeuvre).

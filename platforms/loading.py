@@ -54,6 +54,13 @@ _FORMAT = 1
 _TOP_KEYS = {"format", "name", "description", "axes", "geometry", "limits"}
 _GEOMETRY = {"base_joints": (6, 3), "platform_joints": (6, 3), "neutral_position": (3,)}
 _LIMITS = ("leg_min", "leg_max", "leg_speed_max", "leg_accel_max")
+#: Bounds a platform file's limits must keep: beyond them the file is taken as a unit mistake
+#: (millimetres for metres), not a platform; a hexapod's legs move at up to about 1 m/s and 1 g,
+#: and no actuator extends to 3 times its retracted length. (Written programmatically, a
+#: StewartPlatform takes any: tests switch a limit off with a large one.)
+PLAUSIBLE_LEG_SPEED = 10.0   # [m/s]
+PLAUSIBLE_LEG_ACCEL = 100.0  # [m/s^2]
+PLAUSIBLE_EXTENSION = 3.0    # leg_max / leg_min
 
 
 def _data_dir():
@@ -148,6 +155,13 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
                     digits = len(str(abs(value)))
                     fail(f"{section}.{key}", f"expected a number a float holds, got an integer of {digits} digits")
                 kwargs[key] = float(value)
+    for key, bound, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, "m/s"),
+                             ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, "m/s^2")):
+        if kwargs[key] > bound:
+            fail(f"limits.{key}", f"expected at most {bound:g} {unit} (in metres, not millimetres), got {kwargs[key]:g}")
+    if kwargs["leg_min"] > 0 and kwargs["leg_max"] > PLAUSIBLE_EXTENSION * kwargs["leg_min"]:
+        fail("limits.leg_max", f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {kwargs['leg_min']:g} m "
+                               f"(in metres, not millimetres), got {kwargs['leg_max']:g}")
     try:
         return StewartPlatform(**kwargs)
     except InputError as exc:

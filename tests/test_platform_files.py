@@ -116,6 +116,13 @@ def test_user_file_in_project_axes(tmp_path):
     (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.4633, -1.0525, 0.0]", 1), r"base_joints: expected six distinct"),
     (lambda s: s.replace("leg_max = 1.4", "leg_max = 1.2"), r"neutral_position: expected every neutral leg"),
     (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = -0.4"), r"leg_speed_max: expected a positive"),
+    # Millimetres for metres: one limit in mm hung cueing run for hours (the limiter's conditioned
+    # box searched a stroke of 2 km in 1-mm steps); a speed in mm/s was taken.
+    (lambda s: s.replace("leg_max = 1.4", "leg_max = 1400.0"), r"limits\.leg_max: expected at most 3 times leg_min"),
+    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 400.0"),
+     r"limits\.leg_speed_max: expected at most 10 m/s \(in metres, not millimetres\), got 400"),
+    (lambda s: s.replace("leg_accel_max = ", "leg_accel_max = 1000"),
+     r"limits\.leg_accel_max: expected at most 100 m/s\^2"),
     # TOML's integers have no bound: one no float holds raised OverflowError (a traceback in cueing run).
     (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1" + "0" * 400),
      r"limits\.leg_speed_max: expected a number a float holds, got an integer of 401 digits"),

@@ -120,8 +120,10 @@ def _conditioned_box(platform: StewartPlatform) -> tuple[float, np.ndarray]:
         return _CONDITIONED[key]
     neutral = abs(float(np.linalg.det(platform.jacobian(np.zeros(6)))))
     quarter = 0.25 * (platform.leg_max - platform.leg_min)
-    steps = 0
-    while (margin := steps * CONDITIONED_STEP) <= quarter:
+
+    def box_poses(steps: int):
+        """The poses of the box ``steps`` CONDITIONED_STEPs in from each end, None if not well-conditioned."""
+        margin = steps * CONDITIONED_STEP
         legs = _leg_box_points(platform.leg_min + margin, platform.leg_max - margin)
         poses = np.zeros((legs.shape[0], 6))
         try:  # continued out from neutral, so that each solve stays on the physical assembly
@@ -129,13 +131,31 @@ def _conditioned_box(platform: StewartPlatform) -> tuple[float, np.ndarray]:
                 poses = platform.forward_kinematics(platform.neutral_legs + f * (legs - platform.neutral_legs),
                                                     guess=poses, max_iter=50)
         except SolverError:
-            poses = None
-        if poses is not None and np.abs(poses[:, 3:]).max() < 0.5 * math.pi:
-            ratio = np.abs(np.linalg.det(platform.jacobian(poses))) / neutral
-            if ratio.min() >= MIN_JACOBIAN_RATIO:
-                _CONDITIONED[key] = margin, poses
-                return margin, poses
-        steps += 1
+            return None
+        if np.abs(poses[:, 3:]).max() >= 0.5 * math.pi:
+            return None
+        ratio = np.abs(np.linalg.det(platform.jacobian(poses))) / neutral
+        return poses if ratio.min() >= MIN_JACOBIAN_RATIO else None
+
+    # The fewest steps that are well-conditioned: doubling, then halving the interval between the
+    # last bad and the first good (a smaller box is better conditioned). One step at a time took
+    # hours on a stroke of kilometres (a platform file's leg_max in millimetres).
+    last = int(quarter / CONDITIONED_STEP + 1e-9)
+    bad, steps, good = -1, 0, None   # bad: the most steps known not to do
+    while (poses := box_poses(steps)) is None:
+        if steps >= last:
+            break
+        bad, steps = steps, min(max(1, 2 * steps), last)
+    else:
+        good = steps, poses
+    if good is not None:
+        while good[0] - bad > 1:
+            mid = (bad + good[0]) // 2
+            poses = box_poses(mid)
+            bad, good = (mid, good) if poses is None else (bad, (mid, poses))
+        margin = good[0] * CONDITIONED_STEP
+        _CONDITIONED[key] = margin, good[1]
+        return margin, good[1]
     raise InputError(f"platform: expected a stroke whose legs can take every combination of lengths away from a "
                      f"singular pose, got {platform.name!r}, singular or unsolvable even {quarter:.3g} m in from "
                      f"each stroke end")

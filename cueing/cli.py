@@ -195,6 +195,11 @@ def _maneuvers_export(args) -> int:
     return 0
 
 
+#: The farthest a --head may be from the platform's origin [m]: a cockpit's pilot sits within a
+#: metre or two of it.
+MAX_HEAD_DISTANCE = 5.0
+
+
 def _head(text: str):
     try:
         values = [float(v) for v in text.split(",")]
@@ -203,6 +208,9 @@ def _head(text: str):
     # nan and inf read as numbers; refused here, not later by the library under its own argument name
     if len(values) != 3 or not all(map(math.isfinite, values)):
         raise argparse.ArgumentTypeError(f"expected three finite numbers X,Y,Z in metres, got {text!r}")
+    if math.hypot(*values) > MAX_HEAD_DISTANCE:  # millimetres typed for metres scored 9000 times the error
+        raise argparse.ArgumentTypeError(f"expected a head within {MAX_HEAD_DISTANCE:g} m of the platform's origin "
+                                         f"(X,Y,Z in metres, not millimetres), got {text!r}")
     return tuple(values)
 
 
@@ -292,16 +300,20 @@ def _run(args) -> int:
         washout = _washout(args, platform, motion.dt)
     out = Path(args.out)
     _refuse_to_overwrite("--out", [out / name for name in ("trajectory.csv", "legs.csv", "seat.csv")],
-                         [args.maneuver, args.params])
-    out.mkdir(parents=True, exist_ok=True)
+                         [args.maneuver, args.params, *_filter_files(args.filter)])
+    _output_directory("--out", out)
     with naming_options(_RUN_OPTIONS, args):
         ev = evaluate(washout, motion, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
     io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
     written = ["trajectory.csv", "legs.csv"]
+    removed = ""
     if ev.seat_command is not None:  # what the seat was asked: cueing score --seat scores it as run did
         io.write_seat_log(out / "seat.csv", ev.seat_command.t, ev.seat_command.load_g, ev.seat_command.lateral_g)
         written.append("seat.csv")
+    elif (out / "seat.csv").is_file():  # an earlier run's: scored with this run's logs, it is another run's seat
+        (out / "seat.csv").unlink()
+        removed = " (and removed an earlier run's seat.csv: this filter drives no seat)"
     plots.perception_figure(ev, out / "perception.png", f"{args.maneuver}: {args.filter} on {platform.name}")
     plots.legs_figure(ev, platform, out / "legs.png")
     plots.seat_figure(ev, out / "seat.png")
@@ -316,7 +328,7 @@ def _run(args) -> int:
         print(f"MPC: {stats.solved} of {stats.steps} samples solved ({washout.time_limit * 1e3:g}-ms budget); "
               f"fallbacks (solver failure or budget spent): {stats.shifted_plan} to the shifted plan, "
               f"{stats.braking} to braking")
-    print(f"\nwrote {', '.join(written)}, perception.png, legs.png, seat.png to {out}/")
+    print(f"\nwrote {', '.join(written)}, perception.png, legs.png, seat.png to {out}/{removed}")
     return 0
 
 
@@ -332,6 +344,43 @@ def _refuse_to_overwrite(option: str, outputs, inputs) -> None:
                              "reads; it would be overwritten")
 
 
+def _filter_files(spec: str) -> list[str]:
+    """The files an ``external:COMMAND`` filter names (its program, say): inputs, never overwritten."""
+    import shlex
+    from pathlib import Path
+
+    if not spec.startswith("external:"):
+        return []
+    try:
+        words = shlex.split(spec[len("external:"):])
+    except ValueError:  # unbalanced quotes: the filter's start reports it
+        return []
+    return [w for w in words if Path(w).is_file()]
+
+
+def _output_directory(option: str, path) -> None:
+    """Make the directory ``option`` names, before anything is computed; InputError if it cannot be."""
+    from pathlib import Path
+
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"{option}: expected a directory this command can write, got {str(path)!r} "
+                         f"({error.strerror or error})") from None
+
+
+def _output_file(option: str, path) -> None:
+    """Check, before anything is computed, that ``option``'s file can be written where it is named."""
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option}: expected a file, got {str(path)!r}, a directory")
+    if not path.parent.is_dir():
+        raise InputError(f"{option}: expected a file in an existing directory, got {str(path)!r} "
+                         f"({str(path.parent)!r} is not a directory)")
+
+
 def _score(args) -> int:
     import json
     from pathlib import Path
@@ -339,6 +388,9 @@ def _score(args) -> int:
     from cueing.scoring.logs import score_logs, write_report
 
     _refuse_to_overwrite("--json", [args.json] if args.json else [], [args.vehicle, args.simulator, args.seat])
+    if args.json:
+        _output_file("--json", args.json)
+    _output_directory("--out", args.out)
     with naming_options(_SCORE_OPTIONS, args):
         score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
                            platform_at_rest=args.platform_at_rest, seat=args.seat, max_gap_s=args.max_gap)
@@ -359,13 +411,21 @@ def _omct(args) -> int:
     from cueing.scoring.omct import plot_omct, run_omct
     from platforms import load_platform
 
+    out = Path(args.out)
+    # Before the tests (45 s with an external filter): an output that cannot be written, or one
+    # that is an input (--json my_filter.py replaced the team's filter by the figures).
+    _refuse_to_overwrite("--json", [args.json] if args.json else [],
+                         [args.params, args.platform, *_filter_files(args.filter)])
+    _refuse_to_overwrite("--out", [out / "omct.txt", out / "omct.png"],
+                         [args.params, args.platform, *_filter_files(args.filter)])
+    if args.json:
+        _output_file("--json", args.json)
+    _output_directory("--out", out)
     with naming_options(_OMCT_OPTIONS, args):
         platform = load_platform(args.platform)
         washout = _washout(args, platform)
         print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
         result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     table = result.table()
     (out / "omct.txt").write_text(table + "\n")
     plot_omct(result, out / "omct.png")

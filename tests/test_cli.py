@@ -137,12 +137,13 @@ def test_a_path_that_cannot_be_used_is_an_error_not_a_traceback(tmp_path, capsys
     a_file, a_dir = tmp_path / "afile", tmp_path / "adir"
     a_file.write_text("")
     a_dir.mkdir()
-    for argv, path in ((["run", "--maneuver", "seed-otolith-impulse", "--out", str(a_file)], a_file),
-                       (["run", "--maneuver", "seed-otolith-impulse", "--params", str(a_dir),
-                         "--out", str(a_dir)], a_dir),
-                       (["maneuvers", "export", "seed-otolith-impulse", str(a_dir)], a_dir)):
+    for argv, expected in ((["run", "--maneuver", "seed-otolith-impulse", "--out", str(a_file)],
+                            f"cueing: error: --out: expected a directory this command can write, got '{a_file}'"),
+                           (["run", "--maneuver", "seed-otolith-impulse", "--params", str(a_dir),
+                             "--out", str(a_dir)], f"cueing: error: {a_dir}: "),
+                           (["maneuvers", "export", "seed-otolith-impulse", str(a_dir)], f"cueing: error: {a_dir}: ")):
         assert main(argv) == 2
-        assert f"cueing: error: {path}: " in capsys.readouterr().err
+        assert expected in capsys.readouterr().err
     assert a_file.read_text() == ""
     # A maneuver file named as run's own output, in --out: refused, not overwritten.
     assert main(["maneuvers", "export", "seed-otolith-impulse", str(a_dir / "trajectory.csv")]) == 0
@@ -329,6 +330,68 @@ def test_head_takes_a_negative_value_after_a_space(monkeypatch, capsys, command)
         main([*command, "--head", "-0.3,0"])
     assert stop.value.code == 2
     assert "argument --head: expected three finite numbers X,Y,Z in metres, got '-0.3,0'" in capsys.readouterr().err
+
+
+def test_outputs_are_checked_before_anything_is_computed(tmp_path, capsys):
+    # cueing omct --json my_filter.py replaced the team's filter by the figures; --out naming a
+    # file, or --json in a directory that is not there, failed after the whole computation (45 s
+    # of an external filter's OMCT) with a message that named neither option.
+    program = tmp_path / "my_filter.py"
+    program.write_text("print('a team filter')\n")
+    source = program.read_bytes()
+    from cueing.washout import ClassicalParams
+
+    params = ClassicalParams().to_toml(tmp_path / "params.toml")
+    params_text = params.read_text()
+    a_file = tmp_path / "afile"
+    a_file.write_text("")
+    vehicle = tmp_path / "v.csv"
+    for argv, message in (
+            (["omct", "--filter", f"external:{sys.executable} {program}", "--json", str(program)],
+             f"--json: expected a file other than the inputs, got '{program}'"),
+            (["omct", "--params", str(params), "--json", str(params)], "--json: expected a file other than the inputs"),
+            (["omct", "--out", str(a_file)], f"--out: expected a directory this command can write, got '{a_file}'"),
+            (["omct", "--json", str(tmp_path / "nodir" / "o.json")], "--json: expected a file in an existing directory"),
+            (["omct", "--json", str(tmp_path)], f"--json: expected a file, got '{tmp_path}', a directory"),
+            (["score", "--vehicle", str(vehicle), "--simulator", str(vehicle), "--json", str(tmp_path / "no" / "s.json")],
+             "--json: expected a file in an existing directory"),
+            (["score", "--vehicle", str(vehicle), "--simulator", str(vehicle), "--out", str(a_file)],
+             "--out: expected a directory this command can write"),
+            (["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+              "--out", str(tmp_path)], None)):
+        if message is None:  # the filter's program in --out under a name run writes: refused too
+            program.rename(tmp_path / "legs.csv")
+            argv[4] = f"external:{sys.executable} {tmp_path / 'legs.csv'}"
+            message = "--out: expected a file other than the inputs"
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"cueing: error: {message}" in err and "Traceback" not in err
+    assert (tmp_path / "legs.csv").read_bytes() == source and params.read_text() == params_text
+    assert a_file.read_text() == "" and not (tmp_path / "nodir").exists() and not (tmp_path / "omct.txt").exists()
+
+
+def test_a_head_in_millimetres_is_a_usage_error(capsys):
+    # --head 0,0,-1000 (mm for m) ran, and scored about 9000 times the error.
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "--maneuver", "seed-otolith-impulse", "--head=0,0,-1000"])
+    assert stop.value.code == 2
+    assert "--head: expected a head within 5 m of the platform's origin (X,Y,Z in metres, not millimetres)" \
+        in capsys.readouterr().err
+
+
+def test_a_run_without_a_seat_removes_an_earlier_runs_seat_log(tmp_path, capsys):
+    # The classical run's seat.csv stayed beside an external filter's logs, and cueing score
+    # --seat rx/seat.csv scored the external run with the classical one's seat (31.07 against 32.5).
+    from pathlib import Path
+
+    out = tmp_path / "rx"
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--out", str(out)]) == 0
+    assert (out / "seat.csv").is_file()
+    program = Path(__file__).parent / "data" / "external_filter.py"
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+                 "--out", str(out)]) == 0
+    assert not (out / "seat.csv").exists()
+    assert "removed an earlier run's seat.csv: this filter drives no seat" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("head", ["nan,0,-1", "0,inf,-1"])

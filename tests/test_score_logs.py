@@ -63,6 +63,18 @@ def test_the_delay_estimate_recovers_an_injected_delay(logs):
     assert score.total_cost > 0
 
 
+def test_with_no_motion_in_either_log_there_is_no_delay_to_estimate(tmp_path):
+    # An idle session (the vehicle parked, the platform at neutral) printed a delay of -500 ms, the
+    # edge of the search, for a correlation of nothing.
+    t = np.arange(0, 10, 0.01)
+    io.write_motion(tmp_path / "vehicle.csv", felt_motion(PoseTrajectory(t, np.zeros((t.size, 6))), HEAD))
+    io.write_trajectory(tmp_path / "pose.csv", t, np.zeros((t.size, 6)))
+    score = score_logs(tmp_path / "vehicle.csv", tmp_path / "pose.csv", PLATFORM, HEAD)
+    assert score.delay_s is None and score.total_cost == 0.0
+    assert "estimated simulator delay: n/a (no channel moves in both logs)" in score.table()
+    assert score.to_json_dict()["delay_s"] is None
+
+
 def test_another_rate_with_dropped_samples_and_an_offset_is_resampled(logs, tmp_path):
     t = np.arange(3.0, 38.0, 1 / 60)          # 60 Hz, starts late and ends early
     t = np.delete(t, [100, 101, 102, 900])    # dropped samples

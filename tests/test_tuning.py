@@ -436,6 +436,24 @@ def test_ctrl_c_while_the_report_is_written_says_how_to_get_it_back(tmp_path):
     assert not list(out.glob("earlier-*"))  # the same tune: written in place
 
 
+def test_results_that_cannot_be_written_say_the_search_is_kept(tmp_path, capsys):
+    # params.toml a directory: "cueing: error: .../params.toml: Is a directory", and nothing said
+    # that the finished search was in the checkpoint and --resume writes it without searching.
+    from cueing.cli import main
+
+    out = tmp_path / "tune"
+    (out / "params.toml").mkdir(parents=True)
+    argv = ["tune", "--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"cueing: error: {out / 'params.toml'}: Is a directory; the finished search is kept in" in err
+    assert "run the same command again with --resume" in err
+    (out / "params.toml").rmdir()
+    assert main(argv + ["--resume"]) == 0
+    assert (out / "params.toml").is_file() and (out / "report.md").is_file()
+
+
 @pytest.mark.slow
 def test_a_new_tune_keeps_a_finished_one_with_other_results(tmp_path, capsys):
     # A finished tune in --out was replaced by the next one, whatever its options: computed work lost.

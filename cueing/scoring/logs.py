@@ -115,7 +115,7 @@ class LogScore:
 
     evaluation: Evaluation
     alignment: Alignment
-    delay_s: float
+    delay_s: float | None
     gain_phase: tuple
     platform_name: str
     vehicle_file: str
@@ -141,7 +141,8 @@ class LogScore:
                  else "the steady state of its first logged sample, as the vehicle's")
         lines = [f"vehicle   {self.vehicle_file}", f"simulator {self.simulator_file} ({self.simulator_kind} log)",
                  self.alignment.note, f"seat: {self.seat_note}", f"simulator's pilot starts from {start}",
-                 f"estimated simulator delay: {1e3 * self.delay_s:.0f} ms", "",
+                 "estimated simulator delay: " + ("n/a (no channel moves in both logs)" if self.delay_s is None
+                                                  else f"{1e3 * self.delay_s:.0f} ms"), "",
                  self.evaluation.cost.table(), ""]
         use = self.envelope_use()
         lines.append(f"envelope on {self.platform_name}: peak stroke {use['stroke_pct']:.0f} %, speed "
@@ -170,8 +171,9 @@ def _motion_matrix(motion: HeadMotion) -> np.ndarray:
     return np.column_stack([dev, motion.angular_velocity])
 
 
-def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = MAX_DELAY_S) -> float:
-    """Delay of the simulator's felt motion behind the vehicle's [s], to one sample.
+def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = MAX_DELAY_S) -> float | None:
+    """Delay of the simulator's felt motion behind the vehicle's [s], to one sample; None when no
+    channel moves in both (nothing to correlate: an idle session read the search's edge, -500 ms).
 
     The lag that maximises the sum over the six motion channels of their normalised
     cross-correlations (each channel zero-mean, unit variance, so that no unit dominates),
@@ -183,18 +185,20 @@ def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = M
     total = np.zeros(2 * max_lag + 1)
     lags = np.arange(-max_lag, max_lag + 1)
     size = 1 << int(np.ceil(np.log2(2 * n)))
+    moving = 0
     for k in range(6):
         a, b = x[:, k] - x[:, k].mean(), y[:, k] - y[:, k].mean()
         sa, sb = a.std(), b.std()
         if sa < 1e-12 or sb < 1e-12:
             continue
+        moving += 1
         # Cross-correlation by FFT: c[lag] = sum_t a[t] b[t + lag].
         c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
         c = np.concatenate([c[size - max_lag:], c[:max_lag + 1]])
         # Unbiased: each lag averages over the samples that overlap at it, so that the peak of a
         # broad (low-frequency) correlation is not pulled toward zero lag.
         total += c / ((n - np.abs(lags)) * sa * sb)
-    return float(lags[int(np.argmax(total))] * vehicle.dt)
+    return float(lags[int(np.argmax(total))] * vehicle.dt) if moving else None
 
 
 def dominant_gain_phase(vehicle: HeadMotion, felt: HeadMotion, peaks: int = 3) -> tuple:

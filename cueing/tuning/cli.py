@@ -233,6 +233,15 @@ def tune_command(args) -> int:
         report = write_report(result, out, platform=args.platform)
     except KeyboardInterrupt:  # seconds of writing after minutes of search: say how to get them back
         return _results_interrupted(out, checkpoint, saved)
+    except OSError as error:
+        if error.filename is None:
+            raise
+        # A path that cannot be written (params.toml a directory, the disk full): the search is
+        # not lost, and the message says how to write its results without searching again.
+        print(f"cueing: error: {error.filename}: {error.strerror or error}; the finished search is kept in "
+              f"{checkpoint}: make the path writable and run the same command again with --resume to write "
+              "the results without searching again", file=sys.stderr)
+        return 2
     except Exception as error:  # a Ctrl-C in an import (matplotlib's) comes out as an ImportError
         if not interrupted(error):
             raise

@@ -302,6 +302,7 @@ def _run(args) -> int:
     _refuse_to_overwrite("--out", [out / name for name in ("trajectory.csv", "legs.csv", "seat.csv")],
                          [args.maneuver, args.params, *_filter_files(args.filter)])
     _output_directory("--out", out)
+    out.mkdir(parents=True, exist_ok=True)
     with naming_options(_RUN_OPTIONS, args):
         ev = evaluate(washout, motion, platform, head_position=args.head)
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
@@ -359,14 +360,18 @@ def _filter_files(spec: str) -> list[str]:
 
 
 def _output_directory(option: str, path) -> None:
-    """Make the directory ``option`` names, before anything is computed; InputError if it cannot be."""
+    """Check, before anything is computed, that the directory ``option`` names is one this command
+    can write or make (it is made when the results are written); InputError if not."""
     from pathlib import Path
 
-    try:
-        Path(path).mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise InputError(f"{option}: expected a directory this command can write, got {str(path)!r} "
-                         f"({error.strerror or error})") from None
+    given = str(path)
+    path = Path(path).absolute()
+    existing = next(p for p in (path, *path.parents) if p.exists())  # the root exists
+    why = ("not a directory" if not existing.is_dir() else
+           "not writable" if not os.access(existing, os.W_OK | os.X_OK) else None)
+    if why:
+        where = f", {why}" if existing == path else f" ({str(existing)!r} is {why})"
+        raise InputError(f"{option}: expected a directory this command can write, got {given!r}{where}")
 
 
 def _output_file(option: str, path) -> None:
@@ -426,6 +431,7 @@ def _omct(args) -> int:
         washout = _washout(args, platform)
         print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
         result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
+    out.mkdir(parents=True, exist_ok=True)
     table = result.table()
     (out / "omct.txt").write_text(table + "\n")
     plot_omct(result, out / "omct.png")

@@ -8,6 +8,7 @@ tables and back. Unknown keys are errors (a typo must not silently fall back to 
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from pathlib import Path
 from typing import get_type_hints
@@ -55,8 +56,9 @@ def from_dict(cls, data, where: str = ""):
         kind = hints.get(name)
         for v in value if isinstance(value, (list, tuple)) else (value,):
             if isinstance(v, int) and not isinstance(v, bool) and abs(v) > sys.float_info.max:  # TOML's ints have no bound
-                raise InputError(f"{where}{name}: expected a number a float holds, got an integer of "
-                                 f"{len(str(abs(v)))} digits")
+                digits = math.floor(v.bit_length() * math.log10(2)) + 1
+                raise InputError(f"{where}{name}: expected a number a float holds, got an integer of about {digits} "
+                                 "digits")
         if dataclasses.is_dataclass(kind):
             kwargs[name] = from_dict(kind, value, f"{where}{name}.")
         elif kind is tuple and isinstance(value, (list, tuple)):  # a tuple of numbers (an array field)
@@ -91,7 +93,7 @@ def read(cls, path):
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise InputError(f"{path}: no such parameter file") from None
-    except tomllib.TOMLDecodeError as error:
+    except ValueError as error:  # TOMLDecodeError, or an integer of more digits than Python converts (4300)
         raise InputError(f"{path}: not valid TOML ({error})") from None
     return from_dict(cls, data, f"{path}: ")
 

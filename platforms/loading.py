@@ -27,6 +27,7 @@ axes.
 
 from __future__ import annotations
 
+import math
 import sys
 from importlib import resources
 from pathlib import Path
@@ -152,21 +153,29 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     fail(f"{section}.{key}", f"expected a number, got {value!r}")
                 if isinstance(value, int) and abs(value) > sys.float_info.max:  # TOML's integers have no bound
-                    digits = len(str(abs(value)))
-                    fail(f"{section}.{key}", f"expected a number a float holds, got an integer of {digits} digits")
+                    digits = math.floor(value.bit_length() * math.log10(2)) + 1
+                    fail(f"{section}.{key}", f"expected a number a float holds, got an integer of about {digits} digits")
                 kwargs[key] = float(value)
-    for key, bound, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, "m/s"),
-                             ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, "m/s^2")):
-        if kwargs[key] > bound:
-            fail(f"limits.{key}", f"expected at most {bound:g} {unit} (in metres, not millimetres), got {kwargs[key]:g}")
-    if kwargs["leg_min"] > 0 and kwargs["leg_max"] > PLAUSIBLE_EXTENSION * kwargs["leg_min"]:
-        fail("limits.leg_max", f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {kwargs['leg_min']:g} m "
-                               f"(in metres, not millimetres), got {kwargs['leg_max']:g}")
+    implausible = _implausible_limit(kwargs)
+    if implausible:
+        fail(*implausible)
     try:
         return StewartPlatform(**kwargs)
     except InputError as exc:
         # The platform names the argument; the argument is the key's last component.
         raise InputError(f"{source}: {exc}") from exc
+
+
+def _implausible_limit(limits: dict) -> tuple[str, str] | None:
+    """(key, what is wrong) of the first limit beyond the PLAUSIBLE_ bounds, None if none is."""
+    for key, bound, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, "m/s"),
+                             ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, "m/s^2")):
+        if limits[key] > bound:
+            return f"limits.{key}", f"expected at most {bound:g} {unit} (in metres, not millimetres), got {limits[key]:g}"
+    if limits["leg_min"] > 0 and limits["leg_max"] > PLAUSIBLE_EXTENSION * limits["leg_min"]:
+        return "limits.leg_max", (f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {limits['leg_min']:g} m "
+                                  f"(in metres, not millimetres), got {limits['leg_max']:g} m")
+    return None
 
 
 def _read(path: Path | Any, source: str) -> StewartPlatform:
@@ -178,7 +187,7 @@ def _read(path: Path | Any, source: str) -> StewartPlatform:
         raise InputError(f"{source}: expected UTF-8 text ({exc})") from exc
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, or an integer of more digits than Python converts (4300)
         raise InputError(f"{source}: not valid TOML ({exc})") from exc
     return platform_from_dict(data, source)
 
@@ -220,13 +229,17 @@ def platform_to_dict(platform: StewartPlatform) -> dict[str, Any]:
     """The file contents (a dict, project axes) of ``platform``; inverse of :func:`platform_from_dict`."""
     if not isinstance(platform, StewartPlatform):
         raise InputError(f"platform: expected a StewartPlatform, got {type(platform).__name__}")
+    limits = {key: float(getattr(platform, key)) for key in _LIMITS}
+    implausible = _implausible_limit(limits)
+    if implausible:  # a file load_platform would refuse (say a limit switched off with a large one)
+        raise InputError(f"platform: {implausible[0]}: {implausible[1]}; a platform file takes no such limit")
     return {
         "format": _FORMAT,
         "name": platform.name,
         "description": platform.description,
         "axes": PROJECT_AXES,
         "geometry": {key: np.asarray(getattr(platform, key)).tolist() for key in _GEOMETRY},
-        "limits": {key: float(getattr(platform, key)) for key in _LIMITS},
+        "limits": limits,
     }
 
 

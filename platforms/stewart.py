@@ -57,7 +57,10 @@ _JOINT_EPS = 1e-6
 
 def _brief(value) -> str:
     """``value``'s repr, cut to 80 characters (a message names a bad argument, it does not print it)."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an int of more digits than Python converts to text (4300)
+        return "an integer of more than 4300 digits"
     return text if len(text) <= 80 else text[:77] + "..."
 
 

@@ -431,7 +431,9 @@ def test_params_round_trip_through_toml(tmp_path):
     ('[surge]\ngain = "0.5"\n', r"surge.gain: expected a number, got '0.5'"),
     ("[heave]\nhp_zeta = true\n", r"heave.hp_zeta: expected a number, got True"),
     # TOML's integers have no bound: one no float holds raised OverflowError.
-    ("[heave]\nhp_zeta = 1" + "0" * 400 + "\n", r"heave.hp_zeta: expected a number a float holds, got an integer of 401"),
+    ("[heave]\nhp_zeta = 1" + "0" * 400 + "\n",
+     r"heave.hp_zeta: expected a number a float holds, got an integer of about 401"),
+    ("[heave]\nhp_zeta = 1" + "0" * 5000 + "\n", r"not valid TOML \(Exceeds the limit"),
 ])
 def test_bad_parameter_files_name_the_key(tmp_path, text, message):
     path = tmp_path / "bad.toml"

@@ -336,8 +336,9 @@ def test_a_sustained_surge_then_sway_stays_inside_its_own_leg_rows():
 def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_box(monkeypatch):
     # On hexapod-24in the limiter's box is 10 mm inside the stroke (conditioned_margin). The check
     # that keeps the shifted plan after a solver failure compared the legs' stopping reach with
-    # the stroke: it kept a plan whose reach was 7.1 mm past the box, and the limiter acted on 90
-    # samples (0 now; a surge then a sway of 0.6 g, the solver failing for 1.5 s from 4.2 s).
+    # the stroke: it kept a plan whose reach was 7.1 mm past the box (a surge then a sway of 0.6 g,
+    # the solver failing for 1.5 s from 4.2 s; the limiter then acted on 90 samples, with the
+    # first node's legs linearised as they were then).
     import osqp
 
     platform = load_platform("hexapod-24in")
@@ -355,14 +356,14 @@ def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_b
 
     monkeypatch.setattr(osqp.OSQP, "solve", flaky)
     box = (m.limiter.length_min, m.limiter.length_max)
-    worst = -np.inf   # how far past the box the stopping reach was where the plan was kept [m]
+    worst = -np.inf   # how far past the box the stopping reach was where the shifted plan was used [m]
     m.reset()
     for k in range(t.size):
-        s = m._s
-        if m._stopping_holds(s):
+        s, shifted = m._s.copy(), m.stats.shifted_plan
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+        if m.stats.shifted_plan > shifted:   # the exact reach, computed here, not by the filter's check
             reach = platform.leg_lengths(s[:6]) + m._c_stop * (platform.jacobian(s[:6]) @ s[6:12])
             worst = max(worst, reach.max() - box[1], box[0] - reach.min())
-        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
     assert m.stats.shifted_plan > 0 and m.stats.braking > 0
     assert worst < 0.0
     assert m.limiter.limited_count == 0

@@ -88,6 +88,15 @@ def test_round_trip_through_toml(tmp_path, name):
     assert load_platform(DATA / f"{name}.toml") == platform
 
 
+def test_a_platform_no_file_takes_is_not_saved(tmp_path):
+    # A limit switched off with a large one (a test's platform) was saved, and its file refused on
+    # loading as millimetres for metres: save and load take the same limits.
+    fast = load_platform("hexapod-1.2m").with_limits(leg_accel_max=1e3)
+    with pytest.raises(InputError, match=r"platform: limits\.leg_accel_max: expected at most 100 m/s\^2"):
+        save_platform(fast, tmp_path / "fast.toml")
+    assert not (tmp_path / "fast.toml").exists()
+
+
 def test_user_file_in_project_axes(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text(GOOD)
@@ -125,7 +134,9 @@ def test_user_file_in_project_axes(tmp_path):
      r"limits\.leg_accel_max: expected at most 100 m/s\^2"),
     # TOML's integers have no bound: one no float holds raised OverflowError (a traceback in cueing run).
     (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1" + "0" * 400),
-     r"limits\.leg_speed_max: expected a number a float holds, got an integer of 401 digits"),
+     r"limits\.leg_speed_max: expected a number a float holds, got an integer of about 401 digits"),
+    # One of more digits than Python converts to text (4300): tomllib's ValueError was a traceback.
+    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1" + "0" * 5000), r"not valid TOML \(Exceeds the limit"),
     (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.6798, -0.9275, 1" + "0" * 400 + "]", 1),
      r"geometry\.base_joints: expected numbers in shape \(6, 3\)"),
 ])

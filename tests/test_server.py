@@ -453,7 +453,7 @@ def test_a_stop_waits_for_a_fade_longer_than_the_stop_timeout():
     # The whole fade was sent: 2 s from the stop's first command to the last (timed at arrival: a
     # tick a loaded machine misses is skipped, so a count of the commands would read it short).
     arrived = np.array([t for t, _ in rx.packets])
-    assert arrived[-1] - arrived[np.argmax(stopping)] > 1.9
+    assert stopping.any() and arrived[-1] - arrived[np.argmax(stopping)] > 1.9
 
 
 _LEG_TEMPLATE_16 = "template:<67>" + "".join(f"{{leg{k}:16}}" for k in range(1, 7))

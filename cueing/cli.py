@@ -247,7 +247,7 @@ def _head_values_joined(argv: list[str]) -> list[str]:
 
 
 FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program reading a "
-               "motion CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox)")
+               "motion CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox); default: classical")
 
 
 def _filter(spec: str):
@@ -459,7 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--preview", action="store_true",
                      help="with --filter mpc: the MPC knows the maneuver's future over its horizon (a recorded run, "
                           "a look-ahead study; not a live filter)")
-    run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
+    run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
     run.add_argument("--out", default="cueing-run", help="output directory (default: cueing-run)")
@@ -468,8 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     score = sub.add_parser("score", help="score a simulator run from its logs (vehicle motion, platform pose or legs)")
     score.add_argument("--vehicle", required=True, help="vehicle motion CSV log (see cueing.io)")
     score.add_argument("--simulator", required=True, help="simulator platform log: pose or leg lengths CSV")
-    score.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
-    score.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot's head X,Y,Z [m] in the platform frame")
+    score.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
+    score.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
+                       help="pilot's head X,Y,Z [m] in the platform frame (default 0,0,-1)")
     score.add_argument("--platform-at-rest", action="store_true",
                        help="the platform was at rest at its first logged pose before the log began (a log "
                             "from engagement): start the simulator's pilot from that rest, as 'cueing run' "
@@ -487,8 +488,9 @@ def build_parser() -> argparse.ArgumentParser:
     omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
-    omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
-    omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0), help="pilot reference point X,Y,Z [m]")
+    omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
+    omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
+                      help="pilot reference point X,Y,Z [m] (default 0,0,-1)")
     omct.add_argument("--out", default="cueing-omct", help="output directory (default: cueing-omct)")
     omct.add_argument("--json", help="also write the results as JSON to this file")
     omct.set_defaults(run=_omct)

@@ -37,12 +37,14 @@ def add_serve_arguments(parser) -> None:
                              "for X-Plane 10 and 11), or "
                              "native://HOST:PORT (cueing's own datagram); HOST defaults to 127.0.0.1 "
                              "(default: fg-native://127.0.0.1:5502)")
-    parser.add_argument("--filter", choices=["classical", "mpc"], default="classical", help="washout filter")
+    parser.add_argument("--filter", choices=["classical", "mpc"], default="classical",
+                        help="washout filter (default: classical)")
     parser.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
-    parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file")
-    parser.add_argument("--output", default="udp://127.0.0.1:6000", help="command destination udp://HOST:PORT")
+    parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
+    parser.add_argument("--output", default="udp://127.0.0.1:6000",
+                        help="command destination udp://HOST:PORT (default: udp://127.0.0.1:6000)")
     parser.add_argument("--format", default="legs",
-                        help="legs | pose (JSON) | legs-bin | pose-bin | template:SPEC, e.g. "
+                        help="legs (the default) | pose (JSON) | legs-bin | pose-bin | template:SPEC, e.g. "
                              "'template:<255><255>{leg1:16}{leg2:16}{leg3:16}{leg4:16}{leg5:16}{leg6:16}<10><13>'")
     parser.add_argument("--rate", type=float, default=100.0, help="command output rate [Hz] (default 100)")
     parser.add_argument("--filter-rate", type=float, default=100.0, help="filter step rate [Hz] (default 100)")

@@ -517,9 +517,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, but an unknown argument is reported by the subcommand's parser,
+    with its usage (argparse's own gave the top-level ``usage: cueing ...``)."""
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction) and args.command in action.choices:
+                action.choices[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = _head_values_joined(sys.argv[1:] if argv is None else list(argv))
-    args = build_parser().parse_args(argv)
+    args = _parse(build_parser(), argv)
     try:
         with _stop_signals_as_interrupts():
             status = args.run(args)

@@ -370,6 +370,17 @@ def test_outputs_are_checked_before_anything_is_computed(tmp_path, capsys):
     assert a_file.read_text() == "" and not (tmp_path / "nodir").exists() and not (tmp_path / "omct.txt").exists()
 
 
+def test_an_unknown_argument_is_reported_with_the_subcommands_usage(capsys):
+    # argparse printed the top-level "usage: cueing [-h] {figures,run,...}" for a typo in run's options.
+    for argv, prog in ((["run", "--maneuver", "seed-otolith-impulse", "--bogus"], "cueing run"),
+                       (["maneuvers", "list", "--x"], "cueing maneuvers")):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert f"usage: {prog} " in err and f"{prog}: error: unrecognized arguments: {argv[-1]}" in err
+
+
 def test_a_head_in_millimetres_is_a_usage_error(capsys):
     # --head 0,0,-1000 (mm for m) ran, and scored about 9000 times the error.
     with pytest.raises(SystemExit) as stop:

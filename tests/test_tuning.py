@@ -406,6 +406,11 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
     (out / "checkpoint.json").write_text(json.dumps(dict(state, phase="de")))
     with pytest.raises(InputError, match="unfinished tune.*--resume"):
         tune_command(_args(*argv))
+    # a corrupt one is not "unfinished, pass --resume" (--resume then refused it as corrupt)
+    (out / "checkpoint.json").write_text("{not json")
+    with pytest.raises(InputError, match=r"checkpoint.json: not a checkpoint a tune can continue \(JSONDecodeError"):
+        tune_command(_args(*argv))
+    assert (out / "checkpoint.json").read_text() == "{not json"
 
 
 def test_ctrl_c_while_the_report_is_written_says_how_to_get_it_back(tmp_path):

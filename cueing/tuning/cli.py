@@ -183,8 +183,11 @@ def tune_command(args) -> int:
         try:
             state = json.loads(checkpoint.read_text())
             unfinished = state.get("format") == CHECKPOINT_FORMAT and state.get("phase") != "done"
-        except (OSError, ValueError, AttributeError):
-            unfinished = True
+        except (OSError, ValueError, AttributeError) as error:
+            # Not "pass --resume": --resume then refused it as corrupt.
+            raise InputError(f"{checkpoint}: not a checkpoint a tune can continue ({type(error).__name__}: "
+                             f"{error}); it was left untouched: move it away (or choose another --out) to start "
+                             "afresh") from None
         if unfinished:
             raise InputError(f"{checkpoint}: holds an unfinished tune; pass --resume to continue it, or remove the "
                              "file (or choose another --out) to start afresh")

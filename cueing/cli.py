@@ -419,10 +419,9 @@ def _omct(args) -> int:
     out = Path(args.out)
     # Before the tests (45 s with an external filter): an output that cannot be written, or one
     # that is an input (--json my_filter.py replaced the team's filter by the figures).
-    _refuse_to_overwrite("--json", [args.json] if args.json else [],
-                         [args.params, args.platform, *_filter_files(args.filter)])
-    _refuse_to_overwrite("--out", [out / "omct.txt", out / "omct.png"],
-                         [args.params, args.platform, *_filter_files(args.filter)])
+    inputs = [args.params, args.platform, *_filter_files(args.filter)]
+    _refuse_to_overwrite("--json", [args.json] if args.json else [], inputs)
+    _refuse_to_overwrite("--out", [out / "omct.txt", out / "omct.png"], inputs)
     if args.json:
         _output_file("--json", args.json)
     _output_directory("--out", out)

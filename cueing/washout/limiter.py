@@ -83,7 +83,8 @@ def conditioned_margin(platform: StewartPlatform) -> float:
     pose it can solve for, well away from a singular one. Checked on the box's corners and edges
     (:func:`_leg_box_points`): forward kinematics, continued out from neutral, converges, with ``|det J|`` at least
     :data:`MIN_JACOBIAN_RATIO` of neutral's and the angles within 90 deg (the physical assembly).
-    The box is narrowed by :data:`CONDITIONED_STEP` until that holds: 0 on ``hexapod-1.2m`` (its
+    The box is narrowed by the fewest steps of :data:`CONDITIONED_STEP` for which that holds
+    (found by doubling, then halving, the number of steps): 0 on ``hexapod-1.2m`` (its
     corners at 0.54), 10 mm on ``hexapod-24in``, whose whole stroke box reaches past a singular
     surface (a request held there drove the limiter to a pose its forward kinematics could not
     solve, and the held pose of the fallback gave 18.8 m/s^2 against 6.9). Cached per geometry.

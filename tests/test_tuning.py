@@ -235,8 +235,10 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, resume=True, **QUIET)
     assert ck.read_text() == before
     tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, **QUIET)
-    with pytest.raises(InputError, match="other options"):
+    with pytest.raises(InputError, match=r"other options: the seed \(--seed\); resume with the same"):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
+    with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\); the seed \(--seed\);"):
+        tune(SMALL, free=FREE[:-1], budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
     state = json.loads(ck.read_text())
     state["population"] = state["population"][:-1]
     ck.write_text(json.dumps(state))

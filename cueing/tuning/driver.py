@@ -460,7 +460,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
             raise InputError("resume: needs a checkpoint file to resume from")
         from cueing.tuning.search import fingerprint
 
-        resume_state = read_checkpoint(Path(checkpoint), fingerprint(options))
+        resume_state = read_checkpoint(Path(checkpoint), fingerprint(options), options)
 
     backend = backends.make_backend(ctx, workers, scheduler)
     try:

@@ -104,8 +104,23 @@ def write_checkpoint(path: Path, state: dict) -> None:
         raise
 
 
-def read_checkpoint(path: Path, expected_fingerprint: str) -> dict:
-    """The saved state; InputError naming the file when it is unreadable, corrupt or from other options."""
+#: What each part of a tune's options is, for a user who resumes with another (its API and CLI names).
+_OPTION_NAMES = {"space": "the parameters searched, their bounds or fixed values (free, bounds, fixed, start; "
+                          "--free, --bound, --fix, --params)",
+                 "maneuvers": "the tuning maneuvers (--maneuvers, --held-out)", "platform": "the platform (--platform)",
+                 "pilot": "the pilot", "weights": "the cost weights", "head": "the head position",
+                 "seat": "the seat", "margin": "the margin (--margin)", "envelope": "the envelope constraint",
+                 "popsize": "the population (--popsize)", "seed": "the seed (--seed)"}
+
+
+def option_fingerprints(options: dict) -> dict:
+    """The fingerprint of each part of ``options``, so that a mismatch can say which part differs."""
+    return {key: fingerprint({key: value}) for key, value in options.items()}
+
+
+def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None = None) -> dict:
+    """The saved state; InputError naming the file when it is unreadable, corrupt or from other options
+    (which of them, given ``options`` and a checkpoint that records its parts' fingerprints)."""
     path = Path(path)
     try:
         state = json.loads(path.read_text())
@@ -131,8 +146,17 @@ def read_checkpoint(path: Path, expected_fingerprint: str) -> dict:
         raise InputError(f"{path}: corrupt checkpoint ({error}); it was left untouched: move it away to start "
                          "afresh") from None
     if state.get("fingerprint") != expected_fingerprint:
-        raise InputError(f"{path}: the checkpoint was written by a tune with other options (maneuvers, platform, "
-                         "bounds, fixed parameters, seed, population, pilot or weights); resume with the same "
+        saved = state.get("option_fingerprints")
+        differ = []
+        if options is not None and isinstance(saved, dict):
+            differ = [key for key, value in option_fingerprints(options).items() if saved.get(key) != value]
+        if differ:
+            which = "; ".join(_OPTION_NAMES.get(key, key) for key in differ)
+            what = f"other options: {which}"
+        else:
+            what = ("other options (maneuvers, platform, bounds, fixed parameters, seed, population, pilot or "
+                    "weights)")
+        raise InputError(f"{path}: the checkpoint was written by a tune with {what}; resume with the same "
                          "options, or remove the file to start afresh")
     return state
 
@@ -203,6 +227,7 @@ class Search:
         self.seeds = [space.unit(s) for s in seeds]
         self.checkpoint = Path(checkpoint) if checkpoint is not None else None
         self.fingerprint = fingerprint(options)
+        self.option_fingerprints = option_fingerprints(options)
         self.progress = progress
         self.time_limit = time_limit
         self.t0 = time.perf_counter()
@@ -220,6 +245,7 @@ class Search:
     # -- state -----------------------------------------------------------------------------
     def state(self) -> dict:
         return {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "fingerprint": self.fingerprint,
+                "option_fingerprints": self.option_fingerprints,
                 "seed": self.seed, "generation": self.generation, "evaluations": self.evaluations,
                 "phase": self.phase, "population": self.population.tolist(),
                 "records": [r.as_dict() for r in self.records], "rng": self.rng.bit_generator.state,

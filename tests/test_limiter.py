@@ -132,6 +132,27 @@ def test_random_jumps(platform):
     assert limiter.fallback_count == 0
 
 
+def test_admits_is_what_step_passes_unchanged_and_changes_nothing(platform):
+    # Small moves (passed), jumps (limited) and garbage (replaced by neutral), in random order.
+    rng = np.random.default_rng(3)
+    q = np.cumsum(rng.normal(0.0, 2e-4, (600, 6)), axis=0)
+    jumps = rng.random(600) < 0.1
+    q[jumps] = rng.uniform(-0.3, 0.3, (int(jumps.sum()), 6))
+    requests = list(q) + [np.full(6, np.nan), [10**400, 0, 0, 0, 0, 0]] + list(q[:50])
+    limiter, twin = SafetyLimiter(platform, DT), SafetyLimiter(platform, DT)
+    passed = 0
+    for request in requests:
+        admitted = limiter.admits(request)
+        assert limiter.admits(request) == admitted
+        out = limiter.step(request)
+        assert np.array_equal(out, twin.step(request))  # the twin never asked: admits changed nothing
+        assert admitted == (not limiter.last_limited and not limiter.last_invalid)
+        if admitted:
+            assert np.array_equal(out, np.asarray(request, dtype=float))
+        passed += admitted
+    assert 0 < passed < len(requests) - 2  # both answers were given
+
+
 @pytest.mark.parametrize("scale", (10.0, 1e6, 1e300))
 def test_far_outside_the_workspace(platform, scale):
     rng = np.random.default_rng(2)

@@ -333,6 +333,62 @@ def test_a_sustained_surge_then_sway_stays_inside_its_own_leg_rows():
     assert min(PLATFORM.leg_max - legs.max(), legs.min() - PLATFORM.leg_min) < 3e-3
 
 
+def _surge_then_sway(t):
+    return _motion(t, fx=np.where((t >= 0.5) & (t < 4.0), 0.6 * G, 0.0), fy=np.where(t >= 4.0, -0.6 * G, 0.0))
+
+
+def _failing_solves(monkeypatch, first, count):
+    """OSQP raises on its calls ``first`` .. ``first + count - 1`` (counted from 0)."""
+    import osqp
+
+    solve = osqp.OSQP.solve
+    calls = {"n": 0}
+
+    def flaky(self, *args, **kwargs):
+        calls["n"] += 1
+        if first <= calls["n"] - 1 < first + count:
+            raise RuntimeError("solver stub: forced failure")
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(osqp.OSQP, "solve", flaky)
+
+
+@pytest.mark.parametrize("name", ("hexapod-1.2m", "hexapod-24in"))
+def test_after_a_solver_outage_the_mpc_hands_back_inside_its_own_rows(monkeypatch, name):
+    # The solver fails for 1.5 s from sample 250 of a 0.6-g surge then sway: the shifted plan
+    # runs, then the solves take over with legs at their rows and other legs moving fast. The
+    # widening to the braking plan admitted the legs' curvature at the first node (a leg at rest
+    # is pushed out by the others' motion), so legs crept past their rows to the limiter's box,
+    # and the limiter acted on 243 samples (hexapod-1.2m) and 296 (hexapod-24in).
+    platform = load_platform(name)
+    m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET)
+    t = np.arange(0, 8.0, DT)
+    _failing_solves(monkeypatch, 250, 150)
+    trajectory = m.run(_surge_then_sway(t))
+    assert m.stats.shifted_plan > 100  # the premise: the outage was bridged by the last plan
+    assert m.limiter.limited_count == 0
+    assert m.stats.soft_violations == 0
+    assert platform.check(trajectory).ok and platform.check(PoseTrajectory(t, m.last_desired_pose)).ok
+
+
+def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening():
+    # Leg rates 1.3 times what the plan made them, mid-sway on hexapod-24in: the stricter
+    # widening (the legs' curvature at the first node not admitted) is infeasible, the braking
+    # plan's own is not, so the sample is solved, not braked.
+    platform = load_platform("hexapod-24in")
+    m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET)
+    t = np.arange(0, 8.0, DT)
+    motion = _surge_then_sway(t)
+    m.reset()
+    for k in range(450):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+    assert m.stats.resolved == 0 and m.stats.fallbacks == 0
+    m._s[6:12] *= 1.3
+    m.step(t[450], motion.specific_force[450], motion.angular_velocity[450])
+    assert m.stats.resolved == 1
+    assert m.stats.fallbacks == 0 and m.stats.last_status == "solved"
+
+
 def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_box(monkeypatch):
     # On hexapod-24in the limiter's box is 10 mm inside the stroke (conditioned_margin). The check
     # that keeps the shifted plan after a solver failure compared the legs' stopping reach with

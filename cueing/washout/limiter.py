@@ -575,6 +575,35 @@ class SafetyLimiter:
             q = q[:3] + tuple(_wrapped_angles(q[3:]))
         return q
 
+    def _transparent(self, Ld) -> bool:
+        """Every leg's velocity towards the legs ``Ld`` is admissible (the same interval as in
+        :meth:`step`, the braking bound written as "the stopping point is inside the stroke")."""
+        L, vp = self._L, self._v
+        inv_dt, adt, inv_2a = 1.0 / self.dt, self.accel_max * self.dt, 0.5 / self.accel_max
+        lo_end, hi_end, V = self.length_min, self.length_max, self.speed_max
+        for i in range(6):
+            v = (Ld[i] - L[i]) * inv_dt
+            if not (abs(v - vp[i]) <= adt and abs(v) <= V and lo_end <= Ld[i] + v * abs(v) * inv_2a <= hi_end):
+                return False
+        return True
+
+    def admits(self, pose_desired) -> bool:
+        """Whether :meth:`step` would pass ``pose_desired`` unchanged now (it changes no state).
+
+        Parameters
+        ----------
+        pose_desired : array_like, shape (6,)
+            Requested pose [m, m, m, rad, rad, rad], as for :meth:`step`.
+
+        Returns
+        -------
+        bool
+            True when the request is a finite pose every leg can reach this sample within the
+            speed, acceleration and braking bounds; False otherwise (an invalid request too).
+        """
+        q = self._parse(pose_desired)
+        return q is not None and self._transparent(self._lengths(q))
+
     def step(self, pose_desired) -> np.ndarray:
         """Limit one requested pose; the pose to command now.
 
@@ -601,18 +630,9 @@ class SafetyLimiter:
             Ld = self._lengths(q)
         L, vp = self._L, self._v
         dt, A, V = self.dt, self.accel_max, self.speed_max
-        inv_dt, adt, inv_2a = 1.0 / dt, A * dt, 0.5 / A
+        inv_dt, adt = 1.0 / dt, A * dt
         lo_end, hi_end = self.length_min, self.length_max
-
-        # Transparent when every leg's desired velocity is admissible (the same interval as below,
-        # the braking bound written as "the stopping point is inside the stroke").
-        transparent = True
-        for i in range(6):
-            v = (Ld[i] - L[i]) * inv_dt
-            if not (abs(v - vp[i]) <= adt and abs(v) <= V and lo_end <= Ld[i] + v * abs(v) * inv_2a <= hi_end):
-                transparent = False
-                break
-
+        transparent = self._transparent(Ld)
         fallback = False
         if transparent:
             out, realised = q, Ld

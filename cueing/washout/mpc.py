@@ -77,6 +77,8 @@ _USABLE_STATUS = (1, 2)
 #: OSQP's status of a solve it stopped on a Ctrl-C (``OSQP_SIGINT``): its own SIGINT handler took the
 #: signal, so the filter raises it again for the program's (see :meth:`MPCWashout._solve`).
 _INTERRUPTED_STATUS = 10
+#: OSQP's status of a QP it found primal infeasible (``OSQP_PRIMAL_INFEASIBLE``).
+_PRIMAL_INFEASIBLE_STATUS = 3
 
 #: Least time [s] left of a step's budget for which the QP is still given to OSQP; with less the
 #: sample falls back at once (a solve cut after an iteration or two is no better than the fallback).
@@ -201,6 +203,9 @@ class MPCStats:
         Samples that used the braking manoeuvre (solver failure, no valid plan).
     soft_violations : int
         Samples whose bounds had to be widened (by more than ``WIDEN_TOL``) to admit the braking plan.
+    resolved : int
+        Samples whose QP was solved again with the braking plan's own widening, after the
+        stricter one (the legs' curvature at the first node not admitted) was infeasible.
     invalid_input : int
         Samples that were missing, not finite or beyond the plausible (50 g, 50 rad/s) and were
         taken as no motion.
@@ -215,6 +220,7 @@ class MPCStats:
     shifted_plan: int = 0
     braking: int = 0
     soft_violations: int = 0
+    resolved: int = 0
     invalid_input: int = 0
     iterations: int = 0
     last_status: str = ""
@@ -509,7 +515,15 @@ class MPCWashout:
     shrunk uniformly to zero, every leg decelerating at most at ``A``) is evaluated in the rows;
     any bound it would violate is widened just enough to admit it, so the QP always has a
     solution, and no slack variables are needed. Widening beyond ``WIDEN_TOL`` is counted
-    (``stats.soft_violations``).
+    (``stats.soft_violations``). At the first node the widening leaves out the legs' curvature
+    where it points out of the stroke (the exact leg change of the free motion less the linear
+    one): the braking plan keeps the direction of the pose rates, so a leg at rest is pushed
+    outward by the others' motion, and admitting that push every sample let a leg at its row
+    creep past it to the limiter's box (after a 1.5-s solver outage in a 0.6-g surge then sway
+    the limiter then acted on 243 samples on hexapod-1.2m, 296 on hexapod-24in; now none). The
+    QP must then counter the push, which a leg near its acceleration limit may not manage: if
+    OSQP finds it infeasible, it is solved again with the braking plan's own widening
+    (``stats.resolved``).
 
     **Recursive feasibility.** Suppose the current state meets the rows at node 1 (it was node 1
     of the last plan). Then the braking plan meets every row at every node, in the model: the
@@ -906,6 +920,9 @@ class MPCWashout:
             start += size
         nc = start
         self._nc = nc
+        # node 1's stroke, stopping and speed rows (their curvature, see _update_constraints)
+        self._node1_rows = np.concatenate([np.arange(self._rows[name].start, self._rows[name].start + 6)
+                                           for name in ("stroke", "stopping", "speed")])
         self._first_rows = np.concatenate([np.arange(r.start, r.start + 6) for name, r in self._rows.items()
                                            if name in ("stroke", "stopping", "speed", "accel")])
         # Structural pattern: block lower triangular in U for the state rows.
@@ -1317,7 +1334,10 @@ class MPCWashout:
         Bounds a braking plan (:meth:`_braking_plan`) would violate are widened just enough to
         admit it, so the QP always has a solution: in normal operation the braking plan is inside
         every bound and nothing changes; after a disturbance (the limiter acted, the linearised
-        legs were off) the plan may use as much of a limit as braking needs, and no more.
+        legs were off) the plan may use as much of a limit as braking needs, and no more. The
+        first node's rows are widened without the legs' outward curvature (see the class Notes,
+        **Always feasible**); the braking plan's own widening is kept in ``_braking_bounds`` for
+        a re-solve when they differ (None when they do not).
         """
         q0 = s[0:6]
         J_now = self.platform.jacobian(q0)
@@ -1345,8 +1365,11 @@ class MPCWashout:
         # pose, the legs' curvature errs the same way every step on a curved path, and a plan at
         # its bounds crept past them (the limiter acted on 93 samples of a 0.6-g surge then sway).
         q1 = self._Pq[0] @ s
+        lin_q, lin_v = free_q[0].copy(), free_v[0].copy()
+        J1 = self.platform.jacobian(q1)
         free_q[0] = self.platform.leg_lengths(q1) - L0
-        free_v[0] = self.platform.jacobian(q1) @ (self._Pv[0] @ s)
+        free_v[0] = J1 @ (self._Pv[0] @ s)
+        push_q, push_v = free_q[0] - lin_q, free_v[0] - lin_v
         free_r = self._Pv[:, 3:5, :] @ s    # (nb, 2)
         lo, hi = self._l, self._u
         hi[r["stroke"]] = self._Lmax - L0 - free_q[0]
@@ -1369,10 +1392,27 @@ class MPCWashout:
         val = A @ Ub
         tol = 1e-9
         excess = np.maximum(lo - val, val - hi)
-        self._excess = excess
-        self._widened = bool(excess.max() > WIDEN_TOL)
+        braking_widened = bool(excess.max() > WIDEN_TOL)
+        rows1 = self._node1_rows
+        near = excess[rows1].max() > -tol  # the widening reaches node 1's leg rows (rare)
+        if near:
+            lo1, hi1 = lo[rows1], hi[rows1]  # (copies) before the widening
         np.minimum(lo, val - tol, out=lo)
         np.maximum(hi, val + tol, out=hi)
+        self._braking_bounds = None
+        if near:
+            # There the legs' curvature (exact minus linear), where outward, is not admitted.
+            push = np.concatenate([push_q, push_q + c * push_v, push_v])
+            need_lo = val[rows1] - np.minimum(push, 0.0)
+            need_hi = val[rows1] - np.maximum(push, 0.0)
+            lo_s, hi_s = np.minimum(lo1, need_lo - tol), np.maximum(hi1, need_hi + tol)
+            if not (np.array_equal(lo_s, lo[rows1]) and np.array_equal(hi_s, hi[rows1])):
+                # the braking plan's own widening, for a re-solve if the stricter one is infeasible
+                self._braking_bounds = (lo.copy(), hi.copy(), braking_widened)
+                lo[rows1], hi[rows1] = lo_s, hi_s
+                excess[rows1] = np.maximum(lo1 - need_lo, need_hi - hi1)
+        self._excess = excess
+        self._widened = bool(excess.max() > WIDEN_TOL)
         self._braking_U = Ub
         return A.ravel()[self._flat_index] if refresh else None
 
@@ -1417,8 +1457,22 @@ class MPCWashout:
                 self._solver.update(q=self._q, l=self._l, u=self._u, Ax=Ax)
             result = self._solver.solve(raise_error=False)
             status = int(result.info.status_val)
-            self.stats.last_status = str(result.info.status)
             self.stats.iterations += int(result.info.iter)
+            if status == _PRIMAL_INFEASIBLE_STATUS and self._braking_bounds is not None:
+                # The braking plan is the certificate: with its own widening the QP is feasible.
+                lo, hi, self._widened = self._braking_bounds
+                self._l[:], self._u[:] = lo, hi
+                left = self.time_limit - (time.perf_counter() - started)
+                if left < MIN_SOLVE_TIME:
+                    self.stats.last_status = "no time left to solve"
+                    return None, False
+                self._solver.update_settings(time_limit=left)
+                self._solver.update(l=self._l, u=self._u)
+                result = self._solver.solve(raise_error=False)
+                status = int(result.info.status_val)
+                self.stats.iterations += int(result.info.iter)
+                self.stats.resolved += 1
+            self.stats.last_status = str(result.info.status)
         except Exception as error:  # the solver is not allowed to take the filter down
             self.stats.last_status = f"error: {error}"
             return None, False
@@ -1454,9 +1508,11 @@ class MPCWashout:
         (no bound widened beyond ``WIDEN_TOL``), the state has followed it since (the limiter has
         not changed a pose), its horizon has not run out, and the exact legs still meet the
         stopping rows (the plan's legs are linearised at the pose it was made from, which drifts
-        over a long shifted run); so the rest of it is the feasible plan of that solve, ending at
-        rest inside the stroke. Otherwise every leg brakes at the
-        acceleration limit (:meth:`braking_acceleration`).
+        over a long shifted run), and the limiter would pass its next pose unchanged (the same
+        drift can take the exact leg speeds and accelerations past the limiter's: 1.2 mm/s over
+        the speed limit after 1.5 s of a 0.6-g sway on hexapod-24in); so the rest of it is the
+        feasible plan of that solve, ending at rest inside the stroke. Otherwise every leg brakes
+        at the acceleration limit (:meth:`braking_acceleration`).
         """
         if self._plan is not None and self._plan_clean and not self._stopping_holds(s):
             self._plan_clean = False  # the plan's linearised legs have drifted from the exact ones
@@ -1465,8 +1521,11 @@ class MPCWashout:
             age = self._plan_age
             if age < self._node_samples[-1]:
                 j = int(np.searchsorted(self._node_samples, age, side="right"))
-                self.stats.shifted_plan += 1
-                return self._plan[j].copy()
+                u = self._plan[j]
+                dt = self.dt
+                if self.limiter.admits(s[0:6] + dt * s[6:12] + (0.5 * dt * dt) * u):
+                    self.stats.shifted_plan += 1
+                    return u.copy()
         self._plan_clean = False
         self.stats.braking += 1
         return self.braking_acceleration(s[0:6], s[6:12])

@@ -47,6 +47,12 @@ def mpc_preview():
 NO_BUDGET = 1.0
 
 
+@pytest.fixture(scope="module", params=("hexapod-1.2m", "hexapod-24in"))
+def unbudgeted(request):
+    """The MPC with no time budget on each platform (a solve cut by a loaded machine brakes)."""
+    return MPCWashout(platform=load_platform(request.param), time_limit=NO_BUDGET)
+
+
 def _smooth_noise(rng, n, scale, width):
     """Random signal low-passed by a moving average of ``width`` samples (an adversary's choice)."""
     x = rng.standard_normal(n + width) * scale
@@ -58,22 +64,23 @@ def _smooth_noise(rng, n, scale, width):
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**31 - 1), scale=st.floats(0.5, 6.0), width=st.integers(1, 80),
        rotation=st.floats(0.0, 1.0))
-def test_envelope_never_violated_on_random_motion(mpc, seed, scale, width, rotation):
+def test_envelope_never_violated_on_random_motion(unbudgeted, seed, scale, width, rotation):
     rng = np.random.default_rng(seed)
     t = np.arange(0, 5.0, DT)
     f = np.column_stack([_smooth_noise(rng, t.size, scale, width) for _ in range(3)])
     w = np.column_stack([_smooth_noise(rng, t.size, rotation, width) for _ in range(3)])
     motion = HeadMotion(t, f + np.array([0, 0, -G]), w)
-    trajectory = mpc.run(motion)
-    assert PLATFORM.check(trajectory).ok
-    # What reaches the platform is inside. The MPC's own linearised constraints do not always hold the
-    # desired pose inside on random motion (the limiter then acts): a known gap, see the closing note.
+    trajectory = unbudgeted.run(motion)
+    assert unbudgeted.platform.check(trajectory).ok
+    # The MPC's own constraints hold its plan inside (in December 2026, on 150 random draws of
+    # these and 96 of their extremes on both platforms): the limiter never acts.
+    assert unbudgeted.limiter.limited_count == 0
 
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(axis=st.integers(0, 5), amplitude=st.floats(2.0, 30.0), period=st.floats(0.05, 3.0),
        kind=st.sampled_from(["step", "square", "impulse"]))
-def test_envelope_never_violated_on_adversarial_motion(mpc, axis, amplitude, period, kind):
+def test_envelope_never_violated_on_adversarial_motion(unbudgeted, axis, amplitude, period, kind):
     """Steps, square waves at the worst frequencies and impulses, far beyond the envelope."""
     t = np.arange(0, 6.0, DT)
     if kind == "step":
@@ -84,9 +91,10 @@ def test_envelope_never_violated_on_adversarial_motion(mpc, axis, amplitude, per
         x = np.where((t > 1.0) & (t < 1.0 + period / 10), 1.0, 0.0)
     signal = amplitude * x if axis < 3 else amplitude * 0.1 * x  # rad/s for the rotations
     kwargs = {["fx", "fy", "dfz", "wx", "wy", "wz"][axis]: signal}
-    trajectory = mpc.run(_motion(t, **kwargs))
-    report = PLATFORM.check(trajectory)
+    trajectory = unbudgeted.run(_motion(t, **kwargs))
+    report = unbudgeted.platform.check(trajectory)
     assert report.ok, report.summary()
+    assert unbudgeted.limiter.limited_count == 0
 
 
 @pytest.mark.parametrize("axis", ["fx", "dfz", "wz"])
@@ -369,6 +377,24 @@ def test_after_a_solver_outage_the_mpc_hands_back_inside_its_own_rows(monkeypatc
     assert m.limiter.limited_count == 0
     assert m.stats.soft_violations == 0
     assert platform.check(trajectory).ok and platform.check(PoseTrajectory(t, m.last_desired_pose)).ok
+
+
+@pytest.mark.parametrize("seed, scale, width, rotation", [(1403962284, 5.06, 18, 0.66), (186886089, 4.18, 54, 0.52)])
+def test_under_fast_rotations_the_first_sample_keeps_the_limiters_leg_acceleration(seed, scale, width, rotation):
+    # Random motion on hexapod-24in: the legs' curvature (0.5 rad/s and more) added up to 0.1 m/s^2
+    # to the acceleration the linear rows allowed (0.9 of the limit), and the limiter acted on 1
+    # and 2 samples; block 0 now keeps the exact legs' second difference within the limiter's.
+    platform = load_platform("hexapod-24in")
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, 5.0, DT)
+    f = np.column_stack([_smooth_noise(rng, t.size, scale, width) for _ in range(3)])
+    w = np.column_stack([_smooth_noise(rng, t.size, rotation, width) for _ in range(3)])
+    m = MPCWashout(platform=platform, time_limit=NO_BUDGET)
+    trajectory = m.run(HeadMotion(t, f + np.array([0, 0, -G]), w))
+    assert m.limiter.limited_count == 0
+    assert platform.check(trajectory).ok
+    # The premise: the legs are driven near their acceleration limit.
+    assert platform.check(trajectory).acceleration_use.max() > 0.9
 
 
 def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening():

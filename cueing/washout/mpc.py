@@ -484,7 +484,9 @@ class MPCWashout:
     - stroke at node 1: ``Lmin + m <= L_1 <= Lmax - m``;
     - stopping, every node: ``Lmin + m <= L_j + c v_j <= Lmax - m`` with ``c = V / A``: the point
       where a leg braking at ``A`` stops (``v^2 / 2A <= c |v| / 2``) is inside the stroke;
-    - leg speed, every node: ``|v_j| <= f V``; leg acceleration, every block: ``|J U_j| <= f A``;
+    - leg speed, every node: ``|v_j| <= f V``; leg acceleration, every block: ``|J U_j| <= f A``,
+      and block 0 (one sample) also within 0.99 of the limiter's own acceleration limit for the
+      second difference of the exact legs (the legs' curvature included);
     - tilt rate, every node: roll and pitch rate within ``[min(0, w_v) - th, max(0, w_v) + th]``
       with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
       no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
@@ -962,6 +964,7 @@ class MPCWashout:
         self._Lmin, self._Lmax = self._box[0] + self.stroke_margin, self._box[1] - self.stroke_margin
         self._Vmax = frac * pl.leg_speed_max
         self._Amax = frac * pl.leg_accel_max
+        self._A_limiter = 0.99 * self.limiter.accel_max  # OSQP's tolerance (1e-3) is well inside 1 %
         # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
         # braking at Amax stops (v^2 / (2 Amax) <= c |v| / 2 for |v| <= Vmax); the factor 2 makes
         # one sample of braking keep it (see the class Notes).
@@ -1380,6 +1383,16 @@ class MPCWashout:
         lo[r["speed"]] = (-self._Vmax - free_v).ravel()
         hi[r["accel"]] = self._Amax
         lo[r["accel"]] = -self._Amax
+        # Block 0 (one sample) also within the limiter's own leg acceleration, the second
+        # difference of the exact legs: (L(q1) - L0 - dt v) / dt^2 = D + J1 u0 / 2 (v the limiter's
+        # leg velocity, D the free motion's). The rows alone left the legs' curvature under fast
+        # rotations out, which took it past the limiter's by up to 0.1 m/s^2 on hexapod-24in. The
+        # row has J (within jacobian_tol) where J1 belongs: the difference at the last u goes into D.
+        dt = self.dt
+        D = (free_q[0] - dt * self.limiter.leg_velocity) / (dt * dt) + 0.5 * ((J1 - J) @ self._u_prev)
+        a0 = r["accel"].start
+        hi[a0:a0 + 6] = np.minimum(self._Amax, 2.0 * (self._A_limiter - D))
+        lo[a0:a0 + 6] = np.maximum(-self._Amax, 2.0 * (-self._A_limiter - D))
         th = self._tilt_th
         hi[r["tilt"]] = (np.maximum(rates, 0.0) + th - free_r).ravel()
         lo[r["tilt"]] = (np.minimum(rates, 0.0) - th - free_r).ravel()

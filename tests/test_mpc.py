@@ -255,6 +255,35 @@ def test_forced_solver_failure_brakes_safely():
     assert PLATFORM.check(type(trajectory)(t, m.last_desired_pose)).ok
 
 
+@pytest.mark.parametrize("share, used", [(0.005, True), (0.02, False)])
+def test_the_first_step_may_miss_its_acceleration_rows_by_osqps_tolerance_not_more(monkeypatch, share, used):
+    # OSQP stops at eps_abs + eps_rel times the largest row value, the accelerations' (7.2e-3 m/s^2
+    # at the default 1e-3): a first step refused for missing its acceleration rows by more than
+    # 1e-3 made a fifth of the samples of a random motion (6 m/s^2, fast rotations) fall back.
+    # Now 1 % of the limit is allowed there, and not more.
+    import osqp
+
+    m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
+    solve = osqp.OSQP.solve
+    a0 = m._rows["accel"].start  # leg 0's acceleration in block 0
+
+    def past_the_bound(self, *args, **kwargs):  # leg 0's block-0 acceleration moved past its bound
+        result = solve(self, *args, **kwargs)
+        direction = np.linalg.solve(m._J_ref, np.eye(6)[0])  # moves leg 0 alone, in the rows' J
+        result.x[:6] += direction * (m._u[a0] - m._A_dense[a0] @ result.x + share * m._Amax)
+        return result
+
+    t = np.arange(0, 0.5, DT)
+    motion = _motion(t, fx=2.0 * np.sin(3 * t))
+    m.reset()
+    for k in range(20):
+        m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
+    monkeypatch.setattr(osqp.OSQP, "solve", past_the_bound)
+    m.step(t[20], motion.specific_force[20], motion.angular_velocity[20])
+    assert (m.stats.fallbacks == 0) == used
+    assert m.stats.last_status == ("solved" if used else "solved (first step outside its bounds)")
+
+
 def test_the_qp_budget_runs_from_the_start_of_the_step(monkeypatch):
     """OSQP gets what is left of ``time_limit`` once the step has built its QP; none left: no solve."""
     import time

@@ -485,7 +485,7 @@ class MPCWashout:
     - stopping, every node: ``Lmin + m <= L_j + c v_j <= Lmax - m`` with ``c = V / A``: the point
       where a leg braking at ``A`` stops (``v^2 / 2A <= c |v| / 2``) is inside the stroke;
     - leg speed, every node: ``|v_j| <= f V``; leg acceleration, every block: ``|J U_j| <= f A``,
-      and block 0 (one sample) also within 0.99 of the limiter's own acceleration limit for the
+      and block 0 (one sample) also within 0.98 of the limiter's own acceleration limit for the
       second difference of the exact legs (the legs' curvature included);
     - tilt rate, every node: roll and pitch rate within ``[min(0, w_v) - th, max(0, w_v) + th]``
       with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
@@ -964,7 +964,15 @@ class MPCWashout:
         self._Lmin, self._Lmax = self._box[0] + self.stroke_margin, self._box[1] - self.stroke_margin
         self._Vmax = frac * pl.leg_speed_max
         self._Amax = frac * pl.leg_accel_max
-        self._A_limiter = 0.99 * self.limiter.accel_max  # OSQP's tolerance (1e-3) is well inside 1 %
+        # 1 % for the first step's tolerance (below), 1 % for J where the exact Jacobian belongs
+        self._A_limiter = 0.98 * self.limiter.accel_max
+        # What the first step may miss its rows by (and still be used): WIDEN_TOL, and on the
+        # accelerations 1 % of the limit. OSQP's own tolerance is eps_abs + eps_rel times the largest
+        # row value, the accelerations' (up to 7.2e-3 m/s^2 at 1e-3): with WIDEN_TOL there too, on
+        # random motion up to 6 m/s^2 a fifth of the solves were refused for that.
+        self._first_tol = np.where(np.isin(self._first_rows, np.arange(self._rows["accel"].start,
+                                                                         self._rows["accel"].start + 6)),
+                                   max(WIDEN_TOL, 0.01 * self._Amax), WIDEN_TOL)
         # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
         # braking at Amax stops (v^2 / (2 Amax) <= c |v| / 2 for |v| <= Vmax); the factor 2 makes
         # one sample of braking keep it (see the class Notes).
@@ -1383,7 +1391,7 @@ class MPCWashout:
         lo[r["speed"]] = (-self._Vmax - free_v).ravel()
         hi[r["accel"]] = self._Amax
         lo[r["accel"]] = -self._Amax
-        # Block 0 (one sample) also within the limiter's own leg acceleration, the second
+        # Block 0 (one sample) also within (0.98 of) the limiter's leg acceleration, the second
         # difference of the exact legs: (L(q1) - L0 - dt v) / dt^2 = D + J1 u0 / 2 (v the limiter's
         # leg velocity, D the free motion's). The rows alone left the legs' curvature under fast
         # rotations out, which took it past the limiter's by up to 0.1 m/s^2 on hexapod-24in. The
@@ -1498,9 +1506,9 @@ class MPCWashout:
             return None, False
         # What is applied now must meet this sample's rows (a capped solve can call a poor iterate
         # "solved"): stroke, stopping, speed at node 1, acceleration of block 0.
-        first = self._first_rows
+        first, tol = self._first_rows, self._first_tol
         val = self._A_dense[first] @ x
-        if np.any(val < self._l[first] - WIDEN_TOL) or np.any(val > self._u[first] + WIDEN_TOL):
+        if np.any(val < self._l[first] - tol) or np.any(val > self._u[first] + tol):
             self.stats.last_status += " (first step outside its bounds)"
             return None, False
         self.stats.solved += 1

@@ -113,11 +113,11 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
                         help="maneuvers scored but not tuned on (default with the built-in library: the 737 Dutch "
                              "roll, roll into turn and turbulence; none with --maneuvers)")
     parser.add_argument("--budget", type=int,
-                        help=f"candidate evaluations, each over every tuning maneuver (default {DEFAULT_BUDGET}; "
-                             f"{MPC_DEFAULT_BUDGET} with --filter mpc)")
+                        help=f"candidate evaluations, each over every tuning maneuver, at least 10 (default "
+                             f"{DEFAULT_BUDGET}; {MPC_DEFAULT_BUDGET} with --filter mpc)")
     parser.add_argument("--popsize", type=int,
-                        help=f"differential-evolution population (default {DEFAULT_POPSIZE}; {MPC_DEFAULT_POPSIZE} "
-                             "with --filter mpc)")
+                        help=f"differential-evolution population, at least 5 (more than a quarter of the budget is cut to that) "
+                             f"(default {DEFAULT_POPSIZE}; {MPC_DEFAULT_POPSIZE} with --filter mpc)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     parser.add_argument("--out", default="cueing-tune", help="output directory (default: cueing-tune)")
     parser.add_argument("--params", help="start parameter TOML: ClassicalParams, or MPCWeights with --filter mpc "

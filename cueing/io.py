@@ -308,7 +308,13 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
             continue
         cells = [c.strip() for c in line.split(",")]
         if header is None:
-            header, header_line = check_header(name, number, cells, known, required), number
+            try:
+                header, header_line = check_header(name, number, cells, known, required), number
+            except InputError as error:
+                other = _kind_of(cells)
+                if other is None or other == what:
+                    raise
+                raise InputError(f"{error}; its header is that of a {other} log, not of a {what} log") from None
             header_rules(name, number, cells)
             continue
         if len(cells) != len(header):
@@ -333,6 +339,15 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
     if len(rows) < 2:
         raise InputError(f"{name}: expected at least 2 samples after the header, got {len(rows)}")
     return _Table(name, header, np.array(rows), line_numbers)
+
+
+def _kind_of(cells: list[str]) -> str | None:
+    """The kind of log ("motion", "platform", "seat") whose columns a header names beyond the time, if
+    one; None otherwise."""
+    labels = set(cells) - {TIME_COLUMN}
+    kinds = (("motion", ALL_COLUMNS), ("platform", POSE_COLUMNS + LEG_COLUMNS), ("seat", SEAT_COLUMNS))
+    matches = [kind for kind, columns in kinds if labels and labels <= set(columns)]
+    return matches[0] if len(matches) == 1 else None
 
 
 def check_header(name: str, number: int, cells: list[str], known, required) -> list[str]:

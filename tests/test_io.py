@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from cueing import HeadMotion, InputError, maneuvers
-from cueing.io import ALL_COLUMNS, REQUIRED_COLUMNS, read_motion, read_seat_log, write_motion, write_seat_log
+from cueing.io import (ALL_COLUMNS, REQUIRED_COLUMNS, read_motion, read_platform_log, read_seat_log, write_motion,
+                       write_seat_log)
 
 
 def _motion(n=50, seed=0):
@@ -120,6 +121,29 @@ def test_malformed_file_names_file_line_and_column(tmp_path, mutate, message):
     path = _write(tmp_path, ["# comment"] + [header] + rows)
     with pytest.raises(InputError, match=message):
         read_motion(path)
+
+
+@pytest.mark.parametrize("header, reader, kinds", [
+    ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad", read_motion, ("platform", "motion")),
+    ("time_s,leg1_m,leg2_m,leg3_m,leg4_m,leg5_m,leg6_m", read_seat_log, ("platform", "seat")),
+    (",".join(REQUIRED_COLUMNS), read_platform_log, ("motion", "platform")),
+    (",".join(REQUIRED_COLUMNS), read_seat_log, ("motion", "seat")),
+    ("time_s,load_g,lateral_g", read_motion, ("seat", "motion")),
+])
+def test_a_log_of_another_kind_is_named_as_such(tmp_path, header, reader, kinds):
+    # e.g. cueing score --vehicle pose.csv --simulator vehicle.csv: say which log each file is
+    cells = len(header.split(","))
+    path = _write_named(tmp_path, "log.csv", "\n".join([header] + [",".join([str(0.01 * k)] + ["0"] * (cells - 1))
+                                                               for k in range(3)]))
+    with pytest.raises(InputError, match=rf"log\.csv, line 1, column 2: expected a column name .*; its header is "
+                                         rf"that of a {kinds[0]} log, not of a {kinds[1]} log$"):
+        reader(path)
+
+
+def test_a_misspelt_column_gets_no_such_guess(tmp_path):
+    path = _write_named(tmp_path, "log.csv", "time_s,x_m,y_mm\n0,0,0\n0.01,0,0\n")
+    with pytest.raises(InputError, match=r"got 'y_mm'$"):
+        read_platform_log(path)
 
 
 def test_missing_and_empty_files(tmp_path):

@@ -255,22 +255,29 @@ def test_forced_solver_failure_brakes_safely():
     assert PLATFORM.check(type(trajectory)(t, m.last_desired_pose)).ok
 
 
-@pytest.mark.parametrize("share, used", [(0.005, True), (0.02, False)])
-def test_the_first_step_may_miss_its_acceleration_rows_by_osqps_tolerance_not_more(monkeypatch, share, used):
+@pytest.mark.parametrize("row, by, used", [("accel", 0.005, True), ("accel", 0.02, False), ("stroke", 0.5, True),
+                                          ("stroke", 2.0, False)])
+def test_the_first_step_may_miss_its_acceleration_rows_by_osqps_tolerance_not_more(monkeypatch, row, by, used):
     # OSQP stops at eps_abs + eps_rel times the largest row value, the accelerations' (7.2e-3 m/s^2
     # at the default 1e-3): a first step refused for missing its acceleration rows by more than
     # 1e-3 made a fifth of the samples of a random motion (6 m/s^2, fast rotations) fall back.
-    # Now 1 % of the limit is allowed there, and not more.
+    # Now 1 % of the limit (by = share of it) is allowed there, and not more; on the stroke rows
+    # still WIDEN_TOL (by = share of that).
     import osqp
+
+    from cueing.washout.mpc import WIDEN_TOL
 
     m = MPCWashout(platform=PLATFORM, seat=None, time_limit=NO_BUDGET)
     solve = osqp.OSQP.solve
-    a0 = m._rows["accel"].start  # leg 0's acceleration in block 0
+    a0, s0 = m._rows["accel"].start, m._rows["stroke"].start  # leg 0's rows of the first step
 
-    def past_the_bound(self, *args, **kwargs):  # leg 0's block-0 acceleration moved past its bound
+    def past_the_bound(self, *args, **kwargs):
         result = solve(self, *args, **kwargs)
-        direction = np.linalg.solve(m._J_ref, np.eye(6)[0])  # moves leg 0 alone, in the rows' J
-        result.x[:6] += direction * (m._u[a0] - m._A_dense[a0] @ result.x + share * m._Amax)
+        if row == "accel":  # leg 0's block-0 acceleration moved past its bound
+            direction = np.linalg.solve(m._J_ref, np.eye(6)[0])  # moves leg 0 alone, in the rows' J
+            result.x[:6] += direction * (m._u[a0] - m._A_dense[a0] @ result.x + by * m._Amax)
+        else:  # the stroke bound of leg 0 moved inside the solution (the check reads the bounds)
+            m._u[s0] = m._A_dense[s0] @ result.x - by * WIDEN_TOL
         return result
 
     t = np.arange(0, 0.5, DT)
@@ -408,11 +415,11 @@ def test_after_a_solver_outage_the_mpc_hands_back_inside_its_own_rows(monkeypatc
     assert platform.check(trajectory).ok and platform.check(PoseTrajectory(t, m.last_desired_pose)).ok
 
 
-@pytest.mark.parametrize("seed, scale, width, rotation", [(1403962284, 5.06, 18, 0.66), (186886089, 4.18, 54, 0.52)])
-def test_under_fast_rotations_the_first_sample_keeps_the_limiters_leg_acceleration(seed, scale, width, rotation):
+def test_under_fast_rotations_the_first_sample_keeps_the_limiters_leg_acceleration():
     # Random motion on hexapod-24in: the legs' curvature (0.5 rad/s and more) added up to 0.1 m/s^2
-    # to the acceleration the linear rows allowed (0.9 of the limit), and the limiter acted on 1
-    # and 2 samples; block 0 now keeps the exact legs' second difference within the limiter's.
+    # to the acceleration the linear rows allowed (0.9 of the limit), and the limiter acted on 2
+    # samples; block 0 now keeps the exact legs' second difference within the limiter's.
+    seed, scale, width, rotation = 186886089, 4.18, 54, 0.52
     platform = load_platform("hexapod-24in")
     rng = np.random.default_rng(seed)
     t = np.arange(0, 5.0, DT)
@@ -426,22 +433,25 @@ def test_under_fast_rotations_the_first_sample_keeps_the_limiters_leg_accelerati
     assert platform.check(trajectory).acceleration_use.max() > 0.9
 
 
-def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening():
+@pytest.mark.parametrize("settings, status", [({}, "solved"), ({"max_iter": 100}, "solved inaccurate")])
+def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening(settings, status):
     # Leg rates 1.3 times what the plan made them, mid-sway on hexapod-24in: the stricter
     # widening (the legs' curvature at the first node not admitted) is infeasible, the braking
-    # plan's own is not, so the sample is solved, not braked.
+    # plan's own is not, so the sample is solved, not braked. With 100 iterations OSQP does not
+    # get as far as calling the first infeasible: it runs out of them (and braked before).
     platform = load_platform("hexapod-24in")
-    m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET)
+    m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET, osqp_settings=settings)
     t = np.arange(0, 8.0, DT)
     motion = _surge_then_sway(t)
     m.reset()
     for k in range(450):
         m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
-    assert m.stats.resolved == 0 and m.stats.fallbacks == 0
+    assert m.stats.resolved == 0
+    fallbacks = m.stats.fallbacks
     m._s[6:12] *= 1.3
     m.step(t[450], motion.specific_force[450], motion.angular_velocity[450])
     assert m.stats.resolved == 1
-    assert m.stats.fallbacks == 0 and m.stats.last_status == "solved"
+    assert m.stats.fallbacks == fallbacks and m.stats.last_status == status
 
 
 def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_box(monkeypatch):

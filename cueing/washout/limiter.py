@@ -588,7 +588,7 @@ class SafetyLimiter:
         return True
 
     def admits(self, pose_desired) -> bool:
-        """Whether :meth:`step` would pass ``pose_desired`` unchanged now (it changes no state).
+        """Whether :meth:`step` would pass ``pose_desired`` unlimited now (it changes no state).
 
         Parameters
         ----------
@@ -599,7 +599,8 @@ class SafetyLimiter:
         -------
         bool
             True when the request is a finite pose every leg can reach this sample within the
-            speed, acceleration and braking bounds; False otherwise (an invalid request too).
+            speed, acceleration and braking bounds (:meth:`step` then returns it, its angles
+            beyond +/-pi as their equivalents within); False otherwise (an invalid request too).
         """
         q = self._parse(pose_desired)
         return q is not None and self._transparent(self._lengths(q))

@@ -77,8 +77,6 @@ _USABLE_STATUS = (1, 2)
 #: OSQP's status of a solve it stopped on a Ctrl-C (``OSQP_SIGINT``): its own SIGINT handler took the
 #: signal, so the filter raises it again for the program's (see :meth:`MPCWashout._solve`).
 _INTERRUPTED_STATUS = 10
-#: OSQP's status of a QP it found primal infeasible (``OSQP_PRIMAL_INFEASIBLE``).
-_PRIMAL_INFEASIBLE_STATUS = 3
 
 #: Least time [s] left of a step's budget for which the QP is still given to OSQP; with less the
 #: sample falls back at once (a solve cut after an iteration or two is no better than the fallback).
@@ -205,7 +203,8 @@ class MPCStats:
         Samples whose bounds had to be widened (by more than ``WIDEN_TOL``) to admit the braking plan.
     resolved : int
         Samples whose QP was solved again with the braking plan's own widening, after the
-        stricter one (the legs' curvature at the first node not admitted) was infeasible.
+        stricter one (the legs' curvature at the first node not admitted) gave no usable first
+        step (infeasible, or out of iterations).
     invalid_input : int
         Samples that were missing, not finite or beyond the plausible (50 g, 50 rad/s) and were
         taken as no motion.
@@ -524,8 +523,8 @@ class MPCWashout:
     creep past it to the limiter's box (after a 1.5-s solver outage in a 0.6-g surge then sway
     the limiter then acted on 243 samples on hexapod-1.2m, 296 on hexapod-24in; now none). The
     QP must then counter the push, which a leg near its acceleration limit may not manage: if
-    OSQP finds it infeasible, it is solved again with the braking plan's own widening
-    (``stats.resolved``).
+    OSQP finds it infeasible (or runs out of iterations on it) and time is left, it is solved
+    again with the braking plan's own widening (``stats.resolved``).
 
     **Recursive feasibility.** Suppose the current state meets the rows at node 1 (it was node 1
     of the last plan). Then the braking plan meets every row at every node, in the model: the
@@ -964,8 +963,10 @@ class MPCWashout:
         self._Lmin, self._Lmax = self._box[0] + self.stroke_margin, self._box[1] - self.stroke_margin
         self._Vmax = frac * pl.leg_speed_max
         self._Amax = frac * pl.leg_accel_max
-        # 1 % for the first step's tolerance (below), 1 % for J where the exact Jacobian belongs
-        self._A_limiter = 0.98 * self.limiter.accel_max
+        # 1 % for the first step's tolerance (below), 1 % for J where the exact Jacobian belongs;
+        # at least the rows' own limit, or braking at it twice in a row would need widening
+        # (limit_fraction above 0.98)
+        self._A_limiter = max(0.98 * self.limiter.accel_max, self._Amax)
         # What the first step may miss its rows by (and still be used): WIDEN_TOL, and on the
         # accelerations 1 % of the limit. OSQP's own tolerance is eps_abs + eps_rel times the largest
         # row value, the accelerations' (up to 7.2e-3 m/s^2 at 1e-3): with WIDEN_TOL there too, on
@@ -1394,10 +1395,10 @@ class MPCWashout:
         # Block 0 (one sample) also within (0.98 of) the limiter's leg acceleration, the second
         # difference of the exact legs: (L(q1) - L0 - dt v) / dt^2 = D + J1 u0 / 2 (v the limiter's
         # leg velocity, D the free motion's). The rows alone left the legs' curvature under fast
-        # rotations out, which took it past the limiter's by up to 0.1 m/s^2 on hexapod-24in. The
-        # row has J (within jacobian_tol) where J1 belongs: the difference at the last u goes into D.
+        # rotations out, which took it past the limiter's by up to 0.1 m/s^2 on hexapod-24in. (The
+        # row has J, within jacobian_tol, where J1 belongs: 1 % of the limit is left for that.)
         dt = self.dt
-        D = (free_q[0] - dt * self.limiter.leg_velocity) / (dt * dt) + 0.5 * ((J1 - J) @ self._u_prev)
+        D = (free_q[0] - dt * self.limiter.leg_velocity) / (dt * dt)
         a0 = r["accel"].start
         hi[a0:a0 + 6] = np.minimum(self._Amax, 2.0 * (self._A_limiter - D))
         lo[a0:a0 + 6] = np.maximum(-self._Amax, 2.0 * (-self._A_limiter - D))
@@ -1415,7 +1416,7 @@ class MPCWashout:
         excess = np.maximum(lo - val, val - hi)
         braking_widened = bool(excess.max() > WIDEN_TOL)
         rows1 = self._node1_rows
-        near = excess[rows1].max() > -tol  # the widening reaches node 1's leg rows (rare)
+        near = excess[rows1].max() > -tol  # the widening reaches node 1's leg rows (after disturbances)
         if near:
             lo1, hi1 = lo[rows1], hi[rows1]  # (copies) before the widening
         np.minimum(lo, val - tol, out=lo)
@@ -1428,8 +1429,8 @@ class MPCWashout:
             need_hi = val[rows1] - np.maximum(push, 0.0)
             lo_s, hi_s = np.minimum(lo1, need_lo - tol), np.maximum(hi1, need_hi + tol)
             if not (np.array_equal(lo_s, lo[rows1]) and np.array_equal(hi_s, hi[rows1])):
-                # the braking plan's own widening, for a re-solve if the stricter one is infeasible
-                self._braking_bounds = (lo.copy(), hi.copy(), braking_widened)
+                # the braking plan's own widening, for a re-solve if the stricter one fails
+                self._braking_bounds = (lo.copy(), hi.copy(), excess.copy(), braking_widened)
                 lo[rows1], hi[rows1] = lo_s, hi_s
                 excess[rows1] = np.maximum(lo1 - need_lo, need_hi - hi1)
         self._excess = excess
@@ -1462,54 +1463,29 @@ class MPCWashout:
 
     def _solve(self, s, rates, started: float):
         """Solve the QP within what is left of the step's budget (``started``: the step's
-        ``time.perf_counter()``); (u0, True) on success, (None, False) on failure."""
+        ``time.perf_counter()``); (u0, True) on success, (None, False) on failure.
+
+        With the stricter widening at node 1 (see :meth:`_update_constraints`), if the solve gives
+        no usable first step (infeasible, or the iterations ran out on it) and time is left, the
+        QP is solved again with the braking plan's own widening, warm-started from the braking
+        plan, a feasible point of it. (Half the budget for the first solve was measured and not
+        kept: a 0.6-g surge then sway, where legs sit at their rows, fell back on 17-63 samples of
+        800 against 9-12.)
+        """
         try:
             Ax = self._update_constraints(s, rates)
-            # OSQP counts its update (a refactorisation after a Jacobian refresh) and its
-            # iterations against the limit; the step's work so far is taken off first.
-            left = self.time_limit - (time.perf_counter() - started)
-            if left < MIN_SOLVE_TIME:
-                self.stats.last_status = "no time left to solve"
-                return None, False
-            self._solver.update_settings(time_limit=left)
-            if Ax is None:
-                self._solver.update(q=self._q, l=self._l, u=self._u)
-            else:
-                self._solver.update(q=self._q, l=self._l, u=self._u, Ax=Ax)
-            result = self._solver.solve(raise_error=False)
-            status = int(result.info.status_val)
-            self.stats.iterations += int(result.info.iter)
-            if status == _PRIMAL_INFEASIBLE_STATUS and self._braking_bounds is not None:
-                # The braking plan is the certificate: with its own widening the QP is feasible.
-                lo, hi, self._widened = self._braking_bounds
+            stricter = self._braking_bounds is not None
+            x, status = self._osqp(started, q=self._q, l=self._l, u=self._u, Ax=Ax)
+            if x is None and stricter and status not in (_INTERRUPTED_STATUS, None):
+                lo, hi, self._excess, self._widened = self._braking_bounds
                 self._l[:], self._u[:] = lo, hi
-                left = self.time_limit - (time.perf_counter() - started)
-                if left < MIN_SOLVE_TIME:
-                    self.stats.last_status = "no time left to solve"
-                    return None, False
-                self._solver.update_settings(time_limit=left)
-                self._solver.update(l=self._l, u=self._u)
-                result = self._solver.solve(raise_error=False)
-                status = int(result.info.status_val)
-                self.stats.iterations += int(result.info.iter)
+                self._solver.warm_start(x=self._braking_U, y=np.zeros(self._nc))
                 self.stats.resolved += 1
-            self.stats.last_status = str(result.info.status)
+                x, status = self._osqp(started, l=self._l, u=self._u)
         except Exception as error:  # the solver is not allowed to take the filter down
             self.stats.last_status = f"error: {error}"
             return None, False
-        if status == _INTERRUPTED_STATUS:
-            # OSQP handles SIGINT while it solves and only stops: the user's Ctrl-C (or a server's
-            # stop) was lost. Raised again, the program's own handler has it as soon as we return.
-            signal.raise_signal(signal.SIGINT)
-        x = result.x
-        if status not in _USABLE_STATUS or x is None or not np.all(np.isfinite(x)):
-            return None, False
-        # What is applied now must meet this sample's rows (a capped solve can call a poor iterate
-        # "solved"): stroke, stopping, speed at node 1, acceleration of block 0.
-        first, tol = self._first_rows, self._first_tol
-        val = self._A_dense[first] @ x
-        if np.any(val < self._l[first] - tol) or np.any(val > self._u[first] + tol):
-            self.stats.last_status += " (first step outside its bounds)"
+        if x is None:
             return None, False
         self.stats.solved += 1
         plan = x.reshape(self.n_blocks, 6)
@@ -1520,6 +1496,42 @@ class MPCWashout:
         self._plan_age = 0
         self._plan_clean = clean
         return plan[0].copy(), True
+
+    def _osqp(self, started: float, Ax=None, **vectors):
+        """One OSQP solve with what is left of the step's budget, after updating ``vectors`` (and
+        ``Ax``); (x, status) when its first step is usable, else (None, status), status None when
+        no time was left to solve."""
+        # OSQP counts its update (a refactorisation after a Jacobian refresh) and its iterations
+        # against the limit; the step's work so far is taken off first.
+        left = self.time_limit - (time.perf_counter() - started)
+        if left < MIN_SOLVE_TIME:
+            self.stats.last_status = "no time left to solve"
+            return None, None
+        self._solver.update_settings(time_limit=left)
+        if Ax is None:
+            self._solver.update(**vectors)
+        else:
+            self._solver.update(Ax=Ax, **vectors)
+        result = self._solver.solve(raise_error=False)
+        status = int(result.info.status_val)
+        self.stats.iterations += int(result.info.iter)
+        self.stats.last_status = str(result.info.status)
+        if status == _INTERRUPTED_STATUS:
+            # OSQP handles SIGINT while it solves and only stops: the user's Ctrl-C (or a server's
+            # stop) was lost. Raised again, the program's own handler has it as soon as we return.
+            signal.raise_signal(signal.SIGINT)
+            return None, status
+        x = result.x
+        if status not in _USABLE_STATUS or x is None or not np.all(np.isfinite(x)):
+            return None, status
+        # What is applied now must meet this sample's rows (a capped solve can call a poor iterate
+        # "solved"): stroke, stopping, speed at node 1, acceleration of block 0.
+        first, tol = self._first_rows, self._first_tol
+        val = self._A_dense[first] @ x
+        if np.any(val < self._l[first] - tol) or np.any(val > self._u[first] + tol):
+            self.stats.last_status += " (first step outside its bounds)"
+            return None, status
+        return x, status
 
     def _fallback(self, s) -> np.ndarray:
         """Pose acceleration when the solve failed: the shifted last plan if still valid, else braking.

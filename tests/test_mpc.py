@@ -307,7 +307,10 @@ def test_the_qp_budget_runs_from_the_start_of_the_step(monkeypatch):
         return update_settings(self, **settings)
 
     monkeypatch.setattr(osqp.OSQP, "update_settings", record)
-    m = MPCWashout(platform=PLATFORM, time_limit=3e-3)
+    # 20 ms, not the default 3: on a loaded machine the sleep below and the step's own work can
+    # take the whole 3 ms (this test failed once at a load average of 6)
+    budget = 20e-3
+    m = MPCWashout(platform=PLATFORM, time_limit=budget)
     build = m._update_constraints
 
     def slow_build(*args):  # the step's own work before the solve takes at least 1.5 ms
@@ -318,8 +321,8 @@ def test_the_qp_budget_runs_from_the_start_of_the_step(monkeypatch):
     monkeypatch.setattr(m, "_update_constraints", slow_build)
     t = np.arange(0, 0.5, DT)
     m.run(_motion(t, fx=3.0 * np.sin(2 * t)))
-    # Every solve got at most the 1.5 ms the step had not used (none if less than MIN_SOLVE_TIME).
-    assert 0 < len(given) <= t.size and all(0 < v <= 1.5e-3 for v in given)
+    # Every solve got at most what the step had not used (none if less than MIN_SOLVE_TIME).
+    assert 0 < len(given) <= t.size and all(0 < v <= budget - 1.5e-3 for v in given)
     assert m.stats.solved > 0
 
     # A budget below MIN_SOLVE_TIME never reaches OSQP: every sample falls back, inside the envelope.

@@ -148,7 +148,7 @@ def naming_options(options: dict, args=None):
 # Library argument names -> the options of the commands (see naming_options); ``command`` is the
 # COMMAND of ``--filter external:COMMAND``. Each map is for the calls it wraps only: "name" is the
 # maneuver's in evaluate() but a platform file's own name in load_platform().
-_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter"}
+_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter", "time_limit": "--time-limit"}
 _SCORE_OPTIONS = {"name_or_path": "--platform", "head_position": "--head", "seat": "--seat",
                   "max_gap_s": "--max-gap"}
 _OMCT_OPTIONS = {**_SETUP_OPTIONS, "head_position": "--head"}
@@ -256,6 +256,10 @@ def _filter(spec: str):
     raise argparse.ArgumentTypeError(f"expected 'classical', 'mpc' or 'external:COMMAND', got {spec!r}")
 
 
+TIME_LIMIT_HELP = ("with --filter mpc: the QP's time budget per sample (default 0.003, the real-time one, so that "
+                   "the result depends on the machine's load; a large one, e.g. 1, gives the same run on any machine)")
+
+
 def _washout(args, platform, dt: float = 0.01):
     """The filter named by ``--filter`` (with ``--params``, ``--preview`` for the MPC, and ``--head``:
     the point the tilt pivots about and the MPC predicts the felt motion at), stepping every ``dt``
@@ -263,10 +267,14 @@ def _washout(args, platform, dt: float = 0.01):
     from cueing.errors import InputError
 
     preview = getattr(args, "preview", False)
+    time_limit = getattr(args, "time_limit", None)
     head = {} if getattr(args, "head", None) is None else {"head_position": args.head}
     if preview and args.filter != "mpc":
         raise InputError(f"--preview: expected only with --filter mpc (the known future of a recorded maneuver), "
                          f"got --filter {args.filter}")
+    if time_limit is not None and args.filter != "mpc":
+        raise InputError(f"--time-limit: expected only with --filter mpc (the QP's budget per sample), got --filter "
+                         f"{args.filter}")
     if args.filter.startswith("external:"):
         from cueing.scoring.blackbox import ExternalWashout
 
@@ -277,7 +285,8 @@ def _washout(args, platform, dt: float = 0.01):
         from cueing.washout import MPCWashout, MPCWeights
 
         weights = MPCWeights.from_toml(args.params) if args.params else MPCWeights()
-        return MPCWashout(platform=platform, dt=dt, weights=weights, preview=preview, **head)
+        budget = {} if time_limit is None else {"time_limit": time_limit}
+        return MPCWashout(platform=platform, dt=dt, weights=weights, preview=preview, **head, **budget)
     from cueing.washout import ClassicalParams, ClassicalWashout
 
     params = ClassicalParams.from_toml(args.params) if args.params else ClassicalParams()
@@ -458,6 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--preview", action="store_true",
                      help="with --filter mpc: the MPC knows the maneuver's future over its horizon (a recorded run, "
                           "a look-ahead study; not a live filter)")
+    run.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
@@ -487,6 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
+    omct.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
     omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                       help="pilot reference point X,Y,Z [m] (default 0,0,-1)")

@@ -209,6 +209,29 @@ def test_run_with_preview_moves_before_the_maneuver_does(tmp_path, capsys):
     assert moved[False] < 1e-9 < 1e-4 < moved[True]
 
 
+def test_run_with_a_time_limit_is_the_mpc_with_that_budget(tmp_path, capsys):
+    # --time-limit 1: no solve reaches it, so the run is the library's MPC with no budget, the same
+    # on any machine (the default 3 ms depends on the load).
+    import numpy as np
+
+    from cueing import maneuvers
+    from cueing.evaluation import evaluate
+    from cueing.washout import MPCWashout
+
+    out = tmp_path / "mpc"
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--filter", "mpc", "--time-limit", "1",
+                 "--out", str(out)]) == 0
+    assert "samples solved (1000-ms budget)" in capsys.readouterr().out
+    pose = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=2)[:, 1:]
+    motion = maneuvers.load("seed-otolith-impulse")
+    expected = evaluate(MPCWashout(platform="hexapod-1.2m", dt=motion.dt, time_limit=1.0), motion).trajectory.pose
+    assert np.allclose(pose, expected, rtol=0, atol=1e-12)  # the CSV's 17 significant digits
+    for argv, message in ((["--time-limit", "1"], "--time-limit: expected only with --filter mpc"),
+                          (["--filter", "mpc", "--time-limit", "0"], "--time-limit: expected a finite value > 0")):
+        assert main(["run", "--maneuver", "seed-otolith-impulse", *argv, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err
+
+
 def test_run_says_how_often_the_safety_limiter_changed_the_pose(tmp_path, capsys):
     # The default classical washout asks more of the platform than it has in the F-16's pull-up:
     # the count printed is the samples whose written pose differs from what the filter asked for.

@@ -921,11 +921,12 @@ class MPCWashout:
             start += size
         nc = start
         self._nc = nc
-        # node 1's stroke, stopping and speed rows (their curvature, see _update_constraints)
+        # node 1's stroke, stopping and speed rows (their curvature, see _update_constraints), and
+        # with block 0's acceleration rows the first step's
         self._node1_rows = np.concatenate([np.arange(self._rows[name].start, self._rows[name].start + 6)
                                            for name in ("stroke", "stopping", "speed")])
-        self._first_rows = np.concatenate([np.arange(r.start, r.start + 6) for name, r in self._rows.items()
-                                           if name in ("stroke", "stopping", "speed", "accel")])
+        self._first_rows = np.concatenate([self._node1_rows, np.arange(self._rows["accel"].start,
+                                                                       self._rows["accel"].start + 6)])
         # Structural pattern: block lower triangular in U for the state rows.
         tri = np.zeros((nb, nu), dtype=bool)
         for j in range(nb):
@@ -971,9 +972,8 @@ class MPCWashout:
         # accelerations 1 % of the limit. OSQP's own tolerance is eps_abs + eps_rel times the largest
         # row value, the accelerations' (up to 7.2e-3 m/s^2 at 1e-3): with WIDEN_TOL there too, on
         # random motion up to 6 m/s^2 a fifth of the solves were refused for that.
-        self._first_tol = np.where(np.isin(self._first_rows, np.arange(self._rows["accel"].start,
-                                                                         self._rows["accel"].start + 6)),
-                                   max(WIDEN_TOL, 0.01 * self._Amax), WIDEN_TOL)
+        self._first_tol = np.concatenate([np.full(self._node1_rows.size, WIDEN_TOL),
+                                          np.full(6, max(WIDEN_TOL, 0.01 * self._Amax))])
         # Stopping time of the stopping-distance rows: L + c v bounds the point where a leg
         # braking at Amax stops (v^2 / (2 Amax) <= c |v| / 2 for |v| <= Vmax); the factor 2 makes
         # one sample of braking keep it (see the class Notes).
@@ -1377,11 +1377,10 @@ class MPCWashout:
         # pose, the legs' curvature errs the same way every step on a curved path, and a plan at
         # its bounds crept past them (the limiter acted on 93 samples of a 0.6-g surge then sway).
         q1 = self._Pq[0] @ s
-        lin_q, lin_v = free_q[0].copy(), free_v[0].copy()
-        J1 = self.platform.jacobian(q1)
-        free_q[0] = self.platform.leg_lengths(q1) - L0
-        free_v[0] = J1 @ (self._Pv[0] @ s)
-        push_q, push_v = free_q[0] - lin_q, free_v[0] - lin_v
+        exact_q = self.platform.leg_lengths(q1) - L0
+        exact_v = self.platform.jacobian(q1) @ (self._Pv[0] @ s)
+        push_q, push_v = exact_q - free_q[0], exact_v - free_v[0]  # the curvature: exact less linear
+        free_q[0], free_v[0] = exact_q, exact_v
         free_r = self._Pv[:, 3:5, :] @ s    # (nb, 2)
         lo, hi = self._l, self._u
         hi[r["stroke"]] = self._Lmax - L0 - free_q[0]
@@ -1393,10 +1392,10 @@ class MPCWashout:
         hi[r["accel"]] = self._Amax
         lo[r["accel"]] = -self._Amax
         # Block 0 (one sample) also within (0.98 of) the limiter's leg acceleration, the second
-        # difference of the exact legs: (L(q1) - L0 - dt v) / dt^2 = D + J1 u0 / 2 (v the limiter's
+        # difference of the exact legs: (L(q1) - L0 - dt v) / dt^2 = D + J(q1) u0 / 2 (v the limiter's
         # leg velocity, D the free motion's). The rows alone left the legs' curvature under fast
         # rotations out, which took it past the limiter's by up to 0.1 m/s^2 on hexapod-24in. (The
-        # row has J, within jacobian_tol, where J1 belongs: 1 % of the limit is left for that.)
+        # row has J, within jacobian_tol, where J(q1) belongs: 1 % of the limit is left for that.)
         dt = self.dt
         D = (free_q[0] - dt * self.limiter.leg_velocity) / (dt * dt)
         a0 = r["accel"].start
@@ -1414,7 +1413,6 @@ class MPCWashout:
         val = A @ Ub
         tol = 1e-9
         excess = np.maximum(lo - val, val - hi)
-        braking_widened = bool(excess.max() > WIDEN_TOL)
         rows1 = self._node1_rows
         near = excess[rows1].max() > -tol  # the widening reaches node 1's leg rows (after disturbances)
         if near:
@@ -1430,7 +1428,7 @@ class MPCWashout:
             lo_s, hi_s = np.minimum(lo1, need_lo - tol), np.maximum(hi1, need_hi + tol)
             if not (np.array_equal(lo_s, lo[rows1]) and np.array_equal(hi_s, hi[rows1])):
                 # the braking plan's own widening, for a re-solve if the stricter one fails
-                self._braking_bounds = (lo.copy(), hi.copy(), excess.copy(), braking_widened)
+                self._braking_bounds = (lo.copy(), hi.copy(), excess.copy())
                 lo[rows1], hi[rows1] = lo_s, hi_s
                 excess[rows1] = np.maximum(lo1 - need_lo, need_hi - hi1)
         self._excess = excess
@@ -1477,7 +1475,8 @@ class MPCWashout:
             stricter = self._braking_bounds is not None
             x, status = self._osqp(started, q=self._q, l=self._l, u=self._u, Ax=Ax)
             if x is None and stricter and status not in (_INTERRUPTED_STATUS, None):
-                lo, hi, self._excess, self._widened = self._braking_bounds
+                lo, hi, self._excess = self._braking_bounds
+                self._widened = bool(self._excess.max() > WIDEN_TOL)
                 self._l[:], self._u[:] = lo, hi
                 self._solver.warm_start(x=self._braking_U, y=np.zeros(self._nc))
                 self.stats.resolved += 1

@@ -28,6 +28,7 @@ UTIAS Report 296. literature.md section 3.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -38,7 +39,7 @@ from cueing import toml_io, validation
 from cueing.errors import InputError
 from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_sample
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
-from cueing.washout import loops
+from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
@@ -401,6 +402,7 @@ class ClassicalWashout:
         self.seat_drive = seat_drive
         self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
         self._head = self.head_position.tolist()
+        self._felt_buffers = None  # the compiled felt kernel's (_residual_seat_step), made on first use
         if not isinstance(params, ClassicalParams):
             raise InputError(f"params: expected ClassicalParams, got {type(params).__name__}")
         if not isinstance(platform, StewartPlatform):
@@ -450,6 +452,10 @@ class ClassicalWashout:
             self._seat_range = (span.min_load_g, span.max_load_g)
         self.limiter = SafetyLimiter(platform, self.dt)
         self.reset()
+
+    def __getstate__(self):
+        # ctypes buffers do not pickle; they are made again on first use.
+        return {**self.__dict__, "_felt_buffers": None}
 
     def reset(self) -> None:
         """The filter back to rest at neutral; its safety limiter keeps the platform's state, so
@@ -594,12 +600,21 @@ class ClassicalWashout:
         felt force of the applied ``pose`` with rates and accelerations by backward differences over
         the last two, as ``_platform_felt`` computes them for a whole maneuver."""
         before, last = self._applied
-        dt = self.dt
-        velocity = [(c - b) / dt for b, c in zip(last, pose)]
-        acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
-        felt, _ = felt_sample(pose, velocity, acceleration, self._head)
-        self._applied = (last, pose)
         g = STANDARD_GRAVITY
+        kernel = kernels.felt_backward()
+        if kernel is None:
+            dt = self.dt
+            velocity = [(c - b) / dt for b, c in zip(last, pose)]
+            acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
+            felt, _ = felt_sample(pose, velocity, acceleration, self._head)
+        else:  # the same doubles, compiled (a tenth of this step's time in Python)
+            if self._felt_buffers is None:
+                self._felt_buffers = (kernels.doubles([0.0] * 18), ctypes.c_double(self.dt), ctypes.c_double(g),
+                                      kernels.doubles(self._head), kernels.doubles([0.0] * 3))
+            poses, dt, gravity, head, felt = self._felt_buffers
+            poses[0:18] = before + last + pose
+            kernel(poses, dt, gravity, head, felt)
+        self._applied = (last, pose)
         missing_y, missing_z = dev[1] - felt[1], dev[2] - (felt[2] + g)
         load = min(max(1.0 - missing_z / g, self._seat_range[0]), self._seat_range[1])
         return load, missing_y / g

@@ -1,8 +1,8 @@
 """The system's C compiler and where the libraries it builds are kept.
 
 The toolkit runs without a compiler; with one it builds a few hot loops and interfaces once per
-machine (the offline optimum's derivatives and Fatrop interface, the stiffening washout's spring
-loop) and keeps them in :func:`compiled_cache_directory`.
+machine (the offline optimum's derivatives and Fatrop interface, the classical washout's spring
+and tilt loops, the real-time step's kernels) and keeps them in :func:`compiled_cache_directory`.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
 from cueing.errors import InputError, SolverError
+from cueing.washout import kernels
 from platforms.stewart import StewartPlatform
 
 __all__ = ["SafetyLimiter", "LimiterRecord", "conditioned_margin", "pose_reach"]
@@ -373,6 +374,7 @@ class SafetyLimiter:
         self._clamp = 100.0 * size
         self._neutral_pose = (0.0,) * 6
         self._neutral_legs = self._lengths(self._neutral_pose)
+        self._kernel_buffers = None  # the compiled leg kernel's buffers (_legs_of), made on first use
         self.last_run: LimiterRecord | None = None
         self.reset()
 
@@ -457,6 +459,32 @@ class SafetyLimiter:
             lz = r20 * px + r21 * py + r22 * pz + cz + z
             out.append(math.sqrt(lx * lx + ly * ly + lz * lz))
         return out
+
+    def _legs_of(self, q) -> tuple[list[float], bool, list[float] | None]:
+        """The legs of the pose ``q`` (:meth:`_lengths`), whether every leg can move to them now
+        (:meth:`_transparent`), and the leg speeds of that move where the compiled kernel gave
+        them (else None): one call of the kernel where there is one (:mod:`cueing.washout.kernels`,
+        the same doubles; in Python the two took about a sixth of :meth:`ClassicalWashout.step
+        <cueing.washout.classical.ClassicalWashout.step>`)."""
+        kernel = kernels.limiter_legs()
+        if kernel is None:
+            Ld = self._lengths(q)
+            return Ld, self._transparent(Ld), None
+        if self._kernel_buffers is None:
+            constants = (self._clamp, 1.0 / self.dt, self.accel_max * self.dt, 0.5 / self.accel_max,
+                         self.length_min, self.length_max, self.speed_max)  # those of _transparent
+            self._kernel_buffers = (kernels.doubles(itertools.chain.from_iterable(self._geometry)),
+                                    kernels.doubles(constants), kernels.doubles([0.0] * kernels.LIMITER_IO))
+        geometry, constants, io = self._kernel_buffers
+        io[0:6] = q
+        io[6:12] = self._L
+        io[12:18] = self._v
+        transparent = kernel(geometry, constants, io) == 1
+        return io[18:24], transparent, io[24:30]
+
+    def __getstate__(self):
+        # ctypes buffers do not pickle; they are made again on first use.
+        return {**self.__dict__, "_kernel_buffers": None}
 
     def _lengths_many(self, q: np.ndarray) -> np.ndarray:
         """Leg lengths of finite poses, both DOF-major: ``q`` (6, T) (rows x, y, z, roll, pitch,
@@ -603,7 +631,7 @@ class SafetyLimiter:
             beyond +/-pi as their equivalents within); False otherwise (an invalid request too).
         """
         q = self._parse(pose_desired)
-        return q is not None and self._transparent(self._lengths(q))
+        return q is not None and self._legs_of(q)[1]
 
     def step(self, pose_desired) -> np.ndarray:
         """Limit one requested pose; the pose to command now.
@@ -627,13 +655,13 @@ class SafetyLimiter:
         if invalid:
             q = self._neutral_pose
             Ld = self._neutral_legs
+            transparent, speeds = self._transparent(Ld), None
         else:
-            Ld = self._lengths(q)
+            Ld, transparent, speeds = self._legs_of(q)
         L, vp = self._L, self._v
         dt, A, V = self.dt, self.accel_max, self.speed_max
         inv_dt, adt = 1.0 / dt, A * dt
         lo_end, hi_end = self.length_min, self.length_max
-        transparent = self._transparent(Ld)
         fallback = False
         if transparent:
             out, realised = q, Ld
@@ -661,7 +689,8 @@ class SafetyLimiter:
                 except SolverError:
                     out, realised = self._pose, list(L)
 
-        self._v = [(a - b) * inv_dt for a, b in zip(realised, L)]
+        # The kernel's speeds are those of a move to Ld, the same doubles as these when it is realised.
+        self._v = speeds if transparent and speeds is not None else [(a - b) * inv_dt for a, b in zip(realised, L)]
         self._L = list(realised)
         self._Ld = list(Ld)
         self._pose = out

@@ -142,3 +142,19 @@ def test_without_a_compiler_the_step_runs_in_python(python_only):
     poses, rest = _commands(washout, motion)
     np.testing.assert_array_equal(poses, trajectory.pose)  # step equals run, in Python too
     np.testing.assert_array_equal(rest[:, 0], seat.load_g)
+
+
+@pytest.mark.parametrize("name", ["asin", "sin", "cos"])
+@pytest.mark.parametrize("build", ["compiled", "python_only"])
+def test_elementwise_and_one_sample_give_the_same_doubles(name, build, request):
+    request.getfixturevalue(build)
+    rng = np.random.default_rng(14)
+    x = rng.uniform(-1.0, 1.0, size=(4000, 2)) * (1.0 if name == "asin" else 4.0)
+    x[0, 0], x[0, 1] = -0.0, 1.0
+    y = kernels.elementwise(name, x)
+    assert y.shape == x.shape
+    one = kernels.one_sample(name)
+    np.testing.assert_array_equal(y, [[one(v) for v in row] for row in x.tolist()])
+    assert np.signbit(y[0, 0]) == (name != "cos")  # asin and sin of -0 are -0 (its cos is 1)
+    np.testing.assert_allclose(y, getattr(np, {"asin": "arcsin"}.get(name, name))(x), rtol=0, atol=1e-15)
+    assert kernels.elementwise(name, 0.5).shape == ()

@@ -541,7 +541,7 @@ class ClassicalWashout:
         origin to ``pivot`` of the way to the head: ``pivot (r - R r)`` with ``r`` the head's
         position and ``R = Ry(pitch) Rx(roll)`` the tilt's rotation, from the cosines and sines of
         the tilt's roll and pitch: floats in ``step``, arrays in ``run``, the same operations
-        (and NumPy's cos and sin in both), so both agree to the last bit."""
+        (and :mod:`~cueing.washout.kernels`' cos and sin in both), so both agree to the last bit."""
         x, y, z = self._head
         k = self.params.tilt.pivot
         return (k * (x - (cp * x + sp * sr * y + sp * cr * z)), k * (y - (cr * y - sr * z)),
@@ -554,21 +554,23 @@ class ClassicalWashout:
         Nose-up pitch theta gives f_x = g sin(theta); right roll phi gives f_y = -g sin(phi)
         (ZYX angles give -g sin(phi) cos(theta): with both tilts the roll delivers 2-3 % less
         lateral force than the target, at the 15-deg limit on both 3.4 %; left as is).
-        NumPy's ``arcsin`` in both ``step`` and ``run`` (not ``math.asin`` in one of them): the
-        two then agree to the last bit on any machine, whatever NumPy's SIMD loop is there.
+        The arcsine is :func:`cueing.washout.kernels.elementwise`'s, in both ``step`` and ``run``
+        (the C library's where the kernels are compiled, else NumPy's): the two then agree to the
+        last bit on any machine, whatever NumPy's SIMD loop is there.
         """
         g, limit = STANDARD_GRAVITY, self.params.tilt.angle_limit
-        roll = np.negative(np.arcsin(np.clip(np.asarray(lp_sway) / g, -1.0, 1.0)))
-        pitch = np.arcsin(np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
+        roll = np.negative(kernels.elementwise("asin", np.clip(np.asarray(lp_sway) / g, -1.0, 1.0)))
+        pitch = kernels.elementwise("asin", np.clip(np.asarray(lp_surge) / g, -1.0, 1.0))
         return np.clip(roll, -limit, limit), np.clip(pitch, -limit, limit)
 
     def _tilt_target_step(self, lp_sway: float, lp_surge: float) -> tuple[float, float]:
         """:meth:`_tilt_targets` of one sample on plain floats (``step``; a quarter of its time was
         the array calls). The same doubles: ``min``/``max`` clip finite floats as ``np.clip`` does,
-        and ``np.arcsin`` of a float runs NumPy's loop on one element, as on a one-sample array."""
+        and the arcsine is the one of :func:`~cueing.washout.kernels.one_sample`."""
         g, limit = STANDARD_GRAVITY, float(self.params.tilt.angle_limit)
-        roll = -float(np.arcsin(min(max(lp_sway / g, -1.0), 1.0)))
-        pitch = float(np.arcsin(min(max(lp_surge / g, -1.0), 1.0)))
+        asin = kernels.one_sample("asin")
+        roll = -asin(min(max(lp_sway / g, -1.0), 1.0))
+        pitch = asin(min(max(lp_surge / g, -1.0), 1.0))
         return min(max(roll, -limit), limit), min(max(pitch, -limit), limit)
 
     def _seat_command(self, sustained_y: float, sustained_z: float, roll_tilt: float) -> tuple[float, float]:
@@ -663,9 +665,8 @@ class ClassicalWashout:
         pose[3] += roll_tilt
         pose[4] += pitch_tilt
         if self.params.tilt.pivot:
-            angles = np.array([roll_tilt, pitch_tilt])
-            (cr, cp), (sr, sp) = np.cos(angles).tolist(), np.sin(angles).tolist()
-            shift = self._pivot_shift(cr, sr, cp, sp)
+            cos, sin = kernels.one_sample("cos"), kernels.one_sample("sin")  # run's (elementwise) doubles
+            shift = self._pivot_shift(cos(roll_tilt), sin(roll_tilt), cos(pitch_tilt), sin(pitch_tilt))
             pose[0] += shift[0]
             pose[1] += shift[1]
             pose[2] += shift[2]
@@ -719,7 +720,7 @@ class ClassicalWashout:
         tilt = np.column_stack([self._tilt_run(0, roll_target), self._tilt_run(1, pitch_target)])
         poses[:, 3:5] += tilt
         if self.params.tilt.pivot:
-            c, s = np.cos(tilt), np.sin(tilt)
+            c, s = kernels.elementwise("cos", tilt), kernels.elementwise("sin", tilt)
             poses[:, :3] += np.column_stack(self._pivot_shift(c[:, 0], s[:, 0], c[:, 1], s[:, 1]))
         # What the filter asked for before the safety limiter: tuning must keep this inside the
         # envelope, so that the limiter is never what holds a tuned filter in.

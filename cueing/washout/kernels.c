@@ -90,3 +90,12 @@ void cueing_felt_backward(const double *poses, double dt, double g, const double
     f[1] = fy + rel_y;
     f[2] = fz + rel_z;
 }
+
+/* The C library's asin (which 0), sin (1) or cos (2) of each of x[0 .. n-1], into y: a whole
+ * maneuver's tilt targets and pivot angles through the same function that Python's math module
+ * calls for one sample. */
+void cueing_libm(int which, long n, const double *x, double *y)
+{
+    for (long k = 0; k < n; ++k)
+        y[k] = which == 0 ? asin(x[k]) : (which == 1 ? sin(x[k]) : cos(x[k]));
+}

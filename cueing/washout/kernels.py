@@ -18,14 +18,20 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 from pathlib import Path
+
+import numpy as np
 
 from cueing.washout.compiler import shared_library
 
 _SOURCE = Path(__file__).with_name("kernels.c")
 #: No fused multiply-add, and no sin/cos pair merged into one sincos call: the C must round as
 #: the Python does.
-_FLAGS = ("-O2", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos")
+_FLAGS = ("-O2", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos", "-fno-builtin-asin")
+#: :func:`elementwise`'s functions: cueing_libm's index, NumPy's function.
+_LIBM = {"asin": (0, np.arcsin), "sin": (1, np.sin), "cos": (2, np.cos)}
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
 
 #: Length of the limiter kernel's buffers: constants, and in/out (q, L, v in; Ld, its speeds out).
 LIMITER_CONSTANTS, LIMITER_IO = 7, 30
@@ -39,9 +45,11 @@ def _library():
         return None
     try:
         library = ctypes.CDLL(str(path))
-        limiter, felt = library.cueing_limiter_legs, library.cueing_felt_backward
+        limiter, felt, libm = library.cueing_limiter_legs, library.cueing_felt_backward, library.cueing_libm
     except (OSError, AttributeError):  # a library that cannot be loaded
         return None
+    libm.restype = None
+    libm.argtypes = [ctypes.c_int, ctypes.c_long, _DOUBLES, _DOUBLES]
     # No argtypes: the callers pass ctypes arrays and c_double values, which ctypes then hands over
     # without a per-call conversion (about 1 us of a 2-us call).
     limiter.restype = ctypes.c_int
@@ -70,3 +78,31 @@ def doubles(values) -> ctypes.Array:
     """A ctypes array of doubles holding ``values``."""
     values = [float(v) for v in values]
     return (ctypes.c_double * len(values))(*values)
+
+
+def elementwise(name: str, x) -> np.ndarray:
+    """``name`` ("asin", "sin" or "cos") of each element of ``x`` [rad or -]: the C library's
+    where the kernels are compiled, else NumPy's; :func:`one_sample` gives the same doubles.
+
+    NumPy's loops may differ from the C library's in the last bit (a SIMD loop where the CPU has
+    one), so a filter whose ``run`` takes NumPy's must take NumPy's in ``step`` too, at about
+    0.7 us a call against 0.05 us for ``math``'s.
+    """
+    which, numpy_function = _LIBM[name]
+    library = _library()
+    x = np.asarray(x, dtype=float)
+    if library is None:
+        return numpy_function(x)
+    flat = np.ascontiguousarray(x.ravel())
+    y = np.empty_like(flat)
+    library.cueing_libm(which, flat.size, flat.ctypes.data_as(_DOUBLES), y.ctypes.data_as(_DOUBLES))
+    return y.reshape(x.shape)
+
+
+def one_sample(name: str):
+    """The function of one float that gives :func:`elementwise`'s doubles: ``math``'s (the C
+    library's) where the kernels are compiled, else NumPy's on one element."""
+    if _library() is not None:
+        return getattr(math, name)
+    numpy_function = _LIBM[name][1]
+    return lambda x: float(numpy_function(x))

@@ -7,7 +7,7 @@ import pytest
 
 from cueing.felt_motion import felt_sample
 from cueing.motion import STANDARD_GRAVITY
-from cueing.washout import ClassicalWashout, kernels
+from cueing.washout import ClassicalParams, ClassicalWashout, TiltChannel, kernels
 from cueing.washout.compiler import c_compiler
 from cueing.washout.limiter import SafetyLimiter
 from platforms import load_platform
@@ -47,6 +47,52 @@ def _random_states(rng, limiter, n):
             last = neutral  # a jump from neutral: far beyond the speed limit
         speeds = (legs - last) / limiter.dt + rng.normal(scale=[1e-3, 0.02, 0.1][k % 3], size=6)
         yield tuple(pose.tolist()), last.tolist(), speeds.tolist()
+
+
+def _deciding_states(rng, limiter, n):
+    """(pose, last legs, last leg speeds) where one bound alone decides: a leg moving towards a
+    stroke end at the speed that stops it there (the braking bound, to 1e-3 either way), or a
+    change of leg speed of exactly ``A dt`` (the acceleration bound's equality)."""
+    A, dt = limiter.accel_max, limiter.dt
+    ends = (limiter.length_min, limiter.length_max)
+    found = 0
+    while found < n:
+        q = tuple(rng.normal(scale=[0.15, 0.15, 0.1, 0.2, 0.2, 0.3]).tolist())
+        legs = limiter._lengths(q)
+        inside = [i for i in range(6) if ends[0] < legs[i] < ends[1]]
+        if len(inside) < 6:
+            continue
+        last, speeds = list(legs), [0.0] * 6
+        i = int(rng.integers(6))
+        if found % 2 == 0:  # braking: stop = L + v |v| / 2A at the end
+            end = min(ends, key=lambda e: abs(e - legs[i]))
+            v = np.sign(end - legs[i]) * np.sqrt(2.0 * A * abs(end - legs[i])) * (1.0 + rng.choice([-1e-3, 1e-3]))
+            if abs(v) > limiter.speed_max:
+                continue
+            last[i] = legs[i] - v * dt
+            speeds[i] = (legs[i] - last[i]) / dt - 0.5 * A * dt  # so that |v_prev| is not |v|
+        else:  # acceleration: |v - v_prev| == A dt to the last bit
+            v = (legs[i] - last[i]) / dt
+            speeds[i] = v - rng.choice([-1.0, 1.0]) * A * dt
+            if abs(v - speeds[i]) != A * dt:
+                continue
+        found += 1
+        yield q, last, speeds
+
+
+@pytest.mark.parametrize("name", PLATFORMS)
+def test_the_limiter_kernel_decides_each_bound_as_the_python(compiled, name):
+    limiter = SafetyLimiter(load_platform(name), dt=0.01)
+    rng = np.random.default_rng(15)
+    verdicts = {0: [], 1: []}
+    for k, (q, last, speeds) in enumerate(_deciding_states(rng, limiter, 400)):
+        limiter._L, limiter._v = last, speeds
+        legs, transparent, _ = limiter._legs_of(q)
+        assert legs == limiter._lengths(q)
+        assert transparent == limiter._transparent(legs)
+        verdicts[k % 2].append(transparent)
+    assert 0.2 < np.mean(verdicts[0]) < 0.8  # the braking bound passed and refused
+    assert all(verdicts[1])  # a change of exactly A dt is allowed (<=)
 
 
 @pytest.mark.parametrize("name", PLATFORMS)
@@ -106,15 +152,19 @@ def _violent_motion():
 
 
 def test_a_step_compiled_is_the_step_in_python(compiled, monkeypatch):
+    # No tilt: its arcsine is NumPy's without the kernels and the C library's with them, which
+    # agree here but need not on a CPU where NumPy has a SIMD loop (step equals run either way).
     motion = _violent_motion()
-    washout = ClassicalWashout(platform="hexapod-1.2m", seat_drive="residual")
+    params = ClassicalParams(tilt=TiltChannel(gain=0.0))
+    washout = ClassicalWashout(params, platform="hexapod-1.2m", seat_drive="residual")
     poses, rest = _commands(washout, motion)
     assert 50 < rest[:, 2].sum() < len(motion) - 50  # the limiter acted, and passed requests
     monkeypatch.setattr(kernels, "shared_library", lambda *args: None)
     kernels._library.cache_clear()
     try:
         assert not kernels.compiled()
-        python_poses, python_rest = _commands(ClassicalWashout(platform="hexapod-1.2m", seat_drive="residual"), motion)
+        python_poses, python_rest = _commands(ClassicalWashout(params, platform="hexapod-1.2m", seat_drive="residual"),
+                                              motion)
     finally:
         kernels._library.cache_clear()
     np.testing.assert_array_equal(poses, python_poses)
@@ -158,3 +208,60 @@ def test_elementwise_and_one_sample_give_the_same_doubles(name, build, request):
     assert np.signbit(y[0, 0]) == (name != "cos")  # asin and sin of -0 are -0 (its cos is 1)
     np.testing.assert_allclose(y, getattr(np, {"asin": "arcsin"}.get(name, name))(x), rtol=0, atol=1e-15)
     assert kernels.elementwise(name, 0.5).shape == ()
+
+
+def test_the_limits_are_read_only():
+    # The compiled check holds copies of them: a limit narrowed after the first step went unseen.
+    limiter = SafetyLimiter(load_platform("hexapod-1.2m"), dt=0.01)
+    for name in ("dt", "length_min", "length_max", "speed_max", "accel_max"):
+        with pytest.raises(AttributeError):
+            setattr(limiter, name, 1.0)
+
+
+def test_admits_from_another_thread_never_lets_a_step_pass_unlimited():
+    # admits used the step's compiled buffer: from a second thread it let 1655 of 200,000 steps
+    # of a 0.3-m jump from neutral pass unlimited (a leg at 19.5 m/s against 0.5).
+    import sys
+    import threading
+    limiter = SafetyLimiter(load_platform("hexapod-1.2m"), dt=0.01)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # threads switch as often as they can
+    jump, neutral = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]), np.zeros(6)
+    done = threading.Event()
+
+    def ask():
+        while not done.is_set():
+            limiter.admits(neutral)
+
+    other = threading.Thread(target=ask)
+    other.start()
+    try:
+        passed = 0
+        for _ in range(20000):
+            limiter.reset()
+            passed += bool(np.array_equal(limiter.step(jump), jump))
+    finally:
+        done.set()
+        other.join()
+        sys.setswitchinterval(interval)
+    assert passed == 0
+
+
+def test_kernels_built_with_fused_multiply_add_are_refused(monkeypatch, tmp_path):
+    # With FMA (or fast math) the C rounds otherwise than the Python: step would no longer equal
+    # run to the last bit. The load-time check then leaves the Python in place.
+    if c_compiler() is None:
+        pytest.skip("no C compiler here")
+    with open("/proc/cpuinfo") as cpu:
+        if " fma " not in cpu.read():
+            pytest.skip("no FMA on this CPU")
+    monkeypatch.setenv("CUEING_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(kernels, "_FLAGS", ("-O2", "-mfma", "-ffp-contract=fast"))
+    kernels._library.cache_clear()
+    try:
+        assert not kernels.compiled()
+        assert list(tmp_path.glob("kernels-*.so"))  # it was built, and refused
+    finally:
+        monkeypatch.undo()
+        kernels._library.cache_clear()
+    assert kernels.compiled()  # the project's own flags pass the check

@@ -8,10 +8,11 @@ Compiled, the step on the 737 turbulence took a median of 21-22 us against 33-35
 percentile of 39-48 us against 52-60 us (``benchmarks/bench_classical.py``, three runs of each in
 turn, December 2026; the target is 50 us). ``kernels.c`` holds the same arithmetic, built once per
 machine with the system's C compiler (:func:`~cueing.washout.compiler.shared_library`), called
-through ctypes on buffers that the caller keeps; without a compiler, or if the build fails, the
-Python runs. The two give the same doubles (the same operations in the same order, no fused
-multiply-add, the C library's sin, cos and sqrt that Python's ``math`` calls; tested), so a
-compiled step still equals ``run`` bit for bit.
+through ctypes on buffers that the caller keeps; without a compiler, if the build fails, or if the
+built kernels do not give the Python's doubles on fixed inputs (a compiler that fuses
+multiply-adds or assumes fast math), the Python runs. The two give the same doubles (the same
+operations in the same order, no fused multiply-add, the C library's sin, cos and sqrt that
+Python's ``math`` calls; tested), so a compiled step still equals ``run`` bit for bit.
 """
 
 from __future__ import annotations
@@ -54,7 +55,31 @@ def _library():
     # without a per-call conversion (about 1 us of a 2-us call).
     limiter.restype = ctypes.c_int
     felt.restype = None
-    return library
+    return library if _agrees(library) else None
+
+
+def _agrees(library) -> bool:
+    """Whether the built kernels give the Python's doubles on fixed inputs: a compiler that
+    contracts to FMA or assumes fast math (``CC=icx`` does by default) does not, and then the
+    Python runs."""
+    from cueing.felt_motion import felt_sample  # here: felt_motion is not needed to load the rest
+    from cueing.motion import STANDARD_GRAVITY
+
+    x = [0.3, -0.7, 0.9999, -0.0, 1e-9]
+    y = (ctypes.c_double * len(x))()
+    for which, name in enumerate(("asin", "sin", "cos")):
+        library.cueing_libm(which, len(x), (ctypes.c_double * len(x))(*x), y)
+        if y[:] != [getattr(math, name)(v) for v in x]:
+            return False
+    poses = [0.01, -0.02, 0.03, 0.04, -0.05, 0.06, 0.02, -0.01, 0.05, 0.07, -0.03, 0.02,
+             0.04, 0.01, 0.06, 0.09, -0.02, -0.01]
+    dt, g, head = 0.01, STANDARD_GRAVITY, [0.1, -0.2, -1.1]
+    f = (ctypes.c_double * 3)()
+    library.cueing_felt_backward(doubles(poses), ctypes.c_double(dt), ctypes.c_double(g), doubles(head), f)
+    before, last, pose = poses[:6], poses[6:12], poses[12:]
+    velocity = [(c - b) / dt for b, c in zip(last, pose)]
+    acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
+    return f[:] == list(felt_sample(pose, velocity, acceleration, head)[0])
 
 
 def compiled() -> bool:

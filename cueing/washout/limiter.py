@@ -226,6 +226,8 @@ class SafetyLimiter:
         Leg speed limit used [m/s]: ``leg_speed_max (1 - 1e-9) - LENGTH_NOISE / dt``.
     accel_max : float
         Leg acceleration limit used [m/s^2]: ``leg_accel_max (1 - 1e-9) - LENGTH_NOISE / dt^2``.
+        These five are read-only: the compiled check (:meth:`_legs_of`) holds copies, and a limit
+        narrowed after the first step would have been checked against the old one.
     last_limited : bool
         The last :meth:`step` changed the request (some leg was clipped).
     last_invalid : bool
@@ -346,20 +348,20 @@ class SafetyLimiter:
         if not (math.isfinite(margin) and margin >= 0):
             raise InputError(f"margin: expected a non-negative finite number [m], got {margin!r}")
         self.platform = platform
-        self.dt = dt
+        self._dt = dt
         self.margin = margin
         # Every combination of legs in the box must be a well-conditioned pose (conditioned_margin).
         self.conditioned_margin = conditioned_margin(platform)
-        self.length_min = platform.leg_min + margin + self.conditioned_margin
-        self.length_max = platform.leg_max - margin - self.conditioned_margin
+        self._length_min = platform.leg_min + margin + self.conditioned_margin
+        self._length_max = platform.leg_max - margin - self.conditioned_margin
         neutral = platform.neutral_legs
-        if not (neutral.min() > self.length_min and neutral.max() < self.length_max):
+        if not (neutral.min() > self._length_min and neutral.max() < self._length_max):
             inward = f" (with the conditioned margin of {self.conditioned_margin:g} m)" if self.conditioned_margin else ""
             raise InputError(f"margin: expected a margin that keeps every neutral leg inside the stroke "
                              f"[{platform.leg_min:g} + margin, {platform.leg_max:g} - margin] m{inward}, got {margin!r} m")
-        self.speed_max = platform.leg_speed_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt
-        self.accel_max = platform.leg_accel_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt**2
-        if self.speed_max < 0.5 * platform.leg_speed_max or self.accel_max < 0.5 * platform.leg_accel_max:
+        self._speed_max = platform.leg_speed_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt
+        self._accel_max = platform.leg_accel_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt**2
+        if self._speed_max < 0.5 * platform.leg_speed_max or self._accel_max < 0.5 * platform.leg_accel_max:
             raise InputError(f"dt: expected a sample time long enough for the {LENGTH_NOISE:g} m float-noise "
                              f"margin (about 10 us or more), got {dt!r} s")
 
@@ -377,6 +379,12 @@ class SafetyLimiter:
         self._kernel_buffers = None  # the compiled leg kernel's buffers (_legs_of), made on first use
         self.last_run: LimiterRecord | None = None
         self.reset()
+
+    dt = property(lambda self: self._dt, doc="Sample time [s] (read-only).")
+    length_min = property(lambda self: self._length_min, doc="Shortest leg the limiter allows [m] (read-only).")
+    length_max = property(lambda self: self._length_max, doc="Longest leg the limiter allows [m] (read-only).")
+    speed_max = property(lambda self: self._speed_max, doc="Leg speed limit used [m/s] (read-only).")
+    accel_max = property(lambda self: self._accel_max, doc="Leg acceleration limit used [m/s^2] (read-only).")
 
     # ------------------------------------------------------------------ state
 
@@ -471,8 +479,8 @@ class SafetyLimiter:
             Ld = self._lengths(q)
             return Ld, self._transparent(Ld), None
         if self._kernel_buffers is None:
-            constants = (self._clamp, 1.0 / self.dt, self.accel_max * self.dt, 0.5 / self.accel_max,
-                         self.length_min, self.length_max, self.speed_max)  # those of _transparent
+            constants = (self._clamp, 1.0 / self._dt, self._accel_max * self._dt, 0.5 / self._accel_max,
+                         self._length_min, self._length_max, self._speed_max)  # those of _transparent
             self._kernel_buffers = (kernels.doubles(itertools.chain.from_iterable(self._geometry)),
                                     kernels.doubles(constants), kernels.doubles([0.0] * kernels.LIMITER_IO))
         geometry, constants, io = self._kernel_buffers
@@ -580,8 +588,8 @@ class SafetyLimiter:
         """``b(D)``: largest velocity towards a stroke end ``D`` away that can still stop before it."""
         if distance <= 0.0:
             return 0.0
-        dt = self.dt
-        return 2.0 * distance / (dt + math.sqrt(dt * dt + 2.0 * distance / self.accel_max))
+        dt = self._dt
+        return 2.0 * distance / (dt + math.sqrt(dt * dt + 2.0 * distance / self._accel_max))
 
     def _parse(self, pose) -> tuple[float, ...] | None:
         """The request as six finite floats, or None when it is not a finite (6,) pose; angles
@@ -607,8 +615,8 @@ class SafetyLimiter:
         """Every leg's velocity towards the legs ``Ld`` is admissible (the same interval as in
         :meth:`step`, the braking bound written as "the stopping point is inside the stroke")."""
         L, vp = self._L, self._v
-        inv_dt, adt, inv_2a = 1.0 / self.dt, self.accel_max * self.dt, 0.5 / self.accel_max
-        lo_end, hi_end, V = self.length_min, self.length_max, self.speed_max
+        inv_dt, adt, inv_2a = 1.0 / self._dt, self._accel_max * self._dt, 0.5 / self._accel_max
+        lo_end, hi_end, V = self._length_min, self._length_max, self._speed_max
         for i in range(6):
             v = (Ld[i] - L[i]) * inv_dt
             if not (abs(v - vp[i]) <= adt and abs(v) <= V and lo_end <= Ld[i] + v * abs(v) * inv_2a <= hi_end):
@@ -631,7 +639,10 @@ class SafetyLimiter:
             beyond +/-pi as their equivalents within); False otherwise (an invalid request too).
         """
         q = self._parse(pose_desired)
-        return q is not None and self._legs_of(q)[1]
+        # In Python, not the compiled kernel: admits writes nothing, not even the kernel's buffer,
+        # which a step in another thread may be using (measured: that let 1655 of 200,000
+        # concurrent steps pass a 0.3-m jump unlimited).
+        return q is not None and self._transparent(self._lengths(q))
 
     def step(self, pose_desired) -> np.ndarray:
         """Limit one requested pose; the pose to command now.
@@ -649,6 +660,11 @@ class SafetyLimiter:
             The request itself (same values) when it is within the limits, else a pose whose legs
             are the clipped legs (see Notes of the class). Always finite, always inside the
             envelope.
+
+        Notes
+        -----
+        One thread steps a limiter (its state is the platform's last commands, and the compiled
+        check works in a buffer of the limiter's); :meth:`admits` may be called from another.
         """
         q = self._parse(pose_desired)
         invalid = q is None
@@ -659,9 +675,9 @@ class SafetyLimiter:
         else:
             Ld, transparent, speeds = self._legs_of(q)
         L, vp = self._L, self._v
-        dt, A, V = self.dt, self.accel_max, self.speed_max
+        dt, A, V = self._dt, self._accel_max, self._speed_max
         inv_dt, adt = 1.0 / dt, A * dt
-        lo_end, hi_end = self.length_min, self.length_max
+        lo_end, hi_end = self._length_min, self._length_max
         fallback = False
         if transparent:
             out, realised = q, Ld
@@ -795,7 +811,7 @@ class SafetyLimiter:
         q = np.ascontiguousarray(a.T)  # (6, T)
         valid = np.isfinite(q).all(axis=0)
         Ld = self._lengths_many(np.where(valid, q, 0.0))  # (6, T), invalid rows as neutral
-        dt, A, V = self.dt, self.accel_max, self.speed_max
+        dt, A, V = self._dt, self._accel_max, self._speed_max
         inv_dt, adt, inv_2a = 1.0 / dt, A * dt, 0.5 / A
         # The legs before each sample (the state's for sample 0) and the velocities, as in step().
         prev = np.empty_like(Ld)
@@ -813,8 +829,8 @@ class SafetyLimiter:
         stop_tol = SCAN_TOL + (2.0 * speed + dv) * (dv * inv_2a)
         ok = np.abs(v - vp) <= adt - 2.0 * dv
         ok &= speed <= V - dv
-        ok &= stop - stop_tol >= self.length_min
-        ok &= stop + stop_tol <= self.length_max
+        ok &= stop - stop_tol >= self._length_min
+        ok &= stop + stop_tol <= self._length_max
         return ok.all(axis=0) & valid
 
     def _pass_through(self, a: np.ndarray, start: int, stop: int) -> None:
@@ -822,7 +838,7 @@ class SafetyLimiter:
         last = tuple(a[stop - 1].tolist())
         L = self._lengths(last)  # step()'s own arithmetic: the state is bit-identical
         before = self._lengths(tuple(a[stop - 2].tolist())) if stop - start >= 2 else self._L
-        inv_dt = 1.0 / self.dt
+        inv_dt = 1.0 / self._dt
         self._v = [(x - y) * inv_dt for x, y in zip(L, before)]
         self._L = L
         self._Ld = list(L)

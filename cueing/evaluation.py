@@ -108,6 +108,14 @@ def _maneuver(maneuver) -> HeadMotion:
     raise InputError(f"maneuver: expected a HeadMotion or a maneuver name, got {type(maneuver).__name__}")
 
 
+@functools.lru_cache(maxsize=1)
+def _default_pilot() -> Pilot:
+    """``Pilot()``, built once: building its models (state spaces, thresholds) took 1.0 ms of each
+    evaluate's 17-20 (60 s at 100 Hz); perceiving leaves a Pilot as it was, and evaluate does not
+    hand it out."""
+    return Pilot()
+
+
 def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weights: CostWeights | None = None,
              head_position=None, vehicle: Perception | None = None) -> Evaluation:
     """Run ``washout`` on ``maneuver`` and score what the pilot feels.
@@ -144,7 +152,7 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
         head_position = getattr(washout, "head_position", None)
         head_position = DEFAULT_HEAD_POSITION if head_position is None else head_position
     head = validation.signal(head_position, 3, None, "head_position")
-    pilot = Pilot() if pilot is None else pilot
+    pilot = _default_pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot or None, got {type(pilot).__name__}")
     if vehicle is None:

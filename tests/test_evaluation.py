@@ -153,3 +153,14 @@ def test_the_simulator_pilot_starts_at_the_platform_rest_not_at_its_first_comman
     assert abs(ev.simulator.linear[-1, y] - steady[-1]) < 2e-3
     from_first = Pilot().perceive(felt).linear[:, y]
     assert abs(from_first[-1] - steady[-1]) > 10 * abs(ev.simulator.linear[-1, y] - steady[-1])
+
+
+def test_the_default_pilot_is_gum1973_whatever_pilot_came_before():
+    # evaluate builds its default Pilot once (1 ms of each call); a cache that kept the last
+    # pilot given would score a later default call with it.
+    washout = ClassicalWashout(platform="hexapod-1.2m")
+    default = evaluate(washout, "seed-otolith-doublet").cost.total
+    other = evaluate(washout, "seed-otolith-doublet", pilot=Pilot("reid-nahon")).cost.total
+    assert evaluate(washout, "seed-otolith-doublet").cost.total == default
+    assert evaluate(washout, "seed-otolith-doublet", pilot=Pilot()).cost.total == default
+    assert other != default

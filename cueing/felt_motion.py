@@ -18,7 +18,8 @@ from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from platforms.stewart import rotation_matrix
 from platforms.trajectory import PoseTrajectory
 
-__all__ = ["felt_motion", "felt_at_head", "felt_sample", "rest_specific_force", "euler_rates", "DEFAULT_HEAD_POSITION"]
+__all__ = ["felt_motion", "felt_at_head", "felt_sample", "felt_backward_sample", "rest_specific_force", "euler_rates",
+           "DEFAULT_HEAD_POSITION"]
 
 #: Gravity vector in the base frame (z down, so gravity points along +z) [m/s^2].
 GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
@@ -153,6 +154,16 @@ def felt_sample(pose, velocity, acceleration, head_position) -> tuple[tuple, tup
     linear = (acceleration[0], acceleration[1], acceleration[2] - STANDARD_GRAVITY)
     f, omega, _ = _at_head(trig, velocity[3:6], acceleration[3:6], linear, head_position)
     return f, omega
+
+
+def felt_backward_sample(before, last, pose, dt: float, head_position) -> tuple:
+    """The specific force at the head [m/s^2] (head axes) of the newest of three poses
+    ``before``, ``last``, ``pose`` (6 floats each) one ``dt`` [s] apart: :func:`felt_sample` with
+    the rates and accelerations by backward differences over them (what a real-time step knows of
+    the motion it commanded; ``cueing.washout.kernels.c`` computes the same doubles)."""
+    velocity = [(c - b) / dt for b, c in zip(last, pose)]
+    acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
+    return felt_sample(pose, velocity, acceleration, head_position)[0]
 
 
 def _at_head(trig, rates, accels, linear, head) -> tuple[tuple, tuple, tuple]:

@@ -37,7 +37,7 @@ import numpy as np
 
 from cueing import toml_io, validation
 from cueing.errors import InputError
-from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_sample
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_backward_sample
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
 from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
@@ -605,10 +605,7 @@ class ClassicalWashout:
         g = STANDARD_GRAVITY
         kernel = kernels.felt_backward()
         if kernel is None:
-            dt = self.dt
-            velocity = [(c - b) / dt for b, c in zip(last, pose)]
-            acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
-            felt, _ = felt_sample(pose, velocity, acceleration, self._head)
+            felt = felt_backward_sample(before, last, pose, self.dt, self._head)
         else:  # the same doubles, compiled (a tenth of this step's time in Python)
             if self._felt_buffers is None:
                 self._felt_buffers = (kernels.doubles([0.0] * 18), ctypes.c_double(self.dt), ctypes.c_double(g),

@@ -4,8 +4,8 @@
 :meth:`ClassicalWashout.step <cueing.washout.classical.ClassicalWashout.step>` run one sample in
 plain Python floats. Two pieces of that were about a third of the classical step's time: the
 limiter's leg lengths and admissibility test, and the residual seat's felt force at the head.
-Compiled, the step on the 737 turbulence took a median of 21-22 us against 33-35 us, a 99th
-percentile of 39-48 us against 52-60 us (``benchmarks/bench_classical.py``, three runs of each in
+Compiled, the step on the 737 turbulence took a median of 21-24 us against 33-35 us, a 99th
+percentile of 39-48 us against 52-70 us (``benchmarks/bench_classical.py``, 7-8 runs of each in
 turn, December 2026; the target is 50 us). ``kernels.c`` holds the same arithmetic, built once per
 machine with the system's C compiler (:func:`~cueing.washout.compiler.shared_library`), called
 through ctypes on buffers that the caller keeps; without a compiler, if the build fails, or if the
@@ -34,8 +34,8 @@ _FLAGS = ("-O2", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos", "-
 _LIBM = {"asin": (0, np.arcsin), "sin": (1, np.sin), "cos": (2, np.cos)}
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 
-#: Length of the limiter kernel's buffers: constants, and in/out (q, L, v in; Ld, its speeds out).
-LIMITER_CONSTANTS, LIMITER_IO = 7, 30
+#: Length of the limiter kernel's in/out buffer (q, L, v in; Ld, its speeds out).
+LIMITER_IO = 30
 
 
 @functools.lru_cache(maxsize=1)
@@ -62,7 +62,7 @@ def _agrees(library) -> bool:
     """Whether the built kernels give the Python's doubles on fixed inputs: a compiler that
     contracts to FMA or assumes fast math (``CC=icx`` does by default) does not, and then the
     Python runs."""
-    from cueing.felt_motion import felt_sample  # here: felt_motion is not needed to load the rest
+    from cueing.felt_motion import felt_backward_sample  # here: not needed to load the rest
     from cueing.motion import STANDARD_GRAVITY
 
     x = [0.3, -0.7, 0.9999, -0.0, 1e-9]
@@ -76,10 +76,7 @@ def _agrees(library) -> bool:
     dt, g, head = 0.01, STANDARD_GRAVITY, [0.1, -0.2, -1.1]
     f = (ctypes.c_double * 3)()
     library.cueing_felt_backward(doubles(poses), ctypes.c_double(dt), ctypes.c_double(g), doubles(head), f)
-    before, last, pose = poses[:6], poses[6:12], poses[12:]
-    velocity = [(c - b) / dt for b, c in zip(last, pose)]
-    acceleration = [((c - b) - (b - a)) / (dt * dt) for a, b, c in zip(before, last, pose)]
-    return f[:] == list(felt_sample(pose, velocity, acceleration, head)[0])
+    return f[:] == list(felt_backward_sample(poses[:6], poses[6:12], poses[12:], dt, head))
 
 
 def compiled() -> bool:
@@ -111,7 +108,7 @@ def elementwise(name: str, x) -> np.ndarray:
 
     NumPy's loops may differ from the C library's in the last bit (a SIMD loop where the CPU has
     one), so a filter whose ``run`` takes NumPy's must take NumPy's in ``step`` too, at about
-    0.7 us a call against 0.05 us for ``math``'s.
+    0.35 us a call against 0.08 us for ``math``'s.
     """
     which, numpy_function = _LIBM[name]
     library = _library()

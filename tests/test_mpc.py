@@ -1034,3 +1034,95 @@ def test_on_hexapod_24in_the_mpc_plans_inside_its_limiters_box():
     legs = platform.leg_lengths(trajectory.pose)
     assert washout.limiter.limited_count == 0
     assert legs.max() > washout.limiter.length_max - 0.01 or legs.min() < washout.limiter.length_min + 0.01  # near it
+
+
+# -- the vertical load no platform holds (vertical_split) ------------------------------------------
+
+def _turn_like(t):
+    """A roll into a turn as the pilot's otoliths see it: the load factor up by a quarter g over
+    5 s, held 20 s, back over 5 s, with a slow deceleration of 0.35 m/s^2 meanwhile."""
+    ramp = np.clip((t - 2.0) / 5.0, 0.0, 1.0) - np.clip((t - 27.0) / 5.0, 0.0, 1.0)
+    return _motion(t, fx=-0.35 * ramp, dfz=-0.25 * G * ramp)
+
+
+def test_a_load_no_platform_holds_does_not_park_the_heave():
+    # Chasing the sustained load over a finite horizon, the MPC parked the heave near the stroke's
+    # lower end (z +0.226 m through the c172x roll into turn), waiting to push up; the legs it
+    # held there cost it the pitch that cues the deceleration (otolith_x 7.2 against the tuned
+    # classical's 2.8). With the sustained load out of its reference it gives the load's onset and
+    # washes the heave out. Measured here, over the plateau's last 10 s: z 0.227 .. 0.228 m
+    # against -0.101 .. 0.025 m; otolith_x 15.7 against 0.07; the total 2609 against 2597.
+    t = np.arange(0, 40.0, DT)
+    motion = _turn_like(t)
+    late = (t > 15.0) & (t < 25.0)
+    result = {}
+    for split in (0.0, 0.5):
+        r = evaluate(MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split), motion)
+        assert r.envelope.ok
+        result[split] = r.trajectory.pose[late, 2], r.cost
+    assert result[0.0][0].min() > 0.2 and result[0.5][0].max() < 0.05
+    assert result[0.5][1].channels["otolith_x"].contribution < 0.1 * result[0.0][1].channels["otolith_x"].contribution
+    assert result[0.5][1].total < result[0.0][1].total
+
+
+def _vertical_split_response(m, dfz):
+    """The vehicle pilot's otolith_z response to ``dfz`` less its first-order low-pass at
+    ``m.vertical_split`` (steady start), by the running state's recursion (interval means)."""
+    gain = 1.0 - math.exp(-m.vertical_split * DT)
+    low = np.empty_like(dfz)
+    low[0] = dfz[0]
+    for k in range(1, dfz.size):
+        low[k] = low[k - 1] + gain * (dfz[k] - low[k - 1])
+    u = dfz - low
+    z = m._channels.index(5)
+    b, c, d = m._Bd_p[:, 2], m._Cp[z], m._Dp[z, 2]
+    x = -np.linalg.solve(m._Ap, m._Bp[:, 2]) * u[0]
+    y = np.empty_like(dfz)
+    for k in range(dfz.size):
+        x = m._Ad_p @ x + b * (0.5 * (u[k - 1] + u[k])) if k else x
+        y[k] = c @ x + d * u[k]
+    return y
+
+
+def test_with_preview_the_vertical_split_is_the_otolith_z_reference_of_the_rest():
+    # The known future's otolith_z reference is the vehicle pilot's response to f_z less its
+    # low-pass; every other channel, and the seat's load, are the whole input's.
+    t = np.arange(0, 30.0, DT)
+    motion = _turn_like(t)
+    whole = MPCWashout(platform=PLATFORM, preview=True)  # preview's default: the whole input
+    split = MPCWashout(platform=PLATFORM, preview=True, vertical_split=0.5)
+    assert whole.vertical_split == 0.0 and MPCWashout(platform=PLATFORM).vertical_split == 0.5
+    whole.set_preview(motion)
+    split.set_preview(motion)
+    z = split._channels.index(5)
+    n = t.size
+    expected = _vertical_split_response(split, motion.specific_force[:, 2] + G)
+    assert np.allclose(split._preview_y[:n, z], expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    others = [i for i in range(split._ny) if i != z]
+    assert np.array_equal(split._preview_y[:, others], whole._preview_y[:, others])
+    assert np.array_equal(split._preview_sums, whole._preview_sums)
+    # The sustained load is out: at the plateau's end the reference is a small part of the whole's.
+    k = int(round(26.0 / DT))
+    assert abs(split._preview_y[k, z]) < 0.05 * abs(whole._preview_y[k, z])
+
+
+def test_causally_a_held_load_leaves_no_otolith_z_reference(monkeypatch):
+    # After a vertical load held for 30 s the low-pass has it all: the causal otolith_z reference
+    # at every cost point is nothing (the whole's is the load as perceived, held), the other
+    # channels' are the whole's.
+    t = np.arange(0, 35.0, DT)
+    motion = _motion(t, dfz=np.where(t > 1.0, -0.25 * G, 0.0), fx=np.where(t > 1.0, 0.3, 0.0))
+    references = {}
+    for split in (0.0, 0.5):
+        m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split)
+        seen = []
+        shape = m._shape_reference
+        monkeypatch.setattr(m, "_shape_reference", lambda y: (seen.append(y.copy()), shape(y))[1])
+        m.run(motion)
+        references[split] = seen[-1].reshape(-1, m._ny)
+        z = m._channels.index(5)
+    whole, split = references[0.0], references[0.5]
+    assert np.abs(whole[:, z]).min() > 0.1
+    assert np.abs(split[:, z]).max() < 0.01 * np.abs(whole[:, z]).min()  # measured 0.0017: the low-pass's lag
+    others = [i for i in range(whole.shape[1]) if i != z]
+    assert np.allclose(split[:, others], whole[:, others], rtol=1e-9, atol=1e-12)

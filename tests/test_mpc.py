@@ -1126,3 +1126,33 @@ def test_causally_a_held_load_leaves_no_otolith_z_reference(monkeypatch):
     assert np.abs(split[:, z]).max() < 0.01 * np.abs(whole[:, z]).min()  # measured 0.0017: the low-pass's lag
     others = [i for i in range(whole.shape[1]) if i != z]
     assert np.allclose(split[:, others], whole[:, others], rtol=1e-9, atol=1e-12)
+
+
+def test_causally_the_correction_is_the_low_pass_response_by_the_running_states_recursion(monkeypatch):
+    # Mid-ramp of a turn-like load (the low-pass moving), the otolith_z rows of the causal
+    # reference differ from the whole input's by the vehicle pilot's response to the low-pass,
+    # its state advanced by interval means as the running state is, held over the horizon.
+    t = np.arange(0, 6.0, DT)
+    motion = _turn_like(t)
+    references = {}
+    for split in (0.0, 0.5):
+        m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split)
+        seen = []
+        shape = m._shape_reference
+        monkeypatch.setattr(m, "_shape_reference", lambda y: (seen.append(y.copy()), shape(y))[1])
+        m.run(motion)
+        references[split] = seen[-1]
+    dfz = motion.specific_force[:, 2] + G
+    gain = 1.0 - math.exp(-0.5 * DT)
+    low = np.empty_like(dfz)
+    low[0] = dfz[0]
+    for k in range(1, dfz.size):
+        low[k] = low[k - 1] + gain * (dfz[k] - low[k - 1])
+    x = -np.linalg.solve(m._Ap, m._Bp[:, 2]) * low[0]
+    for k in range(1, dfz.size):
+        x = m._Ad_p @ x + m._Bd_p[:, 2] * (0.5 * (low[k - 1] + low[k]))
+    expected = -(m._Rx_z @ x + m._Rm_z * low[-1])
+    difference = (references[0.5] - references[0.0])[m._z_rows]
+    assert np.allclose(difference, expected, rtol=1e-9, atol=1e-12)
+    others = np.setdiff1d(np.arange(references[0.0].size), m._z_rows)
+    assert np.array_equal(references[0.5][others], references[0.0][others])

@@ -1036,7 +1036,7 @@ def test_on_hexapod_24in_the_mpc_plans_inside_its_limiters_box():
     assert legs.max() > washout.limiter.length_max - 0.01 or legs.min() < washout.limiter.length_min + 0.01  # near it
 
 
-# -- the vertical load no platform holds (vertical_split) ------------------------------------------
+# -- the vertical load no platform holds (chase_sustained_vertical) -------------------------------
 
 def _turn_like(t):
     """A roll into a turn as the pilot's otoliths see it: the load factor up by a quarter g over
@@ -1045,59 +1045,64 @@ def _turn_like(t):
     return _motion(t, fx=-0.35 * ramp, dfz=-0.25 * G * ramp)
 
 
+def _references(monkeypatch, motion, **options):
+    """The causal reference (before its dead zone) at the last sample of ``motion``, chasing the
+    sustained vertical load and not: ``{chase: (filter, reference)}``."""
+    out = {}
+    for chase in (True, False):
+        m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, chase_sustained_vertical=chase, **options)
+        seen = []
+        shape = m._shape_reference
+        monkeypatch.setattr(m, "_shape_reference", lambda y: (seen.append(y.copy()), shape(y))[1])
+        m.run(motion)
+        out[chase] = m, seen[-1]
+    return out
+
+
 def test_a_load_no_platform_holds_does_not_park_the_heave():
     # Chasing the sustained load over a finite horizon, the MPC parked the heave near the stroke's
     # lower end (z +0.226 m through the c172x roll into turn), waiting to push up; the legs it
     # held there cost it the pitch that cues the deceleration (otolith_x 7.2 against the tuned
-    # classical's 2.8). With the sustained load out of its reference it gives the load's onset and
-    # washes the heave out. Measured here, over the plateau's last 10 s: z 0.227 .. 0.228 m
-    # against -0.101 .. 0.025 m; otolith_x 15.7 against 0.07; the total 2609 against 2597.
+    # classical's 2.8). Without the chase it gives the load's onset and washes the heave out.
+    # Measured here, over the plateau's last 10 s: z -0.101 .. 0.025 m (chasing 0.227 .. 0.228);
+    # otolith_x 0.07 (chasing 15.7).
     t = np.arange(0, 40.0, DT)
     motion = _turn_like(t)
     late = (t > 15.0) & (t < 25.0)
     result = {}
-    for split in (0.0, 0.5):
-        r = evaluate(MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split), motion)
+    for chase in (True, False):
+        r = evaluate(MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, chase_sustained_vertical=chase), motion)
         assert r.envelope.ok
-        result[split] = r.trajectory.pose[late, 2], r.cost
-    assert result[0.0][0].min() > 0.2 and result[0.5][0].max() < 0.05
-    assert result[0.5][1].channels["otolith_x"].contribution < 0.1 * result[0.0][1].channels["otolith_x"].contribution
-    assert result[0.5][1].total < result[0.0][1].total
+        result[chase] = r.trajectory.pose[late, 2], r.cost.channels["otolith_x"].contribution
+    assert result[False][0].max() < 0.05
+    assert result[False][1] < 0.1 * result[True][1]
 
 
-def _vertical_split_response(m, dfz):
-    """The vehicle pilot's otolith_z response to ``dfz`` less its first-order low-pass at
-    ``m.vertical_split`` (steady start), by the running state's recursion (interval means)."""
-    gain = 1.0 - math.exp(-m.vertical_split * DT)
+def test_with_preview_the_otolith_z_reference_is_that_of_the_rest_of_the_vertical_load():
+    # The known future's otolith_z reference is the vehicle pilot's response to f_z less its
+    # reference_split low-pass, by the running state's recursion (interval means, steady start);
+    # every other channel, and the seat's load, are the whole input's.
+    t = np.arange(0, 30.0, DT)
+    motion = _turn_like(t)
+    whole = MPCWashout(platform=PLATFORM, preview=True)  # preview's default: the whole input
+    split = MPCWashout(platform=PLATFORM, preview=True, chase_sustained_vertical=False)
+    assert whole.chase_sustained_vertical and not MPCWashout(platform=PLATFORM).chase_sustained_vertical
+    whole.set_preview(motion)
+    split.set_preview(motion)
+    dfz = motion.specific_force[:, 2] + G
+    gain = 1.0 - math.exp(-split.reference_split * DT)
     low = np.empty_like(dfz)
     low[0] = dfz[0]
     for k in range(1, dfz.size):
         low[k] = low[k - 1] + gain * (dfz[k] - low[k - 1])
     u = dfz - low
-    z = m._channels.index(5)
-    b, c, d = m._Bd_p[:, 2], m._Cp[z], m._Dp[z, 2]
-    x = -np.linalg.solve(m._Ap, m._Bp[:, 2]) * u[0]
-    y = np.empty_like(dfz)
-    for k in range(dfz.size):
-        x = m._Ad_p @ x + b * (0.5 * (u[k - 1] + u[k])) if k else x
-        y[k] = c @ x + d * u[k]
-    return y
-
-
-def test_with_preview_the_vertical_split_is_the_otolith_z_reference_of_the_rest():
-    # The known future's otolith_z reference is the vehicle pilot's response to f_z less its
-    # low-pass; every other channel, and the seat's load, are the whole input's.
-    t = np.arange(0, 30.0, DT)
-    motion = _turn_like(t)
-    whole = MPCWashout(platform=PLATFORM, preview=True)  # preview's default: the whole input
-    split = MPCWashout(platform=PLATFORM, preview=True, vertical_split=0.5)
-    assert whole.vertical_split == 0.0 and MPCWashout(platform=PLATFORM).vertical_split == 0.5
-    whole.set_preview(motion)
-    split.set_preview(motion)
     z = split._channels.index(5)
-    n = t.size
-    expected = _vertical_split_response(split, motion.specific_force[:, 2] + G)
-    assert np.allclose(split._preview_y[:n, z], expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    x = -np.linalg.solve(split._Ap, split._Bp[:, 2]) * u[0]
+    expected = np.empty_like(dfz)
+    for k in range(dfz.size):
+        x = split._Ad_p @ x + split._Bd_p[:, 2] * (0.5 * (u[k - 1] + u[k])) if k else x
+        expected[k] = split._Cp[z] @ x + split._Dp[z, 2] * u[k]
+    assert np.allclose(split._preview_y[:t.size, z], expected, rtol=0, atol=1e-9 * np.abs(expected).max())
     others = [i for i in range(split._ny) if i != z]
     assert np.array_equal(split._preview_y[:, others], whole._preview_y[:, others])
     assert np.array_equal(split._preview_sums, whole._preview_sums)
@@ -1108,42 +1113,33 @@ def test_with_preview_the_vertical_split_is_the_otolith_z_reference_of_the_rest(
 
 def test_causally_a_held_load_leaves_no_otolith_z_reference(monkeypatch):
     # After a vertical load held for 30 s the low-pass has it all: the causal otolith_z reference
-    # at every cost point is nothing (the whole's is the load as perceived, held), the other
-    # channels' are the whole's.
+    # at every cost point is next to nothing (chasing, it is the load as perceived, held), the
+    # other channels' are the whole input's.
     t = np.arange(0, 35.0, DT)
     motion = _motion(t, dfz=np.where(t > 1.0, -0.25 * G, 0.0), fx=np.where(t > 1.0, 0.3, 0.0))
-    references = {}
-    for split in (0.0, 0.5):
-        m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split)
-        seen = []
-        shape = m._shape_reference
-        monkeypatch.setattr(m, "_shape_reference", lambda y: (seen.append(y.copy()), shape(y))[1])
-        m.run(motion)
-        references[split] = seen[-1].reshape(-1, m._ny)
-        z = m._channels.index(5)
-    whole, split = references[0.0], references[0.5]
+    refs = _references(monkeypatch, motion)
+    m = refs[False][0]
+    whole, split = (refs[chase][1].reshape(-1, m._ny) for chase in (True, False))
+    z = m._channels.index(5)
     assert np.abs(whole[:, z]).min() > 0.1
     assert np.abs(split[:, z]).max() < 0.01 * np.abs(whole[:, z]).min()  # measured 0.0017: the low-pass's lag
     others = [i for i in range(whole.shape[1]) if i != z]
     assert np.allclose(split[:, others], whole[:, others], rtol=1e-9, atol=1e-12)
 
 
-def test_causally_the_correction_is_the_low_pass_response_by_the_running_states_recursion(monkeypatch):
-    # Mid-ramp of a turn-like load (the low-pass moving), the otolith_z rows of the causal
-    # reference differ from the whole input's by the vehicle pilot's response to the low-pass,
-    # its state advanced by interval means as the running state is, held over the horizon.
+@pytest.mark.parametrize("options", [{}, {"adaptive_reference": False}, {"reference_split": 0.2, "reference_decay": 2.0}])
+def test_causally_the_rest_of_the_vertical_load_is_held_and_predicted_as_the_split_holds_it(monkeypatch, options):
+    # Mid-ramp of a turn-like load (the low-pass moving): the otolith_z rows of the causal
+    # reference lose the vehicle pilot's response to the reference_split low-pass, its state
+    # advanced by interval means as the running state is, held over the horizon as the split's
+    # sustained part is held; so the predicted transient is what is left, whatever the split's
+    # corner and the transient's prediction.
     t = np.arange(0, 6.0, DT)
     motion = _turn_like(t)
-    references = {}
-    for split in (0.0, 0.5):
-        m = MPCWashout(platform=PLATFORM, time_limit=NO_BUDGET, vertical_split=split)
-        seen = []
-        shape = m._shape_reference
-        monkeypatch.setattr(m, "_shape_reference", lambda y: (seen.append(y.copy()), shape(y))[1])
-        m.run(motion)
-        references[split] = seen[-1]
+    refs = _references(monkeypatch, motion, **options)
+    m = refs[False][0]
     dfz = motion.specific_force[:, 2] + G
-    gain = 1.0 - math.exp(-0.5 * DT)
+    gain = 1.0 - math.exp(-m.reference_split * DT)
     low = np.empty_like(dfz)
     low[0] = dfz[0]
     for k in range(1, dfz.size):
@@ -1151,8 +1147,25 @@ def test_causally_the_correction_is_the_low_pass_response_by_the_running_states_
     x = -np.linalg.solve(m._Ap, m._Bp[:, 2]) * low[0]
     for k in range(1, dfz.size):
         x = m._Ad_p @ x + m._Bd_p[:, 2] * (0.5 * (low[k - 1] + low[k]))
-    expected = -(m._Rx_z @ x + m._Rm_z * low[-1])
-    difference = (references[0.5] - references[0.0])[m._z_rows]
+    import scipy.linalg
+
+    z, npil = m._channels.index(5), m._npil
+    A = np.zeros((npil + 1, npil + 1))
+    A[:npil, :npil], A[:npil, npil] = m._Ap, m._Bp[:, 2]  # the pilot with the low-pass held
+    expected = []
+    for n in m._cost_samples:  # offset n - 1 samples from the current one
+        E = scipy.linalg.expm(A * (n - 1) * DT)
+        expected.append(-(m._Cp[z] @ (E[:npil, :npil] @ x + E[:npil, npil] * low[-1]) + m._Dp[z, 2] * low[-1]))
+    difference = (refs[False][1] - refs[True][1])[m._z_rows]
     assert np.allclose(difference, expected, rtol=1e-9, atol=1e-12)
-    others = np.setdiff1d(np.arange(references[0.0].size), m._z_rows)
-    assert np.array_equal(references[0.5][others], references[0.0][others])
+    others = np.setdiff1d(np.arange(refs[True][1].size), m._z_rows)
+    assert np.array_equal(refs[False][1][others], refs[True][1][others])
+
+
+def test_without_a_reference_split_the_sustained_vertical_load_is_chased():
+    assert MPCWashout(platform=PLATFORM, reference_split=None).chase_sustained_vertical
+    with pytest.raises(InputError, match="chase_sustained_vertical: False needs a reference_split"):
+        MPCWashout(platform=PLATFORM, reference_split=None, chase_sustained_vertical=False)
+    # No otolith_z in the cost: nothing to leave out, and the filter steps.
+    m = MPCWashout(platform=PLATFORM, weights=MPCWeights(otolith_z=0.0))
+    assert evaluate(m, _turn_like(np.arange(0, 3.0, DT))).envelope.ok

@@ -85,9 +85,6 @@ MIN_SOLVE_TIME = 2e-4
 #: Default horizon [s] and move blocks of the causal filter (live use).
 CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
 
-#: Default ``vertical_split`` [rad/s] of the causal filter (with preview 0: see MPCWashout).
-CAUSAL_VERTICAL_SPLIT = 0.5
-
 #: Default horizon [s] and move blocks with preview: the known future pays further ahead. Measured
 #: December 2026 (no time budget), MPC with preview / offline optimum on the nine JSBSim flights,
 #: 2 s and 12 blocks against 3 s and 16: 737 speed brake 1.51 -> 1.20, c172x turbulence 1.18 ->
@@ -393,33 +390,35 @@ class MPCWashout:
     terminal_rest : bool
         Keep the braking row ``q'_N = 0`` at the horizon's end (default True; see the Notes,
         **Constraints**). False leaves the end free: the stopping rows still hold.
-    vertical_split : float or None
-        Corner [rad/s] of a first-order low-pass of the vehicle's vertical specific force (from
-        its first sample): its output is the sustained load, which no platform holds, and the
-        otolith_z reference is the vehicle pilot's response to the rest (the other channels, the
-        seat's included, keep the whole input). 0: the whole input. None (default): the mode's,
-        :data:`CAUSAL_VERTICAL_SPLIT` (0.5 rad/s) causal, 0 with preview. Why: an error the
-        platform cannot remove enters the squared error's cross term, and over a finite horizon a
-        planned push lowers that term, a push the receding plan never makes. Chasing a turn's
-        load, the causal MPC parked the heave near the stroke's lower end (+0.226 m through the
-        c172x roll into turn), ready to push up; the legs held there cost it the pitch that cues
-        the turn's deceleration (otolith_x 7.2 against the tuned classical's 2.8; 0.08 with the
-        split). Causal, the low-pass's response is held over the horizon (it is slow) and taken
-        from the otolith_z rows of the reference; with preview it is taken from the known
-        future's. Measured (24 December 2026, causal, no time budget), mean cut against the
-        default classical over the 16 built-in maneuvers: 26.4 % without, 27.2 / 27.5 / 27.1 /
-        25.9 % at 0.2 / 0.5 / 1 / 2 rad/s (tuning / held-out 24.8 / 33.4 -> 25.2 / 37.2 % at 0.5):
-        c172x turbulence 485 -> 437, 737 turbulence 324 -> 270, c172x roll into turn 1699.9 ->
-        1694.6 (below the tuned classical's 1698.5, so the causal MPC is below it on all nine
-        JSBSim flights), 737 speed brake 261 -> 258, 737 Dutch roll 56.2 -> 56.0; worse: seat
-        doublet 2886 -> 2961, c172x Dutch roll 93.0 -> 95.3, 737 throttle step 475.6 -> 478.5,
-        F-16 pull-up +0.13 %; the six other seed maneuvers have no vertical load and are
-        unchanged. On eight JSBSim flights outside the library: turbulence (c172x, two seeds and
-        severities, -8.2 and -7.0 %; 737, severity 4, -16.7 %; F-16 -11.5 %), a 45-deg 737 turn
-        -0.4 %, a larger 737 rudder doublet -1.9 %, a 20-deg c172x turn -0.04 %; a c172x pull-up
-        +0.46 %. With preview it was mixed (737 Dutch roll 2.62 -> 2.33, c172x Dutch roll 77.9 ->
-        73.8; 737 turbulence 107 -> 119, c172x turbulence 220 -> 225; the 16 maneuvers' mean cut
-        53.8 % either way): the known future can give some of the slow vertical content.
+    chase_sustained_vertical : bool or None
+        False: the otolith_z reference leaves out the vertical load's sustained part, the
+        ``reference_split`` low-pass of the vehicle's vertical specific force (its deviation from
+        rest), which no platform holds: it is the vehicle pilot's response to the rest (the other
+        channels, the seat's included, keep the whole input). True: the whole input, as before
+        24 December 2026. None (default): False causal, True with preview or without a
+        ``reference_split``; False without one is an :class:`~cueing.errors.InputError`. Why: an
+        error the platform cannot remove enters the squared error's cross term, and over a finite
+        horizon a planned push lowers that term, a push the receding plan never makes. Chasing a
+        turn's load, the causal MPC parked the heave near the stroke's lower end (+0.226 m
+        through the c172x roll into turn), ready to push up; the legs held there cost it the
+        pitch that cues the turn's deceleration (otolith_x 7.2 against the tuned classical's 2.8;
+        0.08 without the chase). Causal, the sustained part is held over the horizon as
+        ``reference_split`` holds it, so what is left is the predicted transient and the pilot's
+        state less its response to the sustained part; with preview the low-pass's response is
+        taken from the known future's. Measured (24 December 2026, causal, no time budget), mean
+        cut against the default classical over the 16 built-in maneuvers 26.4 -> 27.5 % (tuning /
+        held-out 24.8 / 33.4 -> 25.2 / 37.2 %): c172x turbulence 485 -> 437, 737 turbulence 324 ->
+        270, c172x roll into turn 1699.9 -> 1694.6 (below the tuned classical's 1698.5, so the
+        causal MPC is below it on all nine JSBSim flights), 737 speed brake 261 -> 258, 737 Dutch
+        roll 56.2 -> 56.0; worse: seat doublet 2886 -> 2961, c172x Dutch roll 93.0 -> 95.3, 737
+        throttle step 475.6 -> 478.5, F-16 pull-up +0.13 %; the six other seed maneuvers have no
+        vertical load and are unchanged. On eight JSBSim flights outside the library: turbulence
+        (c172x, two seeds and severities, -8.2 and -7.0 %; 737, severity 4, -16.7 %; F-16 -11.5
+        %), a 45-deg 737 turn -0.4 %, a larger 737 rudder doublet -1.9 %, a 20-deg c172x turn
+        -0.04 %; a c172x pull-up +0.46 %. With preview it was mixed (737 Dutch roll 2.62 -> 2.33,
+        c172x Dutch roll 77.9 -> 73.8; 737 turbulence 107 -> 119, c172x turbulence 220 -> 225;
+        the 16 maneuvers' mean cut 53.8 % either way): the known future can give some of the slow
+        vertical content.
 
     Attributes
     ----------
@@ -483,7 +482,7 @@ class MPCWashout:
     response a convolution over the horizon's samples with the pilot driven by interval means as
     the running state is) or decaying as ``exp(-t / reference_decay)``. Preview: the vehicle's
     perception at the node times, from the known future. Causal by default, the otolith_z
-    reference leaves out the vertical load's sustained part (``vertical_split``).
+    reference leaves out the vertical load's sustained part (``chase_sustained_vertical``).
 
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
@@ -609,7 +608,7 @@ class MPCWashout:
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
                  reference_split: float | None = 0.5, cost_interval: float | None = None,
                  terminal_rest: bool = True, adaptive_reference: bool = True,
-                 vertical_split: float | None = None):
+                 chase_sustained_vertical: bool | None = None):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform)
         pilot = Pilot() if pilot is None else pilot
@@ -652,9 +651,12 @@ class MPCWashout:
         self.cost_interval = None if cost_interval is None else validation.positive(cost_interval, "cost_interval")
         self.terminal_rest = bool(terminal_rest)
         self.adaptive_reference = bool(adaptive_reference)
-        if vertical_split is None:  # the mode's default
-            vertical_split = 0.0 if self.preview else CAUSAL_VERTICAL_SPLIT
-        self.vertical_split = validation.positive(vertical_split, "vertical_split", allow_zero=True)
+        if chase_sustained_vertical is None:  # the mode's default
+            chase_sustained_vertical = self.preview or self.reference_split is None
+        self.chase_sustained_vertical = bool(chase_sustained_vertical)
+        if not self.chase_sustained_vertical and self.reference_split is None:
+            raise InputError("chase_sustained_vertical: False needs a reference_split (its low-pass is the "
+                             "sustained part), got reference_split None")
         # The fit is the causal filter's (preview knows the future); a held input (inf) stays held.
         self._adaptive = self.adaptive_reference and not self.preview and math.isfinite(self.reference_decay)
         horizon_samples = int(round(self.horizon / self.dt))
@@ -675,7 +677,7 @@ class MPCWashout:
                           self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                           self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
                           self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest,
-                          self.adaptive_reference, self.vertical_split)
+                          self.adaptive_reference, self.chase_sustained_vertical)
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -879,7 +881,7 @@ class MPCWashout:
         self._Rx, self._Rm, self._Rr, self._Rr_block = self._decaying_input_response(self.reference_decay)
         # The held (sustained) part's response, for reference_split: the same with no decay.
         self._Rm_hold = self._decaying_input_response(math.inf)[1]
-        # The vertical load's sustained part (vertical_split): the otolith_z rows' response to it, held.
+        # The vertical load's sustained part (chase_sustained_vertical): the otolith_z rows' response to it, held.
         z = CHANNELS.index("otolith_z")
         self._z_pos = self._channels.index(z) if z in self._channels else None
         if self._z_pos is not None:
@@ -1111,9 +1113,10 @@ class MPCWashout:
         self.invalid_samples = 0
         self.last_desired_pose = None
         self._m_sustained = None
-        self._vz = None  # the vertical load's sustained part (vertical_split) and the pilot's state on it
+        # The vehicle pilot's state on the vertical load's sustained part, and that part a sample before.
         self._xz = None
-        self._vz_gain = 0.0 if self._z_pos is None else 1.0 - math.exp(-self.vertical_split * self.dt)
+        self._ms_z_prev = 0.0
+        self._drop_sustained_z = not self.chase_sustained_vertical and self._z_pos is not None
         self._mv_prev = np.zeros(6)
         self._ad_past = np.zeros((2 * self._ad_lag + 1, 6))  # the last transients (a ring)
         # Windowed means of the transient's products x_k x_(k-iL), i = 0 .. 2, and of the lagged
@@ -1154,8 +1157,8 @@ class MPCWashout:
         self._preview_m = m
         # Running sums of the interval means: the seat is given each block's mean vehicle input.
         self._preview_sums = np.vstack([np.zeros((1, 6)), np.cumsum(means, axis=0)])
-        if self.vertical_split and self._z_pos is not None:
-            gain = 1.0 - math.exp(-self.vertical_split * self.dt)
+        if self._drop_sustained_z:  # the otolith_z reference of the rest of the vertical load
+            gain = self._split_gain
             vz = np.empty(n)
             vz[0] = m[0, 2]
             for k in range(1, n):
@@ -1228,14 +1231,6 @@ class MPCWashout:
         else:
             mv_mean = 0.5 * (mv + self._mv_prev)
             self._xv = self._Ad_p @ self._xv + self._Bd_p @ mv_mean
-        if self._vz_gain:
-            if self._vz is None:
-                self._vz = float(mv[2])
-                self._xz = -self._Ap_inv_Bp[:, 2] * self._vz
-            else:
-                before = self._vz
-                self._vz += self._vz_gain * (mv[2] - self._vz)
-                self._xz = self._Ad_p @ self._xz + self._Bd_p[:, 2] * (0.5 * (before + self._vz))
         s = self._s
         q0, qd0 = s[0:6], s[6:12]
         # The exact-minus-linear felt motion at the current state, held over the horizon.
@@ -1261,6 +1256,12 @@ class MPCWashout:
                 else:
                     self._m_sustained += self._split_gain * (mv - self._m_sustained)
                 ms = self._m_sustained
+                if self._drop_sustained_z:  # the pilot's state on the sustained vertical load, as _xv's
+                    if self._xz is None:
+                        self._xz = -self._Ap_inv_Bp[:, 2] * ms[2]
+                    else:
+                        self._xz = self._Ad_p @ self._xz + self._Bd_p[:, 2] * (0.5 * (self._ms_z_prev + ms[2]))
+                    self._ms_z_prev = float(ms[2])
             x = mv if ms is None else mv - ms
             if self._adaptive:
                 rm_x, rates, blocks_m = self._adaptive_reference(x, k)
@@ -1273,8 +1274,8 @@ class MPCWashout:
                 if self._nsig:
                     blocks_m += ms
             yref += rm_x
-            if self._vz_gain:  # the sustained vertical load is no platform's to give: not chased
-                yref[self._z_rows] -= self._Rx_z @ self._xz + self._Rm_z * self._vz
+            if self._drop_sustained_z:  # the sustained vertical load is no platform's to give: not chased
+                yref[self._z_rows] -= self._Rx_z @ self._xz + self._Rm_z * ms[2]
         if self._nsig:
             qvec[:nu] += self._Qe @ blocks_m.ravel()
         if self.deadzone_reference:

@@ -1169,3 +1169,20 @@ def test_without_a_reference_split_the_sustained_vertical_load_is_chased():
     # No otolith_z in the cost: nothing to leave out, and the filter steps.
     m = MPCWashout(platform=PLATFORM, weights=MPCWeights(otolith_z=0.0))
     assert evaluate(m, _turn_like(np.arange(0, 3.0, DT))).envelope.ok
+
+
+@pytest.mark.parametrize("preview", [False, True])
+def test_the_platform_tilts_no_faster_than_the_canal_threshold(preview):
+    # With no vehicle rotation the tilt band is the canal threshold either way: a sustained
+    # lateral and longitudinal force, reversed, is tilted into at up to that rate and no faster
+    # (the applied rate is the mean of two node-1 rates, each inside the band to OSQP's tolerance).
+    t = np.arange(0, 20.0, DT)
+    fy = np.where((t > 1.0) & (t < 9.0), 1.5, 0.0) - np.where((t > 9.0) & (t < 15.0), 1.5, 0.0)
+    motion = _motion(t, fx=np.where(t > 3.0, 1.2, 0.0), fy=fy)
+    m = MPCWashout(platform=PLATFORM, preview=preview, time_limit=NO_BUDGET)
+    result = evaluate(m, motion)
+    assert result.envelope.ok
+    threshold = min(m.pilot.thresholds[c][0] for c in ("canal_roll", "canal_pitch"))
+    rates = np.abs(np.diff(result.trajectory.pose[:, 3:5], axis=0)) / DT
+    assert rates.max() <= threshold
+    assert rates.max(axis=0).min() > 0.8 * threshold  # both tilts use the band

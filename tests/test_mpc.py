@@ -244,8 +244,9 @@ def test_preview_needs_a_motion():
 # -- the fallback -------------------------------------------------------------------------------
 
 def test_forced_solver_failure_brakes_safely():
-    """max_iter = 1: OSQP never solves; every sample brakes, inside the envelope."""
-    m = MPCWashout(platform=PLATFORM, osqp_settings={"max_iter": 1})
+    """max_iter = 1: OSQP never solves; every sample brakes, inside the envelope. (No time budget:
+    on a loaded machine the default 3 ms ran out before a solve, 'no time left to solve'.)"""
+    m = MPCWashout(platform=PLATFORM, osqp_settings={"max_iter": 1}, time_limit=NO_BUDGET)
     t = np.arange(0, 3.0, DT)
     trajectory = m.run(_motion(t, fx=3.0 * np.sin(2 * t), wy=0.3))
     # At rest the first solves end at once (zero is optimal); after that none solves.

@@ -1046,6 +1046,17 @@ def _turn_like(t):
     return _motion(t, fx=-0.35 * ramp, dfz=-0.25 * G * ramp)
 
 
+def _low_pass(signal, corner):
+    """First-order low-pass of ``signal`` at ``corner`` [rad/s], from its first sample, as the
+    filter's reference_split runs it (exact decay per sample)."""
+    gain = 1.0 - math.exp(-corner * DT)
+    low = np.empty_like(signal)
+    low[0] = signal[0]
+    for k in range(1, signal.size):
+        low[k] = low[k - 1] + gain * (signal[k] - low[k - 1])
+    return low
+
+
 def _references(monkeypatch, motion, **options):
     """The causal reference (before its dead zone) at the last sample of ``motion``, chasing the
     sustained vertical load and not: ``{chase: (filter, reference)}``."""
@@ -1091,11 +1102,7 @@ def test_with_preview_the_otolith_z_reference_is_that_of_the_rest_of_the_vertica
     whole.set_preview(motion)
     split.set_preview(motion)
     dfz = motion.specific_force[:, 2] + G
-    gain = 1.0 - math.exp(-split.reference_split * DT)
-    low = np.empty_like(dfz)
-    low[0] = dfz[0]
-    for k in range(1, dfz.size):
-        low[k] = low[k - 1] + gain * (dfz[k] - low[k - 1])
+    low = _low_pass(dfz, split.reference_split)
     u = dfz - low
     z = split._channels.index(5)
     x = -np.linalg.solve(split._Ap, split._Bp[:, 2]) * u[0]
@@ -1140,11 +1147,7 @@ def test_causally_the_rest_of_the_vertical_load_is_held_and_predicted_as_the_spl
     refs = _references(monkeypatch, motion, **options)
     m = refs[False][0]
     dfz = motion.specific_force[:, 2] + G
-    gain = 1.0 - math.exp(-m.reference_split * DT)
-    low = np.empty_like(dfz)
-    low[0] = dfz[0]
-    for k in range(1, dfz.size):
-        low[k] = low[k - 1] + gain * (dfz[k] - low[k - 1])
+    low = _low_pass(dfz, m.reference_split)
     x = -np.linalg.solve(m._Ap, m._Bp[:, 2]) * low[0]
     for k in range(1, dfz.size):
         x = m._Ad_p @ x + m._Bd_p[:, 2] * (0.5 * (low[k - 1] + low[k]))

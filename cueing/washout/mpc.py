@@ -888,6 +888,7 @@ class MPCWashout:
             self._z_rows = np.arange(self._z_pos, n_pts * ny, ny)
             self._Rx_z = self._Rx[self._z_rows]
             self._Rm_z = self._Rm_hold[self._z_rows, 2]
+        self._drop_sustained_z = not self.chase_sustained_vertical and self._z_pos is not None
         self._ad_lag = max(1, int(round(ADAPTIVE_LAG / dt)))
         if self._adaptive:
             self._build_adaptive_reference()
@@ -1116,7 +1117,6 @@ class MPCWashout:
         # The vehicle pilot's state on the vertical load's sustained part, and that part a sample before.
         self._xz = None
         self._ms_z_prev = 0.0
-        self._drop_sustained_z = not self.chase_sustained_vertical and self._z_pos is not None
         self._mv_prev = np.zeros(6)
         self._ad_past = np.zeros((2 * self._ad_lag + 1, 6))  # the last transients (a ring)
         # Windowed means of the transient's products x_k x_(k-iL), i = 0 .. 2, and of the lagged

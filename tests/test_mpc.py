@@ -437,12 +437,15 @@ def test_under_fast_rotations_the_first_sample_keeps_the_limiters_leg_accelerati
     assert platform.check(trajectory).acceleration_use.max() > 0.9
 
 
-@pytest.mark.parametrize("settings, status", [({}, "solved"), ({"max_iter": 100}, "solved inaccurate")])
-def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening(settings, status):
-    # Leg rates 1.3 times what the plan made them, mid-sway on hexapod-24in: the stricter
-    # widening (the legs' curvature at the first node not admitted) is infeasible, the braking
-    # plan's own is not, so the sample is solved, not braked. With 100 iterations OSQP does not
-    # get as far as calling the first infeasible: it runs out of them (and braked before).
+@pytest.mark.parametrize("scale, settings, stricter", [(1.5, {}, "OSQP_PRIMAL_INFEASIBLE"),
+                                                      (1.3, {"max_iter": 200}, "OSQP_MAX_ITER_REACHED")])
+def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening(scale, settings, stricter):
+    # Leg rates 1.3-1.5 times what the plan made them, mid-sway on hexapod-24in: the stricter
+    # widening (the legs' curvature at the first node not admitted) cannot be met, the braking
+    # plan's own can, so the sample is solved again, not braked: whether OSQP calls the stricter
+    # one infeasible or runs out of iterations on it (that braked before).
+    import osqp
+
     platform = load_platform("hexapod-24in")
     m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET, osqp_settings=settings)
     t = np.arange(0, 8.0, DT)
@@ -452,10 +455,19 @@ def test_a_state_past_its_limits_is_solved_again_with_the_braking_plans_widening
         m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
     assert m.stats.resolved == 0
     fallbacks = m.stats.fallbacks
-    m._s[6:12] *= 1.3
+    statuses = []
+    solve = m._osqp
+
+    def recorded(*args, **kwargs):
+        x, status = solve(*args, **kwargs)
+        statuses.append(status)
+        return x, status
+
+    m._osqp = recorded
+    m._s[6:12] *= scale
     m.step(t[450], motion.specific_force[450], motion.angular_velocity[450])
-    assert m.stats.resolved == 1
-    assert m.stats.fallbacks == fallbacks and m.stats.last_status == status
+    assert statuses == [osqp.SolverStatus[stricter], osqp.SolverStatus.OSQP_SOLVED]
+    assert m.stats.resolved == 1 and m.stats.fallbacks == fallbacks
 
 
 def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_box(monkeypatch):
@@ -463,32 +475,28 @@ def test_the_shifted_plan_is_kept_only_while_braking_stops_inside_the_limiters_b
     # that keeps the shifted plan after a solver failure compared the legs' stopping reach with
     # the stroke: it kept a plan whose reach was 7.1 mm past the box (a surge then a sway of 0.6 g,
     # the solver failing for 1.5 s from 4.2 s; the limiter then acted on 90 samples, with the
-    # first node's legs linearised as they were then).
-    import osqp
-
+    # first node's legs linearised as they were then). The check was also of the state the step
+    # starts from only: with the tilt band at 0.99 of the threshold a shifted step ended 0.4 mm past
+    # the box here (in the outage above, a leg's reach went from 2.5 mm inside it to 5.0 mm past).
     platform = load_platform("hexapod-24in")
     m = MPCWashout(platform=platform, seat=None, time_limit=NO_BUDGET)
     t = np.arange(0, 8.0, DT)
     motion = _motion(t, fx=np.where((t >= 0.5) & (t < 4.0), 0.6 * G, 0.0), fy=np.where(t >= 4.0, -0.6 * G, 0.0))
-    solve = osqp.OSQP.solve
-    calls = {"n": 0}
-
-    def flaky(self, *args, **kwargs):
-        calls["n"] += 1
-        if 420 <= calls["n"] < 570:
-            raise RuntimeError("solver stub: forced failure")
-        return solve(self, *args, **kwargs)
-
-    monkeypatch.setattr(osqp.OSQP, "solve", flaky)
+    _failing_solves(monkeypatch, 419, 150)
     box = (m.limiter.length_min, m.limiter.length_max)
-    worst = -np.inf   # how far past the box the stopping reach was where the shifted plan was used [m]
+
+    def past_the_box(s):
+        """How far past the box the exact stopping reach of state ``s`` is [m]."""
+        reach = platform.leg_lengths(s[:6]) + m._c_stop * (platform.jacobian(s[:6]) @ s[6:12])
+        return max(reach.max() - box[1], box[0] - reach.min())
+
+    worst = -np.inf   # where the shifted plan was used, before and after its step
     m.reset()
     for k in range(t.size):
         s, shifted = m._s.copy(), m.stats.shifted_plan
         m.step(t[k], motion.specific_force[k], motion.angular_velocity[k])
         if m.stats.shifted_plan > shifted:   # the exact reach, computed here, not by the filter's check
-            reach = platform.leg_lengths(s[:6]) + m._c_stop * (platform.jacobian(s[:6]) @ s[6:12])
-            worst = max(worst, reach.max() - box[1], box[0] - reach.min())
+            worst = max(worst, past_the_box(s), past_the_box(m._s))
     assert m.stats.shifted_plan > 0 and m.stats.braking > 0
     assert worst < 0.0
     assert m.limiter.limited_count == 0
@@ -938,13 +946,14 @@ def test_mpc_with_preview_within_ten_percent_of_the_optimum():
 @pytest.mark.slow
 @pytest.mark.xfail(reason="not reached with the default weights. On this maneuver, which fills the stroke, the optimum "
                           "costs 0.0084 with the seat, 0.0086 without it (it uses 98 % of the stroke and pre-positions "
-                          "seconds ahead), the MPC with preview 2.20 with the seat on the 2-s horizon (2.83 on the 3-s "
-                          "horizon, preview's default since 22 December 2026; 2.33 when the simulator's pilot "
+                          "seconds ahead), the MPC with preview 2.20 with the seat on the 2-s horizon (2.70 on the 3-s "
+                          "horizon, preview's default since 22 December 2026, 2.90 with the tilt band at 0.9 of the "
+                          "threshold, the default until 24 December 2026; 2.33 when the simulator's pilot "
                           "started from the first command's felt motion), 2.21 without it (the default "
                           "classical 645). Measured before the timing fix: finer move blocks close part of it (on a "
                           "third of this maneuver 0.078 with 12 blocks, 0.012 with 30, optimum 2e-4), a longer horizon "
                           "on the same blocks does not; the 2-s horizon, the washout terms and the tilt-rate band (the "
-                          "optimum pitches at 2.4 deg/s, the MPC may not pass 1.8) set the rest; on the perception cost "
+                          "optimum pitches at 2.4 deg/s, the MPC may not pass 1.98) set the rest; on the perception cost "
                           "alone (_tracking_mpc, no seat) 24.0 with a 2-s horizon and 20 blocks, 0.93 with 4 s and "
                           "30, 2.43 with 6 s and 40 (the optimum 0.0086 there). Well inside the "
                           "envelope the defaults cost too: on _inside(), without the seat, optimum 2.9e-4, the MPC "

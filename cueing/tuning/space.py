@@ -56,7 +56,8 @@ parameter              default bounds   note
 =====================  ===============  =====================================================
 
 Each default range is the default weight divided and multiplied by about ten. The MPC's tilt rate
-is bounded by its own constraint (0.9 of the canal threshold), whatever its weights.
+is bounded by its own constraint (:data:`~cueing.washout.mpc.TILT_RATE_FRACTION` of the canal
+threshold), whatever its weights.
 """
 
 from __future__ import annotations

@@ -82,6 +82,17 @@ _INTERRUPTED_STATUS = 10
 #: sample falls back at once (a solve cut after an iteration or two is no better than the fallback).
 MIN_SOLVE_TIME = 2e-4
 
+#: The tilt band's half-width: the fraction of the canal threshold a rotation the vehicle does not
+#: make may reach (the rest is OSQP's tolerance: at the full threshold the applied rates came to
+#: 1.0002-1.0006 of it). Measured (24 December 2026, no time budget), 0.99 against 0.9, mean cut
+#: against the default classical over the 16 built-in maneuvers, causal 27.5 -> 28.8 % (tuning /
+#: held-out 25.2 / 37.2 -> 26.8 / 37.1 %: 737 speed brake 257.7 -> 240.4, common lateral force
+#: 443.6 -> 407.8, otolith doublet 225.6 -> 207.0, otolith impulse 62.0 -> 56.4; worse the lateral
+#: aircraft 6.42 -> 7.15, 737 Dutch roll 56.0 -> 56.5, c172x Dutch roll 95.3 -> 95.5), with preview
+#: 53.8 -> 54.5 % (737 Dutch roll 2.62 -> 2.05, speed brake 111.3 -> 105.8, otolith doublet 27.1 ->
+#: 16.8; the lateral aircraft 0.04 -> 0.11). 0.9 was the band until then, with no measured reason.
+TILT_RATE_FRACTION = 0.99
+
 #: Default horizon [s] and move blocks of the causal filter (live use).
 CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
 
@@ -517,9 +528,9 @@ class MPCWashout:
       and block 0 (one sample) also within 0.98 of the limiter's own acceleration limit for the
       second difference of the exact legs (the legs' curvature included);
     - tilt rate, every node: roll and pitch rate within ``[min(0, w_v) - th, max(0, w_v) + th]``
-      with ``w_v`` the vehicle's rate and ``th`` 0.9 of the canal threshold: the platform rotates
-      no faster than the vehicle, and any rotation the vehicle does not make (tilt coordination,
-      washout) stays below the threshold;
+      with ``w_v`` the vehicle's rate and ``th`` :data:`TILT_RATE_FRACTION` (0.99) of the canal
+      threshold: the platform rotates no faster than the vehicle, and any rotation the vehicle
+      does not make (tilt coordination, washout) stays below the threshold;
     - braking (``terminal_rest``): at rest at the end of the horizon, ``q'_N = 0``. Not needed for
       safety (the stopping rows are), but it pays as a washout: measured over the 16 built-in
       maneuvers (no time budget, with the **Timing** above), mean cost / default-classical cost
@@ -1024,7 +1035,7 @@ class MPCWashout:
         # one sample of braking keep it (see the class Notes).
         self._c_stop = self._Vmax / self._Amax
         canal = min(self.pilot.thresholds[f"canal_{a}"][0] for a in ("roll", "pitch"))
-        self._tilt_th = 0.9 * canal
+        self._tilt_th = TILT_RATE_FRACTION * canal
         self._taus = taus
 
     def _build_seat(self):
@@ -1607,10 +1618,14 @@ class MPCWashout:
         (no bound widened beyond ``WIDEN_TOL``), the state has followed it since (the limiter has
         not changed a pose), its horizon has not run out, and the exact legs still meet the
         stopping rows (the plan's legs are linearised at the pose it was made from, which drifts
-        over a long shifted run), and the limiter would pass its next pose unchanged (the same
-        drift can take the exact leg speeds and accelerations past the limiter's: 1.2 mm/s over
-        the speed limit after 1.5 s of a 0.6-g sway on hexapod-24in); so the rest of it is the
-        feasible plan of that solve, ending at rest inside the stroke. Otherwise every leg brakes
+        over a long shifted run), at the state it starts from and at the one its step leads to
+        (checked at the first only, the last step of a 1.5-s outage in a 0.6-g sway on
+        hexapod-24in took a leg's reach from 2.5 mm inside the limiter's box to 5.0 mm past it, and
+        the next 6 samples needed the braking plan's widening), and the limiter would pass its next
+        pose unchanged (the same drift can take the exact leg speeds and accelerations past the
+        limiter's: 1.2 mm/s over the speed limit after 1.5 s of a 0.6-g sway on hexapod-24in); so
+        the rest of it is the feasible plan of that solve, ending at rest inside the stroke.
+        Otherwise every leg brakes
         at the acceleration limit (:meth:`braking_acceleration`).
         """
         if self._plan is not None and self._plan_clean and not self._stopping_holds(s):
@@ -1622,7 +1637,8 @@ class MPCWashout:
                 j = int(np.searchsorted(self._node_samples, age, side="right"))
                 u = self._plan[j]
                 dt = self.dt
-                if self.limiter.admits(s[0:6] + dt * s[6:12] + (0.5 * dt * dt) * u):
+                q1 = s[0:6] + dt * s[6:12] + (0.5 * dt * dt) * u
+                if self.limiter.admits(q1) and self._stopping_holds(np.concatenate([q1, s[6:12] + dt * u])):
                     self.stats.shifted_plan += 1
                     return u.copy()
         self._plan_clean = False

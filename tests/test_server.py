@@ -402,9 +402,15 @@ def test_the_phase_lock_moves_the_phase_not_the_rate():
     # The lock's net drift is bounded now (LOCK_DRIFT periods per LOCK_WINDOW steps: 1 %).
     from cueing.server.server import LOCK_DRIFT, LOCK_WINDOW
 
+    # The lock drifts at its bound here, so a span of LOCK_WINDOW intervals is at it too, less the
+    # jitter of the sends at its ends (one came 5 ms late on an idle machine). So the median of
+    # those spans, over the 2 s sent while locked (the telemetry lasts 2.5 s; the last 100 sends
+    # were half after it), within a tenth of a period: measured 0.03-1.1 ms above the bound, with
+    # and without four busy loops beside it, and 9.9 ms below it with twice the drift.
     intervals, server = _send_intervals(rate=104.0)
-    mean_over_a_window = intervals[-LOCK_WINDOW:].mean()
-    assert mean_over_a_window >= (1 - LOCK_DRIFT / LOCK_WINDOW) * server.dt_out - 2e-5
+    times = np.concatenate([[0.0], np.cumsum(intervals)])[40:241]
+    spans = times[LOCK_WINDOW:] - times[:-LOCK_WINDOW]
+    assert np.median(spans) >= (LOCK_WINDOW - LOCK_DRIFT - 0.1) * server.dt_out
     assert np.median(intervals) >= (1 - LOCK_DRIFT / LOCK_WINDOW) * server.dt_out - 2e-5
 
 

@@ -356,12 +356,16 @@ def test_loss_fade_and_return_startup_and_shutdown(tmp_path):
 
 
 class _SendTimes:
-    """The server's output socket, with the time of each send (the datagrams still go out)."""
+    """The server's output socket, with the time of each send (the datagrams still go out); every
+    ``stall_every``-th send first stalls ``stall_s`` [s], as a thread preempted before it does."""
 
-    def __init__(self, sock):
+    def __init__(self, sock, stall_every=0, stall_s=0.0):
         self.sock, self.times = sock, []
+        self.stall_every, self.stall_s = stall_every, stall_s
 
     def sendto(self, payload, address):
+        if self.stall_every and len(self.times) % self.stall_every == self.stall_every - 1:
+            time.sleep(self.stall_s)
         self.times.append(time.perf_counter())
         return self.sock.sendto(payload, address)
 
@@ -369,11 +373,11 @@ class _SendTimes:
         self.sock.close()
 
 
-def _send_intervals(washout=None, rate=100.0, seconds=2.5, **kw):
+def _send_intervals(washout=None, rate=100.0, seconds=2.5, stall_every=0, stall_s=0.0, **kw):
     """Commands' real intervals [s] for packets at ``rate`` Hz (and the legs, checked in the envelope)."""
     rx = Receiver()
     run = Running(_config(rx, **kw), washout=washout)
-    stamps = run.server.out_sock = _SendTimes(run.server.out_sock)
+    stamps = run.server.out_sock = _SendTimes(run.server.out_sock, stall_every, stall_s)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         _send_motion(tx, run.address, 0.0, seconds, 0, rate=rate)
@@ -393,7 +397,18 @@ def test_a_slow_filter_step_is_never_made_up_with_a_burst():
 
     intervals, server = _send_intervals(_SlowWashout())
     assert server.stats.late_ticks > 0  # the premise: every 25th step overran
-    assert intervals.min() >= MIN_INTERVAL * server.dt_out - 2e-4  # less the send's own jitter
+    assert intervals.min() >= MIN_INTERVAL * server.dt_out
+
+
+def test_a_send_that_stalls_is_not_followed_by_a_burst():
+    # The rule was kept from the time read before the send: a send that stalled after it (a
+    # preempted thread; two busy loops beside the suite made two commands leave 2.2 ms apart) was
+    # followed by the next tick on the grid, here 2.6 ms later. Kept from the end of the send.
+    from cueing.server.server import MIN_INTERVAL
+
+    intervals, server = _send_intervals(stall_every=20, stall_s=0.007)
+    assert intervals.max() > 0.015  # the premise: the stalls happened
+    assert intervals.min() >= MIN_INTERVAL * server.dt_out
 
 
 def test_the_phase_lock_moves_the_phase_not_the_rate():

@@ -494,7 +494,9 @@ class MotionServer:
                 now = real - t0
                 if now >= next_tick and (last_sent is None or real - last_sent >= min_interval):
                     self._tick(tick_index * dt_out)
-                    last_sent = real
+                    # After the send: read before it, a preemption between the two (a loaded
+                    # machine) let the next command leave sooner than MIN_INTERVAL after this one.
+                    last_sent = clock()
                     tick_index += 1
                     due = int(now / dt_out) + 1
                     if due > tick_index:

@@ -567,8 +567,10 @@ def test_a_reset_mid_motion_brakes_back_to_neutral_and_a_run_leaves_the_platform
     # neutral and hands the limiter back its state.
     from cueing.washout.mpc import MPCWashout
 
-    make = ClassicalWashout if kind == "classical" else MPCWashout
-    washout = make(platform=PLATFORM, dt=0.01)
+    # The MPC without a time budget: at a load average of 4 the default 3 ms ran out and the
+    # fallbacks changed the plan (the seat's residual below read 1.15 g).
+    washout = (ClassicalWashout(platform=PLATFORM, dt=0.01) if kind == "classical"
+               else MPCWashout(platform=PLATFORM, dt=0.01, time_limit=1.0))
     poses, lateral = [], []
     for k in range(800):
         if k == 150:

@@ -509,6 +509,26 @@ def test_a_sample_beyond_the_plausible_is_no_motion(bad_force, bad_rates):
     assert glitched.invalid_samples == 1
 
 
+def test_the_samples_run_rejects_are_those_step_rejects():
+    # implausible_samples has a whole-array shortcut for the usual case of none; at the limit itself
+    # a sample is plausible, beyond it (on any component) it is not, as vehicle_sample decides.
+    from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE
+    from cueing.washout.classical import implausible_samples, vehicle_sample
+
+    t = np.arange(0.0, 0.1, 0.01)
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    w = np.zeros((t.size, 3))
+    f[1, 0], f[2, 1], f[3, 2] = MAX_SPECIFIC_FORCE, -MAX_SPECIFIC_FORCE, np.nextafter(-MAX_SPECIFIC_FORCE, -np.inf)
+    w[4, 2], w[5, 1] = -MAX_ANGULAR_VELOCITY, np.nextafter(MAX_ANGULAR_VELOCITY, np.inf)
+    f[6, 0] = 1e300
+    for k in (slice(None), slice(0, 3)):  # some beyond; none beyond (at the limits only)
+        motion = HeadMotion(t[k], f[k], w[k])
+        expected = [vehicle_sample(fk, wk) is None for fk, wk in zip(f[k], w[k])]
+        assert implausible_samples(motion).tolist() == expected
+    assert expected == [False] * 3 and implausible_samples(HeadMotion(t, f, w)).tolist() == [
+        False, False, False, True, False, True, True, False, False, False]
+
+
 def test_run_takes_a_sample_beyond_the_plausible_as_step_does():
     # A HeadMotion may hold any finite size (a platform's felt motion off its envelope can be
     # absurd); run takes what step rejects as rest, so both give the same commands and seat.

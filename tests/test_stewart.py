@@ -281,6 +281,22 @@ def expected_runs(values, limit, times):
     return runs
 
 
+@pytest.mark.parametrize("scale", [0.5, 1.3])
+def test_peak_use_is_the_checks_largest_use(hexapod, scale):
+    # The tune's shortcut: the same doubles as the report's maxima, inside the envelope and beyond it.
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 4.0, DT)
+    pose = scale * BOX * np.sin(np.outer(t, rng.uniform(0.5, 3.0, 6)) + rng.uniform(0, 6, 6))
+    trajectory = PoseTrajectory(t, pose)
+    report = hexapod.check(trajectory)
+    assert report.ok == (scale < 1)
+    assert hexapod.peak_use(trajectory) == {"stroke": float(np.max(report.stroke_use)),
+                                            "speed": float(np.max(report.speed_use)),
+                                            "acceleration": float(np.max(report.acceleration_use))}
+    with pytest.raises(InputError, match="trajectory: expected a PoseTrajectory"):
+        hexapod.peak_use(pose)
+
+
 def test_gentle_trajectory_is_ok(hexapod):
     t = np.arange(0.0, 10.0, DT)
     pose = 0.5 * BOX * np.sin(0.5 * t)[:, None]

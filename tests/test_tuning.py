@@ -574,6 +574,20 @@ def test_a_request_outside_the_envelope_is_scored_without_the_limiter():
     assert quick.worst == full.worst and quick.limited == [None, None] and full.limited[0] > 0
 
 
+@pytest.mark.parametrize("name", ["hexapod-1.2m", "hexapod-24in"])
+def test_a_candidates_envelope_use_is_the_reports(name):
+    """The search's shortcut (no violation list) gives the full check's use and kind, on a platform
+    with the limiter's conditioned margin (24in) and one without."""
+    from cueing.tuning.objective import envelope_use, peak_use
+
+    platform = load_platform(name)
+    t = np.arange(0.0, 3.0, 0.01)
+    for scale in (0.02, 0.2):  # inside; beyond the stroke
+        pose = scale * np.column_stack([1.0 - np.cos(0.5 * k * t) for k in range(1, 7)])
+        use, kind, report = envelope_use(platform, t, pose)
+        assert peak_use(platform, t, pose) == (use, kind) and (use < 1) == (scale < 0.1)
+
+
 def test_the_search_scores_what_evaluate_scores():
     """The objective's shortcut (no second envelope check) gives evaluate's cost to the last bit."""
     from cueing.evaluation import evaluate

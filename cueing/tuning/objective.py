@@ -210,6 +210,26 @@ def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object
     inside by the limiter). The stroke is the limiter's, less its conditioned margin
     (:func:`~cueing.washout.limiter.conditioned_margin`, 10 mm on hexapod-24in).
     """
+    platform, trajectory = _from_rest(platform, t, pose)
+    report = platform.check(trajectory)
+    uses = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
+            "acceleration": float(np.max(report.acceleration_use))}
+    kind = max(uses, key=uses.get)
+    return uses[kind], kind, report
+
+
+def peak_use(platform: StewartPlatform, t, pose) -> tuple[float, str]:
+    """(largest use, its kind) of :func:`envelope_use`, the same doubles, without its report
+    (:meth:`~platforms.StewartPlatform.peak_use`: a candidate's check, a third faster)."""
+    platform, trajectory = _from_rest(platform, t, pose)
+    uses = platform.peak_use(trajectory)
+    kind = max(uses, key=uses.get)
+    return uses[kind], kind
+
+
+def _from_rest(platform: StewartPlatform, t, pose) -> tuple[StewartPlatform, PoseTrajectory]:
+    """The platform with the safety limiter's box as its stroke, and the poses after two at rest at
+    neutral (see :func:`envelope_use`)."""
     inward = conditioned_margin(platform)
     if inward > 0.0:  # the safety limiter's box: a request beyond it is one the limiter changes
         platform = platform.with_limits(leg_min=platform.leg_min + inward, leg_max=platform.leg_max - inward)
@@ -217,11 +237,7 @@ def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object
     dt = (t[-1] - t[0]) / (t.size - 1) if t.size > 1 else 1.0
     t = np.concatenate([[t[0] - 2.0 * dt, t[0] - dt], t])
     pose = np.vstack([np.zeros((2, 6)), np.asarray(pose, dtype=float)])
-    report = platform.check(PoseTrajectory(t, pose))
-    uses = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
-            "acceleration": float(np.max(report.acceleration_use))}
-    kind = max(uses, key=uses.get)
-    return uses[kind], kind, report
+    return platform, PoseTrajectory(t, pose)
 
 
 def _washouts(ctx: Context, params) -> dict:
@@ -258,7 +274,7 @@ def score_params(ctx: Context, params, need_costs: bool = False, x=None) -> Reco
     if all(hasattr(w, "request") for w in washouts.values()):
         requests = [washouts[round(m.dt, 12)].request(m) for m in ctx.motions]
         for motion, request in zip(ctx.motions, requests):
-            u, kind, _ = envelope_use(ctx.platform, motion.t, request.poses)
+            u, kind = peak_use(ctx.platform, motion.t, request.poses)
             use.append(u)
             worst.append(kind)
         violation = sum(max(0.0, u - (1.0 - ctx.margin)) for u in use) if ctx.envelope else 0.0
@@ -271,7 +287,7 @@ def score_params(ctx: Context, params, need_costs: bool = False, x=None) -> Reco
             trajectory, seat_command = washout.limit_with_seat(motion, requests[k])
         else:
             trajectory, seat_command = washout.run_with_seat(motion)
-            u, kind, _ = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
+            u, kind = peak_use(ctx.platform, motion.t, washout.last_desired_pose)
             use.append(u)
             worst.append(kind)
             if ctx.envelope:

@@ -309,8 +309,10 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
 def implausible_samples(motion: HeadMotion) -> np.ndarray:
     """(T,) bool: the samples of ``motion`` that :func:`vehicle_sample` rejects (a component beyond
     :data:`~cueing.motion.MAX_SPECIFIC_FORCE` or :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`)."""
-    f, w = motion.specific_force, motion.angular_velocity
-    return (np.abs(f) > MAX_SPECIFIC_FORCE).any(axis=1) | (np.abs(w) > MAX_ANGULAR_VELOCITY).any(axis=1)
+    f, w = np.abs(motion.specific_force), np.abs(motion.angular_velocity)
+    if f.max(initial=0.0) <= MAX_SPECIFIC_FORCE and w.max(initial=0.0) <= MAX_ANGULAR_VELOCITY:
+        return np.zeros(len(motion), dtype=bool)  # the usual case; the row test below is 10x slower
+    return (f > MAX_SPECIFIC_FORCE).any(axis=1) | (w > MAX_ANGULAR_VELOCITY).any(axis=1)
 
 
 def plausible_motion(motion: HeadMotion) -> HeadMotion:

@@ -588,6 +588,26 @@ def test_a_candidates_envelope_use_is_the_reports(name):
         assert peak_use(platform, t, pose) == (use, kind) and (use < 1) == (scale < 0.1)
 
 
+def test_pool_workers_run_one_blas_thread():
+    """A worker per core, each with one BLAS thread: the BLAS threads' busy waiting took the cores
+    the other workers needed (the default tune 112 s against 91-97 s)."""
+    from threadpoolctl import threadpool_info
+
+    from cueing.perception import Pilot
+    from cueing.tuning.backends import ProcessBackend
+    from cueing.tuning.objective import Context
+
+    ctx = Context(space=ParameterSpace(fixed=resolve_free(START, FREE), start=START), names=list(SMALL),
+                  motions=list(SMALL.values()), platform=PLATFORM, pilot_params=Pilot().params)
+    backend = ProcessBackend(ctx, workers=2)
+    try:
+        pools = backend._pool.submit(threadpool_info).result()
+    finally:
+        backend.close()
+    blas = [p for p in pools if p["user_api"] == "blas"]
+    assert blas and all(p["num_threads"] == 1 for p in blas)
+
+
 def test_the_search_scores_what_evaluate_scores():
     """The objective's shortcut (no second envelope check) gives evaluate's cost to the last bit."""
     from cueing.evaluation import evaluate

@@ -54,6 +54,9 @@ DEFAULT_HELD_OUT = ("jsbsim-737-dutch-roll", "jsbsim-737-roll-into-turn", "jsbsi
 #: ======  ================================================  ==========================================
 #:
 #: 840 keeps a fifth of the 120 s in hand for the machine's slow spells (10-30 % on this one).
+#: On 24 December 2026 this machine ran 35 % slower than then (a candidate 193 ms against 142 on
+#: the same code) and the default tune took 104-126 s; with one BLAS thread per pool worker
+#: (:func:`~cueing.tuning.objective._init_worker`) and the lean envelope check it took 84-90 s.
 #: The table's population was 20. A population below the 39 dimensions is small for DE, but at
 #: this budget more generations beat a wider population (measured at 720: objective 0.855 against
 #: 0.850 with 32). Measured at 840 (22 December 2026), tuning / held-out mean cuts, seeds 0/1/2/3:

@@ -8,6 +8,7 @@ within the leg speed and acceleration limits (StewartPlatform.check).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import socket
@@ -91,6 +92,20 @@ def _config(rx, **kw):
     base = dict(input="native://127.0.0.1:0", output=rx.url, format="legs-bin", ramp_s=0.5, fade_s=0.5)
     base.update(kw)
     return ServerConfig(**base)
+
+
+@contextlib.contextmanager
+def _serving(rx, config, **running):
+    """A server run in a thread (:class:`Running`) and a socket to send it telemetry; on exit the
+    server is stopped (and checked to have stopped cleanly), the socket and ``rx`` closed."""
+    run = Running(config, **running)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        yield run, tx
+    finally:
+        run.stop()
+        tx.close()
+        rx.close()
 
 
 def _legs_sequence(rx):
@@ -270,15 +285,9 @@ def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_pat
     from cueing import io
 
     rx = Receiver()
-    run = Running(_config(rx, log_dir=str(tmp_path), format="pose"), washout=_SlowWashout())
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, log_dir=str(tmp_path), format="pose"), washout=_SlowWashout()) as (run, tx):
         time.sleep(0.1)
         _send_motion(tx, run.address, 0.0, 1.5, 0)
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     stats = run.server.stats
     assert stats.skipped_steps > 0
     vehicle = io.read_motion(tmp_path / "vehicle.csv")   # raises on a non-uniform time base
@@ -292,19 +301,13 @@ def test_pose_log_holds_only_the_commands_sent(tmp_path):
     # A send that fails (here EACCES: a broadcast address without SO_BROADCAST) reaches no
     # platform, so the session's pose and leg logs, what scoring reads, leave it out.
     rx = Receiver()
-    run = Running(_config(rx, log_dir=str(tmp_path)))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, log_dir=str(tmp_path))) as (run, tx):
         seq = _send_motion(tx, run.address, 0.0, 0.6, 0)
         destination = run.server.out_address
         run.server.out_address = ("255.255.255.255", destination[1])
         seq = _send_motion(tx, run.address, 0.6, 0.3, seq)
         run.server.out_address = destination
         _send_motion(tx, run.address, 0.9, 0.6, seq)
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     stats = run.server.stats
     assert stats.send_errors > 10
     received = np.array([decode_output(d)["t"] for _, d in rx.packets])
@@ -316,17 +319,11 @@ def test_pose_log_holds_only_the_commands_sent(tmp_path):
 
 def test_loss_fade_and_return_startup_and_shutdown(tmp_path):
     rx = Receiver()
-    run = Running(_config(rx, log_dir=str(tmp_path)))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, log_dir=str(tmp_path))) as (run, tx):
         time.sleep(0.3)  # no telemetry yet: neutral
         seq = _send_motion(tx, run.address, 0.0, 1.5, 0)
         time.sleep(1.2)  # loss: 0.2 s timeout + 0.5 s fade, then neutral
         _send_motion(tx, run.address, 2.7, 1.5, seq)
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     out, legs = _legs_sequence(rx)
     dt = run.server.dt_out
     _assert_envelope(legs, dt)
@@ -433,17 +430,11 @@ def test_a_sender_that_restarts_its_clock_is_followed_again_after_the_fade():
     # One far-future time stamp, or a sender restarted at t = 0, made every later packet "stale":
     # the platform faded to neutral and never engaged again for the rest of the session.
     rx = Receiver()
-    run = Running(_config(rx, ramp_s=0.3, fade_s=0.3))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, ramp_s=0.3, fade_s=0.3)) as (run, tx):
         seq = _send_motion(tx, run.address, 100.0, 1.0, 0)
         tx.sendto(encode_native(1e12, (0.0, 0.0, -G), (0.0, 0.0, 0.0), seq), run.address)
         seq = _send_motion(tx, run.address, 101.0, 1.5, seq + 1)  # stale after the far-future one
         _send_motion(tx, run.address, 0.0, 1.5, seq)  # the sender restarted
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     out, legs = _legs_sequence(rx)
     _assert_envelope(legs, run.server.dt_out)
     engaged = np.array([bool(o["flags"] & P.FLAG_ENGAGED) for o in out])
@@ -457,16 +448,10 @@ def test_a_stop_waits_for_a_fade_longer_than_the_stop_timeout():
     # The stop ended after stop_timeout_s whatever the fade: with a 2-s fade and a 0.5-s timeout the
     # server closed with the platform mid-fade, away from neutral and moving.
     rx = Receiver()
-    run = Running(_config(rx, fade_s=2.0, ramp_s=0.3, stop_timeout_s=0.5))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, fade_s=2.0, ramp_s=0.3, stop_timeout_s=0.5)) as (run, tx):
         _send_motion(tx, run.address, 0.0, 1.0, 0, scale=2.0)
         run.server.stop()
         _send_motion(tx, run.address, 1.0, 0.5, 100, scale=2.0)  # telemetry goes on during the stop
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     out, legs = _legs_sequence(rx)
     _assert_envelope(legs, run.server.dt_out)
     assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9  # at neutral, at rest
@@ -484,14 +469,8 @@ def test_what_a_platform_decodes_from_a_template_stays_in_the_envelope():
     # Rounded to 16 bits after the limiter, commands at its acceleration limit decoded up to 2 %
     # beyond the platform's (8 bits at 100 Hz: 1.9x). The limiter now leaves room for the rounding.
     rx = Receiver()
-    run = Running(_config(rx, format=_LEG_TEMPLATE_16, ramp_s=0.2))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    with _serving(rx, _config(rx, format=_LEG_TEMPLATE_16, ramp_s=0.2)) as (run, tx):
         _send_motion(tx, run.address, 0.0, 2.0, 0, scale=4.0)
-    finally:
-        run.stop()
-        tx.close()
-        rx.close()
     top, lo, hi = 2**16 - 1, PLATFORM.leg_min, PLATFORM.leg_max
     legs = np.array([[lo + int.from_bytes(d[1 + 2 * k:3 + 2 * k], "big") / top * (hi - lo) for k in range(6)]
                      for _, d in rx.packets])

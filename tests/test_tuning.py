@@ -415,6 +415,27 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
     assert (out / "checkpoint.json").read_text() == "{not json"
 
 
+def test_ctrl_c_just_after_the_results_are_saved_says_they_are(tmp_path, monkeypatch, capsys):
+    # The Ctrl-C of the test below once came after result.json was in place but before the CLI had
+    # noted it: "its files were not written", about files that were.
+    from cueing.tuning.result import TuneResult
+
+    save = TuneResult.save
+
+    def save_then_interrupt(self, directory):
+        save(self, directory)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(TuneResult, "save", save_then_interrupt)
+    out = tmp_path / "tune"
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet"]
+    assert tune_command(_args(*argv)) == 130
+    err = capsys.readouterr().err
+    assert "params.toml and result.json are saved" in err and "report is incomplete" in err and "--resume" in err
+    assert TuneResult.load(out).params.sway.gain > 0
+
+
 def test_ctrl_c_while_the_report_is_written_says_how_to_get_it_back(tmp_path):
     # A real Ctrl-C once result.json is written, so inside the report (its plots take a second):
     # it was a traceback, and nothing said that --resume writes the results without searching.

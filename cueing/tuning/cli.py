@@ -210,7 +210,9 @@ def tune_command(args) -> int:
         kept = f"{checkpoint} is as it was" if checkpoint.exists() else "nothing had been computed"
         print(f"cueing tune: interrupted before the search began; {kept}", file=sys.stderr)
         return 130
-    saved = False  # this tune's params.toml and result.json are on disk
+    # This tune's params.toml and result.json are on disk. A Ctrl-C just after save() put them there
+    # comes before the flag is set: then the files themselves say (a tune moved aside before).
+    saved = False
     try:
         _keep_earlier_tune(out, result)
         if args.optimum:
@@ -235,7 +237,7 @@ def tune_command(args) -> int:
         saved = True
         report = write_report(result, out, platform=args.platform)
     except KeyboardInterrupt:  # seconds of writing after minutes of search: say how to get them back
-        return _results_interrupted(out, checkpoint, saved)
+        return _results_interrupted(out, checkpoint, saved or _same_tune(out, result))
     except OSError as error:
         if error.filename is None:
             raise
@@ -248,7 +250,7 @@ def tune_command(args) -> int:
     except Exception as error:  # a Ctrl-C in an import (matplotlib's) comes out as an ImportError
         if not interrupted(error):
             raise
-        return _results_interrupted(out, checkpoint, saved)
+        return _results_interrupted(out, checkpoint, saved or _same_tune(out, result))
     print(f"{result.title} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
           f"{result.elapsed_s:.0f} s, seed {result.seed}")
     print(result.table())

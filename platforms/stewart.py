@@ -243,6 +243,12 @@ class Violation:
                 f"[run {self.start:.6g}-{self.stop:.6g} s]")
 
 
+def _peak_use(stroke_use, speed_use, acceleration_use) -> dict:
+    """The largest of each per-leg use, as floats, by limit."""
+    return {"stroke": float(np.max(stroke_use)), "speed": float(np.max(speed_use)),
+            "acceleration": float(np.max(acceleration_use))}
+
+
 @dataclass(frozen=True, eq=False)
 class EnvelopeReport:
     """What a trajectory asks of each leg, against the platform's limits.
@@ -292,6 +298,11 @@ class EnvelopeReport:
     acceleration_use: np.ndarray
     violations: tuple[Violation, ...]
     rtol: float
+
+    def peak_use(self) -> dict:
+        """The largest of each use over the legs: ``{"stroke": .., "speed": .., "acceleration": ..}``
+        (:meth:`StewartPlatform.peak_use` without the report)."""
+        return _peak_use(self.stroke_use, self.speed_use, self.acceleration_use)
 
     def violations_of(self, kind: str | None = None, leg: int | None = None) -> tuple[Violation, ...]:
         """The violations of one ``kind`` and/or one ``leg`` (None: any)."""
@@ -810,8 +821,7 @@ class StewartPlatform:
         if not isinstance(trajectory, PoseTrajectory):
             raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
         _, _, _, _, _, peak_speed, peak_accel, stroke_use = self._leg_use(trajectory)
-        return {"stroke": float(np.max(stroke_use)), "speed": float(np.max(peak_speed / self.leg_speed_max)),
-                "acceleration": float(np.max(peak_accel / self.leg_accel_max))}
+        return _peak_use(stroke_use, peak_speed / self.leg_speed_max, peak_accel / self.leg_accel_max)
 
     def excursion_limits(self, n_grid: int = 400) -> ExcursionLimits:
         """Single-DOF excursion limits from neutral (leg stroke only).

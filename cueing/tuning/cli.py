@@ -154,8 +154,14 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     return parser
 
 
-def _results_interrupted(out: Path, checkpoint: Path, saved: bool) -> int:
-    """Say what a Ctrl-C while the tune's results were written left, and how to get the rest."""
+def _results_interrupted(out: Path, checkpoint: Path, result) -> int:
+    """Say what a Ctrl-C while the tune's results were written left, and how to get the rest.
+
+    Whether ``result``'s params.toml and result.json are on disk is read from the files, not kept
+    in a flag: a Ctrl-C just after ``save()`` had renamed them into place came before a flag was set,
+    and the message said they were not written. (An earlier tune's files were moved aside first.)
+    """
+    saved = _same_tune(out, result)
     what = (f"its params.toml and result.json are saved in {out}, its report is incomplete" if saved
             else f"its files were not written to {out}")
     print(f"cueing tune: interrupted while writing the tune's results; {what}; run again with --resume to "
@@ -210,9 +216,6 @@ def tune_command(args) -> int:
         kept = f"{checkpoint} is as it was" if checkpoint.exists() else "nothing had been computed"
         print(f"cueing tune: interrupted before the search began; {kept}", file=sys.stderr)
         return 130
-    # This tune's params.toml and result.json are on disk. A Ctrl-C just after save() put them there
-    # comes before the flag is set: then the files themselves say (a tune moved aside before).
-    saved = False
     try:
         _keep_earlier_tune(out, result)
         if args.optimum:
@@ -223,7 +226,6 @@ def tune_command(args) -> int:
             platform = load_platform(args.platform)
             motions = [(n, library.load(n)) for n in list(result.tuning) + list(result.held_out)]
             result.save(out)  # the tune is kept whatever happens to the solves
-            saved = True
             try:
                 result.optimum = ratio_table(motions, platform, result.start, result.params,
                                              interval=args.optimum_interval, cache=out / "optimum-cache.json",
@@ -234,10 +236,9 @@ def tune_command(args) -> int:
                       f"so far in {out}/optimum-cache.json (a rerun with --optimum reuses them)", file=sys.stderr)
                 return 130
         result.save(out)
-        saved = True
         report = write_report(result, out, platform=args.platform)
     except KeyboardInterrupt:  # seconds of writing after minutes of search: say how to get them back
-        return _results_interrupted(out, checkpoint, saved or _same_tune(out, result))
+        return _results_interrupted(out, checkpoint, result)
     except OSError as error:
         if error.filename is None:
             raise
@@ -250,7 +251,7 @@ def tune_command(args) -> int:
     except Exception as error:  # a Ctrl-C in an import (matplotlib's) comes out as an ImportError
         if not interrupted(error):
             raise
-        return _results_interrupted(out, checkpoint, saved or _same_tune(out, result))
+        return _results_interrupted(out, checkpoint, result)
     print(f"{result.title} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
           f"{result.elapsed_s:.0f} s, seed {result.seed}")
     print(result.table())

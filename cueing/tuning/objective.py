@@ -212,17 +212,18 @@ def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object
     """
     platform, trajectory = _from_rest(platform, t, pose)
     report = platform.check(trajectory)
-    uses = {"stroke": float(np.max(report.stroke_use)), "speed": float(np.max(report.speed_use)),
-            "acceleration": float(np.max(report.acceleration_use))}
-    kind = max(uses, key=uses.get)
-    return uses[kind], kind, report
+    return (*_largest(report.peak_use()), report)
 
 
 def peak_use(platform: StewartPlatform, t, pose) -> tuple[float, str]:
     """(largest use, its kind) of :func:`envelope_use`, the same doubles, without its report
     (:meth:`~platforms.StewartPlatform.peak_use`: a candidate's check, a third faster)."""
     platform, trajectory = _from_rest(platform, t, pose)
-    uses = platform.peak_use(trajectory)
+    return _largest(platform.peak_use(trajectory))
+
+
+def _largest(uses: dict) -> tuple[float, str]:
+    """(use, kind) of the largest of ``uses`` (kind -> use)."""
     kind = max(uses, key=uses.get)
     return uses[kind], kind
 

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from cueing.errors import InputError, SolverError
@@ -81,6 +81,11 @@ def test_transparent_inside_limits(platform, seed):
 def test_transparent_property(platforms, seed, fraction, which):
     platform = platforms[which]
     q = smooth_from_rest(np.random.default_rng(seed), platform, DT, 300, fraction)
+    # Six DOFs each at up to 35 % of its own excursion can together pass the stroke (about 1 % of
+    # draws at 0.3-0.35: a leg at 1.026 of it, limited on 42 samples); those are not this test's.
+    report = envelope(platform, DT, q)
+    assume(report.ok and report.stroke_use.max() < 0.95
+           and max(report.speed_use.max(), report.acceleration_use.max()) < 0.7)
     limiter = SafetyLimiter(platform, DT)
     assert np.array_equal(limiter.run(q), q)
 

@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from platforms import load_platform
 from platforms.errors import InputError, SolverError
 from platforms.stewart import StewartPlatform, rotation_matrix
 from platforms.trajectory import PoseTrajectory
@@ -132,6 +133,24 @@ def test_jacobian_against_central_differences(hexapod, scale):
                    for e in np.eye(6)], axis=-1)
     np.testing.assert_allclose(J, fd, atol=1e-8)
     np.testing.assert_allclose(hexapod.jacobian(poses[0]), J[0], atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["hexapod-1.2m", "hexapod-24in"])
+def test_one_pose_gives_the_batched_doubles(name):
+    # A single pose takes its own path (the MPC's real-time step): it must give the same doubles
+    # as the same pose in a batch, from neutral to large rotations (yaw 1.5 rad, pitch 0.5 rad).
+    platform = load_platform(name)
+    poses = np.vstack([np.zeros(6), np.random.default_rng(7).uniform(-1, 1, (400, 6)) * [0.3, 0.3, 0.3, 0.5, 0.5, 1.5]])
+    L, J = platform.lengths_and_jacobian(poses)
+    assert np.array_equal(L, platform.leg_lengths(poses)) and np.array_equal(J, platform.jacobian(poses))
+    for k, pose in enumerate(poses):
+        lengths, jacobian = platform.lengths_and_jacobian(pose)
+        assert lengths.shape == (6,) and jacobian.shape == (6, 6)
+        assert np.array_equal(lengths, L[k]) and np.array_equal(jacobian, J[k]), k
+        assert np.array_equal(platform.leg_lengths(pose.tolist()), L[k])
+        assert np.array_equal(platform.jacobian(pose), J[k])
+    np.testing.assert_allclose(platform.leg_lengths(poses[5]), np.linalg.norm(platform.leg_vectors(poses[5]), axis=1),
+                               rtol=1e-15)
 
 
 def test_jacobian_translation_columns_are_unit_leg_vectors(hexapod):
@@ -516,9 +535,12 @@ def test_singular_geometry_rejected():
     (np.zeros((4, 7)), r"pose: expected shape \(6,\) or \(T, 6\), got \(4, 7\)"),
     (np.zeros((2, 3, 6)), r"pose: expected shape \(6,\) or \(T, 6\), got \(2, 3, 6\)"),
     (np.array([[0, 0, 0, 0, 0, 0], [0, 0, np.nan, 0, 0, 0]]), r"pose: expected finite values, got a non-finite value at sample 1"),
+    ([0, 0, 0, math.inf, 0, 0], r"pose: expected finite values, got a non-finite value$"),
+    ("abc", r"pose: expected numbers of shape \(6,\) or \(T, 6\), got 'abc'"),
 ])
 def test_pose_validation(hexapod, pose, pattern):
-    for method in (hexapod.leg_lengths, hexapod.jacobian, hexapod.leg_vectors, hexapod.within_stroke):
+    for method in (hexapod.leg_lengths, hexapod.jacobian, hexapod.lengths_and_jacobian, hexapod.leg_vectors,
+                   hexapod.within_stroke):
         with pytest.raises(InputError, match=pattern):
             method(pose)
 

@@ -1430,8 +1430,7 @@ class MPCWashout:
         a re-solve when they differ (None when they do not).
         """
         q0 = s[0:6]
-        J_now = self.platform.jacobian(q0)
-        L0 = self.platform.leg_lengths(q0)
+        L0, J_now = self.platform.lengths_and_jacobian(q0)
         A = self._A_dense
         r = self._rows
         nu, nb = self._nu, self.n_blocks
@@ -1455,8 +1454,9 @@ class MPCWashout:
         # pose, the legs' curvature errs the same way every step on a curved path, and a plan at
         # its bounds crept past them (the limiter acted on 93 samples of a 0.6-g surge then sway).
         q1 = self._Pq[0] @ s
-        exact_q = self.platform.leg_lengths(q1) - L0
-        exact_v = self.platform.jacobian(q1) @ (self._Pv[0] @ s)
+        L1, J1 = self.platform.lengths_and_jacobian(q1)
+        exact_q = L1 - L0
+        exact_v = J1 @ (self._Pv[0] @ s)
         push_q, push_v = exact_q - free_q[0], exact_v - free_v[0]  # the curvature: exact less linear
         free_q[0], free_v[0] = exact_q, exact_v
         free_r = self._Pv[:, 3:5, :] @ s    # (nb, 2)
@@ -1649,8 +1649,8 @@ class MPCWashout:
         """The exact legs at state ``s`` meet the stopping rows (``L + c v`` inside the limiter's box
         less half the plan's margin): braking from here stops inside that box."""
         q, qd = s[0:6], s[6:12]
-        legs = self.platform.leg_lengths(q)
-        reach = legs + self._c_stop * (self.platform.jacobian(q) @ qd)
+        legs, J = self.platform.lengths_and_jacobian(q)
+        reach = legs + self._c_stop * (J @ qd)
         m = 0.5 * self.stroke_margin
         return bool(np.all(reach <= self._box[1] - m) and np.all(reach >= self._box[0] + m))
 

@@ -506,12 +506,14 @@ class StewartPlatform:
         :meth:`_legs`, :func:`_norms` and :meth:`_jacobian_from` (the MPC's real-time step needs
         both at two poses a sample: 23 us against 130 us for the two calls, December 2026).
 
-        The same doubles as the batched path (tested): the joint product is NumPy's on the same
-        (3, 4) by (4, 6) shapes, and the rest the same IEEE operations in the same order, here in
-        Python floats (neither fuses a multiply-add). The three angles' sines and cosines come
-        from one NumPy call, as in :func:`_rotation`; :meth:`_jacobian_from` takes pitch's and
-        yaw's from calls of its own, which give the same doubles where NumPy's sine and cosine do
-        not depend on the array's length (on this machine they equal the C library's)."""
+        The same doubles as the batched path on a batch of one pose (tested): the joint product
+        is NumPy's on the same (3, 4) by (4, 6) shapes, and the rest the same IEEE operations in
+        the same order, here in Python floats (neither fuses a multiply-add). The three angles'
+        sines and cosines come from one NumPy call, as in :func:`_rotation`; :meth:`_jacobian_from`
+        takes pitch's and yaw's from calls of its own, which give the same doubles where NumPy's
+        sine and cosine do not depend on the array's length (on this machine they equal the C
+        library's). A longer batch agrees to rounding, and here exactly (its product is one BLAS
+        call over all rows)."""
         c, s = np.cos(q[3:]), np.sin(q[3:])  # as _rotation: the three angles at once
         cr, cp, cy = c.tolist()
         sr, sp, sy = s.tolist()

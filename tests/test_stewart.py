@@ -137,8 +137,9 @@ def test_jacobian_against_central_differences(hexapod, scale):
 
 @pytest.mark.parametrize("name", ["hexapod-1.2m", "hexapod-24in"])
 def test_one_pose_gives_the_batched_doubles(name):
-    # A single pose takes its own path (the MPC's real-time step): it must give the same doubles
-    # as the same pose in a batch, from neutral to large rotations (yaw 1.5 rad, pitch 0.5 rad).
+    # A single pose takes its own path (the MPC's real-time step): it must give the doubles of the
+    # same pose as a batch of one (the same joint product, so on any BLAS), from neutral to large
+    # rotations (yaw 1.5 rad, pitch 0.5 rad), and agree with a long batch to rounding.
     platform = load_platform(name)
     poses = np.vstack([np.zeros(6), np.random.default_rng(7).uniform(-1, 1, (400, 6)) * [0.3, 0.3, 0.3, 0.5, 0.5, 1.5]])
     L, J = platform.lengths_and_jacobian(poses)
@@ -146,9 +147,12 @@ def test_one_pose_gives_the_batched_doubles(name):
     for k, pose in enumerate(poses):
         lengths, jacobian = platform.lengths_and_jacobian(pose)
         assert lengths.shape == (6,) and jacobian.shape == (6, 6)
-        assert np.array_equal(lengths, L[k]) and np.array_equal(jacobian, J[k]), k
-        assert np.array_equal(platform.leg_lengths(pose.tolist()), L[k])
-        assert np.array_equal(platform.jacobian(pose), J[k])
+        L1, J1 = platform.lengths_and_jacobian(pose[None])
+        assert np.array_equal(lengths, L1[0]) and np.array_equal(jacobian, J1[0]), k
+        assert np.array_equal(platform.leg_lengths(pose.tolist()), L1[0])
+        assert np.array_equal(platform.jacobian(pose), J1[0])
+        np.testing.assert_allclose(lengths, L[k], rtol=1e-15)
+        np.testing.assert_allclose(jacobian, J[k], rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(platform.leg_lengths(poses[5]), np.linalg.norm(platform.leg_vectors(poses[5]), axis=1),
                                rtol=1e-15)
 

@@ -624,11 +624,7 @@ class StewartPlatform:
         where ``E = [Rz Ry e_x, Rz e_y, e_z]`` maps ZYX Euler-angle rates to the angular velocity in
         the base frame (``dR/dq_k p = E[:, k] x (R p)``). E, hence J, is singular at pitch = ±90°.
         """
-        q, single = _as_pose(pose)
-        if single:
-            return self._one_pose(q[0])[1]
-        legs = self._legs(q)
-        return np.ascontiguousarray(self._jacobian_from(q, legs, _norms(legs)))
+        return self.lengths_and_jacobian(pose)[1]
 
     def lengths_and_jacobian(self, pose) -> tuple[np.ndarray, np.ndarray]:
         """Leg lengths and Jacobian from one inverse kinematics.

@@ -427,21 +427,19 @@ def test_the_phase_lock_moves_the_phase_not_the_rate():
 
 
 def test_a_sender_that_restarts_its_clock_is_followed_again_after_the_fade():
-    # One far-future time stamp, or a sender restarted at t = 0, made every later packet "stale":
-    # the platform faded to neutral and never engaged again for the rest of the session.
+    # A sender restarted at t = 0 made every later packet "stale": the platform faded to neutral
+    # and never engaged again for the rest of the session.
     rx = Receiver()
     with _serving(rx, _config(rx, ramp_s=0.3, fade_s=0.3)) as (run, tx):
-        seq = _send_motion(tx, run.address, 100.0, 1.0, 0)
-        tx.sendto(encode_native(1e12, (0.0, 0.0, -G), (0.0, 0.0, 0.0), seq), run.address)
-        seq = _send_motion(tx, run.address, 101.0, 1.5, seq + 1)  # stale after the far-future one
+        seq = _send_motion(tx, run.address, 100.0, 1.5, 0)
         _send_motion(tx, run.address, 0.0, 1.5, seq)  # the sender restarted
     out, legs = _legs_sequence(rx)
     _assert_envelope(legs, run.server.dt_out)
     engaged = np.array([bool(o["flags"] & P.FLAG_ENGAGED) for o in out])
     switches = np.flatnonzero(np.diff(engaged.astype(int)))
-    assert len(switches) >= 4, switches  # engaged, lost after 1e12, engaged again, lost, engaged again
-    # Stale only for the loss timeout and the fade after each (about 50 packets each), not the 300 after them.
-    assert 0 < run.server.stats.dropped["stale"] < 150
+    assert len(switches) == 4, switches  # engaged, lost at the restart, engaged again, faded out at the stop
+    # Stale only for the loss timeout and the fade (about 50 packets), not the 150 after the restart.
+    assert 0 < run.server.stats.dropped["stale"] < 100
 
 
 def test_a_stop_waits_for_a_fade_longer_than_the_stop_timeout():
@@ -751,3 +749,146 @@ def test_phase_lock_steps_just_after_each_packet(lock):
         assert np.median(waits) < 2.5e-3   # steps right after the packets
     else:
         assert np.median(waits) > 2.5e-3   # on the 10-ms grid, about 5 ms after the packets
+
+
+def test_one_far_future_time_stamp_is_dropped_and_a_clock_that_jumps_ahead_is_followed():
+    # One packet stamped 1e12 s was taken: every later packet of the sender was "stale" until the
+    # telemetry counted as lost and the platform had faded to neutral.
+    from cueing.server.server import FUTURE_CONFIRM
+
+    rx = Receiver()
+    with _serving(rx, _config(rx, ramp_s=0.3, fade_s=0.3)) as (run, tx):
+        seq = _send_motion(tx, run.address, 100.0, 1.0, 0)
+        tx.sendto(encode_native(1e12, (0.0, 0.0, -G), (0.0, 0.0, 0.0), seq), run.address)
+        seq = _send_motion(tx, run.address, 101.0, 1.0, seq + 1)
+        _send_motion(tx, run.address, 500.0, 1.0, seq)  # the sender's clock jumped ahead 398 s
+        stats = run.server.stats
+        dropped, losses, resyncs = dict(stats.dropped), stats.losses, stats.resyncs
+    assert dropped["future"] == 1 + (FUTURE_CONFIRM - 1) and dropped["stale"] == 0
+    assert (losses, resyncs) == (0, 1)
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    engaged = np.array([bool(o["flags"] & P.FLAG_ENGAGED) for o in out])
+    assert len(np.flatnonzero(np.diff(engaged.astype(int)))) == 2  # engaged once, faded out at the stop
+
+
+def _serve_in_a_process(tmp_path, port, rx, *options, preexec_fn=None):
+    """``cueing serve`` in its own process, on ``port``, its commands to ``rx``; started once it says so."""
+    import subprocess
+
+    command = [sys.executable, "-c", "import sys; from cueing.cli import main; sys.exit(main())", "serve",
+               "--input", f"native://127.0.0.1:{port}", "--output", rx.url, "--format", "legs-bin",
+               "--ramp", "0.3", "--fade", "0.5", "--quiet", "--stats", "--log", str(tmp_path / "session"), *options]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=preexec_fn)
+    assert "cueing serve:" in process.stderr.readline()
+    return process
+
+
+def _free_port() -> int:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    return port
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_a_stop_signal_fades_to_neutral_and_exits_with_its_status(tmp_path, signame):
+    # SIGHUP (a closed terminal, a dropped ssh session) closed the sockets with the platform
+    # mid-stroke, its legs moving at 0.25-0.39 m/s; SIGINT and SIGTERM faded out but exited 0.
+    import signal
+
+    signum = getattr(signal, signame, None)
+    if signum is None:
+        pytest.skip(f"no {signame} here")
+    rx, port = Receiver(), _free_port()
+    process = _serve_in_a_process(tmp_path, port, rx)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, ("127.0.0.1", port), 0.0, 1.2, 0, scale=2.0)
+        process.send_signal(signum)
+        _send_motion(tx, ("127.0.0.1", port), 1.2, 0.5, 120, scale=2.0)  # telemetry goes on during the stop
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        tx.close()
+        rx.close()
+    assert process.returncode == 128 + signum, err
+    assert "the platform was left at neutral and at rest" in err and "packets received" in out
+    commands, legs = _legs_sequence(rx)
+    _assert_envelope(legs, 0.01)
+    assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9 and np.abs(legs[-1] - legs[-2]).max() < 1e-9
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.02  # the premise: it was moving
+    assert commands[-1]["flags"] & P.FLAG_STOPPING
+    assert json.loads((tmp_path / "session" / "session.json").read_text())["valid"] > 100
+
+
+def test_run_in_the_main_thread_takes_a_ctrl_c_as_a_stop():
+    # Under Python's default handling a Ctrl-C raised KeyboardInterrupt inside run(), which closed
+    # the sockets with the platform 0.16 m of leg from neutral and moving.
+    import os
+    import signal
+
+    rx = Receiver()
+    server = MotionServer(_config(rx, ramp_s=0.3, fade_s=0.5))
+    address = server.input_address
+
+    def telemetry():
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        _send_motion(tx, address, 0.0, 1.2, 0, scale=2.0)
+        os.kill(os.getpid(), signal.SIGINT)
+        _send_motion(tx, address, 1.2, 0.5, 120, scale=2.0)
+        tx.close()
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    sender = threading.Thread(target=telemetry)
+    sender.start()
+    try:
+        server.run(20.0)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C came out of run() instead of stopping it")
+    finally:
+        sender.join()
+        signal.signal(signal.SIGINT, previous)
+        rx.close()
+    assert server.stop_signal == signal.SIGINT and server.at_neutral
+    assert signal.getsignal(signal.SIGINT) is previous
+    _, legs = _legs_sequence(rx)
+    _assert_envelope(legs, server.dt_out)
+    assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.02
+
+
+def test_a_session_log_that_cannot_be_written_stops_the_session_at_neutral(tmp_path):
+    # A full disk (here: files limited to 16 kB, EFBIG as ENOSPC would give) raised out of run()
+    # mid-motion: a double traceback, no session.json, the platform left 0.15 m from neutral.
+    resource = pytest.importorskip("resource")
+    import signal
+
+    def limit_files():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (16 * 1024, 16 * 1024))
+
+    rx, port = Receiver(), _free_port()
+    process = _serve_in_a_process(tmp_path, port, rx, preexec_fn=limit_files)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        seq = 0
+        while process.poll() is None and seq < 1500:  # the logs pass 16 kB within about 2 s
+            seq = _send_motion(tx, ("127.0.0.1", port), seq / 100.0, 0.5, seq, scale=2.0)
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        tx.close()
+        rx.close()
+    assert process.returncode == 2, err
+    assert "log: writing the session log" in err and "File too large" in err and "Traceback" not in err
+    _, legs = _legs_sequence(rx)
+    _assert_envelope(legs, 0.01)
+    assert np.abs(legs[-1] - PLATFORM.neutral_legs).max() < 1e-9
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.02
+    session = json.loads((tmp_path / "session" / "session.json").read_text())
+    assert "File too large" in session["log_error"] and session["valid"] > 0

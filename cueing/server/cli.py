@@ -106,8 +106,9 @@ def naming_path_options(args):
 
 
 def serve_command(args) -> int:
-    """Run ``cueing serve`` with parsed ``args``; SIGINT/SIGTERM return the platform to neutral and exit."""
-    from cueing.cli import naming_options
+    """Run ``cueing serve`` with parsed ``args``; SIGINT, SIGTERM and SIGHUP return the platform to
+    neutral and exit with the signal's status (128 + its number)."""
+    from cueing.cli import STOP_SIGNALS, naming_options
     from cueing.server.server import MotionServer, ServerConfig
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -129,9 +130,10 @@ def serve_command(args) -> int:
         print(f"template ranges: {ranges}", file=sys.stderr, flush=True)
 
     def handler(signum, frame):
-        server.stop()
+        server.stop(signum)
 
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    # Every signal that stops a command (a closed terminal's SIGHUP too) fades to neutral first.
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, *STOP_SIGNALS)}
     try:
         server.run(args.duration)
     finally:
@@ -139,4 +141,11 @@ def serve_command(args) -> int:
             signal.signal(s, h)
     if args.stats:
         print(server.stats_text())
-    return 0
+    if server.stop_signal is None:
+        return 0
+    where = f"; the session log is in {config.log_dir}" if config.log_dir else ""
+    state = "at neutral and at rest" if server.at_neutral else "NOT at neutral (the stop timed out)"
+    signum = server.stop_signal
+    name = "interrupted" if signum == signal.SIGINT else f"stopped by {signal.Signals(signum).name}"
+    print(f"cueing serve: {name}; the platform was left {state}{where}", file=sys.stderr)
+    return 128 + signum

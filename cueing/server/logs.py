@@ -15,12 +15,16 @@ bit for bit):
   verdict (``ok`` or a drop reason), the packet's own time and the decoded values (empty when
   dropped).
 
+A write that fails (a full disk) is kept in :attr:`SessionLog.error` and ends the writing (the
+files hold what was written before it); the server then stops the session.
+
 ``cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv --platform-at-rest`` scores the session
 (the platform was at rest at neutral when the session began, so the simulator's pilot starts there).
 """
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -63,6 +67,7 @@ class SessionLog:
         self._inputs = self._open(self.inputs_path, "# cueing serve input log: every datagram received",
                                   INPUT_COLUMNS)
         self._files = (self._vehicle, self._pose, self._legs, self._inputs)
+        self.error: OSError | None = None  #: the first write that failed; nothing is written after it
 
     @staticmethod
     def _open(path: Path, comment: str, columns):
@@ -72,27 +77,61 @@ class SessionLog:
         return f
 
     def vehicle(self, t: float, x) -> None:
-        self._vehicle.write(f"{t!r},{x[0]!r},{x[1]!r},{x[2]!r},{x[3]!r},{x[4]!r},{x[5]!r}\n")
+        self._write(self._vehicle, f"{t!r},{x[0]!r},{x[1]!r},{x[2]!r},{x[3]!r},{x[4]!r},{x[5]!r}\n")
 
     def command(self, t: float, pose, legs) -> None:
-        self._pose.write(f"{t!r},{pose[0]!r},{pose[1]!r},{pose[2]!r},{pose[3]!r},{pose[4]!r},{pose[5]!r}\n")
-        self._legs.write(f"{t!r},{legs[0]!r},{legs[1]!r},{legs[2]!r},{legs[3]!r},{legs[4]!r},{legs[5]!r}\n")
+        self._write(self._pose, f"{t!r},{pose[0]!r},{pose[1]!r},{pose[2]!r},{pose[3]!r},{pose[4]!r},{pose[5]!r}\n")
+        self._write(self._legs, f"{t!r},{legs[0]!r},{legs[1]!r},{legs[2]!r},{legs[3]!r},{legs[4]!r},{legs[5]!r}\n")
 
     def packet(self, arrival: float, source: str, size: int, verdict: str, sample=None) -> None:
         if sample is None:
-            self._inputs.write(f"{arrival!r},{source},{size},{verdict},,,,,,,\n")
+            self._write(self._inputs, f"{arrival!r},{source},{size},{verdict},,,,,,,\n")
         else:
             t = "" if sample.t is None else repr(sample.t)
             f, w = sample.force, sample.rates
-            self._inputs.write(f"{arrival!r},{source},{size},{verdict},{t},{f[0]!r},{f[1]!r},{f[2]!r},"
-                               f"{w[0]!r},{w[1]!r},{w[2]!r}\n")
+            self._write(self._inputs, f"{arrival!r},{source},{size},{verdict},{t},{f[0]!r},{f[1]!r},{f[2]!r},"
+                                      f"{w[0]!r},{w[1]!r},{w[2]!r}\n")
+
+    def _write(self, file, line: str) -> None:
+        if self.error is None:
+            try:
+                file.write(line)
+            except OSError as error:
+                self._failed(error)
+
+    def _failed(self, error: OSError) -> None:
+        """Keep the first failure and close the files (what they could take is on disk)."""
+        if self.error is None:
+            self.error = error
+        for f in self._files:
+            try:
+                f.close()
+            except OSError:
+                pass
 
     def flush(self) -> None:
-        for f in self._files:
-            f.flush()
+        if self.error is None:
+            try:
+                for f in self._files:
+                    f.flush()
+            except OSError as error:
+                self._failed(error)
 
     def close(self) -> None:
+        self.flush()
         for f in self._files:
-            if not f.closed:
-                f.flush()
+            try:
                 f.close()
+            except OSError as error:
+                self._failed(error)
+
+    def write_summary(self, summary: dict) -> None:
+        """``session.json``: the server's figures of the session, also after a failed write (it
+        says what happened); a failure here is kept in :attr:`error` too."""
+        if self.error is not None:
+            summary = {**summary, "log_error": str(self.error)}
+        try:
+            (self.directory / "session.json").write_text(json.dumps(summary, indent=2))
+        except OSError as error:
+            if self.error is None:
+                self.error = error

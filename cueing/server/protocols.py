@@ -97,7 +97,7 @@ from cueing.washout.limiter import pose_reach
 FOOT = 0.3048
 
 #: Drop reasons, in the order the statistics print them.
-DROP_REASONS = ("source", "size", "format", "version", "nonfinite", "range", "stale", "duplicate")
+DROP_REASONS = ("source", "size", "format", "version", "nonfinite", "range", "stale", "future", "duplicate")
 
 
 class PacketError(Exception):

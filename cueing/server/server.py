@@ -30,7 +30,7 @@ Safety design
 - **Bad packets are drops, never crashes.** Decoders raise only :class:`PacketError` (any other
   exception from a decoder is counted as ``format``); every datagram is counted as valid or by its
   drop reason (``source``, ``size``, ``format``, ``version``, ``nonfinite``, ``range``, ``stale``
-  for time going backwards or reordered, ``duplicate``).
+  for time going backwards or reordered, ``future`` for time running ahead, ``duplicate``).
 - **Engagement** ``e`` in [0, 1] moves at ``1 / ramp_s`` towards 1 while telemetry is fresh, and at
   ``1 / fade_s`` towards 0 when no valid packet came for ``loss_timeout_s`` or a stop was asked
   for. With ``g = 3 e^2 - 2 e^3`` (smooth at both ends) the filter is fed ``rest + g (sample - rest)``
@@ -43,11 +43,19 @@ Safety design
   steps are evenly spaced however the packets come. The output ticks at the output rate on the
   same clock; at equal rates a tick sends the step just taken, at other rates the filter pose one
   filter step back, linearly interpolated (no staircase). A packet's own time (``native``) orders
-  packets (older or equal: ``stale``/``duplicate``); the times of a sender that restarted, or of
-  one far-future packet, are accepted again once the telemetry is lost and faded out. How far
-  packet time strays from arrival time is only counted (``resyncs``: more than ``resync_s``
-  beyond the fastest path seen). Packets without a time (FlightGear, X-Plane) are ordered by
-  arrival; a byte-identical repeat is counted as ``duplicate`` but keeps the link alive.
+  packets (older or equal: ``stale``/``duplicate``); the times of a sender that restarted are
+  accepted again once the telemetry is lost and faded out. A packet whose time runs ahead of
+  real time by more than ``resync_s`` (against the fastest path seen) is dropped as ``future``
+  unless :data:`FUTURE_CONFIRM` in a row agree on the new time base: one far-future time stamp
+  made every later packet of the sender stale until a loss, a sender whose clock jumped ahead
+  is followed. A sender lagging further behind re-fixes the offset (``resyncs``). Packets
+  without a time (FlightGear, X-Plane) are ordered by arrival; a byte-identical repeat is
+  counted as ``duplicate`` but keeps the link alive.
+- **Stops.** :meth:`MotionServer.stop`, the end of ``duration``, and in the main thread SIGINT,
+  SIGTERM and SIGHUP where they still have Python's default handling (``cueing serve`` sets its
+  own, the same), fade to neutral as above; a Ctrl-C that raised mid-loop, or a terminal closed,
+  used to close the sockets with the platform mid-stroke. A session log that cannot be written
+  (a full disk) stops the session the same way, and :meth:`~MotionServer.run` then raises.
 - Binds 127.0.0.1 unless the input URL names another address.
 """
 
@@ -55,11 +63,12 @@ from __future__ import annotations
 
 import collections
 import ipaddress
-import json
 import math
 import select
+import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass, field, replace
 
@@ -96,6 +105,9 @@ MIN_RATE_HZ = 10.0
 #: 104-120 Hz sender made the commands 4-10 % too frequent; now 1 % at most). One period of drift
 #: is enough to close any phase error, whose wait is less than a period.
 LOCK_STEP = 0.1
+#: Packets in a row whose times agree on a time base ahead of real time that make it the sender's
+#: (fewer are dropped as ``future``): a clock that jumped ahead, not one stray time stamp.
+FUTURE_CONFIRM = 3
 LOCK_WINDOW = 100
 LOCK_DRIFT = 1.0
 #: Shortest real interval between two commands, as a share of the output period: no burst after a
@@ -320,6 +332,7 @@ class MotionServer:
         self.step_times = collections.deque(maxlen=200_000)
         self.latencies = collections.deque(maxlen=200_000)
         self._stop_requested = False
+        self.stop_signal: int | None = None  # the first signal that asked for the stop (see stop)
         self.filter_error: str | None = None  # the first exception a washout's step raised
         self._closed = False
         self._open_sockets()  # first: a start that fails on an address leaves no session files behind
@@ -415,6 +428,7 @@ class MotionServer:
         self._last_packet_t = None
         self._last_bytes = None
         self._offset = None
+        self._ahead = None  # (lag, time, count) of the packets in a row ahead of real time (dropped)
         self._lost = True
         self._filter_clean = True
         self._input_seq = 0
@@ -425,9 +439,25 @@ class MotionServer:
 
     # ------------------------------------------------------------------ control
 
-    def stop(self) -> None:
-        """Ask the server to return to neutral and exit (thread- and signal-safe)."""
+    def stop(self, signum: int | None = None) -> None:
+        """Ask the server to return to neutral and exit (thread- and signal-safe); ``signum``: the
+        signal that asked, kept in :attr:`stop_signal` (the first one)."""
+        if signum is not None and self.stop_signal is None:
+            self.stop_signal = int(signum)
         self._stop_requested = True
+
+    def _stop_on_signals(self) -> dict:
+        """Take SIGINT, SIGTERM and SIGHUP as :meth:`stop` where they have Python's default
+        handling (a KeyboardInterrupt, or the process's end) and this is the main thread; the
+        handlers replaced, to put back."""
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+        replaced = {}
+        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+            s = getattr(signal, name, None)
+            if s is not None and signal.getsignal(s) in (signal.default_int_handler, signal.SIG_DFL):
+                replaced[s] = signal.signal(s, lambda signum, frame: self.stop(signum))
+        return replaced
 
     @property
     def stopping(self) -> bool:
@@ -451,6 +481,7 @@ class MotionServer:
         sock = self.sock
         readable = [sock]
         lock = self.config.phase_lock and abs(dt_out - dt_f) < 1e-12
+        replaced = self._stop_on_signals()
         try:
             while True:
                 now = clock() - t0
@@ -509,13 +540,21 @@ class MotionServer:
                     if self.log:
                         self.log.flush()
                     next_flush = now + self.config.flush_s
+                if self.log is not None and self.log.error is not None:
+                    self._stop_requested = True  # the session is no longer recorded: back to neutral
                 if self.config.status and now >= next_status:
                     self._print_status(now)
                     next_status = now + 1.0
         finally:
+            for s, handler in replaced.items():
+                signal.signal(s, handler)
             self.close()
             if self.config.status:
                 sys.stderr.write("\n")
+        if self.log is not None and self.log.error is not None:
+            raise CueingError(f"log: writing the session log in {str(self.log.directory)!r} failed "
+                              f"({self.log.error}); the platform was brought back to neutral within its limits and "
+                              f"the session stopped (what was written before it is kept)")
         if self.filter_error is not None:
             raise CueingError(f"washout: its step raised {self.filter_error}; the platform was brought back to "
                               f"neutral within its limits and the session stopped ({self.stats.filter_errors} "
@@ -555,7 +594,12 @@ class MotionServer:
         self.out_sock.close()
         if self.log:
             self.log.close()
-            (self.log.directory / "session.json").write_text(json.dumps(self.stats_summary(), indent=2))
+            self.log.write_summary(self.stats_summary())
+
+    @property
+    def at_neutral(self) -> bool:
+        """The commands have faded out and the last one left the legs at neutral and at rest."""
+        return self._at_neutral()
 
     def _at_neutral(self) -> bool:
         if self.engagement > 0.0:
@@ -589,10 +633,20 @@ class MotionServer:
                 self._last_packet_t = self._offset = None
             if self._last_packet_t is not None and sample.t <= self._last_packet_t:
                 return self._drop("duplicate" if sample.t == self._last_packet_t else "stale", arrival, addr, len(data))
-            self._last_packet_t = sample.t
             # packet time -> session time: offset = the fastest path seen (so a sample is never in
             # the future), re-fixed when the sender strays from real time by more than resync_s
             lag = arrival - sample.t
+            if self._offset is not None and lag < self._offset - self.config.resync_s:
+                ahead = self._ahead
+                along = ahead is not None and abs(lag - ahead[0]) <= self.config.resync_s and sample.t > ahead[1]
+                count = ahead[2] + 1 if along else 1
+                if count < FUTURE_CONFIRM:
+                    self._ahead = (lag, sample.t, count)
+                    return self._drop("future", arrival, addr, len(data))
+                self.stats.resyncs += 1  # the sender's clock jumped ahead: its new time base
+                self._offset = lag
+            self._ahead = None
+            self._last_packet_t = sample.t
             if self._offset is None or lag < self._offset:
                 self._offset = lag
             elif lag - self._offset > self.config.resync_s:

@@ -276,6 +276,26 @@ def test_bad_parameters_are_input_errors(kwargs, match):
         tune(SMALL, budget=20, **QUIET, **kwargs)
 
 
+@pytest.mark.parametrize("workers", [0, -2, 2.5, True, "2"])
+def test_a_worker_count_that_is_no_positive_whole_number_is_refused(workers):
+    with pytest.raises(InputError, match=rf"workers: expected a positive whole number of processes, got {workers!r}"):
+        tune(SMALL, budget=20, progress=False, workers=workers)
+
+
+def test_a_pool_of_more_workers_than_the_cores_can_share_is_refused():
+    # 100000 workers forked thousands of processes, each perceiving the maneuvers in its
+    # initializer, before the first candidate, and kept a 2-core machine loaded for minutes.
+    import os
+
+    from cueing.tuning.backends import MAX_WORKERS_PER_CORE
+
+    most = MAX_WORKERS_PER_CORE * len(os.sched_getaffinity(0))
+    with pytest.raises(InputError, match=rf"workers: expected at most {most} local processes .* got 100000"):
+        tune(SMALL, budget=20, progress=False, workers=100000)
+    with pytest.raises(InputError, match=rf"got {most + 1};"):
+        tune(SMALL, budget=20, progress=False, workers=most + 1)
+
+
 def test_the_pivot_may_be_fixed_at_the_head_itself():
     # Its range [0, 1] includes 1 (the head), unlike the tilt's angle limit, which must stay below pi / 2.
     space = ParameterSpace(fixed=resolve_free(ClassicalParams(), fixed={"tilt.pivot": 1.0}))

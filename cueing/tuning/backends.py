@@ -97,14 +97,32 @@ class DaskBackend:
             self.client.close()
 
 
-def make_backend(ctx: Context, workers: int | None = None, scheduler=None):
-    """The backend for ``workers`` (None: every core; 1: serial) or a Dask ``scheduler``."""
-    if scheduler is not None:
-        return DaskBackend(ctx, scheduler)
+#: Local worker processes per usable core at most: more only share the cores (the scoring is CPU
+#: bound), at about 100 MB each, and a pool forks all of its workers at its start (100000 asked
+#: for forked thousands before the first candidate, and loaded a 2-core machine for minutes).
+MAX_WORKERS_PER_CORE = 4
+
+
+def worker_count(workers: int | None) -> int:
+    """The local worker processes for ``workers`` (None: every usable core), checked: a whole
+    number from 1 to :data:`MAX_WORKERS_PER_CORE` per usable core."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        return cores
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers: expected a positive whole number of processes, got {workers!r}")
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise InputError(f"workers: expected at most {MAX_WORKERS_PER_CORE * cores} local processes "
+                         f"({MAX_WORKERS_PER_CORE} per usable core, {cores} here: more only share them), got "
+                         f"{workers!r}; for more machines, a Dask scheduler")
+    return workers
+
+
+def make_backend(ctx: Context, workers: int | None = None, scheduler=None):
+    """The backend for ``workers`` (:func:`worker_count`; 1: serial) or a Dask ``scheduler``."""
+    if scheduler is not None:
+        return DaskBackend(ctx, scheduler)
+    workers = worker_count(workers)
     if workers == 1:
         return SerialBackend(ctx)
     return ProcessBackend(ctx, workers)

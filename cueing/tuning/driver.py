@@ -415,6 +415,8 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
         seed = int(np.random.SeedSequence().entropy % (2**31))
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise InputError(f"seed: expected a non-negative whole number, got {seed!r}")
+    if scheduler is None:
+        backends.worker_count(workers)  # before the maneuvers' first scores, not after
 
     default_split = maneuvers is None
     names, motions = _load(DEFAULT_TUNING if default_split else maneuvers, "maneuvers")

@@ -297,12 +297,35 @@ def test_rotational_stiffening_steps_as_it_runs_and_is_checked():
     washout = ClassicalWashout(params, platform=PLATFORM)
     trajectory = _assert_steps_as_it_runs(washout, motion)
     assert washout.limiter.limited_count == 0 and np.abs(trajectory.pose[:, 3]).max() > 0.01
-    for bad in (0.0, -1.0, float("nan"), True, "stiff"):
-        with pytest.raises(InputError, match=r"pitch.stiffening_excursion: expected a value > 0 \[rad\]"):
+    for bad in (0.0, -1.0, float("nan"), True, "stiff", 1e-170):  # 1e-170 divided by zero
+        with pytest.raises(InputError, match=r"pitch.stiffening_excursion: expected a value >= 0.0001 \[rad\]"):
             ClassicalParams(pitch=RotationalChannel(stiffening_excursion=bad))
     for excursion in (0.05, math.inf):
         params = ClassicalParams(roll=RotationalChannel(stiffening_excursion=excursion))
         assert ClassicalParams.from_dict(params.to_dict()).roll.stiffening_excursion == excursion
+
+
+@pytest.mark.parametrize("channel, field, value, match", [
+    ("sway", "hp_omega", 1e200, r"sway.hp_omega: expected at most 1000 \[rad/s\], got 1e\+200"),  # overflowed
+    ("roll", "hp_omega", 1e200, r"roll.hp_omega: expected at most 1000 \[rad/s\]"),
+    ("surge", "hp_omega_b", 1001.0, r"surge.hp_omega_b: expected at most 1000 \[rad/s\]"),
+    ("tilt", "lp_omega", 1e200, r"tilt.lp_omega: expected at most 1000 \[rad/s\]"),
+    ("sway", "hp_zeta", 1e300, r"sway.hp_zeta: expected at most 100 \[-\]"),  # NaN coefficients, silently
+    ("tilt", "lp_zeta", 101.0, r"tilt.lp_zeta: expected at most 100 \[-\]"),
+])
+def test_filter_constants_beyond_any_washout_are_refused(channel, field, value, match):
+    import dataclasses
+
+    default = getattr(ClassicalParams(), channel)
+    with pytest.raises(InputError, match=match):
+        ClassicalParams(**{channel: dataclasses.replace(default, **{field: value})})
+    # At the bounds the discretised filters are finite, and a step stays finite and inside.
+    at_bound = 1000.0 if "omega" in field else 100.0
+    params = ClassicalParams(**{channel: dataclasses.replace(default, **{field: at_bound})})
+    washout = ClassicalWashout(params, platform=PLATFORM)
+    t = np.arange(0, 2, 0.01)
+    pose = washout.run(_motion(t, fy=np.where(t > 0.5, 2.0, 0.0), wx=np.where(t > 0.5, 0.1, 0.0))).pose
+    assert np.isfinite(pose).all()
 
 
 def test_rotation_washes_out(washout):

@@ -514,6 +514,11 @@ def test_weights_round_trip_through_toml(tmp_path):
         MPCWeights.from_toml(tmp_path / "bad.toml")
     with pytest.raises(InputError):
         MPCWeights(position=-1.0)
+    # A neck weight of 1e100 made OSQP refuse the problem at its set-up, a traceback.
+    (tmp_path / "huge.toml").write_text("neck = 1e100\n")
+    with pytest.raises(InputError, match=r"neck: expected at most 1e\+06 \(the weights are relative\), got 1e\+100"):
+        MPCWeights.from_toml(tmp_path / "huge.toml")
+    assert MPCWeights(neck=1e6).neck == 1e6
 
 
 @pytest.mark.parametrize("options, message", [({"n_blocks": 12.5}, "n_blocks: expected a whole number >= 2"),

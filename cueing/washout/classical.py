@@ -45,17 +45,30 @@ from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 
+#: Largest break frequency [rad/s] and damping ratio [-] of a channel's filters, and smallest
+#: stiffening excursion [m or rad]: far beyond any washout (a 1000-rad/s filter is 160 Hz, above
+#: the Nyquist frequency of a 100-Hz filter), and where the discretised filters stay finite
+#: (hp_omega = 1e200 overflowed, hp_zeta = 1e300 gave NaN coefficients and a washout stuck at
+#: neutral without a word, an excursion of 1e-170 divided by zero).
+MAX_BREAK_FREQUENCY = 1000.0
+MAX_DAMPING = 100.0
+MIN_EXCURSION = 1e-4
+_MAXIMA = {"hp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_omega_b": (MAX_BREAK_FREQUENCY, "rad/s"),
+           "lp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_zeta": (MAX_DAMPING, "-"), "lp_zeta": (MAX_DAMPING, "-")}
+
+
 def _check_channel(channel, name, fields_positive, fields_nonnegative):
-    for f in fields_positive:
-        validation.positive(getattr(channel, f), f"{name}.{f}")
-    for f in fields_nonnegative:
-        validation.positive(getattr(channel, f), f"{name}.{f}", allow_zero=True)
+    for f in fields_positive + fields_nonnegative:
+        v = validation.positive(getattr(channel, f), f"{name}.{f}", allow_zero=f in fields_nonnegative)
+        if f in _MAXIMA and v > _MAXIMA[f][0]:
+            most, unit = _MAXIMA[f]
+            raise InputError(f"{name}.{f}: expected at most {most:g} [{unit}], got {getattr(channel, f)!r}")
 
 
 def _check_excursion(e, name: str, unit: str) -> None:
-    if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e > 0 and not math.isnan(e)):
-        raise InputError(f"{name}.stiffening_excursion: expected a value > 0 [{unit}] (inf: none, a linear "
-                         f"washout), got {e!r}")
+    if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e >= MIN_EXCURSION and not math.isnan(e)):
+        raise InputError(f"{name}.stiffening_excursion: expected a value >= {MIN_EXCURSION:g} [{unit}] (inf: none, "
+                         f"a linear washout), got {e!r}")
 
 
 class _Stiffening:

@@ -132,6 +132,11 @@ ADAPTIVE_LAG, ADAPTIVE_WINDOW, ADAPTIVE_PRIOR = 0.2, 3.0, 12.0
 ADAPTIVE_OSCILLATION_RMS, ADAPTIVE_MIN_FREQUENCY = 1.0, 0.75
 
 
+#: Largest weight of :class:`MPCWeights` [-]: they are relative, and a neck weight of 1e100 made
+#: OSQP refuse the problem data at its set-up (a traceback; 1e10 still ran).
+MAX_WEIGHT = 1e6
+
+
 @dataclass(frozen=True)
 class MPCWeights(toml_io.TomlParams):
     """Weights of the MPC's cost; every field >= 0.
@@ -189,6 +194,8 @@ class MPCWeights(toml_io.TomlParams):
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"{f.name}: expected a number >= 0, got {value!r}")
             validation.positive(value, f.name, allow_zero=True)
+            if value > MAX_WEIGHT:
+                raise InputError(f"{f.name}: expected at most {MAX_WEIGHT:g} (the weights are relative), got {value!r}")
             object.__setattr__(self, f.name, float(value))
 
     def channel_weights(self) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import math
 import os
 import re
@@ -14,6 +15,9 @@ import threading
 from cueing.errors import InputError, ToolkitError
 
 SIGPIPE_STATUS = 128 + 13
+#: Write errors of the machine, not of the command: a full disk or quota, a file too large, a
+#: read-only file system.
+_FULL_OR_READ_ONLY = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
 #: Signals that stop a command as Ctrl-C does (``timeout``, a CI job cancelled, a terminal closed):
 #: raised as :class:`Terminated`, so that children are ended and checkpoints kept on the way out.
 STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
@@ -562,6 +566,12 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return SIGPIPE_STATUS
     except OSError as error:
+        if error.filename is None and error.errno in _FULL_OR_READ_ONLY:
+            # A write that failed where the file was flushed, not where it was named (`--json
+            # /dev/full`, a full disk): the system's reason is the message.
+            print(f"cueing: error: writing an output failed: {error.strerror or error}; what was written before "
+                  "it is kept", file=sys.stderr)
+            return 2
         if error.filename is None:
             raise  # not a path of the user's: a real failure
         # A path the user gave that cannot be read or written: --out naming a file, --params a

@@ -633,3 +633,11 @@ def test_a_ctrl_c_that_an_import_turned_into_an_import_error_is_a_clean_stop(mon
     monkeypatch.setattr(cli, "_maneuvers_list", broken_import)
     with pytest.raises(ImportError):
         main(["maneuvers", "list"])
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_a_full_disk_is_one_line_not_a_traceback(capsys):
+    # The write fails where the file is flushed, so the OSError names no file: it was re-raised.
+    assert main(["maneuvers", "export", "seed-common-lateral-force", "/dev/full"]) == 2
+    assert capsys.readouterr().err == ("cueing: error: writing an output failed: No space left on device; what was "
+                                       "written before it is kept\n")

@@ -393,6 +393,18 @@ def test_the_reports_time_histories_are_scored_as_the_tune_scored(seat, tmp_path
     assert (after.seat_command is None) == (seat == "none")
 
 
+def test_a_motionless_maneuver_is_tuned_and_reported_without_a_division_by_zero(tmp_path):
+    # Its start cost is 0: the report's per-channel shares divided by it, after the search and the
+    # result files (a ZeroDivisionError, no report.md; --resume failed the same way).
+    from cueing.tuning.report import write_report
+
+    still = {"still": _motion(2.0), "sway-doublet": SWAY}
+    result = tune(still, free=FREE, budget=10, popsize=5, **QUIET)
+    assert result.before["still"]["total"] == 0.0 == result.after["still"]["total"]
+    text = write_report(result, tmp_path, motions=still).read_text()
+    assert "| still |" in text and (tmp_path / "channels.png").stat().st_size > 1000
+
+
 def test_report_has_figures_and_plots(small_tune, tmp_path):
     from cueing.tuning.report import write_report
 

@@ -89,8 +89,12 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
     #    start cost, averaged over the tuning (and held-out) maneuvers.
     fig, axes = plt.subplots(1, 2 if result.held_out else 1, figsize=(12 if result.held_out else 7, 4), squeeze=False)
     for ax, (label, names) in zip(axes[0], (("tuning", result.tuning), ("held-out", result.held_out))):
-        b = [np.mean([result.before[n]["channels"][c] / result.before[n]["total"] for n in names]) for c in CHANNELS]
-        a = [np.mean([result.after[n]["channels"][c] / result.before[n]["total"] for n in names]) for c in CHANNELS]
+        # A maneuver the start perceives without error (a motionless one) has no shares: left out.
+        names = [n for n in names if result.before[n]["total"] > 0]
+        b = [np.mean([result.before[n]["channels"][c] / result.before[n]["total"] for n in names] or [0.0])
+             for c in CHANNELS]
+        a = [np.mean([result.after[n]["channels"][c] / result.before[n]["total"] for n in names] or [0.0])
+             for c in CHANNELS]
         _bar_pair(ax, CHANNELS, b, a, "share of the start cost")
         ax.set_title(f"perception error per channel, {label} maneuvers (mean of cost / start cost)", fontsize=9)
     channels_png = plots._save(fig, directory / "channels.png")

@@ -56,7 +56,7 @@ import numpy as np
 
 from cueing import validation
 from cueing.errors import InputError
-from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, HeadMotion
+from cueing.motion import MAX_ANGULAR_ACCELERATION, MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, HeadMotion
 
 if TYPE_CHECKING:
     from cueing.washout.classical import SeatCommand
@@ -219,7 +219,9 @@ def read_motion(path) -> HeadMotion:
     InputError
         The file is missing or malformed, or a specific force or angular velocity is beyond the
         plausible (:data:`cueing.motion.MAX_SPECIFIC_FORCE`, 50 g, and
-        :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`, 50 rad/s: a log in mm/s^2 or deg/s, say):
+        :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`, 50 rad/s, and the optional angular
+        acceleration :data:`~cueing.motion.MAX_ANGULAR_ACCELERATION`, 1000 rad/s^2: a log in
+        mm/s^2 or deg/s, say), or its sample time below :data:`cueing.validation.MIN_SAMPLE_TIME`:
         the message names the file, the line and the column.
     """
     table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
@@ -229,7 +231,10 @@ def read_motion(path) -> HeadMotion:
     table.check_size(ANGULAR_VELOCITY_COLUMNS, MAX_ANGULAR_VELOCITY, "rad/s")
     f = table.columns(SPECIFIC_FORCE_COLUMNS)
     w = table.columns(ANGULAR_VELOCITY_COLUMNS)
-    alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS) if ANGULAR_ACCELERATION_COLUMNS[0] in table.index else None
+    alpha = None
+    if ANGULAR_ACCELERATION_COLUMNS[0] in table.index:
+        table.check_size(ANGULAR_ACCELERATION_COLUMNS, MAX_ANGULAR_ACCELERATION, "rad/s^2")
+        alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS)
     return HeadMotion(t, f, w, alpha)
 
 
@@ -400,12 +405,15 @@ def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int, 
     if not uniform:
         return
     dt = float((t[-1] - t[0]) / (t.size - 1))
-    off = np.abs(steps - dt) > validation.UNIFORM_TIME_RTOL * dt + 1e-12
+    if dt < validation.MIN_SAMPLE_TIME:
+        raise InputError(f"{name}, {label}: expected samples at least {validation.MIN_SAMPLE_TIME:g} s apart "
+                         f"(100 kHz), got a sample time of {dt:.3g} s")
+    off = np.abs(steps - dt) > validation.uniform_tolerance(dt, t)
     if off.any():  # refused as HeadMotion refuses it (the mean step); located against the median step:
         # one dropped or doubled sample moves the mean off every step, and the first step was named,
         # while the median is still the sample time of all the others.
         median = float(np.median(steps))
-        off_median = np.abs(steps - median) > validation.UNIFORM_TIME_RTOL * median + 1e-12
+        off_median = np.abs(steps - median) > validation.uniform_tolerance(median, t)
         if off_median.any():
             dt, off = median, off_median
         k = int(np.argmax(off)) + 1

@@ -17,6 +17,10 @@ STANDARD_GRAVITY = 9.80665
 #: time ``step`` takes such a sample as invalid, and the motion server drops such a packet.
 MAX_SPECIFIC_FORCE = 50.0 * STANDARD_GRAVITY
 MAX_ANGULAR_VELOCITY = 50.0
+#: Largest plausible angular-acceleration component [rad/s^2] of a motion file's optional
+#: columns: 50 rad/s reached in 50 ms (a log in deg/s^2, or a corrupt cell of 1e6, passed and
+#: was scored at a cost of 9e15).
+MAX_ANGULAR_ACCELERATION = 1000.0
 
 
 @dataclass(frozen=True, eq=False)

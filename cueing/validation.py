@@ -18,6 +18,16 @@ _NOT_NUMBERS = (str, bytes, bool, np.bool_)
 
 #: Relative tolerance on the spacing of a uniform time base (float round-off of t = k * dt).
 UNIFORM_TIME_RTOL = 1e-6
+#: Shortest sample time [s] (100 kHz, far above any simulator's rate): the filters divide by its
+#: square (a log with dt = 1e-300 s raised ZeroDivisionError in the safety limiter).
+MIN_SAMPLE_TIME = 1e-5
+
+
+def uniform_tolerance(dt: float, t: np.ndarray) -> float:
+    """How far [s] a step of a uniform time base ``t`` may stray from its sample time ``dt``: the
+    round-off of t = k dt relative to dt, and that of the times themselves (Unix-epoch time
+    stamps, about 1.7e9 s, are 2.4e-7 s apart at most: 2.4e-5 of a 100-Hz step)."""
+    return UNIFORM_TIME_RTOL * dt + 1e-12 + 4.0 * float(np.spacing(np.abs(t).max()))
 
 
 def increasing_times(t, name: str = "t", minimum: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -59,7 +69,9 @@ def time_base(t, name: str = "t") -> tuple[np.ndarray, float]:
     """
     t, steps = increasing_times(t, name)
     dt = float((t[-1] - t[0]) / (t.size - 1))
-    off = np.abs(steps - dt) > UNIFORM_TIME_RTOL * dt + 1e-12
+    if dt < MIN_SAMPLE_TIME:
+        raise InputError(f"{name}: expected samples at least {MIN_SAMPLE_TIME:g} s apart (100 kHz), got dt = {dt:.3g} s")
+    off = np.abs(steps - dt) > uniform_tolerance(dt, t)
     if off.any():
         k = int(np.argmax(off))
         raise InputError(f"{name}: expected uniform sampling (dt = {dt:.6g} s), got a step of "
@@ -123,5 +135,8 @@ def whole(value, name: str, minimum: int) -> int:
 
 
 def sample_time(dt, name: str = "dt") -> float:
-    """A positive finite sample time [s]."""
-    return positive(dt, name)
+    """A finite sample time [s] of at least :data:`MIN_SAMPLE_TIME`."""
+    dt = positive(dt, name)
+    if dt < MIN_SAMPLE_TIME:
+        raise InputError(f"{name}: expected a sample time of at least {MIN_SAMPLE_TIME:g} s (100 kHz), got {dt!r} s")
+    return dt

@@ -107,7 +107,8 @@ class PoseTrajectory:
             raise InputError(f"t: expected strictly increasing times, got t[{k + 1}] = {t[k + 1]!r} <= t[{k}] = {t[k]!r}")
         dt = (t[-1] - t[0]) / (t.size - 1)
         worst = int(np.argmax(np.abs(steps - dt)))
-        if abs(steps[worst] - dt) > UNIFORM_RTOL * dt:
+        # ... and of the times themselves (Unix-epoch stamps, 1.7e9 s, are 2.4e-7 s apart at most).
+        if abs(steps[worst] - dt) > UNIFORM_RTOL * dt + 4.0 * float(np.spacing(np.abs(t).max())):
             raise InputError(f"t: expected a uniform time base (dt = {dt:.6g} s, relative tolerance {UNIFORM_RTOL:g}), "
                              f"got a step of {steps[worst]:.6g} s at sample {worst + 1}")
         T = t.size

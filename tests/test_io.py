@@ -123,6 +123,37 @@ def test_malformed_file_names_file_line_and_column(tmp_path, mutate, message):
         read_motion(path)
 
 
+def test_sample_times_too_short_are_refused_and_epoch_time_stamps_are_uniform(tmp_path):
+    from cueing import validation
+
+    # dt = 1e-300 s raised ZeroDivisionError in the safety limiter (it divides by dt^2).
+    rows = [_replace_cell(r, 1, repr(k * 1e-300)) for k, r in enumerate(_good_lines())]
+    with pytest.raises(InputError, match=r"bad\.csv, column 1 \(time_s\): expected samples at least 1e-05 s apart"):
+        read_motion(_write(tmp_path, [HEADER] + rows))
+    with pytest.raises(InputError, match=r"dt: expected a sample time of at least 1e-05 s \(100 kHz\), got 1e-06 s"):
+        validation.sample_time(1e-6)
+    # Unix-epoch time stamps at 100 Hz: their own round-off (2.4e-7 s at 1.7e9 s) is 2.4e-5 of a
+    # step, and a 1e-6 tolerance refused them as not uniform; a real 1 % gap still is refused.
+    epoch = [repr(1.7e9 + 0.01 * k) for k in range(6)]
+    rows = [_replace_cell(r, 1, t) for r, t in zip(_good_lines(), epoch)]
+    motion = read_motion(_write(tmp_path, [HEADER] + rows))
+    assert motion.dt == pytest.approx(0.01, rel=1e-4)
+    rows[3] = _replace_cell(rows[3], 1, repr(1.7e9 + 0.0301))
+    with pytest.raises(InputError, match="expected uniform sampling"):
+        read_motion(_write(tmp_path, [HEADER] + rows))
+
+
+def test_angular_accelerations_beyond_the_plausible_are_refused(tmp_path):
+    # 1e6 rad/s^2 in the optional columns passed and was scored at a cost of 9e15.
+    header = HEADER + ",angular_acceleration_x_rad_s2,angular_acceleration_y_rad_s2,angular_acceleration_z_rad_s2"
+    rows = [r + ",0.0,0.0,0.0" for r in _good_lines()]
+    assert read_motion(_write(tmp_path, [header] + rows)).angular_acceleration.max() == 0.0
+    rows[2] = rows[2][:-len("0.0,0.0,0.0")] + "1000000.0,0.0,0.0"
+    with pytest.raises(InputError, match=r"bad\.csv, line 4, column 8 \(angular_acceleration_x_rad_s2\): expected "
+                                         r"at most 1000 rad/s\^2 in size .* got 1e\+06"):
+        read_motion(_write(tmp_path, [header] + rows))
+
+
 @pytest.mark.parametrize("header, reader, kinds", [
     ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad", read_motion, ("platform", "motion")),
     ("time_s,leg1_m,leg2_m,leg3_m,leg4_m,leg5_m,leg6_m", read_seat_log, ("platform", "seat")),

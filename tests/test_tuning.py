@@ -3,6 +3,7 @@
 import argparse
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -239,11 +240,19 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
     with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\); the seed \(--seed\);"):
         tune(SMALL, free=FREE[:-1], budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
-    state = json.loads(ck.read_text())
-    state["population"] = state["population"][:-1]
-    ck.write_text(json.dumps(state))
-    with pytest.raises(InputError, match="corrupt"):
-        read_checkpoint(ck, state["fingerprint"])
+    saved = json.loads(ck.read_text())
+    # Hand damage that restore() would have met as a TypeError or a KeyError, past the checks.
+    for key, value, why in (("population", saved["population"][:-1], "population and records do not match"),
+                            ("history", 5, "'history' is not a list of entries"),
+                            ("history", [5], "'history' is not a list of entries"),
+                            ("generation", "3", "'generation' is not a count"),
+                            ("evaluations", -1, "'evaluations' is not a count"),
+                            ("phase", "searching", "unknown phase 'searching'"),
+                            ("polish", 7, "'polish' is not a polish state"),
+                            ("polish", {"center": [0.5]}, "'record'")):
+        ck.write_text(json.dumps({**saved, key: value}))
+        with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}"):
+            read_checkpoint(ck, saved["fingerprint"])
 
 
 # ---------------------------------------------------------------------- bad input

@@ -142,6 +142,21 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
             raise ValueError("population and records do not match")
         [Record.from_dict(r) for r in state["records"]]
         np.random.Generator(np.random.PCG64()).bit_generator.state = state["rng"]
+        # What restore() and the report take as they are (a hand-edited "history": 5 was a TypeError).
+        for key in ("generation", "evaluations"):
+            if not (isinstance(state[key], int) and not isinstance(state[key], bool) and state[key] >= 0):
+                raise ValueError(f"{key!r} is not a count")
+        if state["phase"] not in ("init", "de", "polish", "done"):
+            raise ValueError(f"unknown phase {state['phase']!r}")
+        if not (isinstance(state["history"], list) and all(isinstance(h, dict) for h in state["history"])):
+            raise ValueError("'history' is not a list of entries")
+        polish = state.get("polish")
+        if polish is not None:
+            if not isinstance(polish, dict):
+                raise ValueError("'polish' is not a polish state")
+            Record.from_dict(polish["record"])
+            if np.asarray(polish["center"], dtype=float).shape != population.shape[1:]:
+                raise ValueError("the polish centre does not match the population")
     except (ValueError, TypeError, KeyError, AttributeError) as error:
         raise InputError(f"{path}: corrupt checkpoint ({error}); it was left untouched: move it away to start "
                          "afresh") from None

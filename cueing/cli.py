@@ -358,6 +358,20 @@ def _refuse_to_overwrite(option: str, outputs, inputs) -> None:
                              "reads; it would be overwritten")
 
 
+def _not_an_output(option: str, path, out, written) -> None:
+    """An InputError if ``path`` (``option``'s file) is the directory ``out`` or one of the files
+    ``written`` there: ``cueing score --out s --json s/report.md`` replaced the report by the JSON,
+    and ``--json s`` failed after the work, once ``--out`` had made ``s``."""
+    from pathlib import Path
+
+    target, directory = Path(path).resolve(), Path(out).resolve()
+    if target == directory:
+        raise InputError(f"{option}: expected a file, got {str(path)!r}, the --out directory")
+    if target in {directory / name for name in written}:
+        raise InputError(f"{option}: expected a file other than the outputs in --out, got {str(path)!r}, which this "
+                         "command writes there")
+
+
 def _filter_files(spec: str) -> list[str]:
     """The files an ``external:COMMAND`` filter names (its program, say): inputs, never overwritten."""
     import shlex
@@ -403,10 +417,11 @@ def _score(args) -> int:
     import json
     from pathlib import Path
 
-    from cueing.scoring.logs import score_logs, write_report
+    from cueing.scoring.logs import REPORT_FILES, score_logs, write_report
 
     _refuse_to_overwrite("--json", [args.json] if args.json else [], [args.vehicle, args.simulator, args.seat])
     if args.json:
+        _not_an_output("--json", args.json, args.out, REPORT_FILES)
         _output_file("--json", args.json)
     _output_directory("--out", args.out)
     with naming_options(_SCORE_OPTIONS, args):
@@ -436,6 +451,7 @@ def _omct(args) -> int:
     _refuse_to_overwrite("--json", [args.json] if args.json else [], inputs)
     _refuse_to_overwrite("--out", [out / "omct.txt", out / "omct.png"], inputs)
     if args.json:
+        _not_an_output("--json", args.json, out, ("omct.txt", "omct.png"))
         _output_file("--json", args.json)
     _output_directory("--out", out)
     with naming_options(_OMCT_OPTIONS, args):

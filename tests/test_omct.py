@@ -498,3 +498,11 @@ def test_report_of_partial_logs():
     assert set(fidelity(result)) == {"roll"}
     data = json.loads(json.dumps(result.to_json_dict()))
     assert data["fidelity"]["roll"]["region"] == "medium" and data["fidelity"]["pitch"]["region"] is None
+
+
+def test_omct_json_that_is_one_of_its_outputs_is_refused_first(tmp_path, capsys):
+    from cueing.cli import main
+
+    assert main(["omct", "--out", str(tmp_path), "--json", str(tmp_path / "omct.txt")]) == 2
+    assert "--json: expected a file other than the outputs in --out" in capsys.readouterr().err
+    assert not (tmp_path / "omct.png").exists()

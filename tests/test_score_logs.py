@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 
@@ -125,6 +126,28 @@ def test_score_command_never_writes_over_its_input(logs, tmp_path):
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "--json: expected a file other than the inputs" in result.stderr
     assert vehicle.read_bytes() == before
+
+
+@pytest.mark.parametrize("json_name, message", [
+    ("score/report.md", "--json: expected a file other than the outputs in --out, got '.*report.md', which this "
+                        "command writes there"),
+    ("score", "--json: expected a file, got '.*score', the --out directory")])
+def test_score_json_that_is_the_report_or_its_directory_is_refused_first(logs, tmp_path, capsys, json_name, message):
+    # --json s/report.md replaced the report by the JSON (exit 0); --json s failed only after the
+    # work, once --out had made s.
+    from cueing.cli import main
+
+    out = tmp_path / "score"
+    if json_name == "score/report.md":
+        out.mkdir()
+        (out / "report.md").write_text("an earlier report\n")
+    argv = ["score", "--vehicle", str(logs / "vehicle.csv"), "--simulator", str(logs / "pose.csv"), "--out", str(out),
+            "--json", str(tmp_path / json_name)]
+    assert main(argv) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (out / "perception.png").exists()  # refused before the work
+    if json_name == "score/report.md":
+        assert (out / "report.md").read_text() == "an earlier report\n"
 
 
 def test_score_command_writes_table_report_and_json(logs, tmp_path):

@@ -484,8 +484,13 @@ def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_posit
                     seat_note=seat_note)
 
 
+#: The files :func:`write_report` writes in its directory.
+REPORT_FILES = ("report.md", "perception.png", "legs.png")
+
+
 def write_report(score: LogScore, out_dir, platform) -> Path:
-    """``report.md`` with the figures (perception, legs) in ``out_dir``; returns the report's path."""
+    """``report.md`` with the figures (perception, legs) in ``out_dir`` (:data:`REPORT_FILES`);
+    returns the report's path."""
     from cueing import plots
 
     out = Path(out_dir)

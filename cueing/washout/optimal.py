@@ -73,6 +73,7 @@ import tempfile
 import threading
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -784,13 +785,11 @@ class OptimalProblem:
             os.utime(index)  # the most recently used: the last to be pruned
         else:
             out = self._stage_function(ca, felt, legf, lengths)
-            libraries = {}
-            for key in names:
-                function = out["value" if key == "value_compiled" else key]
-                library = self._compile(ca, function, compiler, flags, directory)
-                if library is None:
-                    return out
-                libraries[key] = library
+            libraries = self._compile(ca, [out["value" if key == "value_compiled" else key] for key in names],
+                                      compiler, flags, directory)
+            if libraries is None:
+                return out
+            libraries = dict(zip(names, libraries))
             partial = index.with_suffix(f".{os.getpid()}.tmp")
             partial.write_text(json.dumps({key: path.name for key, path in libraries.items()}))
             os.replace(partial, index)  # atomic: a parallel build sees the whole file or none
@@ -801,25 +800,48 @@ class OptimalProblem:
         return out
 
     @staticmethod
-    def _compile(ca, function, compiler: str, flags: list, directory: Path) -> Path | None:
-        """The library of ``function`` in ``directory``, compiled unless one of the same generated
-        source is there; None (and a warning) if the compiler fails."""
+    def _compile(ca, functions: list, compiler: str, flags: list, directory: Path) -> list[Path] | None:
+        """The libraries of ``functions`` in ``directory``, each compiled unless one of the same
+        generated source is there; None (and a warning for each that failed) if any compile fails,
+        the others kept for the next build.
+
+        The sources are generated here, one after the other (CasADi's code generator), and
+        compiled side by side, one compiler per core, the largest first: on the 0.1-s grid the
+        Hessian's takes 23 s of the four's 34 s for a stage of one interval, 135 of 154 s for two.
+        """
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
-            generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-            generator.add(function)
-            generator.generate(tmp + os.sep)
-            source = Path(tmp, f"{function.name()}.c")
-            key = hashlib.sha256(source.read_bytes() + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:24]
-            library = directory / f"{function.name()}-{key}.so"
-            if not library.exists():
+            jobs = []   # (name, source, library)
+            for function in functions:
+                generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+                generator.add(function)
+                generator.generate(tmp + os.sep)
+                source = Path(tmp, f"{function.name()}.c")
+                key = hashlib.sha256(source.read_bytes() + " ".join(flags).encode()
+                                     + ca.__version__.encode()).hexdigest()[:24]
+                jobs.append((function.name(), source, directory / f"{function.name()}-{key}.so"))
+
+            def build(job) -> str | None:
+                """The compiler's complaint if it failed, else None (the library in place)."""
+                name, source, library = job
+                if library.exists():
+                    return None
                 built = Path(tmp, library.name)
                 run = subprocess.run([compiler, *flags, str(source), "-o", str(built)], capture_output=True, text=True)
                 if run.returncode != 0:
-                    warnings.warn(f"optimal_motion: compiling {function.name()} failed ({run.stderr[-300:]}); "
-                                  "the derivatives run on CasADi's virtual machine", stacklevel=5)
-                    return None
+                    return run.stderr[-300:]
                 os.replace(built, library)  # atomic: a parallel build sees the whole file or none
-        return library
+                return None
+
+            largest_first = sorted(jobs, key=lambda job: job[1].stat().st_size, reverse=True)
+            with ThreadPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
+                errors = dict(zip((job[0] for job in largest_first), pool.map(build, largest_first)))
+        for name, error in errors.items():
+            if error is not None:
+                warnings.warn(f"optimal_motion: compiling {name} failed ({error}); the derivatives run on CasADi's "
+                              "virtual machine", stacklevel=5)
+        if any(error is not None for error in errors.values()):
+            return None
+        return [library for _, _, library in jobs]
 
     def _build(self):
         import casadi as ca

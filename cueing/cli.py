@@ -441,6 +441,7 @@ def _omct(args) -> int:
     import json
     from pathlib import Path
 
+    from cueing import plots
     from cueing.scoring.omct import plot_omct, run_omct
     from platforms import load_platform
 
@@ -461,7 +462,7 @@ def _omct(args) -> int:
         result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
     out.mkdir(parents=True, exist_ok=True)
     table = result.table()
-    (out / "omct.txt").write_text(table + "\n")
+    (out / "omct.txt").write_text(plots.printable(table + "\n"), encoding="utf-8")
     plot_omct(result, out / "omct.png")
     if args.json:
         Path(args.json).write_text(json.dumps(result.to_json_dict(), indent=2))
@@ -560,6 +561,10 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
 
 
 def main(argv: list[str] | None = None) -> int:
+    if getattr(sys.stdout, "errors", None) == "strict" and hasattr(sys.stdout, "reconfigure"):
+        # A file name that is not UTF-8 (sys.argv's surrogate escapes of its bytes) is printed as
+        # \udcNN, as stderr prints it, not a UnicodeEncodeError after the files were written.
+        sys.stdout.reconfigure(errors="backslashreplace")
     argv = _head_values_joined(sys.argv[1:] if argv is None else list(argv))
     args = _parse(build_parser(), argv)
     try:

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.text  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cueing.perception import CHANNELS  # noqa: E402
@@ -83,8 +84,17 @@ def seat_figure(evaluation, path) -> Path:
     return _save(fig, path)
 
 
+def printable(text: str) -> str:
+    """``text`` with the bytes of a file name that are not UTF-8 (Python's surrogate escapes of
+    them, as in ``sys.argv``) as ``\\xNN``: a title or a report can show them, and matplotlib's
+    font code refused them with a TypeError."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def _save(fig, path) -> Path:
     path = Path(path)
+    for text in fig.findobj(matplotlib.text.Text):
+        text.set_text(printable(text.get_text()))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

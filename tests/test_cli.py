@@ -641,3 +641,17 @@ def test_a_full_disk_is_one_line_not_a_traceback(capsys):
     assert main(["maneuvers", "export", "seed-common-lateral-force", "/dev/full"]) == 2
     assert capsys.readouterr().err == ("cueing: error: writing an output failed: No space left on device; what was "
                                        "written before it is kept\n")
+
+
+def test_a_file_name_that_is_not_utf8_is_shown_escaped(tmp_path, capsys):
+    # Its surrogate escapes (as sys.argv holds them) reached matplotlib's font code, a TypeError
+    # after trajectory.csv was written, and report.md's encoder, a UnicodeEncodeError.
+    name = os.fsdecode(os.path.join(os.fsencode(tmp_path), b"m_\xff.csv"))
+    assert main(["maneuvers", "export", "seed-otolith-impulse", name]) == 0
+    out = tmp_path / "run"
+    assert main(["run", "--maneuver", name, "--out", str(out)]) == 0
+    assert (out / "perception.png").stat().st_size > 10_000
+    assert main(["score", "--vehicle", name, "--simulator", str(out / "trajectory.csv"), "--out",
+                 str(tmp_path / "score")]) == 0
+    assert "m_\\xff.csv" in (tmp_path / "score" / "report.md").read_text(encoding="utf-8")
+    capsys.readouterr()

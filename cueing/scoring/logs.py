@@ -505,5 +505,5 @@ def write_report(score: LogScore, out_dir, platform) -> Path:
             "weighted sum of the mean squares. Delay: the lag maximising the summed normalised "
             "cross-correlation of the six motion channels, felt against vehicle."]
     path = out / "report.md"
-    path.write_text("\n".join(text) + "\n", encoding="utf-8")
+    path.write_text(plots.printable("\n".join(text) + "\n"), encoding="utf-8")
     return path

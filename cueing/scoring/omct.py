@@ -1115,6 +1115,8 @@ def plot_omct(result: OMCTResult, path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from cueing import plots
+
     path = Path(path)
     tests = list(result.tests)
     ncol = 5
@@ -1152,7 +1154,7 @@ def plot_omct(result: OMCTResult, path, title: str = "") -> Path:
         axes[2 * r, c].set_visible(False)
         axes[2 * r + 1, c].set_visible(False)
     source = _source(result.info)
-    fig.suptitle(title or "Objective Motion Cueing Test" + (f": {source}" if source else ""))
+    fig.suptitle(plots.printable(title or "Objective Motion Cueing Test" + (f": {source}" if source else "")))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)

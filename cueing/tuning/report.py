@@ -217,5 +217,5 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
                "Files: `params.toml` (load with `ClassicalParams.from_toml` or `cueing run --params`), ") +
               "`result.json` (every figure above, per maneuver and per channel, and the convergence history).", ""]
     path = directory / "report.md"
-    path.write_text("\n".join(lines))
+    path.write_text(plots.printable("\n".join(lines)), encoding="utf-8")
     return path

@@ -318,6 +318,18 @@ def _run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     with naming_options(_RUN_OPTIONS, args):
         ev = evaluate(washout, motion, platform, head_position=args.head)
+    if ev.seat_command is not None:  # before any file: a run is written whole or not at all
+        import numpy as np
+
+        seat = np.column_stack([ev.seat_command.load_g, ev.seat_command.lateral_g])
+        beyond = np.abs(seat) > io.MAX_SEAT_COMMAND_G  # what write_seat_log (and read_seat_log) refuse
+        if beyond.any():
+            k, j = np.argwhere(beyond)[0]
+            raise InputError(f"--maneuver: expected motion whose seat command a seat log can hold (at most "
+                             f"{io.MAX_SEAT_COMMAND_G:g} g), got {args.maneuver!r}, whose {('load', 'lateral')[j]} "
+                             f"command reaches {seat[k, j]:.3g} g at t = {ev.seat_command.t[k]:g} s (the vehicle's "
+                             f"specific force there: {np.round(motion.specific_force[k], 2).tolist()} m/s^2); "
+                             "nothing was written")
     io.write_trajectory(out / "trajectory.csv", ev.trajectory.t, ev.trajectory.pose)
     io.write_legs(out / "legs.csv", ev.trajectory.t, platform.leg_lengths(ev.trajectory.pose))
     written = ["trajectory.csv", "legs.csv"]

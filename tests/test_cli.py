@@ -655,3 +655,28 @@ def test_a_file_name_that_is_not_utf8_is_shown_escaped(tmp_path, capsys):
                  str(tmp_path / "score")]) == 0
     assert "m_\\xff.csv" in (tmp_path / "score" / "report.md").read_text(encoding="utf-8")
     capsys.readouterr()
+
+
+def test_a_run_whose_seat_command_no_log_holds_writes_nothing(tmp_path, capsys):
+    # A 40-g lateral force (inside the reader's 50 g) asks the seat for 40.6 g: trajectory.csv and
+    # legs.csv were written over an earlier run's, then the seat log refused it (naming lateral_g,
+    # no option), and the earlier seat.csv and plots were left beside the new logs.
+    import numpy as np
+
+    from cueing import HeadMotion
+    from cueing.io import write_motion
+
+    t = np.arange(300) * 0.01
+    f = np.zeros((300, 3))
+    f[:, 2] = -9.80665
+    f[100:110, 1] = 400.0
+    write_motion(tmp_path / "kick.csv", HeadMotion(t, f, np.zeros((300, 3))))
+    out = tmp_path / "run"
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    assert main(["run", "--maneuver", str(tmp_path / "kick.csv"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--maneuver: expected motion whose seat command a seat log can hold (at most 9 g)" in err
+    assert "lateral command reaches 40.6 g at t = 1 s" in err and "nothing was written" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

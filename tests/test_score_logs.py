@@ -332,7 +332,8 @@ def test_a_gap_in_the_simulator_log_is_refused_unless_allowed(logs, tmp_path):
     t = t[(t < 3.0) | (t >= 9.0)]           # the logger stalled for 6 s
     path = _one_in(logs, tmp_path, t)
     with pytest.raises(InputError, match=r"sim\.csv: expected no gap in the simulator log longer than 5 of its "
-                                         r"steps \(0\.05 s\), got 6\.01 s from t = 2\.99 to 9 s"):
+                                         r"steps \(0\.05 s\), got 6\.01 s from t = 2\.99 to 9 s: .* pass "
+                                         r"max_gap_s=, cueing score's --max-gap, to bridge it\)"):
         score_logs(logs / "vehicle.csv", path, PLATFORM, HEAD)
     score = score_logs(logs / "vehicle.csv", path, PLATFORM, HEAD, max_gap_s=7.0)
     assert score.alignment.longest_gap_s == pytest.approx(6.01, abs=1e-6)

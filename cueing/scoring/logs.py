@@ -299,7 +299,7 @@ def align(vehicle: HeadMotion, log: io.PlatformLog, platform: StewartPlatform, v
         raise InputError(f"{log.name}: expected no gap in the simulator log longer than {allowed} ({limit:.6g} s), "
                          f"got {longest:.6g} s from t = {_time(log.t[lo + k])} to {_time(log.t[lo + k + 1])} s: a "
                          "spline would fill it with invented motion (score the logs on either side of it, or pass "
-                         "max_gap_s= to bridge it)")
+                         "max_gap_s=, cueing score's --max-gap, to bridge it)")
     cropped = HeadMotion(t, vehicle.specific_force[keep], vehicle.angular_velocity[keep],
                          vehicle.angular_acceleration[keep])
     pose_log = log.pose if log.kind == "pose" else _forward_kinematics(platform, log)

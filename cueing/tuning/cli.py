@@ -173,7 +173,7 @@ def tune_command(args) -> int:
     """Run ``cueing tune`` from parsed arguments; writes params.toml, result.json, report.md and plots."""
     from cueing.cli import interrupted, naming_options
     from cueing.tuning.driver import tune
-    from cueing.tuning.report import write_report
+    from cueing.tuning.report import import_dependencies, write_report
     from cueing.tuning.search import CHECKPOINT_FORMAT, TuningInterrupted
     from cueing.washout import ClassicalParams
     from cueing.washout.mpc import MPCWeights
@@ -235,6 +235,7 @@ def tune_command(args) -> int:
                 print(f"cueing tune: interrupted during the optimum; the tune is saved in {out}, the optima solved "
                       f"so far in {out}/optimum-cache.json (a rerun with --optimum reuses them)", file=sys.stderr)
                 return 130
+        import_dependencies()  # before the files: from them on a Ctrl-C must say how to get the report back
         result.save(out)
         report = write_report(result, out, platform=args.platform)
     except KeyboardInterrupt:  # seconds of writing after minutes of search: say how to get them back

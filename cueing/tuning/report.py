@@ -11,6 +11,19 @@ from cueing.perception import CHANNELS
 from cueing.tuning.result import TuneResult, _cut, _short
 
 
+def import_dependencies() -> None:
+    """Import what :func:`write_report` imports (matplotlib above all), ahead of it: a Ctrl-C while
+    the report is written then lands in its work, where ``cueing tune`` says how to get it back.
+    One that lands in an import's lock callback is only printed by Python ("Exception ignored"),
+    and the tune ran on to status 0 (seen once in CI)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+    from cueing import evaluation, maneuvers, plots, toml_io  # noqa: F401
+    from cueing.tuning import objective, optimum, space  # noqa: F401
+
+
 def _evaluations(result: TuneResult, name: str, platform, motion=None):
     """Evaluate start and tuned parameters on one maneuver (for the time-history plots), with the
     tune's pilot, weights, head position and seat (a result saved before they were recorded: the

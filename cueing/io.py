@@ -297,7 +297,7 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
     path = Path(os.fspath(path))
     name = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # -sig: the byte-order mark Excel writes, if any
     except FileNotFoundError:
         raise InputError(f"{name}: expected a {what} CSV file, got no such file") from None
     except (OSError, UnicodeDecodeError) as exc:

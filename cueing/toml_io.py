@@ -90,7 +90,7 @@ def read(cls, path):
     """Read a ``cls`` from the TOML file ``path``; errors name the file and the key."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))  # TOML is UTF-8; a byte-order mark is skipped
     except FileNotFoundError:
         raise InputError(f"{path}: no such parameter file") from None
     except ValueError as error:  # TOMLDecodeError, or an integer of more digits than Python converts (4300)

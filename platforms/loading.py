@@ -180,7 +180,7 @@ def _implausible_limit(limits: dict) -> tuple[str, str] | None:
 
 def _read(path: Path | Any, source: str) -> StewartPlatform:
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (Windows editors) is skipped
     except OSError as exc:
         raise InputError(f"{source}: cannot read the file ({exc.strerror or exc})") from exc
     except UnicodeDecodeError as exc:

@@ -287,3 +287,23 @@ def test_write_seat_log_refuses_what_read_seat_log_would(tmp_path, args, message
     with pytest.raises(InputError, match=message):
         write_seat_log(tmp_path / "seat.csv", *args)
     assert not (tmp_path / "seat.csv").exists()
+
+
+def test_a_byte_order_mark_is_skipped_in_csv_and_toml_files(tmp_path):
+    # Excel's "CSV UTF-8" and Windows editors start the file with one: the header was taken for
+    # an unknown column (a CSV) and the file for invalid TOML.
+    from cueing.washout import ClassicalParams
+    from platforms import load_platform
+
+    path = tmp_path / "bom.csv"
+    path.write_text("\ufeff" + "\n".join([HEADER] + _good_lines()) + "\n", encoding="utf-8")
+    assert len(read_motion(path)) == 6
+    params = tmp_path / "bom.toml"
+    params.write_text("\ufeff[sway]\ngain = 0.4\n", encoding="utf-8")
+    assert ClassicalParams.from_toml(params).sway.gain == 0.4
+    from platforms.loading import platform_to_toml
+
+    reference = load_platform("hexapod-1.2m")
+    platform = tmp_path / "platform.toml"
+    platform.write_text("\ufeff" + platform_to_toml(reference), encoding="utf-8")
+    assert np.array_equal(load_platform(platform).neutral_legs, reference.neutral_legs)

@@ -772,17 +772,28 @@ def test_one_far_future_time_stamp_is_dropped_and_a_clock_that_jumps_ahead_is_fo
     assert len(np.flatnonzero(np.diff(engaged.astype(int)))) == 2  # engaged once, faded out at the stop
 
 
-def _serve_in_a_process(tmp_path, port, rx, *options, preexec_fn=None):
-    """``cueing serve`` in its own process, on ``port``, its commands to ``rx``; started once it says so."""
+@contextlib.contextmanager
+def _serve_in_a_process(tmp_path, rx, preexec_fn=None):
+    """``cueing serve`` in its own process, its commands to ``rx``, started once it says so: yields
+    the process, a socket to send it telemetry and its input address; on exit the process is
+    killed if it still runs, the socket and ``rx`` closed."""
     import subprocess
 
+    port = _free_port()
     command = [sys.executable, "-c", "import sys; from cueing.cli import main; sys.exit(main())", "serve",
                "--input", f"native://127.0.0.1:{port}", "--output", rx.url, "--format", "legs-bin",
-               "--ramp", "0.3", "--fade", "0.5", "--quiet", "--stats", "--log", str(tmp_path / "session"), *options]
+               "--ramp", "0.3", "--fade", "0.5", "--quiet", "--stats", "--log", str(tmp_path / "session")]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                preexec_fn=preexec_fn)
-    assert "cueing serve:" in process.stderr.readline()
-    return process
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        assert "cueing serve:" in process.stderr.readline()
+        yield process, tx, ("127.0.0.1", port)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        tx.close()
+        rx.close()
 
 
 def _free_port() -> int:
@@ -802,19 +813,12 @@ def test_a_stop_signal_fades_to_neutral_and_exits_with_its_status(tmp_path, sign
     signum = getattr(signal, signame, None)
     if signum is None:
         pytest.skip(f"no {signame} here")
-    rx, port = Receiver(), _free_port()
-    process = _serve_in_a_process(tmp_path, port, rx)
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        _send_motion(tx, ("127.0.0.1", port), 0.0, 1.2, 0, scale=2.0)
+    rx = Receiver()
+    with _serve_in_a_process(tmp_path, rx) as (process, tx, address):
+        _send_motion(tx, address, 0.0, 1.2, 0, scale=2.0)
         process.send_signal(signum)
-        _send_motion(tx, ("127.0.0.1", port), 1.2, 0.5, 120, scale=2.0)  # telemetry goes on during the stop
+        _send_motion(tx, address, 1.2, 0.5, 120, scale=2.0)  # telemetry goes on during the stop
         out, err = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-        tx.close()
-        rx.close()
     assert process.returncode == 128 + signum, err
     assert "the platform was left at neutral and at rest" in err and "packets received" in out
     commands, legs = _legs_sequence(rx)
@@ -871,19 +875,12 @@ def test_a_session_log_that_cannot_be_written_stops_the_session_at_neutral(tmp_p
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (16 * 1024, 16 * 1024))
 
-    rx, port = Receiver(), _free_port()
-    process = _serve_in_a_process(tmp_path, port, rx, preexec_fn=limit_files)
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
+    rx = Receiver()
+    with _serve_in_a_process(tmp_path, rx, preexec_fn=limit_files) as (process, tx, address):
         seq = 0
         while process.poll() is None and seq < 1500:  # the logs pass 16 kB within about 2 s
-            seq = _send_motion(tx, ("127.0.0.1", port), seq / 100.0, 0.5, seq, scale=2.0)
+            seq = _send_motion(tx, address, seq / 100.0, 0.5, seq, scale=2.0)
         out, err = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-        tx.close()
-        rx.close()
     assert process.returncode == 2, err
     assert "log: writing the session log" in err and "File too large" in err and "Traceback" not in err
     _, legs = _legs_sequence(rx)

@@ -105,11 +105,11 @@ MIN_RATE_HZ = 10.0
 #: 104-120 Hz sender made the commands 4-10 % too frequent; now 1 % at most). One period of drift
 #: is enough to close any phase error, whose wait is less than a period.
 LOCK_STEP = 0.1
+LOCK_WINDOW = 100
+LOCK_DRIFT = 1.0
 #: Packets in a row whose times agree on a time base ahead of real time that make it the sender's
 #: (fewer are dropped as ``future``): a clock that jumped ahead, not one stray time stamp.
 FUTURE_CONFIRM = 3
-LOCK_WINDOW = 100
-LOCK_DRIFT = 1.0
 #: Shortest real interval between two commands, as a share of the output period: no burst after a
 #: slow pass. Not more: at equal rates the send time follows the filter's step time, and a rule of
 #: nearly a whole period pushed every later tick off the grid until one was skipped (an MPC's
@@ -534,7 +534,7 @@ class MotionServer:
                         self.stats.late_ticks += due - tick_index
                         tick_index = due
                     next_tick = tick_index * dt_out
-                    if stop_since is not None and (self._at_neutral() or now - stop_since > stop_limit):
+                    if stop_since is not None and (self.at_neutral or now - stop_since > stop_limit):
                         break
                 if now >= next_flush:
                     if self.log:
@@ -599,9 +599,6 @@ class MotionServer:
     @property
     def at_neutral(self) -> bool:
         """The commands have faded out and the last one left the legs at neutral and at rest."""
-        return self._at_neutral()
-
-    def _at_neutral(self) -> bool:
         if self.engagement > 0.0:
             return False
         neutral = self.platform.neutral_legs

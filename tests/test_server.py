@@ -279,6 +279,48 @@ def test_a_filter_that_fails_mid_motion_is_brought_back_to_neutral(failure):
     np.testing.assert_allclose(legs[-3:], np.tile(PLATFORM.neutral_legs, (3, 1)), atol=1e-9)
 
 
+class _FaultyServer(MotionServer):
+    """A server whose loop raises ``fault`` once the session is 1.5 s old (a bug in it, say)."""
+
+    fault = RuntimeError("a bug in the loop")
+
+    def _advance(self, now):
+        if now > 1.5:
+            raise self.fault
+        super()._advance(now)
+
+
+@pytest.mark.parametrize("fault", [RuntimeError("a bug in the loop"), KeyboardInterrupt()])
+def test_a_fault_in_the_servers_loop_brakes_to_neutral_then_raises(fault, monkeypatch):
+    # Any exception escaping the loop (not the filter's, which is caught) closed the sockets with
+    # the platform mid-stroke: the commands now brake to neutral first, and the fault is re-raised.
+    monkeypatch.setattr(_FaultyServer, "fault", fault)
+    rx = Receiver()
+    server = _FaultyServer(_config(rx, format="legs-bin"))
+    errors = []
+    thread = threading.Thread(target=lambda: _record_error(server.run, errors), daemon=True)
+    thread.start()
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, server.input_address, 0.0, 1.6, 0, scale=2.0)
+        thread.join(15.0)
+    finally:
+        tx.close()
+        rx.close()
+    assert not thread.is_alive() and errors == [fault]
+    _, legs = _legs_sequence(rx)
+    _assert_envelope(legs, server.dt_out)
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.02  # it was well away from neutral
+    np.testing.assert_allclose(legs[-2:], np.tile(PLATFORM.neutral_legs, (2, 1)), atol=1e-9)  # at neutral, at rest
+
+
+def _record_error(function, errors):
+    try:
+        function()
+    except BaseException as exc:  # surfaced by the test
+        errors.append(exc)
+
+
 def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_path):
     # A filter step that overruns makes the loop skip steps (never burst through them); the
     # session's vehicle log must still be on the filter's uniform time base, or it cannot be scored.

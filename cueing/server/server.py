@@ -55,7 +55,8 @@ Safety design
   SIGTERM and SIGHUP where they still have Python's default handling (``cueing serve`` sets its
   own, the same), fade to neutral as above; a Ctrl-C that raised mid-loop, or a terminal closed,
   used to close the sockets with the platform mid-stroke. A session log that cannot be written
-  (a full disk) stops the session the same way, and :meth:`~MotionServer.run` then raises.
+  (a full disk) stops the session the same way, and :meth:`~MotionServer.run` then raises. A
+  fault in the loop itself brakes to neutral through the output limiter alone, then is re-raised.
 - Binds 127.0.0.1 unless the input URL names another address.
 """
 
@@ -545,6 +546,11 @@ class MotionServer:
                 if self.config.status and now >= next_status:
                     self._print_status(now)
                     next_status = now + 1.0
+        except BaseException:
+            # A fault in the loop itself (a bug, a MemoryError, a KeyboardInterrupt under the
+            # caller's own handling) used to close the sockets with the platform mid-stroke.
+            self._brake_to_neutral(tick_index, last_sent)
+            raise
         finally:
             for s, handler in replaced.items():
                 signal.signal(s, handler)
@@ -560,6 +566,36 @@ class MotionServer:
                               f"neutral within its limits and the session stopped ({self.stats.filter_errors} "
                               f"failed steps)")
         return self.stats
+
+    def _brake_to_neutral(self, tick_index: int, last_sent: float | None) -> None:
+        """After a fault in :meth:`run`'s loop: command neutral through the output limiter alone
+        (it brakes within the leg limits) at the output rate, until the legs are at neutral and at
+        rest or ``fade_s + stop_timeout_s`` have passed. Nothing else of the loop is trusted; a
+        failure here ends the attempt (the caller re-raises the fault)."""
+        clock, dt_out = time.perf_counter, self.dt_out
+        self._stop_requested = True
+        self.engagement = 0.0
+        neutral = np.zeros(6)
+        deadline = clock() + self.config.fade_s + self.config.stop_timeout_s
+        next_send = clock() if last_sent is None else last_sent + dt_out
+        try:
+            while not self._legs_at_rest() and clock() < deadline:
+                delay = next_send - clock()
+                if delay > 0:
+                    time.sleep(delay)
+                safe = self.limiter.step(neutral)
+                legs = self.limiter._L
+                t = tick_index * dt_out
+                payload = self.encoder(t, safe, legs, self.stats.sent, self._input_seq, protocols.FLAG_STOPPING)
+                self.out_sock.sendto(payload, self.out_address)
+                self.stats.sent += 1
+                self.last_command = (t, safe, list(legs))
+                if self.log is not None and self.log.error is None:
+                    self.log.command(t, safe.tolist(), legs)
+                tick_index += 1
+                next_send = max(next_send + dt_out, clock() + MIN_INTERVAL * dt_out)
+        except Exception:  # noqa: BLE001 - the fault that brought us here is the one to report
+            pass
 
     def _phase_shift(self, previous: float | None, arrival: float, shifts: collections.deque) -> float:
         """How far to advance the schedule [s] after a packet arriving at ``arrival`` (session time).
@@ -599,8 +635,10 @@ class MotionServer:
     @property
     def at_neutral(self) -> bool:
         """The commands have faded out and the last one left the legs at neutral and at rest."""
-        if self.engagement > 0.0:
-            return False
+        return self.engagement <= 0.0 and self._legs_at_rest()
+
+    def _legs_at_rest(self) -> bool:
+        """The output limiter's last command left the legs at neutral and at rest."""
         neutral = self.platform.neutral_legs
         legs = self.limiter._L
         v = self.limiter._v

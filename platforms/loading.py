@@ -58,9 +58,13 @@ _LIMITS = ("leg_min", "leg_max", "leg_speed_max", "leg_accel_max")
 #: Bounds a platform file's limits must keep: beyond them the file is taken as a unit mistake
 #: (millimetres for metres), not a platform; a hexapod's legs move at up to about 1 m/s and 1 g,
 #: and no actuator extends to 3 times its retracted length. (Written programmatically, a
-#: StewartPlatform takes any: tests switch a limit off with a large one.)
+#: StewartPlatform takes any: tests switch a limit off with a large one.) Below the
+#: PLAUSIBLE_LEAST_ bound a leg could not move a millimetre in a second: no motion platform, and a
+#: limit of 1e-300 m/s made the limiter refuse the sample time instead.
 PLAUSIBLE_LEG_SPEED = 10.0   # [m/s]
 PLAUSIBLE_LEG_ACCEL = 100.0  # [m/s^2]
+PLAUSIBLE_LEAST_LEG_SPEED = 1e-3  # [m/s]
+PLAUSIBLE_LEAST_LEG_ACCEL = 1e-3  # [m/s^2]
 PLAUSIBLE_EXTENSION = 3.0    # leg_max / leg_min
 
 
@@ -142,6 +146,9 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
             value = table[key]
             if section == "geometry":
                 shape = _GEOMETRY[key]
+                odd = _not_a_number(value)
+                if odd is not None:  # NumPy reads true as 1.0
+                    fail(f"{section}.{key}", f"expected numbers in shape {shape}, got {odd!r} among them")
                 try:
                     a = np.array(value, dtype=float)
                 except (TypeError, ValueError, OverflowError):
@@ -166,12 +173,25 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
         raise InputError(f"{source}: {exc}") from exc
 
 
+def _not_a_number(value):
+    """The first element of a (nested) list that is not an int or a float (a bool, a string, a
+    table), None if there is none."""
+    for v in value if isinstance(value, list) else [value]:
+        odd = _not_a_number(v) if isinstance(v, list) else (
+            v if isinstance(v, bool) or not isinstance(v, (int, float)) else None)
+        if odd is not None:
+            return odd
+    return None
+
+
 def _implausible_limit(limits: dict) -> tuple[str, str] | None:
     """(key, what is wrong) of the first limit beyond the PLAUSIBLE_ bounds, None if none is."""
-    for key, bound, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, "m/s"),
-                             ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, "m/s^2")):
+    for key, bound, least, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, PLAUSIBLE_LEAST_LEG_SPEED, "m/s"),
+                                    ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, PLAUSIBLE_LEAST_LEG_ACCEL, "m/s^2")):
         if limits[key] > bound:
             return f"limits.{key}", f"expected at most {bound:g} {unit} (in metres, not millimetres), got {limits[key]:g}"
+        if 0 < limits[key] < least:
+            return f"limits.{key}", f"expected at least {least:g} {unit} (a motion platform's legs), got {limits[key]:g}"
     if limits["leg_min"] > 0 and limits["leg_max"] > PLAUSIBLE_EXTENSION * limits["leg_min"]:
         return "limits.leg_max", (f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {limits['leg_min']:g} m "
                                   f"(in metres, not millimetres), got {limits['leg_max']:g} m")

@@ -132,6 +132,14 @@ def test_user_file_in_project_axes(tmp_path):
      r"limits\.leg_speed_max: expected at most 10 m/s \(in metres, not millimetres\), got 400"),
     (lambda s: s.replace("leg_accel_max = ", "leg_accel_max = 1000"),
      r"limits\.leg_accel_max: expected at most 100 m/s\^2"),
+    # A limit no leg could move at was blamed on the sample time ("dt: expected a sample time long
+    # enough for the float-noise margin").
+    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1e-300"),
+     r"limits\.leg_speed_max: expected at least 0\.001 m/s \(a motion platform's legs\), got 1e-300"),
+    (lambda s: s.replace("leg_accel_max = 5.0", "leg_accel_max = 1e-9"), r"limits\.leg_accel_max: expected at least 0\.001"),
+    # NumPy reads true as 1.0: the file was refused for a neutral leg of 0.808 m.
+    (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.6798, -0.9275, true]", 1),
+     r"geometry\.base_joints: expected numbers in shape \(6, 3\), got True among them"),
     # TOML's integers have no bound: one no float holds raised OverflowError (a traceback in cueing run).
     (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = 1" + "0" * 400),
      r"limits\.leg_speed_max: expected a number a float holds, got an integer of about 401 digits"),

@@ -362,8 +362,11 @@ class SafetyLimiter:
         self._speed_max = platform.leg_speed_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt
         self._accel_max = platform.leg_accel_max * (1.0 - LIMIT_RTOL) - LENGTH_NOISE / dt**2
         if self._speed_max < 0.5 * platform.leg_speed_max or self._accel_max < 0.5 * platform.leg_accel_max:
-            raise InputError(f"dt: expected a sample time long enough for the {LENGTH_NOISE:g} m float-noise "
-                             f"margin (about 10 us or more), got {dt!r} s")
+            # dt, or a platform whose limits move a leg almost nothing in one sample (one made in code)
+            raise InputError(f"dt: expected a sample time in which the platform's leg_speed_max = "
+                             f"{platform.leg_speed_max:g} m/s and leg_accel_max = {platform.leg_accel_max:g} m/s^2 "
+                             f"move a leg well beyond the {LENGTH_NOISE:g} m float-noise margin (about 10 us or more "
+                             f"for a real platform), got {dt!r} s")
 
         # Geometry as plain floats: per leg (px, py, pz, cx, cy, cz) with p the platform joint
         # (platform frame) and c = neutral_position - base joint (base frame).

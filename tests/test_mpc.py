@@ -2,6 +2,7 @@
 and the offline optimum."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from hypothesis import strategies as st
 
 from cueing import STANDARD_GRAVITY, HeadMotion, InputError, maneuvers
 from cueing.evaluation import evaluate
+from cueing.perception import CHANNELS
 from cueing.washout import ClassicalWashout
 from cueing.washout.mpc import CAUSAL_BLOCKS, CAUSAL_HORIZON, PREVIEW_BLOCKS, PREVIEW_HORIZON, MPCWashout, MPCWeights
 from platforms import PoseTrajectory, load_platform
@@ -519,6 +521,11 @@ def test_weights_round_trip_through_toml(tmp_path):
     with pytest.raises(InputError, match=r"neck: expected at most 1e\+06 \(the weights are relative\), got 1e\+100"):
         MPCWeights.from_toml(tmp_path / "huge.toml")
     assert MPCWeights(neck=1e6).neck == 1e6
+    # No perceived channel weighted: the MPC's set-up refused it, without the file's name.
+    (tmp_path / "zero.toml").write_text("".join(f"{name} = 0.0\n" for name in CHANNELS))
+    with pytest.raises(InputError, match=re.escape(str(tmp_path / "zero.toml")) + r": canal_roll \.\. seat_right: "
+                       r"expected a nonzero weight on at least one perceived channel"):
+        MPCWeights.from_toml(tmp_path / "zero.toml")
 
 
 @pytest.mark.parametrize("options, message", [({"n_blocks": 12.5}, "n_blocks: expected a whole number >= 2"),

@@ -197,6 +197,9 @@ class MPCWeights(toml_io.TomlParams):
             if value > MAX_WEIGHT:
                 raise InputError(f"{f.name}: expected at most {MAX_WEIGHT:g} (the weights are relative), got {value!r}")
             object.__setattr__(self, f.name, float(value))
+        if not any(getattr(self, name) > 0 for name in CHANNELS):  # here, so that a TOML file's error names it
+            raise InputError(f"{CHANNELS[0]} .. {CHANNELS[-1]}: expected a nonzero weight on at least one perceived "
+                             f"channel ({', '.join(CHANNELS)}), got all zero")
 
     def channel_weights(self) -> np.ndarray:
         """The nine channel weights in ``CHANNELS`` order."""
@@ -699,9 +702,7 @@ class MPCWashout:
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
-        keep = [i for i in range(len(CHANNELS)) if w_all[i] > 0]
-        if not keep:
-            raise InputError("weights: expected at least one perceived channel with a nonzero weight")
+        keep = [i for i in range(len(CHANNELS)) if w_all[i] > 0]  # one at least (MPCWeights)
         self._channels = keep
         # With a seat, the pilot model takes the seat's force on each side as two more inputs.
         seat_in = self.seat is not None

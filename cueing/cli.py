@@ -423,6 +423,12 @@ def _output_file(option: str, path) -> None:
     if not path.parent.is_dir():
         raise InputError(f"{option}: expected a file in an existing directory, got {str(path)!r} "
                          f"({str(path.parent)!r} is not a directory)")
+    # (os.access: a read-only directory was found only when the JSON was written, after the work)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"{option}: expected a file this command can write, got {str(path)!r}, not writable")
+    if not path.exists() and not os.access(path.parent, os.W_OK | os.X_OK):
+        raise InputError(f"{option}: expected a file this command can write, got {str(path)!r} "
+                         f"({str(path.parent)!r} is not writable)")
 
 
 def _score(args) -> int:

@@ -1,6 +1,7 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -391,6 +392,25 @@ def test_outputs_are_checked_before_anything_is_computed(tmp_path, capsys):
         assert f"cueing: error: {message}" in err and "Traceback" not in err
     assert (tmp_path / "legs.csv").read_bytes() == source and params.read_text() == params_text
     assert a_file.read_text() == "" and not (tmp_path / "nodir").exists() and not (tmp_path / "omct.txt").exists()
+
+
+#: A directory no one here may write to, root included (procfs), for the os.access checks.
+READ_ONLY_DIRECTORY = Path("/proc/sys")
+
+
+@pytest.mark.skipif(not READ_ONLY_DIRECTORY.is_dir() or os.access(READ_ONLY_DIRECTORY, os.W_OK),
+                    reason="no read-only directory for this user")
+@pytest.mark.parametrize("command", ["omct", "score"])
+def test_a_json_file_in_a_read_only_directory_is_refused_before_the_work(tmp_path, capsys, command):
+    # It was found only when the JSON was written, after the OMCT's or the scoring's work.
+    target = READ_ONLY_DIRECTORY / "o.json"
+    vehicle = tmp_path / "v.csv"
+    inputs = ["--vehicle", str(vehicle), "--simulator", str(vehicle)] if command == "score" else []
+    assert main([command, *inputs, "--out", str(tmp_path / "out"), "--json", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert (f"cueing: error: --json: expected a file this command can write, got '{target}' "
+            f"('{READ_ONLY_DIRECTORY}' is not writable)") in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
 
 
 def test_an_unknown_argument_is_reported_with_the_subcommands_usage(capsys):

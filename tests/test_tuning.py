@@ -3,7 +3,11 @@
 import argparse
 import json
 import math
+import os
 import re
+import signal
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -686,3 +690,51 @@ def test_the_search_scores_what_evaluate_scores():
         assert cost == evaluate(washout, motion, PLATFORM, pilot).cost.total
         trajectory, seat = washout.run_with_seat(motion)
         assert perception_cost(ctx, washout, motion, trajectory, seat, pilot.perceive(motion)) == cost
+
+
+def _process_gone(pid: int) -> bool:
+    """No process ``pid``, or only its zombie (a container's init may not reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_pool_worker_ends_when_its_parent_is_killed(tmp_path):
+    # The workers of a tune killed with SIGKILL ran on through their current task (an optimum's
+    # solve of minutes) before they found the pool's pipe closed. Both of a tune's pools set up
+    # their workers with start_worker; here one whose task would sleep two minutes.
+    import subprocess
+    import textwrap
+
+    script = tmp_path / "parent.py"
+    script.write_text(textwrap.dedent("""
+        import multiprocessing, os, time
+        from cueing.tuning.workers import start_worker
+
+        def work(_):
+            print(os.getpid(), flush=True)
+            time.sleep(120)
+
+        if __name__ == "__main__":
+            pool = multiprocessing.get_context("fork").Pool(1, initializer=start_worker, initargs=(os.getpid(),))
+            pool.map(work, [0])
+    """))
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = None
+    try:
+        worker = int(parent.stdout.readline())
+        assert not _process_gone(worker)  # the premise: busy in its task
+        parent.kill()
+        parent.wait(10)
+        deadline = time.monotonic() + 10.0
+        while not _process_gone(worker) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _process_gone(worker)
+    finally:
+        parent.kill()
+        parent.stdout.close()
+        if worker is not None and not _process_gone(worker):  # a failure leaves no sleeper behind
+            os.kill(worker, signal.SIGKILL)

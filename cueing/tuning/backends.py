@@ -50,7 +50,7 @@ class ProcessBackend:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         self._pool = concurrent.futures.ProcessPoolExecutor(
             max_workers=workers, mp_context=multiprocessing.get_context(method),
-            initializer=objective._init_worker, initargs=(ctx,))
+            initializer=objective._init_worker, initargs=(ctx, os.getpid()))
 
     def map(self, xs) -> list[Record]:
         xs = [list(map(float, x)) for x in xs]

@@ -344,9 +344,9 @@ def normalised(ctx: Context, costs) -> float:
 _WORKER_CONTEXT: Context | None = None
 
 
-def _init_worker(ctx: Context) -> None:
-    """Process-pool initializer: keep the context, ignore Ctrl-C (the parent handles it), one BLAS
-    thread.
+def _init_worker(ctx: Context, parent_pid: int) -> None:
+    """Process-pool initializer: keep the context, ignore Ctrl-C (the parent handles it) and end
+    with the parent (:func:`~cueing.tuning.workers.start_worker`), one BLAS thread.
 
     The pool has a worker per core already. NumPy's and SciPy's OpenBLAS start a thread per core
     each, and the leg kinematics' matrix product (a few thousand rows of 4 by 6) gains nothing from
@@ -354,16 +354,13 @@ def _init_worker(ctx: Context) -> None:
     two cores (24 December 2026), the default ``cueing tune``: 217 s of CPU and 112-113 s of tune
     with them, 168-179 s and 91-97 s with one thread, the same result.
     """
-    import signal
-
     from threadpoolctl import threadpool_limits
 
+    from cueing.tuning.workers import start_worker
+
     global _WORKER_CONTEXT
+    start_worker(parent_pid)
     threadpool_limits(limits=1, user_api="blas")
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # pragma: no cover - not the main thread
-        pass
     _WORKER_CONTEXT = ctx
     ctx.vehicles  # noqa: B018 - perceive each maneuver once, now
 

@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from cueing.errors import CueingError
+from cueing.tuning.workers import start_worker
 
 #: Grid of the optimum in the ratio table [s], the first of the refinement (coarser than the
 #: solver's default 0.1 s: about 4x faster, and a coarser grid only loosens the bound).
@@ -115,16 +116,6 @@ def _model_key() -> str:
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
-
-
-def _ignore_interrupt() -> None:
-    """Pool initializer: Ctrl-C reaches only the parent, which keeps what is solved and stops."""
-    import signal
-
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # pragma: no cover - not the main thread
-        pass
 
 
 def _one(task) -> dict:
@@ -356,7 +347,8 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             done(_one(task))
     else:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        pool = multiprocessing.get_context(method).Pool(workers, initializer=_ignore_interrupt)
+        # (start_worker: Ctrl-C reaches only this process, which keeps what is solved and stops)
+        pool = multiprocessing.get_context(method).Pool(workers, initializer=start_worker, initargs=(os.getpid(),))
         try:
             for entry in pool.imap_unordered(_one, tasks):
                 done(entry)

@@ -64,6 +64,41 @@ def test_the_delay_estimate_recovers_an_injected_delay(logs):
     assert score.total_cost > 0
 
 
+@pytest.mark.parametrize("name", ["seed-lateral-aircraft", "jsbsim-737-roll-into-turn", "jsbsim-c172x-dutch-roll"])
+def test_the_delay_of_a_washed_out_motion_is_its_transport_delay(name):
+    # A washout leads its input at low frequencies: the signals' correlation read that lead as a
+    # negative delay (-430, -1350 and -380 ms here for no delay at all; -420 ms on cueing run's own
+    # 737 Dutch roll logs). The estimate must find the delay added to the washout's motion.
+    from cueing import maneuvers
+    from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate
+    from cueing.scoring.logs import MIN_DELAY_CORRELATION, estimate_delay
+    from cueing.washout import ClassicalWashout
+
+    motion = maneuvers.load(name)
+    pose = evaluate(ClassicalWashout(platform=PLATFORM, dt=motion.dt), motion, PLATFORM).trajectory.pose
+    for delay in (0.0, 0.1):
+        k = int(round(delay / motion.dt))
+        delayed = np.vstack([np.repeat(pose[:1], k, axis=0), pose[:pose.shape[0] - k]])
+        estimate = estimate_delay(motion, felt_motion(PoseTrajectory(motion.t, delayed), DEFAULT_HEAD_POSITION))
+        assert estimate.delay_s == pytest.approx(delay, abs=1e-9), estimate
+        assert estimate.correlation >= MIN_DELAY_CORRELATION
+
+
+def test_a_motion_that_is_no_delayed_washout_of_the_vehicles_has_no_delay_estimate():
+    # The F-16 pull-up is mostly beyond the platform: what the washout makes of it correlates at
+    # 0.06 at best, and the lag of that best says nothing.
+    from cueing import maneuvers
+    from cueing.evaluation import DEFAULT_HEAD_POSITION, evaluate
+    from cueing.scoring.logs import estimate_delay
+    from cueing.washout import ClassicalWashout
+
+    motion = maneuvers.load("jsbsim-f16-pull-up")
+    trajectory = evaluate(ClassicalWashout(platform=PLATFORM, dt=motion.dt), motion, PLATFORM).trajectory
+    estimate = estimate_delay(motion, felt_motion(trajectory, DEFAULT_HEAD_POSITION))
+    assert estimate.delay_s is None and estimate.correlation < 0.25
+    assert estimate.text().startswith("n/a (the logs' motions correlate too weakly for a delay: 0.0")
+
+
 def test_with_no_motion_in_either_log_there_is_no_delay_to_estimate(tmp_path):
     # An idle session (the vehicle parked, the platform at neutral) printed a delay of -500 ms, the
     # edge of the search, for a correlation of nothing.

@@ -55,6 +55,34 @@ MOTION_CHANNELS = ("specific_force_x", "specific_force_y", "specific_force_z",
                    "angular_velocity_x", "angular_velocity_y", "angular_velocity_z")
 #: Largest delay searched [s].
 MAX_DELAY_S = 2.0
+#: Smallest motion of a channel (its standard deviation over the log, in both logs) that takes part
+#: in the delay estimate [m/s^2 x3, rad/s x3]: a hundredth of the perception thresholds (0.005 g,
+#: 2 deg/s; literature.md). Below it a channel is a flight model's numerical noise (3e-8 m/s^2 on
+#: the 737's untouched axes), which correlates anyhow.
+DELAY_CHANNEL_FLOOR = (5e-4, 5e-4, 5e-4, 3.5e-4, 3.5e-4, 3.5e-4)
+#: Weakest correlation at the best lag (the mean over the moving channels of the normalised
+#: cross-correlations, see :func:`estimate_delay`) reported as a delay; below it the estimate is n/a.
+MIN_DELAY_CORRELATION = 0.25
+#: Samples left out at each end of the logs for the delay estimate (see :func:`estimate_delay`).
+DELAY_EDGE = 4
+
+
+@dataclass(frozen=True)
+class DelayEstimate:
+    """The simulator's delay behind the vehicle, as :func:`estimate_delay` found it.
+
+    ``delay_s`` [s] is None when there is no estimate to trust, and ``note`` says why;
+    ``correlation`` is the mean normalised correlation at the best lag (None with no moving channel).
+    """
+
+    delay_s: float | None
+    correlation: float | None
+    note: str
+
+    def text(self) -> str:
+        if self.delay_s is None:
+            return f"n/a ({self.note})"
+        return f"{1e3 * self.delay_s:.0f} ms (correlation {self.correlation:.2f})"
 
 
 @dataclass(frozen=True)
@@ -115,7 +143,7 @@ class LogScore:
 
     evaluation: Evaluation
     alignment: Alignment
-    delay_s: float | None
+    delay: DelayEstimate
     gain_phase: tuple
     platform_name: str
     vehicle_file: str
@@ -130,6 +158,11 @@ class LogScore:
     def total_cost(self) -> float:
         return self.evaluation.cost.total
 
+    @property
+    def delay_s(self) -> float | None:
+        """The estimated delay [s], None when there is none to trust (see :attr:`delay`)."""
+        return self.delay.delay_s
+
     def envelope_use(self) -> dict:
         """Peak use of each limit over the six legs, in % of the limit."""
         env = self.evaluation.envelope
@@ -141,8 +174,7 @@ class LogScore:
                  else "the steady state of its first logged sample, as the vehicle's")
         lines = [f"vehicle   {self.vehicle_file}", f"simulator {self.simulator_file} ({self.simulator_kind} log)",
                  self.alignment.note, f"seat: {self.seat_note}", f"simulator's pilot starts from {start}",
-                 "estimated simulator delay: " + ("n/a (no channel moves in both logs)" if self.delay_s is None
-                                                  else f"{1e3 * self.delay_s:.0f} ms"), "",
+                 f"estimated simulator delay: {self.delay.text()}", "",
                  self.evaluation.cost.table(), ""]
         use = self.envelope_use()
         lines.append(f"envelope on {self.platform_name}: peak stroke {use['stroke_pct']:.0f} %, speed "
@@ -159,7 +191,8 @@ class LogScore:
             "vehicle_file": self.vehicle_file, "simulator_file": self.simulator_file,
             "simulator_kind": self.simulator_kind, "platform": self.platform_name,
             "platform_at_rest": self.platform_at_rest, "seat_file": self.seat_file, "seat": self.seat_note,
-            "delay_s": self.delay_s, "total_cost": self.total_cost,
+            "delay_s": self.delay_s, "delay_correlation": self.delay.correlation, "delay_note": self.delay.note,
+            "total_cost": self.total_cost,
             "alignment": vars(self.alignment), "cost": self.evaluation.cost.as_dict(),
             "envelope": self.envelope_use(),
             "gain_phase": [vars(g) for g in self.gain_phase],
@@ -171,34 +204,64 @@ def _motion_matrix(motion: HeadMotion) -> np.ndarray:
     return np.column_stack([dev, motion.angular_velocity])
 
 
-def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = MAX_DELAY_S) -> float | None:
-    """Delay of the simulator's felt motion behind the vehicle's [s], to one sample; None when no
-    channel moves in both (nothing to correlate: an idle session read the search's edge, -500 ms).
+def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = MAX_DELAY_S) -> DelayEstimate:
+    """Delay of the simulator's felt motion behind the vehicle's, to one sample.
 
-    The lag that maximises the sum over the six motion channels of their normalised
-    cross-correlations (each channel zero-mean, unit variance, so that no unit dominates),
-    searched over [-max_delay_s, max_delay_s] (at most a quarter of the record).
+    The lag in [-max_delay_s, max_delay_s] (at most a quarter of the record) that maximises the mean
+    over the moving channels (:data:`DELAY_CHANNEL_FLOOR`) of their normalised cross-correlations,
+    those of the first and of the second differences averaged. Differences, not the signals: a
+    washout is a high-pass filter, which leads its input at low frequencies, and the signals'
+    correlation read that lead as a negative delay (scoring ``cueing run``'s own logs gave -420 ms
+    on the 737 Dutch roll and -1.35 s on its roll into a turn, for no delay at all); at the high
+    frequencies that differences weigh, a washout passes its input nearly unchanged and a transport
+    delay shows as it is. Both orders: each alone failed on some built-in maneuvers (the first on the
+    seed's canal stimuli, the second on its otolith doublet). No estimate (``delay_s`` None) when no
+    channel moves in both logs, when the correlation at the best lag is below
+    :data:`MIN_DELAY_CORRELATION` (the simulator's motion is not a delayed washout of the
+    vehicle's, or not enough of it), or when the best lag is the search's edge.
+
+    Measured (25 December 2026), the default classical washout's motion on the 16 built-in
+    maneuvers delayed by 0, 50, 100 and 250 ms: 13 maneuvers estimated exactly at every delay
+    (correlation 0.31-0.70), 3 n/a (737 speed brake, 737 throttle step, F-16 pull-up: 0.02-0.20).
+    The causal MPC's motion is no delayed high-pass of the vehicle's: 4 estimated (within 2
+    samples), 12 n/a (0.05-0.23).
     """
-    x, y = _motion_matrix(vehicle), _motion_matrix(felt)
+    # Without the first and last DELAY_EDGE samples: a felt motion derived from a pose log has the
+    # gradient's one-sided differences there, steps in its differences that correlate at lag 0.
+    x, y = _motion_matrix(vehicle)[DELAY_EDGE:-DELAY_EDGE], _motion_matrix(felt)[DELAY_EDGE:-DELAY_EDGE]
     n = x.shape[0]
-    max_lag = min(int(round(max_delay_s / vehicle.dt)), n // 4)
-    total = np.zeros(2 * max_lag + 1)
+    max_lag = min(int(round(max_delay_s / vehicle.dt)), (n - 2) // 4)
     lags = np.arange(-max_lag, max_lag + 1)
     size = 1 << int(np.ceil(np.log2(2 * n)))
-    moving = 0
-    for k in range(6):
-        a, b = x[:, k] - x[:, k].mean(), y[:, k] - y[:, k].mean()
-        sa, sb = a.std(), b.std()
-        if sa < 1e-12 or sb < 1e-12:
-            continue
-        moving += 1
-        # Cross-correlation by FFT: c[lag] = sum_t a[t] b[t + lag].
-        c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
-        c = np.concatenate([c[size - max_lag:], c[:max_lag + 1]])
-        # Unbiased: each lag averages over the samples that overlap at it, so that the peak of a
-        # broad (low-frequency) correlation is not pulled toward zero lag.
-        total += c / ((n - np.abs(lags)) * sa * sb)
-    return float(lags[int(np.argmax(total))] * vehicle.dt) if moving else None
+    if max_lag < 1:
+        return DelayEstimate(None, None, "the logs are too short for a delay")
+    moving = [k for k in range(6) if min(x[:, k].std(), y[:, k].std()) >= DELAY_CHANNEL_FLOOR[k]]
+    if not moving:
+        return DelayEstimate(None, None, "no channel moves in both logs")
+    total = np.zeros(lags.size)
+    for order in (1, 2):
+        dx, dy = np.diff(x, n=order, axis=0), np.diff(y, n=order, axis=0)
+        m = dx.shape[0]
+        for k in moving:
+            a, b = dx[:, k] - dx[:, k].mean(), dy[:, k] - dy[:, k].mean()
+            sa, sb = a.std(), b.std()
+            if sa == 0.0 or sb == 0.0:  # a ramp: no difference varies
+                continue
+            # Cross-correlation by FFT: c[lag] = sum_t a[t] b[t + lag].
+            c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
+            c = np.concatenate([c[size - max_lag:], c[:max_lag + 1]])
+            # Unbiased: each lag averages over the samples that overlap at it, so that the peak of a
+            # broad correlation is not pulled toward zero lag.
+            total += c / ((m - np.abs(lags)) * sa * sb)
+    total /= 2 * len(moving)
+    best = int(np.argmax(total))
+    delay, correlation = float(lags[best] * vehicle.dt), float(total[best])
+    if correlation < MIN_DELAY_CORRELATION:
+        return DelayEstimate(None, correlation, f"the logs' motions correlate too weakly for a delay: {correlation:.2f} "
+                                                f"at best, {MIN_DELAY_CORRELATION:g} needed")
+    if best in (0, lags.size - 1):
+        return DelayEstimate(None, correlation, f"the best lag is the search's edge, {delay:+.2f} s")
+    return DelayEstimate(delay, correlation, "")
 
 
 def dominant_gain_phase(vehicle: HeadMotion, felt: HeadMotion, peaks: int = 3) -> tuple:
@@ -476,7 +539,7 @@ def score_logs(vehicle_file, simulator_file, platform="hexapod-1.2m", head_posit
     evaluation = Evaluation(cost=cost, envelope=platform.check(trajectory), trajectory=trajectory, felt=felt,
                             vehicle=vehicle_perception, simulator=simulator, seat_pressure=seat_pressure,
                             seat_command=seat_command)
-    return LogScore(evaluation=evaluation, alignment=alignment, delay_s=estimate_delay(vehicle, felt),
+    return LogScore(evaluation=evaluation, alignment=alignment, delay=estimate_delay(vehicle, felt),
                     gain_phase=dominant_gain_phase(vehicle, felt), platform_name=platform.name,
                     vehicle_file=str(vehicle_file), simulator_file=str(simulator_file), simulator_kind=log.kind,
                     platform_at_rest=bool(platform_at_rest),

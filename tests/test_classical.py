@@ -517,6 +517,14 @@ def test_violent_steps_stay_inside(platform_name, params):
     ([0.0, 0.0, -G], [0.0, -1e6, 0.0]),
     ([0.0, 0.0, -G], [0.0, 0.0, 51.0]),        # rad/s
     ([10**400, 0.0, -G], [0.0, 0.0, 0.0]),     # an int no float holds
+    # "No data" markers: abs() of NumPy's most negative integers overflowed and passed them
+    (np.array([0, np.iinfo(np.int32).min, -10], dtype=np.int32), [0.0, 0.0, 0.0]),
+    ([0.0, 0.0, -G], np.array([np.iinfo(np.int64).min, 0, 0], dtype=np.int64)),
+    (["0", "1", "-9.8"], [0.0, 0.0, 0.0]),     # text: a TypeError from abs()
+    ([0.0, 0.0, -G], "123"),
+    (b"abc", [0.0, 0.0, 0.0]),                 # bytes were read as (97, 98, 99)
+    ([True, 0.0, -G], [0.0, 0.0, 0.0]),
+    ([0.0, 0.0, -G], {0.0, 1.0, 2.0}),         # a set has no order
 ])
 def test_a_sample_beyond_the_plausible_is_no_motion(bad_force, bad_rates):
     # A glitch in an otherwise still input: rejected like a NaN, so the filter goes on exactly as

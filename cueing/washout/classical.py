@@ -304,19 +304,38 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
     beyond :data:`~cueing.motion.MAX_SPECIFIC_FORCE`, a rate beyond
     :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`); the filters then take it as no motion and count
     it in ``invalid_samples``. Left in, one absurd sample would swamp a filter's state for minutes
-    (a 1e300 lateral force held the classical tilt at its limit for 466 s)."""
+    (a 1e300 lateral force held the classical tilt at its limit for 466 s). Text, bools and
+    unordered containers are malformed too: ``"1"`` is no measurement, and a set's order is none."""
+    # (type() first: the usual lists, tuples and arrays of floats pass without the isinstance checks
+    # of every value, which tripled this function's 0.55 us)
+    if ((type(specific_force) not in _VECTORS and isinstance(specific_force, _NOT_VECTORS))
+            or (type(angular_velocity) not in _VECTORS and isinstance(angular_velocity, _NOT_VECTORS))):
+        return None
     try:
         fx, fy, fz = specific_force
         wx, wy, wz = angular_velocity
-        sample = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
+        for v in (fx, fy, fz, wx, wy, wz):
+            if type(v) not in _NUMBERS and isinstance(v, _NOT_NUMBERS):
+                return None
+        fx, fy, fz, wx, wy, wz = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
     except (TypeError, ValueError, OverflowError):  # 10**400 is an int no float holds
         return None
     f_max, w_max = MAX_SPECIFIC_FORCE, MAX_ANGULAR_VELOCITY
-    # NaN fails every comparison, so it is rejected with inf and the out-of-range values.
+    # On the floats: abs() of the raw values overflowed for NumPy's most negative integers (an
+    # int32 "no data" marker passed as -2.1e9 m/s^2). NaN fails every comparison, so it is
+    # rejected with inf and the out-of-range values.
     if (abs(fx) <= f_max and abs(fy) <= f_max and abs(fz) <= f_max
             and abs(wx) <= w_max and abs(wy) <= w_max and abs(wz) <= w_max):
-        return sample
+        return fx, fy, fz, wx, wy, wz
     return None
+
+
+#: What vehicle_sample refuses as a sample's vector, and as one of its numbers; and the usual
+#: types of each, which it need not check.
+_NOT_VECTORS = (str, bytes, set, frozenset, dict)
+_NOT_NUMBERS = (str, bytes, bool, np.bool_)
+_VECTORS = (list, tuple, np.ndarray)
+_NUMBERS = (float, np.float64, int)
 
 
 def implausible_samples(motion: HeadMotion) -> np.ndarray:

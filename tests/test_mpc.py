@@ -241,6 +241,26 @@ def test_preview_needs_a_motion():
     m = MPCWashout(platform=PLATFORM, preview=True)
     with pytest.raises(InputError):
         m.set_preview("not a motion")
+    t = np.arange(0, 1.0, 0.05)
+    with pytest.raises(InputError, match=r"motion: expected dt = 0\.01 s \(the filter's\), got 0\.05"):
+        m.set_preview(_motion(t, fy=np.ones_like(t)))
+    with pytest.raises(InputError, match="motion: this filter was made with preview=False"):
+        MPCWashout(platform=PLATFORM).set_preview(_motion(np.arange(0, 1.0, DT)))
+
+
+def test_the_preview_takes_a_refused_sample_as_rest_as_step_does():
+    # Five samples of 1e4 m/s^2 were refused by step (counted invalid) but previewed as they were:
+    # the platform swayed 0.3 m and rolled 0.07 rad, for a vehicle otherwise at rest.
+    t = np.arange(0, 4.0, DT)
+    motion = _motion(t)
+    f = motion.specific_force.copy()
+    f[150:155, 1] = 1e4
+    glitched = HeadMotion(t, f, motion.angular_velocity)
+    m = MPCWashout(platform=PLATFORM, preview=True, time_limit=NO_BUDGET)
+    pose = m.run(glitched).pose
+    assert m.invalid_samples == 5
+    np.testing.assert_allclose(pose, MPCWashout(platform=PLATFORM, preview=True, time_limit=NO_BUDGET).run(motion).pose,
+                               atol=1e-9)
 
 
 # -- the fallback -------------------------------------------------------------------------------

@@ -56,7 +56,7 @@ from cueing.cost import CostWeights
 from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
-from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, vehicle_sample
+from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, plausible_motion, vehicle_sample
 from cueing.washout.limiter import LimiterRecord, SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
@@ -1153,13 +1153,21 @@ class MPCWashout:
 
         :meth:`run` calls this itself; call it before stepping a recorded motion by hand. The
         sample ``k`` of ``motion`` is the one given to the ``k``-th :meth:`step` after
-        :meth:`reset`; past its end the last sample is held.
+        :meth:`reset`; past its end the last sample is held. The samples that :meth:`step` takes as
+        no motion (:func:`~cueing.washout.classical.vehicle_sample`) are rest here too: the preview
+        of five refused 1e4-m/s^2 samples swayed the platform 0.3 m.
         """
         if motion is None:
             self._preview_f = None
             return
         if not isinstance(motion, HeadMotion):
             raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        if not self.preview:
+            raise InputError("motion: this filter was made with preview=False and would ignore it; make it with "
+                             "preview=True")
+        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
+            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
+        motion = plausible_motion(motion)
         m = np.column_stack([motion.specific_force + np.array([0.0, 0.0, _G]), motion.angular_velocity])
         pad = int(max(self._node_samples[-1], self._cost_samples[-1])) + 1
         m = np.vstack([m, np.repeat(m[-1:], pad, axis=0)])

@@ -328,6 +328,16 @@ def test_filter_constants_beyond_any_washout_are_refused(channel, field, value, 
     assert np.isfinite(pose).all()
 
 
+def test_a_tilt_acceleration_limit_no_step_can_hold_is_refused():
+    # 5e-324 rad/s^2 was accepted, and the filter's set-up divided by its limit * dt^2 = 0.
+    for bad in (5e-324, 1e-5, 0.0, -1.0, float("nan"), True):
+        with pytest.raises(InputError, match=r"tilt.acceleration_limit: expected a value >= 0.0001 \[rad/s\^2\]"):
+            ClassicalParams(tilt=TiltChannel(acceleration_limit=bad))
+    washout = ClassicalWashout(ClassicalParams(tilt=TiltChannel(acceleration_limit=1e-4)), platform=PLATFORM, dt=0.001)
+    t = np.arange(0, 2, 0.001)
+    assert np.isfinite(washout.run(_motion(t, fy=np.where(t > 0.5, 2.0, 0.0))).pose).all()
+
+
 def test_rotation_washes_out(washout):
     t = np.arange(0, 40, 0.01)
     pose = washout.run(_motion(t, wz=np.where(t > 1, 0.2, 0.0))).pose

@@ -45,14 +45,16 @@ from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 
-#: Largest break frequency [rad/s] and damping ratio [-] of a channel's filters, and smallest
-#: stiffening excursion [m or rad]: far beyond any washout (a 1000-rad/s filter is 160 Hz, above
-#: the Nyquist frequency of a 100-Hz filter), and where the discretised filters stay finite
-#: (hp_omega = 1e200 overflowed, hp_zeta = 1e300 gave NaN coefficients and a washout stuck at
-#: neutral without a word, an excursion of 1e-170 divided by zero).
+#: Largest break frequency [rad/s] and damping ratio [-] of a channel's filters, smallest
+#: stiffening excursion [m or rad] and tilt acceleration limit [rad/s^2]: far beyond any washout (a
+#: 1000-rad/s filter is 160 Hz, above the Nyquist frequency of a 100-Hz filter), and where the
+#: discretised filters stay finite (hp_omega = 1e200 overflowed, hp_zeta = 1e300 gave NaN
+#: coefficients and a washout stuck at neutral without a word, an excursion of 1e-170 divided by
+#: zero, and so did an acceleration limit of 5e-324, whose limit * dt^2 is 0).
 MAX_BREAK_FREQUENCY = 1000.0
 MAX_DAMPING = 100.0
 MIN_EXCURSION = 1e-4
+MIN_TILT_ACCELERATION = 1e-4
 _MAXIMA = {"hp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_omega_b": (MAX_BREAK_FREQUENCY, "rad/s"),
            "lp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_zeta": (MAX_DAMPING, "-"), "lp_zeta": (MAX_DAMPING, "-")}
 
@@ -222,8 +224,10 @@ class TiltChannel:
             raise InputError(f"{name}.pivot: expected a fraction in [0, 1] (0: the platform's centre, 1: the "
                              f"pilot's head), got {k!r}")
         a = self.acceleration_limit
-        if not (isinstance(a, (int, float)) and not isinstance(a, bool) and a > 0 and not math.isnan(a)):
-            raise InputError(f"{name}.acceleration_limit: expected a value > 0 [rad/s^2] (inf: none), got {a!r}")
+        if not (isinstance(a, (int, float)) and not isinstance(a, bool) and a >= MIN_TILT_ACCELERATION
+                and not math.isnan(a)):
+            raise InputError(f"{name}.acceleration_limit: expected a value >= {MIN_TILT_ACCELERATION:g} [rad/s^2] "
+                             f"(inf: none), got {a!r}")
         if self.angle_limit >= math.pi / 2:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
 

@@ -133,6 +133,12 @@ def orifice_mass_flow(effective_area, p_upstream, p_downstream, temperature=293.
     return area * _mass_flux(p_upstream, p_downstream, temperature, gas_constant, heat_capacity_ratio)
 
 
+#: Bounds of :meth:`SustainedForceSeat.simulate`'s integration: the smallest ``max_step`` [s] (a
+#: tenth of the 10-us reference steps; 1e-300 never returned) and the most sub-steps of one call
+#: (78 us each here, so about 2.6 min: a 2e5-s command at 1e5-s samples asked for 2e7, 26 min).
+MIN_MAX_STEP = 1e-6
+MAX_SUBSTEPS = 2_000_000
+
 # --------------------------------------------------------------------------------------------------
 # Parameters
 # --------------------------------------------------------------------------------------------------
@@ -900,7 +906,8 @@ class SustainedForceSeat:
         ------
         InputError
             ``t`` not 1-D, not finite, not increasing or not uniform; commands of the wrong shape or
-            not finite; ``max_step`` not positive.
+            not finite; ``max_step`` below :data:`MIN_MAX_STEP`, or more sub-steps in all than
+            :data:`MAX_SUBSTEPS`.
 
         Notes
         -----
@@ -913,12 +920,16 @@ class SustainedForceSeat:
         t = _as_time(t)
         n = _as_series(command_load_g, "command_load_g", t.shape)
         ny = np.zeros_like(t) if lateral_g is None else _as_series(lateral_g, "lateral_g", t.shape)
-        if not (isinstance(max_step, (int, float)) and _finite(max_step) and max_step > 0):
-            raise InputError(f"max_step: expected a finite number > 0 s, got {max_step!r}")
-        ref = self.allocate(n, ny)
-        p_ref = self._reference_pressures(ref)
+        if not (isinstance(max_step, (int, float)) and _finite(max_step) and max_step >= MIN_MAX_STEP):
+            raise InputError(f"max_step: expected a finite number >= {MIN_MAX_STEP:g} s, got {max_step!r}")
         dt = float(t[1] - t[0])
         m = max(1, int(math.ceil(dt / max_step - 1e-9)))
+        if m * (t.size - 1) > MAX_SUBSTEPS:
+            raise InputError(f"max_step: expected at most {MAX_SUBSTEPS:.0e} sub-steps in all, got {m} per sample of "
+                             f"{dt:g} s over {t.size - 1} samples ({float(m) * (t.size - 1):.2g}); take a larger "
+                             f"max_step or a shorter command")
+        ref = self.allocate(n, ny)
+        p_ref = self._reference_pressures(ref)
         h = dt / m
         out = np.empty_like(p_ref)
         pk = p_ref[0].copy()

@@ -411,6 +411,12 @@ def test_bad_simulate_inputs():
     # An int no float holds raised OverflowError (math.isfinite) here and in linear_system.
     with pytest.raises(InputError, match="max_step"):
         SEAT.simulate(t, np.ones_like(t), max_step=10**400)
+    # 1e-300 never returned; 2e7 sub-steps take about half an hour.
+    with pytest.raises(InputError, match=r"max_step: expected a finite number >= 1e-06 s, got 1e-300"):
+        SEAT.simulate(t, np.ones_like(t), max_step=1e-300)
+    long = np.arange(3) * 1e5
+    with pytest.raises(InputError, match=r"max_step: expected at most 2e\+06 sub-steps in all, got 10000000 per sample"):
+        SEAT.simulate(long, np.ones(3))
     with pytest.raises(InputError, match="load_g"):
         SEAT.linear_system(10**400)
     with pytest.raises(InputError, match="load_g"):

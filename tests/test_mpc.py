@@ -555,7 +555,16 @@ def test_weights_round_trip_through_toml(tmp_path):
                                               ({"n_blocks": 300}, r"n_blocks: expected 2 \.\. 200"),
                                               ({"max_iter": 0}, "max_iter: expected a whole number >= 1"),
                                               ({"max_iter": 4.0}, "max_iter: expected a whole number >= 1"),
-                                              ({"horizon": -2.0}, "horizon: expected a finite value > 0")])
+                                              ({"horizon": -2.0}, "horizon: expected a finite value > 0"),
+                                              # "n_blocks: expected 2 .. 0 ..., got 12" for a horizon under a sample
+                                              ({"horizon": 0.005}, r"horizon: expected 2 to 60000 samples of dt = 0\.01 s, "
+                                                                   r"got 0\.005 s \(0 samples\)"),
+                                              ({"horizon": 1e6}, r"horizon: expected 2 to 60000 samples"),  # 40 GB
+                                              ({"horizon": 0.05}, r"n_blocks: expected 2 \.\. 5 \(the horizon in "
+                                                                  r"samples; or a longer horizon\), got 12"),
+                                              ({"limit_fraction": "0.5"}, "limit_fraction: expected a"),  # TypeError
+                                              ({"limit_fraction": None}, "limit_fraction: expected a"),
+                                              ({"limit_fraction": 1.5}, r"limit_fraction: expected in \(0, 1\]")])
 def test_bad_sizes_are_named(options, message):
     with pytest.raises(InputError, match=message):
         MPCWashout(platform=PLATFORM, **options)

@@ -106,6 +106,9 @@ CAUSAL_HORIZON, CAUSAL_BLOCKS = 2.0, 12
 #: surge pulse of the default-weights test in ``tests/test_mpc.py``: 2.83 against 2.20 (the optimum
 #: 0.0084). The ratio table's mean cut, tuning / held-out: 49.9 / 61.9 % -> 52.2 / 61.7 %.
 PREVIEW_HORIZON, PREVIEW_BLOCKS = 3.0, 16
+#: Longest horizon in samples (10 min at 100 Hz, about 300 MB to build): a 1e6-s horizon asked
+#: for 40 GB, a MemoryError.
+MAX_HORIZON_SAMPLES = 60_000
 
 #: The causal reference's adaptive decay (``adaptive_reference``): lag [s] of the autocorrelation
 #: each input's transient part is fitted by, the exponential window of that fit [s], and the
@@ -253,7 +256,8 @@ class MPCStats:
 def _block_lengths(horizon_samples: int, n_blocks: int) -> np.ndarray:
     """Move-block lengths [samples]: the first one sample long, the rest growing linearly."""
     if n_blocks < 2 or horizon_samples < n_blocks:
-        raise InputError(f"n_blocks: expected 2 .. {horizon_samples} (the horizon in samples), got {n_blocks}")
+        raise InputError(f"n_blocks: expected 2 .. {horizon_samples} (the horizon in samples; or a longer horizon), "
+                         f"got {n_blocks}")
     rest = horizon_samples - 1
     w = np.arange(1, n_blocks, dtype=float)
     lengths = np.maximum(1, np.floor(rest * w / w.sum())).astype(int)
@@ -660,7 +664,7 @@ class MPCWashout:
             raise InputError(f"osqp_settings: expected a dict of OSQP settings or None, "
                              f"got {type(osqp_settings).__name__}") from None
         self.stroke_margin = validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
-        if not 0 < limit_fraction <= 1:
+        if validation.positive(limit_fraction, "limit_fraction") > 1:  # ('0.5' and None raised TypeError)
             raise InputError(f"limit_fraction: expected in (0, 1], got {limit_fraction!r}")
         self.limit_fraction = float(limit_fraction)
         self.jacobian_tol = validation.positive(jacobian_tol, "jacobian_tol", allow_zero=True)
@@ -681,6 +685,9 @@ class MPCWashout:
         # The fit is the causal filter's (preview knows the future); a held input (inf) stays held.
         self._adaptive = self.adaptive_reference and not self.preview and math.isfinite(self.reference_decay)
         horizon_samples = int(round(self.horizon / self.dt))
+        if not 2 <= horizon_samples <= MAX_HORIZON_SAMPLES:  # below: an n_blocks error; above: a MemoryError
+            raise InputError(f"horizon: expected 2 to {MAX_HORIZON_SAMPLES} samples of dt = {self.dt:g} s, got "
+                             f"{self.horizon!r} s ({horizon_samples} samples)")
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
         self.limiter = SafetyLimiter(platform, self.dt)

@@ -34,7 +34,10 @@ def increasing_times(t, name: str = "t", minimum: int = 2) -> tuple[np.ndarray, 
     """``(t, steps)``: ``t`` [s] as a float (T,) array of at least ``minimum`` finite, strictly
     increasing times, and its steps ``np.diff(t)``; else an InputError naming ``name``. What
     :func:`time_base` checks before uniformity (a log's uniformity may be judged otherwise)."""
-    t = np.asarray(t, dtype=float)
+    try:
+        t = np.asarray(t, dtype=float)
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
+        raise InputError(f"{name}: expected an array of times [s], got {reprlib.repr(t)}") from None
     if t.ndim != 1:
         raise InputError(f"{name}: expected shape (T,), got {t.shape}")
     if t.size < minimum:

@@ -137,7 +137,19 @@ class PoseTrajectory:
     @classmethod
     def from_samples(cls, pose, dt: float, t0: float = 0.0) -> "PoseTrajectory":
         """A trajectory of ``pose`` (T, 6) sampled every ``dt`` [s] from ``t0`` [s]."""
-        if not (np.isfinite(dt) and dt > 0):
+        for name, value in (("dt", dt), ("t0", t0)):  # (a str or None raised numpy's TypeError)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise InputError(f"{name}: expected a number [s], got {value!r}")
+        try:
+            step, start = float(dt), float(t0)
+        except OverflowError:  # an int no float holds
+            raise InputError(f"dt, t0: expected numbers a float holds [s], got {dt!r}, {t0!r}") from None
+        if not (np.isfinite(step) and step > 0):
             raise InputError(f"dt: expected a positive finite sample time [s], got {dt!r}")
         n = np.shape(pose)[0] if np.ndim(pose) >= 1 else 0
-        return cls(t0 + dt * np.arange(n), pose)
+        with np.errstate(over="ignore"):
+            t = start + step * np.arange(n)
+        if not np.isfinite(t).all():
+            raise InputError(f"dt: expected a sample time whose {n} samples from t0 = {t0!r} s are finite times, "
+                             f"got {dt!r} s")
+        return cls(t, pose)

@@ -100,3 +100,5 @@ def test_an_int_no_float_holds_is_an_input_error():
     t = np.arange(3) * 0.01
     with pytest.raises(InputError, match="specific_force: expected numbers"):
         HeadMotion(t, [[10**400, 0.0, -9.8]] * 3, np.zeros((3, 3)))
+    with pytest.raises(InputError, match=r"t: expected an array of times \[s\]"):  # in the times too
+        HeadMotion([0.0, 0.01, 10**400], np.zeros((3, 3)), np.zeros((3, 3)))

@@ -604,3 +604,12 @@ def test_trajectory_from_samples_and_short_check(hexapod):
     assert report.ok and np.all(report.peak_acceleration == 0)
     with pytest.raises(InputError, match="dt: expected a positive"):
         PoseTrajectory.from_samples(np.zeros((2, 6)), dt=0.0)
+    # A str or None raised numpy's TypeError, 10**400 too; 1e306 was refused as non-finite "t", a
+    # name the caller never gave.
+    for dt in ("0.01", None, True):
+        with pytest.raises(InputError, match="dt: expected a number"):
+            PoseTrajectory.from_samples(np.zeros((2, 6)), dt=dt)
+    with pytest.raises(InputError, match="dt, t0: expected numbers a float holds"):
+        PoseTrajectory.from_samples(np.zeros((2, 6)), dt=10**400)
+    with pytest.raises(InputError, match="dt: expected a sample time whose 500 samples from t0 = 0.0 s are finite"):
+        PoseTrajectory.from_samples(np.zeros((500, 6)), dt=1e306)

@@ -518,7 +518,7 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--simulator", required=True, help="simulator platform log: pose or leg lengths CSV")
     score.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     score.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
-                       help="pilot's head X,Y,Z [m] in the platform frame (default 0,0,-1)")
+                       help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
     score.add_argument("--platform-at-rest", action="store_true",
                        help="the platform was at rest at its first logged pose before the log began (a log "
                             "from engagement): start the simulator's pilot from that rest, as 'cueing run' "
@@ -539,7 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     omct.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
     omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
-                      help="pilot reference point X,Y,Z [m] (default 0,0,-1)")
+                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
     omct.add_argument("--out", default="cueing-omct", help="output directory (default: cueing-omct)")
     omct.add_argument("--json", help="also write the results as JSON to this file")
     omct.set_defaults(run=_omct)

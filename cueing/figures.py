@@ -62,7 +62,8 @@ def _time_figure(out: Path, stem: str, cases, rows, scale=None) -> Path:
         for case in cases:
             series = getattr(case, where)[key]
             ax.plot(case.t, factor * series, label=case.title if len(cases) > 1 else None)
-        ax.set_ylabel(f"{label} [{unit}]")
+        text = f"{label} [{unit}]"
+        ax.set_ylabel(text if len(text) <= 28 else f"{label}\n[{unit}]")  # a long one ran into the next panel's
         ax.grid(True, alpha=0.3)
         ax.axhline(0.0, color="black", lw=0.5)
     axes[0, 0].set_title(cases[0].title if len(cases) == 1 else cases[0].title.split(",")[0] + f" ({stem[:5]})")

@@ -55,7 +55,8 @@ def add_serve_arguments(parser) -> None:
     parser.add_argument("--allow", action="append", default=[], metavar="ADDRESS",
                         help="accept telemetry only from this source address (repeatable; default: any)")
     parser.add_argument("--log", metavar="DIR",
-                        help="session log directory (vehicle.csv, pose.csv, legs.csv, inputs.csv; "
+                        help="session log directory (vehicle.csv, pose.csv, legs.csv, inputs.csv, and session.json at the "
+                             "end; "
                              "score with 'cueing score --vehicle DIR/vehicle.csv --simulator DIR/pose.csv "
                              "--platform-at-rest')")
     parser.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")

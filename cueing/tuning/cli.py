@@ -123,8 +123,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--params", help="start parameter TOML: ClassicalParams, or MPCWeights with --filter mpc "
                                           "(default: the built-in defaults)")
     parser.add_argument("--free", nargs="+", metavar="NAME",
-                        help="parameters to search, or 'all' (default: all with default bounds, i.e. every "
-                             "parameter but tilt.angle_limit)")
+                        help="parameters to search, or 'all' (default: every classical parameter but "
+                             "tilt.angle_limit and the roll, pitch and yaw stiffening_excursion, which 'all' or their "
+                             "names free; with --filter mpc the seven washout weights)")
     parser.add_argument("--bound", type=_bound, action="append", default=[], metavar="NAME=LO:HI",
                         help="bounds of a parameter (SI units; repeatable); a bounded parameter is searched")
     parser.add_argument("--fix", type=_assignment, action="append", default=[], metavar="NAME=VALUE",

@@ -483,8 +483,8 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
         after = _evaluate_all(all_ctx, tuned)
         attribution = _attribution(all_ctx, start, tuned, space.free)
     except KeyboardInterrupt:
-        where = (f"the finished search is in the checkpoint {checkpoint}; run again with resume (--resume) to "
-                 "evaluate its result without searching again" if checkpoint is not None
+        where = (f"the finished search is in the checkpoint {checkpoint}; run again with resume=True "
+                 "(cueing tune --resume) to evaluate its result without searching again" if checkpoint is not None
                  else "no checkpoint was asked for, so the search is lost")
         raise TuningInterrupted(f"interrupted after the search, while evaluating its result; {where}", checkpoint,
                                 search.generation, search.evaluations) from None

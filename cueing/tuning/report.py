@@ -211,7 +211,7 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
                   "log scale.", ""]
     else:
         lines += [f"Tilt rate: the tuned tilt rate limit is {math.degrees(result.params.tilt.rate_limit):.2f} deg/s, "
-                  f"below the pilot's rotation threshold of "
+                  f"at or below the pilot's rotation threshold of "
                   f"{result.options.get('tilt_rate_max_deg_s', float('nan')):.2f} deg/s by construction (its upper "
                   "bound).", ""]
     if result.options.get("dropped"):

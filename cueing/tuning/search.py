@@ -442,7 +442,8 @@ class Search:
             self.backend.close(cancel=True)
             generation, evaluations, phase = self.saved
             where = (f"the checkpoint {self.checkpoint} holds {evaluations} evaluations ({phase} generation "
-                     f"{generation}); run again with resume (--resume) to continue" if self.checkpoint is not None
+                     f"{generation}); run again with resume=True (cueing tune --resume) to continue"
+                     if self.checkpoint is not None
                      else "no checkpoint was asked for, so the run is lost")
             raise TuningInterrupted(f"interrupted; {where}", self.checkpoint, generation, evaluations) from None
         return self.best

@@ -454,6 +454,23 @@ def test_params_round_trip_through_toml(tmp_path):
     assert "[surge]" in path.read_text() and "hp_omega = 1.2" in path.read_text()
 
 
+def test_numpy_numbers_are_taken_as_floats_and_saved(tmp_path):
+    # A float32 gain was accepted and to_toml then raised TypeError (not TOML serializable); a
+    # float32 excursion, pivot or acceleration limit was refused with its own value in the message.
+    f32 = np.float32
+    params = ClassicalParams(sway=TranslationalChannel(gain=f32(0.5), stiffening_excursion=f32(0.25)),
+                             roll=RotationalChannel(hp_omega=np.int64(2)),
+                             tilt=TiltChannel(pivot=f32(0.5), acceleration_limit=f32(1.0)))
+    values = (params.sway.gain, params.sway.stiffening_excursion, params.roll.hp_omega, params.tilt.pivot,
+              params.tilt.acceleration_limit)
+    assert all(type(v) is float for v in values) and values == (0.5, 0.25, 2.0, 0.5, 1.0)
+    assert ClassicalParams.from_toml(params.to_toml(tmp_path / "p.toml")) == params
+    from cueing.washout.mpc import MPCWeights
+
+    weights = MPCWeights(position=f32(2.0), neck=np.int64(3))
+    assert type(weights.position) is float and MPCWeights.from_toml(weights.to_toml(tmp_path / "w.toml")) == weights
+
+
 @pytest.mark.parametrize("text, message", [
     ("[surge]\nhp_omega = -1.0\n", r"surge.hp_omega: expected a finite value > 0, got -1.0"),
     ("[surge]\nbreak = 1.0\n", r"surge.break: unknown key"),

@@ -65,12 +65,31 @@ def _check_channel(channel, name, fields_positive, fields_nonnegative):
         if f in _MAXIMA and v > _MAXIMA[f][0]:
             most, unit = _MAXIMA[f]
             raise InputError(f"{name}.{f}: expected at most {most:g} [{unit}], got {getattr(channel, f)!r}")
+        _store_float(channel, f, v)
 
 
-def _check_excursion(e, name: str, unit: str) -> None:
-    if not (isinstance(e, (int, float)) and not isinstance(e, bool) and e >= MIN_EXCURSION and not math.isnan(e)):
+def _store_float(channel, field_name: str, value: float) -> None:
+    """Keep a checked value as a Python float: a NumPy float32 was accepted, and to_toml then
+    raised TypeError (not TOML serializable)."""
+    object.__setattr__(channel, field_name, float(value))
+
+
+def _real(value) -> float | None:
+    """``value`` as a float if it is a real number (Python's or NumPy's, not a bool) a float holds, else None."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return None
+    try:
+        return float(value)
+    except OverflowError:  # an int no float holds
+        return None
+
+
+def _check_excursion(channel, name: str, unit: str) -> None:
+    e = _real(channel.stiffening_excursion)
+    if e is None or not e >= MIN_EXCURSION:  # (NaN fails it)
         raise InputError(f"{name}.stiffening_excursion: expected a value >= {MIN_EXCURSION:g} [{unit}] (inf: none, "
-                         f"a linear washout), got {e!r}")
+                         f"a linear washout), got {channel.stiffening_excursion!r}")
+    _store_float(channel, "stiffening_excursion", e)
 
 
 class _Stiffening:
@@ -126,7 +145,7 @@ class TranslationalChannel(_Stiffening):
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
-        _check_excursion(self.stiffening_excursion, name, "m")
+        _check_excursion(self, name, "m")
 
     def position_filter(self):
         """(num, den) from scaled specific force [m/s^2] to position [m]: high-passes then 1/s^2."""
@@ -165,7 +184,7 @@ class RotationalChannel(_Stiffening):
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("limit", "hp_omega", "hp_zeta"), ("gain", "hp_omega_b"))
-        _check_excursion(self.stiffening_excursion, name, "rad")
+        _check_excursion(self, name, "rad")
 
     def angle_filter(self):
         """(num, den) from scaled rate [rad/s] to angle [rad]: high-passes then 1/s."""
@@ -219,15 +238,16 @@ class TiltChannel:
 
     def check(self, name: str) -> None:
         _check_channel(self, name, ("lp_omega", "lp_zeta", "rate_limit", "angle_limit"), ("gain",))
-        k = self.pivot
-        if not (isinstance(k, (int, float)) and not isinstance(k, bool) and 0.0 <= k <= 1.0):
+        k = _real(self.pivot)
+        if k is None or not 0.0 <= k <= 1.0:
             raise InputError(f"{name}.pivot: expected a fraction in [0, 1] (0: the platform's centre, 1: the "
-                             f"pilot's head), got {k!r}")
-        a = self.acceleration_limit
-        if not (isinstance(a, (int, float)) and not isinstance(a, bool) and a >= MIN_TILT_ACCELERATION
-                and not math.isnan(a)):
+                             f"pilot's head), got {self.pivot!r}")
+        _store_float(self, "pivot", k)
+        a = _real(self.acceleration_limit)
+        if a is None or not a >= MIN_TILT_ACCELERATION:  # (NaN fails it)
             raise InputError(f"{name}.acceleration_limit: expected a value >= {MIN_TILT_ACCELERATION:g} [rad/s^2] "
-                             f"(inf: none), got {a!r}")
+                             f"(inf: none), got {self.acceleration_limit!r}")
+        _store_float(self, "acceleration_limit", a)
         if self.angle_limit >= math.pi / 2:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
 

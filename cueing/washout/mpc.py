@@ -194,7 +194,7 @@ class MPCWeights(toml_io.TomlParams):
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
                 raise InputError(f"{f.name}: expected a number >= 0, got {value!r}")
             validation.positive(value, f.name, allow_zero=True)
             if value > MAX_WEIGHT:

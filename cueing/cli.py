@@ -199,11 +199,6 @@ def _maneuvers_export(args) -> int:
     return 0
 
 
-#: The farthest a --head may be from the platform's origin [m]: a cockpit's pilot sits within a
-#: metre or two of it.
-MAX_HEAD_DISTANCE = 5.0
-
-
 def _head(text: str):
     try:
         values = [float(v) for v in text.split(",")]
@@ -212,6 +207,8 @@ def _head(text: str):
     # nan and inf read as numbers; refused here, not later by the library under its own argument name
     if len(values) != 3 or not all(map(math.isfinite, values)):
         raise argparse.ArgumentTypeError(f"expected three finite numbers X,Y,Z in metres, got {text!r}")
+    from cueing.felt_motion import MAX_HEAD_DISTANCE
+
     if math.hypot(*values) > MAX_HEAD_DISTANCE:  # millimetres typed for metres scored 9000 times the error
         raise argparse.ArgumentTypeError(f"expected a head within {MAX_HEAD_DISTANCE:g} m of the platform's origin "
                                          f"(X,Y,Z in metres, not millimetres), got {text!r}")

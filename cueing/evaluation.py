@@ -7,10 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cueing import validation
 from cueing.cost import CostReport, CostWeights, PerceptionError
 from cueing.errors import InputError
-from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_motion, rest_specific_force
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, checked_head_position, felt_motion, rest_specific_force
 from cueing.motion import HeadMotion
 from cueing.perception import Perception, Pilot
 from cueing.washout.discrete import DiscreteFilter
@@ -151,7 +150,7 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     if head_position is None:
         head_position = getattr(washout, "head_position", None)
         head_position = DEFAULT_HEAD_POSITION if head_position is None else head_position
-    head = validation.signal(head_position, 3, None, "head_position")
+    head = checked_head_position(head_position)
     pilot = _default_pilot() if pilot is None else pilot
     if not isinstance(pilot, Pilot):
         raise InputError(f"pilot: expected Pilot or None, got {type(pilot).__name__}")

@@ -27,6 +27,10 @@ GRAVITY_BASE = np.array([0.0, 0.0, STANDARD_GRAVITY])
 #: Pilot's head in the platform frame [m]: 1 m above the upper joint plane (z down), centred. A
 #: seated pilot's eye height over a cockpit floor mounted on the joint plane [U]; pass your own.
 DEFAULT_HEAD_POSITION = (0.0, 0.0, -1.0)
+#: The farthest the pilot's head may be from the platform frame's origin [m]: a cockpit's pilot
+#: sits within a metre or two of it (millimetres typed for metres scored 9000 times the error, and
+#: a head at 1e308 m asked the seat for 2e306 g).
+MAX_HEAD_DISTANCE = 5.0
 
 #: Smallest |cos(pitch)| for which :func:`euler_rates` inverts the Euler-rate map (gimbal lock).
 GIMBAL_LOCK_COS = 1e-9
@@ -97,7 +101,7 @@ def felt_motion(trajectory: PoseTrajectory, head_position) -> HeadMotion:
     """
     if not isinstance(trajectory, PoseTrajectory):
         raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
-    r_h = _head_position(head_position)
+    r_h = checked_head_position(head_position)
     f, omega, alpha = felt_at_head(trajectory.pose, trajectory.velocity, trajectory.acceleration, r_h)
     return HeadMotion(trajectory.t, f, omega, alpha)
 
@@ -244,7 +248,9 @@ def euler_rates(angles, angular_velocity) -> np.ndarray:
     return np.column_stack([p + qr * np.sin(theta) / ct, q * cf - r * sf, qr / ct])
 
 
-def _head_position(value) -> np.ndarray:
+def checked_head_position(value) -> np.ndarray:
+    """``value`` as the pilot's head position, a float (3,) array [m] in the platform frame, else an
+    InputError naming ``head_position``: three finite numbers within :data:`MAX_HEAD_DISTANCE`."""
     try:
         r = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -253,6 +259,9 @@ def _head_position(value) -> np.ndarray:
         raise InputError(f"head_position: expected shape (3,), got {r.shape}")
     if not np.all(np.isfinite(r)):
         raise InputError(f"head_position: expected finite values, got {r.tolist()}")
+    if math.hypot(*r) > MAX_HEAD_DISTANCE:
+        raise InputError(f"head_position: expected a head within {MAX_HEAD_DISTANCE:g} m of the platform frame's "
+                         f"origin (in metres, not millimetres), got {r.tolist()}")
     return r
 
 

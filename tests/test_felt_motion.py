@@ -246,10 +246,19 @@ def test_euler_rates_inverts_the_angular_velocity_map():
     ((0, np.nan, -1), r"head_position: expected finite values"),
     ((0, np.inf, -1), r"head_position: expected finite values"),
     ("up", r"head_position: expected a 3-vector"),
+    # Millimetres for metres; 1e308 m, which the washouts took (the seat was asked for 2e306 g).
+    ((0, 0, -1000), r"head_position: expected a head within 5 m of the platform frame's origin \(in metres"),
+    ((0, 0, 1e308), r"head_position: expected a head within 5 m"),
 ])
 def test_bad_head_position_names_the_argument(head, message):
+    from cueing.washout import ClassicalWashout
+    from cueing.washout.mpc import MPCWashout
+
     with pytest.raises(InputError, match=message):
         felt_motion(_static(np.zeros(6)), head)
+    for washout in (ClassicalWashout, MPCWashout):  # the filters check it as felt_motion does
+        with pytest.raises(InputError, match=message):
+            washout(platform="hexapod-1.2m", head_position=head)
 
 
 @pytest.mark.parametrize("trajectory", [np.zeros((5, 6)), None, HeadMotion.at_rest(np.arange(5) * 0.1)])

@@ -37,7 +37,7 @@ import numpy as np
 
 from cueing import toml_io, validation
 from cueing.errors import InputError
-from cueing.felt_motion import DEFAULT_HEAD_POSITION, felt_at_head, felt_backward_sample
+from cueing.felt_motion import DEFAULT_HEAD_POSITION, checked_head_position, felt_at_head, felt_backward_sample
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
 from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
@@ -458,7 +458,7 @@ class ClassicalWashout:
         if seat_drive not in _SEAT_DRIVES:
             raise InputError(f"seat_drive: expected one of {', '.join(map(repr, _SEAT_DRIVES))}, got {seat_drive!r}")
         self.seat_drive = seat_drive
-        self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
+        self.head_position = checked_head_position(head_position)
         self._head = self.head_position.tolist()
         self._felt_buffers = None  # the compiled felt kernel's (_residual_seat_step), made on first use
         if not isinstance(params, ClassicalParams):

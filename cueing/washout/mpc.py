@@ -54,6 +54,7 @@ import scipy.sparse as sp
 from cueing import toml_io, validation
 from cueing.cost import CostWeights
 from cueing.errors import InputError
+from cueing.felt_motion import checked_head_position
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
 from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, plausible_motion, vehicle_sample
@@ -655,7 +656,7 @@ class MPCWashout:
         self.horizon = validation.positive(horizon, "horizon")
         self.weights = weights
         self.seat = seat
-        self.head_position = validation.signal(head_position, 3, None, "head_position").astype(float)
+        self.head_position = checked_head_position(head_position)
         self.time_limit = validation.positive(time_limit, "time_limit")
         self.max_iter = validation.whole(max_iter, "max_iter", 1)
         try:

@@ -407,7 +407,7 @@ def _check_time(name: str, t: np.ndarray, line_numbers: list[int], column: int, 
     dt = float((t[-1] - t[0]) / (t.size - 1))
     if dt < validation.MIN_SAMPLE_TIME:
         raise InputError(f"{name}, {label}: expected samples at least {validation.MIN_SAMPLE_TIME:g} s apart "
-                         f"(100 kHz), got a sample time of {dt:.3g} s")
+                         f"(100 kHz), got a sample time of {dt:.6g} s")
     off = np.abs(steps - dt) > validation.uniform_tolerance(dt, t)
     if off.any():  # refused as HeadMotion refuses it (the mean step); located against the median step:
         # one dropped or doubled sample moves the mean off every step, and the first step was named,

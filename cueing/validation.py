@@ -73,7 +73,7 @@ def time_base(t, name: str = "t") -> tuple[np.ndarray, float]:
     t, steps = increasing_times(t, name)
     dt = float((t[-1] - t[0]) / (t.size - 1))
     if dt < MIN_SAMPLE_TIME:
-        raise InputError(f"{name}: expected samples at least {MIN_SAMPLE_TIME:g} s apart (100 kHz), got dt = {dt:.3g} s")
+        raise InputError(f"{name}: expected samples at least {MIN_SAMPLE_TIME:g} s apart (100 kHz), got dt = {dt:.6g} s")
     off = np.abs(steps - dt) > uniform_tolerance(dt, t)
     if off.any():
         k = int(np.argmax(off))

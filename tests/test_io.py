@@ -132,6 +132,9 @@ def test_sample_times_too_short_are_refused_and_epoch_time_stamps_are_uniform(tm
         read_motion(_write(tmp_path, [HEADER] + rows))
     with pytest.raises(InputError, match=r"dt: expected a sample time of at least 1e-05 s \(100 kHz\), got 1e-06 s"):
         validation.sample_time(1e-6)
+    # Just below the bound the sample time was shown rounded to it: "at least 1e-05 s apart, got 1e-05 s".
+    with pytest.raises(InputError, match=r"t: expected samples at least 1e-05 s apart \(100 kHz\), got dt = 9\.99e-06 s"):
+        HeadMotion(np.arange(3) * 9.99e-6, np.zeros((3, 3)), np.zeros((3, 3)))
     # Unix-epoch time stamps at 100 Hz: their own round-off (2.4e-7 s at 1.7e9 s) is 2.4e-5 of a
     # step, and a 1e-6 tolerance refused them as not uniform; a real 1 % gap still is refused.
     epoch = [repr(1.7e9 + 0.01 * k) for k in range(6)]

@@ -99,6 +99,14 @@ def test_a_motion_that_is_no_delayed_washout_of_the_vehicles_has_no_delay_estima
     assert estimate.text().startswith("n/a (the logs' motions correlate too weakly for a delay: 0.0")
 
 
+def test_logs_too_short_for_a_lag_have_no_delay_estimate():
+    from cueing.scoring.logs import estimate_delay
+
+    t = np.arange(9) * 0.01  # fewer than the 4 + 4 edge samples and two lags
+    motion = felt_motion(PoseTrajectory(t, _pose(t)), HEAD)
+    assert estimate_delay(motion, motion).text() == "n/a (the logs are too short for a delay)"
+
+
 def test_with_no_motion_in_either_log_there_is_no_delay_to_estimate(tmp_path):
     # An idle session (the vehicle parked, the platform at neutral) printed a delay of -500 ms, the
     # edge of the search, for a correlation of nothing.

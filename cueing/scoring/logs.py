@@ -231,10 +231,10 @@ def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = M
     x, y = _motion_matrix(vehicle)[DELAY_EDGE:-DELAY_EDGE], _motion_matrix(felt)[DELAY_EDGE:-DELAY_EDGE]
     n = x.shape[0]
     max_lag = min(int(round(max_delay_s / vehicle.dt)), (n - 2) // 4)
-    lags = np.arange(-max_lag, max_lag + 1)
-    size = 1 << int(np.ceil(np.log2(2 * n)))
     if max_lag < 1:
         return DelayEstimate(None, None, "the logs are too short for a delay")
+    lags = np.arange(-max_lag, max_lag + 1)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
     moving = [k for k in range(6) if min(x[:, k].std(), y[:, k].std()) >= DELAY_CHANNEL_FLOOR[k]]
     if not moving:
         return DelayEstimate(None, None, "no channel moves in both logs")

@@ -14,7 +14,7 @@ import numpy as np
 from cueing.errors import InputError
 
 #: What ``float`` takes but a parameter must not be: ``"0.5"`` or ``True`` in a TOML file is a typo.
-_NOT_NUMBERS = (str, bytes, bool, np.bool_)
+NOT_NUMBERS = (str, bytes, bool, np.bool_)
 
 #: Relative tolerance on the spacing of a uniform time base (float round-off of t = k * dt).
 UNIFORM_TIME_RTOL = 1e-6
@@ -105,7 +105,7 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
 def positive(value, name: str, allow_zero: bool = False) -> float:
     """A finite positive (or non-negative) scalar parameter, else InputError (a string or a bool is
     no number here, though ``float`` would take it: a TOML ``gain = "0.5"`` or ``true`` is a typo)."""
-    if isinstance(value, _NOT_NUMBERS):
+    if isinstance(value, NOT_NUMBERS):
         raise InputError(f"{name}: expected a number, got {value!r}")
     try:
         v = float(value)
@@ -119,7 +119,7 @@ def positive(value, name: str, allow_zero: bool = False) -> float:
 
 def finite(value, name: str, unit: str) -> float:
     """A finite scalar (not a string or a bool) as a float, else InputError naming ``unit``."""
-    if not isinstance(value, _NOT_NUMBERS):
+    if not isinstance(value, NOT_NUMBERS):
         try:
             v = float(value)
         except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds

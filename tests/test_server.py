@@ -66,10 +66,10 @@ class Receiver:
 
 
 class Running:
-    """A MotionServer run in a thread (stopped and joined on exit)."""
+    """A MotionServer (or ``server_class``) run in a thread (stopped and joined on exit)."""
 
-    def __init__(self, config, duration=30.0, washout=None):
-        self.server = MotionServer(config, washout)
+    def __init__(self, config, duration=30.0, washout=None, server_class=MotionServer):
+        self.server = server_class(config, washout)
         self.address = self.server.input_address
         self.error = None
         self.thread = threading.Thread(target=self._run, args=(duration,), daemon=True)
@@ -296,29 +296,19 @@ def test_a_fault_in_the_servers_loop_brakes_to_neutral_then_raises(fault, monkey
     # the platform mid-stroke: the commands now brake to neutral first, and the fault is re-raised.
     monkeypatch.setattr(_FaultyServer, "fault", fault)
     rx = Receiver()
-    server = _FaultyServer(_config(rx, format="legs-bin"))
-    errors = []
-    thread = threading.Thread(target=lambda: _record_error(server.run, errors), daemon=True)
-    thread.start()
+    run = Running(_config(rx, format="legs-bin"), server_class=_FaultyServer)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        _send_motion(tx, server.input_address, 0.0, 1.6, 0, scale=2.0)
-        thread.join(15.0)
+        _send_motion(tx, run.address, 0.0, 1.6, 0, scale=2.0)
+        run.thread.join(15.0)
     finally:
         tx.close()
         rx.close()
-    assert not thread.is_alive() and errors == [fault]
+    assert not run.thread.is_alive() and run.error is fault
     _, legs = _legs_sequence(rx)
-    _assert_envelope(legs, server.dt_out)
+    _assert_envelope(legs, run.server.dt_out)
     assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.02  # it was well away from neutral
     np.testing.assert_allclose(legs[-2:], np.tile(PLATFORM.neutral_legs, (2, 1)), atol=1e-9)  # at neutral, at rest
-
-
-def _record_error(function, errors):
-    try:
-        function()
-    except BaseException as exc:  # surfaced by the test
-        errors.append(exc)
 
 
 def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_path):

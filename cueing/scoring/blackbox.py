@@ -121,7 +121,7 @@ from cueing import io as motion_io
 from cueing import validation
 from cueing.errors import CueingError, InputError, SolverError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
-from cueing.washout.classical import WashoutCommand, plausible_motion, vehicle_sample
+from cueing.washout.classical import WashoutCommand, checked_motion, plausible_motion, vehicle_sample
 from cueing.washout.limiter import SafetyLimiter
 from platforms import POSE_NAMES, PoseTrajectory, StewartPlatform, load_platform
 
@@ -246,12 +246,7 @@ class _BlackBox:
 
     def _check_motion(self, motion) -> HeadMotion:
         """``motion`` checked, with the samples ``step`` would reject as rest (:func:`plausible_motion`)."""
-        if not isinstance(motion, HeadMotion):
-            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
-        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
-            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; "
-                             f"resample explicitly")
-        return plausible_motion(motion)
+        return plausible_motion(checked_motion(motion, self.dt))
 
     def _command(self, t: float, pose: np.ndarray, valid: bool) -> WashoutCommand:
         limited = False

@@ -41,6 +41,7 @@ from cueing.felt_motion import DEFAULT_HEAD_POSITION, checked_head_position, fel
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
 from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
+from cueing.validation import NOT_NUMBERS
 from cueing.washout.limiter import SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
@@ -339,7 +340,7 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
         fx, fy, fz = specific_force
         wx, wy, wz = angular_velocity
         for v in (fx, fy, fz, wx, wy, wz):
-            if type(v) not in _NUMBERS and isinstance(v, _NOT_NUMBERS):
+            if type(v) not in _NUMBERS and isinstance(v, NOT_NUMBERS):
                 return None
         fx, fy, fz, wx, wy, wz = float(fx), float(fy), float(fz), float(wx), float(wy), float(wz)
     except (TypeError, ValueError, OverflowError):  # 10**400 is an int no float holds
@@ -354,10 +355,9 @@ def vehicle_sample(specific_force, angular_velocity) -> tuple[float, ...] | None
     return None
 
 
-#: What vehicle_sample refuses as a sample's vector, and as one of its numbers; and the usual
-#: types of each, which it need not check.
+#: What vehicle_sample refuses as a sample's vector (and as one of its numbers, NOT_NUMBERS); and
+#: the usual types of each, which it need not check.
 _NOT_VECTORS = (str, bytes, set, frozenset, dict)
-_NOT_NUMBERS = (str, bytes, bool, np.bool_)
 _VECTORS = (list, tuple, np.ndarray)
 _NUMBERS = (float, np.float64, int)
 
@@ -369,6 +369,16 @@ def implausible_samples(motion: HeadMotion) -> np.ndarray:
     if f.max(initial=0.0) <= MAX_SPECIFIC_FORCE and w.max(initial=0.0) <= MAX_ANGULAR_VELOCITY:
         return np.zeros(len(motion), dtype=bool)  # the usual case; the row test below is 10x slower
     return (f > MAX_SPECIFIC_FORCE).any(axis=1) | (w > MAX_ANGULAR_VELOCITY).any(axis=1)
+
+
+def checked_motion(motion, dt: float) -> HeadMotion:
+    """``motion`` itself if it is a :class:`HeadMotion` sampled at a filter's ``dt`` [s], else an
+    InputError naming ``motion`` (what a filter's ``run`` and preview take: no resampling)."""
+    if not isinstance(motion, HeadMotion):
+        raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+    if abs(motion.dt - dt) > 1e-9 * dt:
+        raise InputError(f"motion: expected dt = {dt} s (the filter's), got {motion.dt} s; resample explicitly")
+    return motion
 
 
 def plausible_motion(motion: HeadMotion) -> HeadMotion:
@@ -748,10 +758,7 @@ class ClassicalWashout:
         only for a candidate whose requests all stay inside: the limiter acting on the requests
         of one that does not took about half of such a candidate's time.
         """
-        if not isinstance(motion, HeadMotion):
-            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
-        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
-            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
+        checked_motion(motion, self.dt)
         self.reset()
         self.invalid_samples = int(np.count_nonzero(implausible_samples(motion)))  # as step counts them
         motion = plausible_motion(motion)

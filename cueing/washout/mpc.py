@@ -57,7 +57,8 @@ from cueing.errors import InputError
 from cueing.felt_motion import checked_head_position
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.perception import CHANNELS, Pilot
-from cueing.washout.classical import DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, plausible_motion, vehicle_sample
+from cueing.washout.classical import (DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, checked_motion,
+                                      plausible_motion, vehicle_sample)
 from cueing.washout.limiter import LimiterRecord, SafetyLimiter
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
@@ -1168,14 +1169,10 @@ class MPCWashout:
         if motion is None:
             self._preview_f = None
             return
-        if not isinstance(motion, HeadMotion):
-            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
+        motion = plausible_motion(checked_motion(motion, self.dt))
         if not self.preview:
             raise InputError("motion: this filter was made with preview=False and would ignore it; make it with "
                              "preview=True")
-        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
-            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
-        motion = plausible_motion(motion)
         m = np.column_stack([motion.specific_force + np.array([0.0, 0.0, _G]), motion.angular_velocity])
         pad = int(max(self._node_samples[-1], self._cost_samples[-1])) + 1
         m = np.vstack([m, np.repeat(m[-1:], pad, axis=0)])
@@ -1710,10 +1707,7 @@ class MPCWashout:
         is then back in the state it had before (a platform being stepped is where it was); the
         filter's own state is the run's end, so call :meth:`reset` before stepping again (its
         model then starts where the limiter says the platform is)."""
-        if not isinstance(motion, HeadMotion):
-            raise InputError(f"motion: expected HeadMotion, got {type(motion).__name__}")
-        if abs(motion.dt - self.dt) > 1e-9 * self.dt:
-            raise InputError(f"motion: expected dt = {self.dt} s (the filter's), got {motion.dt} s; resample explicitly")
+        checked_motion(motion, self.dt)
         n = len(motion)
         poses = np.empty((n, 6))
         desired = np.empty((n, 6))

@@ -256,20 +256,25 @@ class _FailingWashout(_SlowWashout):
         return self.inner.step(t, f, w)._replace(pose=bad)
 
 
+def _fed_until_it_stops(rx, run, seconds):
+    """``run`` fed ``seconds`` of 2-g motion, then given 15 s to stop by itself; the sockets closed."""
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, run.address, 0.0, seconds, 0, scale=2.0)
+        run.thread.join(15.0)
+    finally:
+        tx.close()
+        rx.close()
+    return run
+
+
 @pytest.mark.parametrize("failure", ["raises", "no pose", "not numeric", "NaN", "shape", "reset raises too"])
 def test_a_filter_that_fails_mid_motion_is_brought_back_to_neutral(failure):
     # A team's own filter that fails while the platform is out at speed must not take the
     # commands with it: they brake back to neutral within the limits, and the session stops
     # with the cause.
     rx = Receiver()
-    run = Running(_config(rx, format="legs-bin"), washout=_FailingWashout(failure))
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        _send_motion(tx, run.address, 0.0, 2.0, 0, scale=2.0)
-        run.thread.join(15.0)
-    finally:
-        tx.close()
-        rx.close()
+    run = _fed_until_it_stops(rx, Running(_config(rx, format="legs-bin"), washout=_FailingWashout(failure)), 2.0)
     assert not run.thread.is_alive()
     assert isinstance(run.error, CueingError) and "washout: its step raised" in str(run.error)
     assert run.server.stats.filter_errors > 0
@@ -296,14 +301,7 @@ def test_a_fault_in_the_servers_loop_brakes_to_neutral_then_raises(fault, monkey
     # the platform mid-stroke: the commands now brake to neutral first, and the fault is re-raised.
     monkeypatch.setattr(_FaultyServer, "fault", fault)
     rx = Receiver()
-    run = Running(_config(rx, format="legs-bin"), server_class=_FaultyServer)
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        _send_motion(tx, run.address, 0.0, 1.6, 0, scale=2.0)
-        run.thread.join(15.0)
-    finally:
-        tx.close()
-        rx.close()
+    run = _fed_until_it_stops(rx, Running(_config(rx, format="legs-bin"), server_class=_FaultyServer), 1.6)
     assert not run.thread.is_alive() and run.error is fault
     _, legs = _legs_sequence(rx)
     _assert_envelope(legs, run.server.dt_out)

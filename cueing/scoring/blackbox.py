@@ -123,6 +123,7 @@ from cueing.errors import CueingError, InputError, SolverError
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
 from cueing.washout.classical import WashoutCommand, checked_motion, plausible_motion, vehicle_sample
 from cueing.washout.limiter import SafetyLimiter
+from cueing.washout.step_clock import StepClock
 from platforms import POSE_NAMES, PoseTrajectory, StewartPlatform, load_platform
 
 __all__ = ["CLOSE_GRACE_S", "STREAM_PROTOCOL", "TIME_RTOL", "CallableWashout", "ExternalWashout", "MotionSample"]
@@ -213,11 +214,13 @@ class _BlackBox:
         self.dt = validation.sample_time(dt)
         self.limit = limit
         self.limiter = SafetyLimiter(platform, self.dt)
+        self._clock = StepClock(self.dt)
         self.invalid_samples = 0
         self._w_prev = (0.0, 0.0, 0.0)
 
     def _reset_state(self) -> None:
         self.limiter.reset_counts()  # it keeps the platform's state: a reset mid-motion brakes, never jumps
+        self._clock.reset()
         self.invalid_samples = 0
         self._w_prev = (0.0, 0.0, 0.0)
 
@@ -384,9 +387,11 @@ class CallableWashout(_BlackBox):
         Raises
         ------
         InputError
-            ``t`` not a finite number (before the sample is taken).
+            ``t`` not a finite number, or the calls come at twice the filter's rate or faster
+            (:class:`~cueing.washout.step_clock.StepClock`); before the sample is taken.
         """
         t = validation.finite(t, "t", "s")
+        self._clock.check(t)
         f, w, a, valid = self._input(specific_force, angular_velocity, angular_acceleration)
         pose = self._call(t, MotionSample(_readonly(f), _readonly(w), _readonly(a)))
         return self._command(t, pose, valid)
@@ -873,6 +878,7 @@ class ExternalWashout(_BlackBox):
         if self.process is None:  # the first step, or after close() or an error: a new program, from rest
             self._reset_state()
             self._index = 0
+        self._clock.check(t)
         f, w, a, valid = self._input(specific_force, angular_velocity, angular_acceleration)
         return self._command(t, self._stream_step(t, f, w, a), valid)
 

@@ -43,6 +43,7 @@ from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
 from cueing.validation import NOT_NUMBERS
 from cueing.washout.limiter import SafetyLimiter
+from cueing.washout.step_clock import StepClock
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 
@@ -519,6 +520,7 @@ class ClassicalWashout:
             span = seat.operating_range()
             self._seat_range = (span.min_load_g, span.max_load_g)
         self.limiter = SafetyLimiter(platform, self.dt)
+        self._clock = StepClock(self.dt)
         self.reset()
 
     def __getstate__(self):
@@ -546,6 +548,7 @@ class ClassicalWashout:
         self._applied = ((pose - rate * self.dt).tolist(), pose.tolist())
         self.invalid_samples = 0
         self.last_desired_pose = None
+        self._clock.reset()
 
     def with_params(self, params: ClassicalParams) -> "ClassicalWashout":
         """A fresh filter with other parameters on the same platform, seat and dt."""
@@ -693,7 +696,8 @@ class ClassicalWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Stamps that
+            rise by under half ``dt`` a call are refused (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)
@@ -704,9 +708,11 @@ class ClassicalWashout:
         Raises
         ------
         InputError
-            ``t`` not a finite number (before the filter has taken the sample).
+            ``t`` not a finite number, or the calls come at twice the filter's rate or faster
+            (:class:`~cueing.washout.step_clock.StepClock`); before the filter has taken the sample.
         """
         t = validation.finite(t, "t", "s")
+        self._clock.check(t)
         sample = vehicle_sample(specific_force, angular_velocity)
         valid = sample is not None
         if not valid:

@@ -60,6 +60,7 @@ from cueing.perception import CHANNELS, Pilot
 from cueing.washout.classical import (DEFAULT_HEAD_POSITION, SeatCommand, WashoutCommand, checked_motion,
                                       plausible_motion, vehicle_sample)
 from cueing.washout.limiter import LimiterRecord, SafetyLimiter
+from cueing.washout.step_clock import StepClock
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
 
 __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
@@ -693,6 +694,7 @@ class MPCWashout:
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
         self.limiter = SafetyLimiter(platform, self.dt)
+        self._clock = StepClock(self.dt)
         self._build_model()
         self._build_qp()
         self._build_seat()
@@ -1138,6 +1140,7 @@ class MPCWashout:
         self._J_ref = None
         self.jacobian_updates = 0
         self.limiter.reset_counts()  # it keeps the platform's state: a reset mid-motion brakes, never jumps
+        self._clock.reset()
         self.stats = MPCStats()
         self.invalid_samples = 0
         self.last_desired_pose = None
@@ -1228,7 +1231,8 @@ class MPCWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Stamps that
+            rise by under half ``dt`` a call are refused (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)
@@ -1239,10 +1243,12 @@ class MPCWashout:
         Raises
         ------
         InputError
-            ``t`` not a finite number (before the filter has taken the sample).
+            ``t`` not a finite number, or the calls come at twice the filter's rate or faster
+            (:class:`~cueing.washout.step_clock.StepClock`); before the filter has taken the sample.
         """
         started = time.perf_counter()  # the QP's budget (time_limit) runs from here
         t = validation.finite(t, "t", "s")
+        self._clock.check(t)
         sample = vehicle_sample(specific_force, angular_velocity)
         valid = sample is not None
         if valid:

@@ -301,10 +301,11 @@ def _run(args) -> int:
     from cueing.evaluation import evaluate
     from platforms import load_platform
 
-    from cueing import maneuvers
+    from cueing import maneuvers, validation
 
     with naming_options(_RUN_OPTIONS, args):
         motion = maneuvers.load(args.maneuver)  # first: the filter steps at its sample time (a 50-Hz CSV)
+        validation.command_sample_time(motion.dt, "maneuver")
     with naming_options(_SETUP_OPTIONS, args):
         platform = load_platform(args.platform)
         washout = _washout(args, platform, motion.dt)

@@ -21,6 +21,10 @@ UNIFORM_TIME_RTOL = 1e-6
 #: Shortest sample time [s] (100 kHz, far above any simulator's rate): the filters divide by its
 #: square (a log with dt = 1e-300 s raised ZeroDivisionError in the safety limiter).
 MIN_SAMPLE_TIME = 1e-5
+#: Longest sample time [s] of a filter or a safety limiter: commands at 10 Hz or more (the server's
+#: least rate too). The limiter's guarantee holds between commands one ``dt`` apart: a ``dt`` of 10
+#: meant as 10 ms, with the commands sent every 10 ms, let a leg move 5 m a command at 0.5 m/s.
+MAX_COMMAND_SAMPLE_TIME = 0.1
 
 
 def uniform_tolerance(dt: float, t: np.ndarray) -> float:
@@ -142,4 +146,15 @@ def sample_time(dt, name: str = "dt") -> float:
     dt = positive(dt, name)
     if dt < MIN_SAMPLE_TIME:
         raise InputError(f"{name}: expected a sample time of at least {MIN_SAMPLE_TIME:g} s (100 kHz), got {dt!r} s")
+    return dt
+
+
+def command_sample_time(dt, name: str = "dt") -> float:
+    """A filter's or a safety limiter's sample time [s]: :func:`sample_time`, and at most
+    :data:`MAX_COMMAND_SAMPLE_TIME`."""
+    dt = sample_time(dt, name)
+    if dt > MAX_COMMAND_SAMPLE_TIME:
+        raise InputError(f"{name}: expected a sample time of at most {MAX_COMMAND_SAMPLE_TIME:g} s (commands at "
+                         f"{1 / MAX_COMMAND_SAMPLE_TIME:g} Hz or more; a filter steps at its maneuver's sample "
+                         f"time), got {dt!r} s (sample times are in seconds: 0.01 for 100 Hz)")
     return dt

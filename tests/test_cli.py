@@ -608,6 +608,26 @@ def test_run_steps_the_filter_at_the_maneuvers_own_sample_time(tmp_path):
         assert np.allclose(np.diff(pose[:, 0]), 0.02) and np.abs(pose[:, 2]).max() > 1e-3  # it swayed
 
 
+def test_a_maneuver_sampled_slower_than_10_hz_is_refused_by_name(tmp_path, capsys):
+    # A filter steps at its maneuver's sample time, and no filter or limiter takes one over 0.1 s
+    # (a dt of 10 meant as 10 ms): the message named dt, which the user never typed.
+    import numpy as np
+
+    from cueing import HeadMotion, io
+
+    t = np.arange(0.0, 20.0, 0.2)
+    f = np.zeros((t.size, 3))
+    f[:, 2] = -9.80665
+    io.write_motion(tmp_path / "slow.csv", HeadMotion(t, f, np.zeros((t.size, 3))))
+    slow = str(tmp_path / "slow.csv")
+    for argv, prefix in ((["run", "--maneuver", slow], "--maneuver"),
+                         (["tune", "--maneuvers", slow, "seed-canal-impulse", "--budget", "50"], f"--maneuvers: {slow}")):
+        assert main(argv + ["--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert f"error: {prefix}: expected a sample time of at most 0.1 s" in err and "got 0.2 s" in err, err
+    assert not (tmp_path / "out").exists()
+
+
 def test_score_of_a_runs_own_logs_with_its_seat_is_the_runs_cost(tmp_path):
     # cueing run drives the seat, but wrote no seat log, so cueing score of the run's own logs
     # scored the seat as idle: 152.3 against the run's 139.5 on a Dutch roll (seat_left 2.84 vs 1.30).

@@ -596,6 +596,27 @@ def test_bad_arguments():
             limiter.run(bad)
 
 
+def test_a_sample_time_in_milliseconds_is_refused_by_every_filter():
+    # dt = 10 meant as 10 ms, commands sent every 10 ms: the limiter would have let a leg move
+    # 5 m a command at its 0.5 m/s limit. Every filter makes its limiter at its own dt.
+    from cueing.scoring.blackbox import CallableWashout
+    from cueing.washout import ClassicalWashout
+    from cueing.validation import MAX_COMMAND_SAMPLE_TIME
+    from cueing.washout.mpc import MPCWashout
+
+    platform = load_platform("hexapod-1.2m")
+    assert MAX_COMMAND_SAMPLE_TIME == 0.1
+    makers = (lambda dt: SafetyLimiter(platform, dt), lambda dt: ClassicalWashout(platform=platform, dt=dt),
+              lambda dt: MPCWashout(platform, dt=dt), lambda dt: CallableWashout(lambda t, s: [0.0] * 6, platform, dt))
+    for make in makers:
+        for dt in (10.0, 0.1000001):
+            with pytest.raises(InputError, match=r"dt: expected a sample time of at most 0.1 s \(commands at 10 Hz "
+                                                 r"or more.*in seconds: 0.01 for 100 Hz"):
+                make(dt)
+        made = make(0.1)
+        assert (made if isinstance(made, SafetyLimiter) else made.limiter).dt == 0.1
+
+
 def test_limits_are_just_inside_the_platform_limits(platform):
     limiter = SafetyLimiter(platform, DT, margin=1e-6)
     inward = 1e-6 + limiter.conditioned_margin

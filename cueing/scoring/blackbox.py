@@ -211,7 +211,7 @@ class _BlackBox:
         if not isinstance(limit, bool):
             raise InputError(f"limit: expected True or False, got {limit!r}")
         self.platform = platform
-        self.dt = validation.sample_time(dt)
+        self.dt = validation.command_sample_time(dt)
         self.limit = limit
         self.limiter = SafetyLimiter(platform, self.dt)
         self._clock = StepClock(self.dt)
@@ -282,7 +282,7 @@ class CallableWashout(_BlackBox):
     platform : StewartPlatform or str
         The platform (or its name / file); default ``"hexapod-1.2m"``.
     dt : float
-        Sample time [s] of ``step`` and of the maneuvers given to ``run``.
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``, 1e-5 to 0.1 s.
     name : str, optional
         Name used in messages; default the function's ``__name__`` (or its type's name).
     reset : callable or object with ``reset()``, optional
@@ -587,7 +587,7 @@ class ExternalWashout(_BlackBox):
     platform : StewartPlatform or str
         Default ``"hexapod-1.2m"``.
     dt : float
-        Sample time [s].
+        Sample time [s], 1e-5 to 0.1 s.
     mode : {"batch", "stream"}
         ``"batch"``: one program run per ``run(motion)`` (the protocol's ``step`` is not
         available: it raises InputError). ``"stream"``: one long-running program fed a sample per

@@ -208,6 +208,7 @@ def _load(items, what: str):
                              f"got {type(item).__name__}")
         if name in names:
             raise InputError(f"{what}: {name} is given twice")
+        validation.command_sample_time(motion.dt, f"{what}: {name}")  # the filters step at it
         names.append(name)
         motions.append(motion)
     return names, motions

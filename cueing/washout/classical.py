@@ -429,7 +429,7 @@ class ClassicalWashout:
     platform : StewartPlatform or str
         Platform (or its name / file); default ``"hexapod-1.2m"``.
     dt : float
-        Sample time [s] of ``step`` and of the maneuvers given to ``run``.
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``, 1e-5 to 0.1 s.
     seat : SustainedForceSeat or None
         The seat to drive (default one with the seed's parameters); None: no seat.
     seat_drive : {"residual", "sustained"}
@@ -480,7 +480,7 @@ class ClassicalWashout:
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.params = params
         self.platform = platform
-        self.dt = validation.sample_time(dt)
+        self.dt = validation.command_sample_time(dt)
         self.seat = seat
         p = params
         self._translational = [DiscreteFilter(*getattr(p, n).position_filter(), self.dt) for n in _TRANSLATIONS]

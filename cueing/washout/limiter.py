@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
+from cueing import validation
 from cueing.errors import InputError, SolverError
 from cueing.washout import kernels
 from platforms.stewart import StewartPlatform
@@ -183,16 +184,6 @@ class LimiterRecord:
     fallback: np.ndarray
 
 
-def _positive_float(value, name: str, unit: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise InputError(f"{name}: expected a positive number [{unit}], got {value!r}") from exc
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{name}: expected a positive finite number [{unit}], got {value!r}")
-    return v
-
-
 def _wrapped_angles(angles) -> list[float]:
     """Each angle [rad] beyond +/-pi as its equivalent within it (the same rotation: adding 2 pi to
     one Euler angle changes nothing), the others as they are. A request of roll 2 pi + 0.1 has the
@@ -244,8 +235,9 @@ class SafetyLimiter:
     ------
     InputError
         ``platform`` not a StewartPlatform, ``dt`` or ``margin`` not a positive finite number (0
-        allowed for ``margin``), a margin that leaves a neutral leg outside the stroke used, or a
-        ``dt`` so short that the noise margins eat half of a limit (below about 10 us).
+        allowed for ``margin``), a margin that leaves a neutral leg outside the stroke used, a
+        ``dt`` outside 1e-5 to 0.1 s (:func:`cueing.validation.command_sample_time`), or one so
+        short that the noise margins eat half of a limit.
 
     Notes
     -----
@@ -340,7 +332,7 @@ class SafetyLimiter:
     def __init__(self, platform: StewartPlatform, dt: float, margin: float = 1e-6):
         if not isinstance(platform, StewartPlatform):
             raise InputError(f"platform: expected a StewartPlatform, got {type(platform).__name__}")
-        dt = _positive_float(dt, "dt", "s")
+        dt = validation.command_sample_time(dt)
         try:
             margin = float(margin)
         except (TypeError, ValueError, OverflowError) as exc:

@@ -308,7 +308,7 @@ class MPCWashout:
     pilot : Pilot, optional
         The perception model of the prediction and of the reference (default ``Pilot()``).
     dt : float
-        Sample time [s] of ``step`` and of the maneuvers given to ``run``.
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``, 1e-5 to 0.1 s.
     horizon : float, optional
         Prediction horizon [s] (rounded to whole samples); at least 2 s is the intended use.
         Default :data:`CAUSAL_HORIZON` (2 s), with preview :data:`PREVIEW_HORIZON` (3 s). The
@@ -649,7 +649,7 @@ class MPCWashout:
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.platform = platform
         self.pilot = pilot
-        self.dt = validation.sample_time(dt)
+        self.dt = validation.command_sample_time(dt)
         self.preview = bool(preview)
         if n_blocks is None:  # preview's blocks go with preview's horizon only
             n_blocks = PREVIEW_BLOCKS if self.preview and horizon is None else CAUSAL_BLOCKS

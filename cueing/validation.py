@@ -7,11 +7,11 @@ what came, so that a message reads ``"t: expected strictly increasing samples, g
 from __future__ import annotations
 
 import math
-import reprlib
 
 import numpy as np
 
 from cueing.errors import InputError
+from platforms.numbers import float_array
 
 #: What ``float`` takes but a parameter must not be: ``"0.5"`` or ``True`` in a TOML file is a typo.
 NOT_NUMBERS = (str, bytes, bool, np.bool_)
@@ -38,10 +38,7 @@ def increasing_times(t, name: str = "t", minimum: int = 2) -> tuple[np.ndarray, 
     """``(t, steps)``: ``t`` [s] as a float (T,) array of at least ``minimum`` finite, strictly
     increasing times, and its steps ``np.diff(t)``; else an InputError naming ``name``. What
     :func:`time_base` checks before uniformity (a log's uniformity may be judged otherwise)."""
-    try:
-        t = np.asarray(t, dtype=float)
-    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
-        raise InputError(f"{name}: expected an array of times [s], got {reprlib.repr(t)}") from None
+    t = float_array(t, name, "an array of times [s]")
     if t.ndim != 1:
         raise InputError(f"{name}: expected shape (T,), got {t.shape}")
     if t.size < minimum:
@@ -91,10 +88,7 @@ def signal(x, n_samples: int, width: int | None, name: str) -> np.ndarray:
 
     Returns the signal as float64; NaN or inf raise with the first bad sample's index.
     """
-    try:
-        x = np.asarray(x, dtype=float)
-    except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
-        raise InputError(f"{name}: expected numbers, got {reprlib.repr(x)}") from None
+    x = float_array(x, name, "numbers")
     expected = (n_samples,) if width is None else (n_samples, width)
     if x.shape != expected:
         shape = "(T,)" if width is None else f"(T, {width})"

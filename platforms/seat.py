@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from platforms.errors import InputError
+from platforms.numbers import float_array
 
 __all__ = [
     "SeatParams",
@@ -961,10 +962,7 @@ class SustainedForceSeat:
 # --------------------------------------------------------------------------------------------------
 
 def _as_command(value, name):
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{name}: expected a number or a 1-D array of numbers [g], got {value!r}") from None
+    arr = float_array(value, name, "a number or a 1-D array of numbers [g]")
     if arr.ndim > 1:
         raise InputError(f"{name}: expected a scalar or shape (T,), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -980,10 +978,7 @@ def _as_series(value, name, shape):
 
 
 def _as_time(t):
-    try:
-        t = np.asarray(t, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(f"t: expected a 1-D array of times [s], got {t!r}") from None
+    t = float_array(t, "t", "a 1-D array of times [s]")
     if t.ndim != 1 or t.size < 2:
         raise InputError(f"t: expected shape (T,) with T >= 2, got shape {t.shape}")
     if not np.all(np.isfinite(t)):

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from platforms.errors import InputError
+from platforms.numbers import float_array
 
 __all__ = ["PoseTrajectory", "POSE_NAMES"]
 
@@ -29,10 +30,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def _as_signal(value, name: str, n: int, T: int | None) -> np.ndarray:
     """``value`` as a finite float array of shape ``(T, n)``, or an InputError naming ``name``."""
-    try:
-        a = np.array(value, dtype=float)  # a copy: the trajectory owns its data
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise InputError(f"{name}: expected a numeric array of shape (T, {n}), got {type(value).__name__}") from exc
+    a = float_array(value, name, f"a numeric array of shape (T, {n})", copy=True)  # the trajectory owns its data
     if a.ndim != 2 or a.shape[1] != n or (T is not None and a.shape[0] != T):
         rows = "T" if T is None else str(T)
         raise InputError(f"{name}: expected shape ({rows}, {n}), got {a.shape}")
@@ -91,10 +89,7 @@ class PoseTrajectory:
     dt: float = field(init=False)
 
     def __post_init__(self):
-        try:
-            t = np.array(self.t, dtype=float)
-        except (TypeError, ValueError, OverflowError) as exc:
-            raise InputError(f"t: expected a numeric array of shape (T,), got {type(self.t).__name__}") from exc
+        t = float_array(self.t, "t", "a numeric array of shape (T,)", copy=True)
         if t.ndim != 1:
             raise InputError(f"t: expected shape (T,), got {t.shape}")
         if t.size < 2:

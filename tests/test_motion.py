@@ -102,3 +102,37 @@ def test_an_int_no_float_holds_is_an_input_error():
         HeadMotion(t, [[10**400, 0.0, -9.8]] * 3, np.zeros((3, 3)))
     with pytest.raises(InputError, match=r"t: expected an array of times \[s\]"):  # in the times too
         HeadMotion([0.0, 0.01, 10**400], np.zeros((3, 3)), np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("times, got", [
+    # A pandas time index: nanoseconds since 1970 were taken as seconds (dt = 1e7 "s").
+    (np.datetime64("2026-12-25T03:00:00", "ns") + np.arange(10) * np.timedelta64(10, "ms"),
+     r"got dates \(times as seconds from the start: \(t - t\[0\]\) / np.timedelta64\(1, 's'\)\)"),
+    (np.arange(10) * np.timedelta64(10, "ms"), r"got time deltas \(times as seconds"),  # 10 "s" apart
+    ([f"{0.1 * k:.1f}" for k in range(10)], r"got text: \['0.0', '0.1'"),
+    ([k % 2 == 1 for k in range(10)], r"got booleans"),
+])
+def test_times_that_numpy_would_convert_but_are_no_seconds_are_refused(times, got):
+    from platforms import PoseTrajectory
+
+    f = np.zeros((10, 3))
+    f[:, 2] = -STANDARD_GRAVITY
+    with pytest.raises(InputError, match=r"t: expected an array of times \[s\], " + got):
+        HeadMotion(times, f, np.zeros((10, 3)))
+    with pytest.raises(InputError, match=r"t: expected a numeric array of shape \(T,\), " + got):
+        PoseTrajectory(times, np.zeros((10, 6)))
+
+
+def test_values_that_numpy_would_convert_but_are_no_numbers_are_refused():
+    from platforms import SustainedForceSeat
+
+    t = np.arange(3) * 0.01
+    with pytest.raises(InputError, match=r"specific_force: expected numbers, got text"):
+        HeadMotion(t, [["0", "0", "-9.8"]] * 3, np.zeros((3, 3)))
+    with pytest.raises(InputError, match=r"angular_velocity: expected numbers, got complex numbers"):
+        HeadMotion(t, np.zeros((3, 3)), np.full((3, 3), 1j))
+    seat = SustainedForceSeat()
+    for load, got in (("1.0", "text: '1.0'"), (True, "a boolean: True")):
+        with pytest.raises(InputError, match=r"load_g: expected a number or a 1-D array of numbers \[g\], got " + got):
+            seat.allocate(load)
+    assert seat.allocate(np.float32(1.5)).load_g == pytest.approx(1.5)

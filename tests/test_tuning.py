@@ -280,7 +280,7 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
     (dict(free=[5]), r"free: unknown parameter 5 of the classical washout"),
     (dict(bounds="x"), r"bounds: expected a dict \{parameter name: ...\} or None, got str"),
     (dict(fixed=[0.5]), r"fixed: expected a dict \{parameter name: ...\} or None, got list"),
-    (dict(head_position="abc"), r"head_position: expected numbers, got 'abc'"),
+    (dict(head_position="abc"), r"head_position: expected numbers, got text: 'abc'"),
     (dict(weights={"neck": 1.0}), r"weights: expected CostWeights, got dict"),
     (dict(seat="yes"), r"seat: expected SustainedForceSeat or None, got str"),
 ])

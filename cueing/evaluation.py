@@ -26,7 +26,10 @@ class Evaluation:
     cost : CostReport
         ``total`` and the per-channel figures.
     envelope : EnvelopeReport
-        The platform's report on the trajectory (``ok`` when no limit was exceeded).
+        The platform's report on the trajectory (``ok`` when no limit was exceeded). :func:`evaluate`
+        checks it from neutral at rest (``check(..., from_rest=True)``), where every filter
+        starts: a first pose away from neutral is a jump. :func:`~cueing.scoring.score_logs`
+        checks a log from its first pose (a log may start anywhere).
     trajectory : PoseTrajectory
         The platform command.
     felt : HeadMotion
@@ -169,7 +172,7 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
         trajectory, seat_command = washout.run(motion), None
     if not isinstance(trajectory, PoseTrajectory):
         raise InputError(f"washout: expected run() to return a PoseTrajectory, got {type(trajectory).__name__}")
-    envelope = platform.check(trajectory)
+    envelope = platform.check(trajectory, from_rest=True)  # a filter starts at neutral at rest
     felt = felt_motion(trajectory, head)
     seat = getattr(washout, "seat", None)
     extra = None

@@ -777,7 +777,7 @@ class StewartPlatform:
         ok = np.all((L >= self.leg_min * (1 - rtol)) & (L <= self.leg_max * (1 + rtol)), axis=1)
         return bool(ok[0]) if np.ndim(pose) == 1 else ok
 
-    def check(self, trajectory: PoseTrajectory, rtol: float = ENVELOPE_RTOL) -> EnvelopeReport:
+    def check(self, trajectory: PoseTrajectory, rtol: float = ENVELOPE_RTOL, from_rest: bool = False) -> EnvelopeReport:
         """Check a pose trajectory against leg stroke, speed and acceleration limits.
 
         Reports; never raises for a violation.
@@ -790,6 +790,11 @@ class StewartPlatform:
             Relative tolerance: a value counts as a violation only when it exceeds its limit by more
             than ``rtol * limit`` (default 1e-9), so float noise on a command that a limiter clamped
             exactly to a limit is not a violation. Margins and sizes use the limits themselves.
+        from_rest : bool
+            The legs were at neutral, at rest, before ``t[0]`` (two samples there): the speed and
+            acceleration are checked from the first sample on, so a first pose away from neutral,
+            or moving, is the jump it is. Right for a filter's whole run (every filter starts at
+            neutral at rest); default False (a log may start anywhere).
 
         Returns
         -------
@@ -806,7 +811,8 @@ class StewartPlatform:
 
         each attributed to time ``t[k]``, the sample at which a causal (real-time) limiter acting on
         ``L[k]`` would have to intervene. The speed and acceleration at the first one or two samples
-        (which would need samples before ``t[0]``) are not checked; the trajectory's own
+        (which would need samples before ``t[0]``) are not checked, unless ``from_rest``: then
+        ``L[-1] = L[-2]`` are the neutral legs and ``k`` starts at 0 for both. The trajectory's own
         ``velocity``/``acceleration`` fields are not used.
 
         Each contiguous run of samples beyond one limit, for one leg, is one :class:`Violation`,
@@ -816,7 +822,8 @@ class StewartPlatform:
             raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
         rtol = _relative_tolerance(rtol, "rtol")
         t = trajectory.t
-        L, speed, accel, length_min, length_max, peak_speed, peak_accel, stroke_use = self._leg_use(trajectory)
+        L, speed, accel, length_min, length_max, peak_speed, peak_accel, stroke_use = self._leg_use(trajectory, from_rest)
+        first = (0, 0) if from_rest else (1, 2)  # the sample of the first speed and acceleration
         stroke_margin = np.minimum(length_min - self.leg_min, self.leg_max - length_max)
 
         violations: list[Violation] = []
@@ -824,8 +831,8 @@ class StewartPlatform:
         checks = (
             ("stroke_min", self.leg_min - L, L, self.leg_min, 0),
             ("stroke_max", L - self.leg_max, L, self.leg_max, 0),
-            ("speed", speed - self.leg_speed_max, speed, self.leg_speed_max, 1),
-            ("acceleration", accel - self.leg_accel_max, accel, self.leg_accel_max, 2),
+            ("speed", speed - self.leg_speed_max, speed, self.leg_speed_max, first[0]),
+            ("acceleration", accel - self.leg_accel_max, accel, self.leg_accel_max, first[1]),
         )
         for kind, excess, value, limit, offset in checks:
             mask = excess > rtol * limit
@@ -856,13 +863,22 @@ class StewartPlatform:
             acceleration_use=ro(peak_accel / self.leg_accel_max),
             violations=tuple(violations), rtol=float(rtol))
 
-    def _leg_use(self, trajectory: PoseTrajectory) -> tuple:
+    def _leg_use(self, trajectory: PoseTrajectory, from_rest: bool = False) -> tuple:
         """What :meth:`check` and :meth:`peak_use` compute from the leg lengths: ``(L, |v|, |a|,
-        min L, max L, peak |v|, peak |a|, stroke use)``, the last five per leg."""
+        min L, max L, peak |v|, peak |a|, stroke use)``, the last five per leg (``from_rest``:
+        as :meth:`check`)."""
+        if not isinstance(from_rest, bool):
+            raise InputError(f"from_rest: expected True or False, got {from_rest!r}")
         dt = trajectory.dt
-        L = self.leg_lengths(trajectory.pose)
-        speed = np.abs(np.diff(L, axis=0) / dt)
-        accel = np.abs(np.diff(L, n=2, axis=0) / dt ** 2)
+        if from_rest:  # the legs of two neutral poses first, the same doubles as a neutral pose's
+            L = self.leg_lengths(np.vstack([np.zeros((2, 6)), trajectory.pose]))
+            speed = np.abs(np.diff(L[1:], axis=0) / dt)
+            accel = np.abs(np.diff(L, n=2, axis=0) / dt ** 2)
+            L = L[2:]
+        else:
+            L = self.leg_lengths(trajectory.pose)
+            speed = np.abs(np.diff(L, axis=0) / dt)
+            accel = np.abs(np.diff(L, n=2, axis=0) / dt ** 2)
         L0 = self.neutral_legs
         length_min, length_max = L.min(axis=0), L.max(axis=0)
         peak_speed = speed.max(axis=0) if speed.shape[0] else np.zeros(6)
@@ -870,7 +886,7 @@ class StewartPlatform:
         stroke_use = np.maximum((length_max - L0) / (self.leg_max - L0), (L0 - length_min) / (L0 - self.leg_min))
         return L, speed, accel, length_min, length_max, peak_speed, peak_accel, stroke_use
 
-    def peak_use(self, trajectory: PoseTrajectory) -> dict:
+    def peak_use(self, trajectory: PoseTrajectory, from_rest: bool = False) -> dict:
         """The largest use of each leg limit over the trajectory and the legs, 1 = at the limit:
         ``{"stroke": .., "speed": .., "acceleration": ..}``, the maxima of :meth:`check`'s
         ``stroke_use``, ``speed_use`` and ``acceleration_use`` (the same doubles), without its
@@ -879,7 +895,7 @@ class StewartPlatform:
         """
         if not isinstance(trajectory, PoseTrajectory):
             raise InputError(f"trajectory: expected a PoseTrajectory, got {type(trajectory).__name__}")
-        _, _, _, _, _, peak_speed, peak_accel, stroke_use = self._leg_use(trajectory)
+        _, _, _, _, _, peak_speed, peak_accel, stroke_use = self._leg_use(trajectory, from_rest)
         return _peak_use(stroke_use, peak_speed / self.leg_speed_max, peak_accel / self.leg_accel_max)
 
     def excursion_limits(self, n_grid: int = 400) -> ExcursionLimits:

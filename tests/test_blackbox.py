@@ -195,6 +195,17 @@ def test_callable_step_equals_run_and_backward_difference_default(short):
     assert all(isinstance(s, MotionSample) for s in seen)
 
 
+def test_a_filter_that_starts_away_from_neutral_is_scored_as_the_jump_it_is():
+    # The platform starts at neutral at rest: a team's filter whose first command is 0.15 m of
+    # sway asks for it in one sample. Checked from the first pose, the run scored envelope-ok.
+    held = CallableWashout(lambda t, s: [0.0, 0.15, 0.0, 0.0, 0.0, 0.0], PLATFORM, DT)
+    report = evaluate(held, "seed-otolith-impulse").envelope
+    assert not report.ok
+    assert {v.kind for v in report.violations if v.index <= 1} >= {"speed", "acceleration"}
+    assert all(v.time <= DT for v in report.violations)  # the jump only: then it holds still
+    assert evaluate(CallableWashout(Reference(), PLATFORM, DT), "seed-otolith-impulse").envelope.ok
+
+
 def test_invalid_input_sample_is_rest_and_flagged():
     seen = []
     washout = CallableWashout(lambda t, s: seen.append(s) or np.zeros(6), PLATFORM, DT)

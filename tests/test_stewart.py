@@ -320,6 +320,32 @@ def test_peak_use_is_the_checks_largest_use(hexapod, scale):
         hexapod.peak_use(pose)
 
 
+def test_from_rest_checks_the_move_from_neutral_into_the_first_pose(hexapod):
+    # A trajectory that starts 5 cm off neutral and then holds still: from its first pose it asks
+    # nothing; from neutral at rest it is a 5-cm jump in one sample (5 m/s on a 0.5 m/s leg).
+    t = np.arange(0.0, 1.0, DT)
+    pose = np.zeros((t.size, 6))
+    pose[:, 1] = 0.05
+    trajectory = PoseTrajectory(t, pose)
+    assert hexapod.check(trajectory).ok
+    report = hexapod.check(trajectory, from_rest=True)
+    L = hexapod.leg_lengths(pose[0])
+    expected_speed = np.abs(L - hexapod.neutral_legs) / DT
+    assert np.allclose(report.peak_speed, expected_speed, rtol=1e-12)
+    assert np.allclose(report.peak_acceleration, expected_speed / DT, rtol=1e-12)  # from rest, then a stop
+    # One run each per leg: the speed at sample 0, the acceleration at 0 and 1 (into the jump, out of it).
+    assert {(v.kind, v.start, v.stop) for v in report.violations} == {("speed", t[0], t[0]), ("acceleration", t[0], t[1])}
+    assert all(v.time == t[v.index] for v in report.violations)
+    assert hexapod.peak_use(trajectory, from_rest=True) == report.peak_use()
+    # A run from neutral at rest is checked the same either way.
+    gentle = np.vstack([np.zeros((3, 6)), 0.5 * BOX * (1 - np.cos(np.outer(t[:50], np.full(6, 0.5))))])
+    a = hexapod.check(PoseTrajectory(np.arange(len(gentle)) * DT, gentle))
+    b = hexapod.check(PoseTrajectory(np.arange(len(gentle)) * DT, gentle), from_rest=True)
+    assert a.ok and b.ok and np.array_equal(a.peak_speed, b.peak_speed)
+    with pytest.raises(InputError, match="from_rest: expected True or False"):
+        hexapod.check(trajectory, from_rest="yes")
+
+
 def test_gentle_trajectory_is_ok(hexapod):
     t = np.arange(0.0, 10.0, DT)
     pose = 0.5 * BOX * np.sin(0.5 * t)[:, None]

@@ -17,7 +17,8 @@ Limiting
 --------
 ``limit=False`` (the default, for scoring): the commands are the team's raw poses; whatever leaves
 the platform's envelope is reported by the envelope check (``evaluate(...).envelope``, from
-:meth:`platforms.StewartPlatform.check`), with the time and the margin of every violation. This is
+:meth:`platforms.StewartPlatform.check` from neutral at rest, where the run starts: a first pose
+away from neutral is the jump it is), with the time and the margin of every violation. This is
 the honest score of the filter as written. A pose beyond what a pose log may hold (a translation
 beyond :data:`cueing.io.MAX_POSE_TRANSLATION`, 10 m, or an angle beyond pi rad, the bounds of
 :func:`cueing.io.read_platform_log`) is no pose but a unit error, a corrupt sample or a diverging

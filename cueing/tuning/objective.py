@@ -203,23 +203,23 @@ class _Replay:
 def envelope_use(platform: StewartPlatform, t, pose) -> tuple[float, str, object]:
     """(largest use, its kind, the report) of a pose array on time base ``t``.
 
-    The poses are checked after two samples at neutral, at rest (at ``t[0] - 2 dt`` and
-    ``t[0] - dt``): the safety limiter and the platform start there, so a first pose away from
-    neutral, or moving, is a jump in speed and acceleration that the check must see (a
-    maneuver starting mid-roll asked 0.3 rad/s at once, passed the check alone and was held
-    inside by the limiter). The stroke is the limiter's, less its conditioned margin
+    The poses are checked from neutral at rest (``from_rest`` of
+    :meth:`~platforms.StewartPlatform.check`): the safety limiter and the platform start there, so
+    a first pose away from neutral, or moving, is a jump in speed and acceleration that the check
+    must see (a maneuver starting mid-roll asked 0.3 rad/s at once, passed the check alone and was
+    held inside by the limiter). The stroke is the limiter's, less its conditioned margin
     (:func:`~cueing.washout.limiter.conditioned_margin`, 10 mm on hexapod-24in).
     """
-    platform, trajectory = _from_rest(platform, t, pose)
-    report = platform.check(trajectory)
+    platform, trajectory = _in_the_limiters_box(platform, t, pose)
+    report = platform.check(trajectory, from_rest=True)
     return (*_largest(report.peak_use()), report)
 
 
 def peak_use(platform: StewartPlatform, t, pose) -> tuple[float, str]:
     """(largest use, its kind) of :func:`envelope_use`, the same doubles, without its report
     (:meth:`~platforms.StewartPlatform.peak_use`: a candidate's check, a third faster)."""
-    platform, trajectory = _from_rest(platform, t, pose)
-    return _largest(platform.peak_use(trajectory))
+    platform, trajectory = _in_the_limiters_box(platform, t, pose)
+    return _largest(platform.peak_use(trajectory, from_rest=True))
 
 
 def _largest(uses: dict) -> tuple[float, str]:
@@ -228,16 +228,12 @@ def _largest(uses: dict) -> tuple[float, str]:
     return uses[kind], kind
 
 
-def _from_rest(platform: StewartPlatform, t, pose) -> tuple[StewartPlatform, PoseTrajectory]:
-    """The platform with the safety limiter's box as its stroke, and the poses after two at rest at
-    neutral (see :func:`envelope_use`)."""
+def _in_the_limiters_box(platform: StewartPlatform, t, pose) -> tuple[StewartPlatform, PoseTrajectory]:
+    """The platform with the safety limiter's box as its stroke, and the poses as a trajectory
+    (see :func:`envelope_use`)."""
     inward = conditioned_margin(platform)
     if inward > 0.0:  # the safety limiter's box: a request beyond it is one the limiter changes
         platform = platform.with_limits(leg_min=platform.leg_min + inward, leg_max=platform.leg_max - inward)
-    t = np.asarray(t, dtype=float)
-    dt = (t[-1] - t[0]) / (t.size - 1) if t.size > 1 else 1.0
-    t = np.concatenate([[t[0] - 2.0 * dt, t[0] - dt], t])
-    pose = np.vstack([np.zeros((2, 6)), np.asarray(pose, dtype=float)])
     return platform, PoseTrajectory(t, pose)
 
 

@@ -78,6 +78,12 @@ POSE_COLUMNS = ("time_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad
 #: Largest translation [m] a pose log may hold: motion platforms move a metre or less from neutral,
 #: so more is a log in mm (or a corrupt sample), not a pose.
 MAX_POSE_TRANSLATION = 10.0
+#: An angular-acceleration column is held to the rate of change of its angular velocity where that
+#: moves (rms of d(omega)/dt at least :data:`ALPHA_CHECK_MIN_RMS` [rad/s^2]): their least-squares
+#: gain must be within :data:`ALPHA_GAIN_BAND`. It is 1.00 on every built-in maneuver (correlation
+#: 0.97 or more); a column in deg/s^2 is 57.3, one of the wrong sign -1, one of another axis about 0.
+ALPHA_CHECK_MIN_RMS = 0.01
+ALPHA_GAIN_BAND = (0.5, 2.0)
 #: Columns of a leg-length log.
 LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: Columns of a seat command log.
@@ -222,7 +228,9 @@ def read_motion(path) -> HeadMotion:
         :data:`~cueing.motion.MAX_ANGULAR_VELOCITY`, 50 rad/s, and the optional angular
         acceleration :data:`~cueing.motion.MAX_ANGULAR_ACCELERATION`, 1000 rad/s^2: a log in
         mm/s^2 or deg/s, say), or its sample time below :data:`cueing.validation.MIN_SAMPLE_TIME`:
-        the message names the file, the line and the column.
+        the message names the file, the line and the column. An angular acceleration that is not
+        the rate of change of the angular velocity (:data:`ALPHA_GAIN_BAND`: a column in deg/s^2,
+        of the wrong sign or axis) names the file and the column.
     """
     table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
     t = table.column(TIME_COLUMN)
@@ -235,7 +243,27 @@ def read_motion(path) -> HeadMotion:
     if ANGULAR_ACCELERATION_COLUMNS[0] in table.index:
         table.check_size(ANGULAR_ACCELERATION_COLUMNS, MAX_ANGULAR_ACCELERATION, "rad/s^2")
         alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS)
-    return HeadMotion(t, f, w, alpha)
+    motion = HeadMotion(t, f, w, alpha)
+    if alpha is not None:
+        _check_angular_acceleration(table.name, motion)
+    return motion
+
+
+def _check_angular_acceleration(name: str, motion: HeadMotion) -> None:
+    """InputError when an axis's angular acceleration is not its angular velocity's rate of change
+    (see :data:`ALPHA_GAIN_BAND`); the pilot's neck model takes it as given."""
+    rate = np.gradient(motion.angular_velocity, motion.dt, axis=0)
+    low, high = ALPHA_GAIN_BAND
+    for i in range(3):
+        g, a = rate[:, i], motion.angular_acceleration[:, i]
+        power = float(g @ g)
+        if power < ALPHA_CHECK_MIN_RMS ** 2 * g.size:
+            continue
+        gain = float(a @ g) / power
+        if not low <= gain <= high:
+            raise InputError(f"{name}: column {ANGULAR_ACCELERATION_COLUMNS[i]}: expected the rate of change of "
+                             f"{ANGULAR_VELOCITY_COLUMNS[i]}, got {gain:.3g} times it (least squares; a column in "
+                             f"deg/s^2 is 57.3 times it); leave the three columns out to have them derived")
 
 
 class PlatformLog:

@@ -9,10 +9,13 @@ from cueing.io import (ALL_COLUMNS, REQUIRED_COLUMNS, read_motion, read_platform
 
 
 def _motion(n=50, seed=0):
+    """Random motion; its angular acceleration the rate of change of its angular velocity, plus noise
+    (so it is not what read_motion would derive)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 0.01
+    w = rng.normal(size=(n, 3))
     return HeadMotion(t, rng.normal(size=(n, 3)) * [1, 1, 0.1] - [0, 0, 9.80665],
-                      rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+                      w, np.gradient(w, 0.01, axis=0) + rng.normal(size=(n, 3)))
 
 
 def test_round_trip_is_bit_exact(tmp_path):
@@ -149,12 +152,32 @@ def test_sample_times_too_short_are_refused_and_epoch_time_stamps_are_uniform(tm
 def test_angular_accelerations_beyond_the_plausible_are_refused(tmp_path):
     # 1e6 rad/s^2 in the optional columns passed and was scored at a cost of 9e15.
     header = HEADER + ",angular_acceleration_x_rad_s2,angular_acceleration_y_rad_s2,angular_acceleration_z_rad_s2"
-    rows = [r + ",0.0,0.0,0.0" for r in _good_lines()]
-    assert read_motion(_write(tmp_path, [header] + rows)).angular_acceleration.max() == 0.0
-    rows[2] = rows[2][:-len("0.0,0.0,0.0")] + "1000000.0,0.0,0.0"
+    alpha = _motion(6).angular_acceleration  # the rows' own
+    rows = [r + "," + write_motion_line(a) for r, a in zip(_good_lines(), alpha)]
+    assert np.array_equal(read_motion(_write(tmp_path, [header] + rows)).angular_acceleration, alpha)
+    rows[2] = _good_lines()[2] + ",1000000.0,0.0,0.0"
     with pytest.raises(InputError, match=r"bad\.csv, line 4, column 8 \(angular_acceleration_x_rad_s2\): expected "
                                          r"at most 1000 rad/s\^2 in size .* got 1e\+06"):
         read_motion(_write(tmp_path, [header] + rows))
+
+
+@pytest.mark.parametrize("mistake, gain", [(np.degrees, "57.3"), (np.negative, "-1"),
+                                            (lambda a: a[:, [2, 0, 1]], "-?0.")])
+def test_an_angular_acceleration_that_is_not_the_rate_of_the_angular_velocity_is_refused(tmp_path, mistake, gain):
+    # The neck model takes the column as given: one in deg/s^2 (still under 1000) was scored as rad/s^2.
+    t = np.arange(0.0, 10.0, 0.01)
+    w = np.column_stack([0.2 * np.sin(1.3 * t), 0.1 * np.sin(0.7 * t + 1), 0.15 * np.sin(2.1 * t + 2)])
+    alpha = np.column_stack([0.26 * np.cos(1.3 * t), 0.07 * np.cos(0.7 * t + 1), 0.315 * np.cos(2.1 * t + 2)])
+    f = np.tile([0.0, 0.0, -9.80665], (t.size, 1))
+    assert read_motion(write_motion(tmp_path / "ok.csv", HeadMotion(t, f, w, alpha))).angular_acceleration is not None
+    path = write_motion(tmp_path / "bad.csv", HeadMotion(t, f, w, mistake(alpha)))
+    with pytest.raises(InputError, match=rf"bad\.csv: column angular_acceleration_x_rad_s2: expected the rate of change "
+                                         rf"of angular_velocity_x_rad_s, got {gain}\d* times it"):
+        read_motion(path)
+    # An axis that hardly turns is not judged: its column may hold what a log gives (here noise).
+    still = np.column_stack([np.zeros_like(t), w[:, 1:]])
+    noisy = np.column_stack([np.random.default_rng(1).normal(0, 1e-3, t.size), alpha[:, 1:]])
+    assert read_motion(write_motion(tmp_path / "still.csv", HeadMotion(t, f, still, noisy))).dt == pytest.approx(0.01)
 
 
 @pytest.mark.parametrize("header, reader, kinds", [

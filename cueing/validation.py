@@ -147,7 +147,8 @@ def command_sample_time(dt, name: str = "dt") -> float:
     """A filter's or a safety limiter's sample time [s]: :func:`sample_time`, and at most
     :data:`MAX_COMMAND_SAMPLE_TIME`."""
     dt = sample_time(dt, name)
-    if dt > MAX_COMMAND_SAMPLE_TIME:
+    # With the uniform-time tolerance: a 10-Hz log of Unix-epoch stamps averages 0.1 + 3e-10 s.
+    if dt > MAX_COMMAND_SAMPLE_TIME * (1.0 + UNIFORM_TIME_RTOL):
         raise InputError(f"{name}: expected a sample time of at most {MAX_COMMAND_SAMPLE_TIME:g} s (commands at "
                          f"{1 / MAX_COMMAND_SAMPLE_TIME:g} Hz or more; a filter steps at its maneuver's sample "
                          f"time), got {dt!r} s (sample times are in seconds: 0.01 for 100 Hz)")

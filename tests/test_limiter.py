@@ -609,12 +609,13 @@ def test_a_sample_time_in_milliseconds_is_refused_by_every_filter():
     makers = (lambda dt: SafetyLimiter(platform, dt), lambda dt: ClassicalWashout(platform=platform, dt=dt),
               lambda dt: MPCWashout(platform, dt=dt), lambda dt: CallableWashout(lambda t, s: [0.0] * 6, platform, dt))
     for make in makers:
-        for dt in (10.0, 0.1000001):
+        for dt in (10.0, 0.1001):
             with pytest.raises(InputError, match=r"dt: expected a sample time of at most 0.1 s \(commands at 10 Hz "
                                                  r"or more.*in seconds: 0.01 for 100 Hz"):
                 make(dt)
-        made = make(0.1)
-        assert (made if isinstance(made, SafetyLimiter) else made.limiter).dt == 0.1
+        for dt in (0.1, 0.10000000031895462):  # the second: a 10-Hz log of Unix-epoch stamps, read
+            made = make(dt)
+            assert (made if isinstance(made, SafetyLimiter) else made.limiter).dt == dt
 
 
 def test_limits_are_just_inside_the_platform_limits(platform):

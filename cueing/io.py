@@ -78,12 +78,19 @@ POSE_COLUMNS = ("time_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad
 #: Largest translation [m] a pose log may hold: motion platforms move a metre or less from neutral,
 #: so more is a log in mm (or a corrupt sample), not a pose.
 MAX_POSE_TRANSLATION = 10.0
-#: An angular-acceleration column is held to the rate of change of its angular velocity where that
-#: moves (rms of d(omega)/dt at least :data:`ALPHA_CHECK_MIN_RMS` [rad/s^2]): their least-squares
-#: gain must be within :data:`ALPHA_GAIN_BAND`. It is 1.00 on every built-in maneuver (correlation
-#: 0.97 or more); a column in deg/s^2 is 57.3, one of the wrong sign -1, one of another axis about 0.
-ALPHA_CHECK_MIN_RMS = 0.01
-ALPHA_GAIN_BAND = (0.5, 2.0)
+#: An angular-acceleration column is held to the rate of change of its angular velocity: over
+#: windows of :data:`ALPHA_WINDOW_S`, the column's integral against the angular velocity's change
+#: (a least-squares ratio; increments, not a derivative of the logged rate, so noise on it averages
+#: out) must be within :data:`ALPHA_RATIO_BAND`, on every axis whose change has an rms of at least
+#: :data:`ALPHA_CHECK_MIN_CHANGE` [rad/s] (one that hardly turns is not judged), and whose rate
+#: has a derivative to compare with: ``numpy.gradient`` of it (what a motion without the columns
+#: gets) is itself within the band. The ratio is 0.98-1.01 on every built-in maneuver, and 1.00 with
+#: 5 mrad/s of noise on a logged rate; a column in deg/s^2 gives 57.3, one of the wrong sign -1, of
+#: another axis or all zero about 0. (A white-noise rate has no such derivative: ``gradient``'s ratio
+#: is 0.46 there, and such a log, even one this module wrote, is not judged.)
+ALPHA_WINDOW_S = 1.0
+ALPHA_CHECK_MIN_CHANGE = 0.02
+ALPHA_RATIO_BAND = (0.5, 2.0)
 #: Columns of a leg-length log.
 LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: Columns of a seat command log.
@@ -229,8 +236,8 @@ def read_motion(path) -> HeadMotion:
         acceleration :data:`~cueing.motion.MAX_ANGULAR_ACCELERATION`, 1000 rad/s^2: a log in
         mm/s^2 or deg/s, say), or its sample time below :data:`cueing.validation.MIN_SAMPLE_TIME`:
         the message names the file, the line and the column. An angular acceleration that is not
-        the rate of change of the angular velocity (:data:`ALPHA_GAIN_BAND`: a column in deg/s^2,
-        of the wrong sign or axis) names the file and the column.
+        the rate of change of the angular velocity (:data:`ALPHA_RATIO_BAND`: a column in deg/s^2,
+        of the wrong sign or axis, or all zero) names the file and the column.
     """
     table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
     t = table.column(TIME_COLUMN)
@@ -251,19 +258,31 @@ def read_motion(path) -> HeadMotion:
 
 def _check_angular_acceleration(name: str, motion: HeadMotion) -> None:
     """InputError when an axis's angular acceleration is not its angular velocity's rate of change
-    (see :data:`ALPHA_GAIN_BAND`); the pilot's neck model takes it as given."""
-    rate = np.gradient(motion.angular_velocity, motion.dt, axis=0)
-    low, high = ALPHA_GAIN_BAND
+    (see :data:`ALPHA_RATIO_BAND`); the pilot's neck model takes it as given."""
+    w, alpha, dt = motion.angular_velocity, motion.angular_acceleration, motion.dt
+    n = max(2, min(int(round(ALPHA_WINDOW_S / dt)), len(w) // 4))
+    starts = np.arange(0, len(w) - n, n)
+    if starts.size < 2:
+        return  # too short to judge
+    change = w[starts + n] - w[starts]
+
+    def ratios(rate_of_change):  # per axis: window integrals against the changes, least squares
+        cumulative = np.cumsum(0.5 * (rate_of_change[1:] + rate_of_change[:-1]) * dt, axis=0)
+        integral = np.concatenate([np.zeros((1, 3)), cumulative])
+        integral = integral[starts + n] - integral[starts]
+        return (integral * change).sum(axis=0) / np.maximum((change * change).sum(axis=0), 1e-300)
+
+    low, high = ALPHA_RATIO_BAND
+    column, derived = ratios(alpha), ratios(np.gradient(w, dt, axis=0))
     for i in range(3):
-        g, a = rate[:, i], motion.angular_acceleration[:, i]
-        power = float(g @ g)
-        if power < ALPHA_CHECK_MIN_RMS ** 2 * g.size:
+        if float(change[:, i] @ change[:, i]) < ALPHA_CHECK_MIN_CHANGE ** 2 * starts.size:
             continue
-        gain = float(a @ g) / power
-        if not low <= gain <= high:
+        ratio = float(column[i])
+        if low <= derived[i] <= high and not low <= ratio <= high:
             raise InputError(f"{name}: column {ANGULAR_ACCELERATION_COLUMNS[i]}: expected the rate of change of "
-                             f"{ANGULAR_VELOCITY_COLUMNS[i]}, got {gain:.3g} times it (least squares; a column in "
-                             f"deg/s^2 is 57.3 times it); leave the three columns out to have them derived")
+                             f"{ANGULAR_VELOCITY_COLUMNS[i]}, got {ratio:.3g} times it (least squares over "
+                             f"{n * dt:g}-s windows; a column in deg/s^2 is 57.3 times it); leave the three columns "
+                             f"out to have them derived")
 
 
 class PlatformLog:

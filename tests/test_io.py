@@ -9,13 +9,13 @@ from cueing.io import (ALL_COLUMNS, REQUIRED_COLUMNS, read_motion, read_platform
 
 
 def _motion(n=50, seed=0):
-    """Random motion; its angular acceleration the rate of change of its angular velocity, plus noise
-    (so it is not what read_motion would derive)."""
+    """Random motion: a random angular acceleration and the angular velocity it integrates to
+    (trapezoids), so the acceleration is not what read_motion would derive."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 0.01
-    w = rng.normal(size=(n, 3))
-    return HeadMotion(t, rng.normal(size=(n, 3)) * [1, 1, 0.1] - [0, 0, 9.80665],
-                      w, np.gradient(w, 0.01, axis=0) + rng.normal(size=(n, 3)))
+    alpha = 10.0 * rng.normal(size=(n, 3))
+    w = rng.normal(size=3) + np.concatenate([np.zeros((1, 3)), np.cumsum(0.005 * (alpha[1:] + alpha[:-1]), axis=0)])
+    return HeadMotion(t, rng.normal(size=(n, 3)) * [1, 1, 0.1] - [0, 0, 9.80665], w, alpha)
 
 
 def test_round_trip_is_bit_exact(tmp_path):
@@ -174,10 +174,21 @@ def test_an_angular_acceleration_that_is_not_the_rate_of_the_angular_velocity_is
     with pytest.raises(InputError, match=rf"bad\.csv: column angular_acceleration_x_rad_s2: expected the rate of change "
                                          rf"of angular_velocity_x_rad_s, got {gain}\d* times it"):
         read_motion(path)
-    # An axis that hardly turns is not judged: its column may hold what a log gives (here noise).
-    still = np.column_stack([np.zeros_like(t), w[:, 1:]])
-    noisy = np.column_stack([np.random.default_rng(1).normal(0, 1e-3, t.size), alpha[:, 1:]])
-    assert read_motion(write_motion(tmp_path / "still.csv", HeadMotion(t, f, still, noisy))).dt == pytest.approx(0.01)
+    # A logged rate with noise (5 mrad/s) is judged by its increments, not by its noisy derivative
+    # (that read 0 on an axis that never turns, 0.48 on one that does); an axis that hardly turns
+    # is not judged.
+    noise = np.random.default_rng(1).normal(0.0, 5e-3, w.shape)
+    still = np.column_stack([np.zeros_like(t), w[:, 1:]]) + noise
+    held = np.column_stack([np.zeros_like(t), alpha[:, 1:]])
+    assert read_motion(write_motion(tmp_path / "noisy.csv", HeadMotion(t, f, still, held))).dt == pytest.approx(0.01)
+    # A white-noise rate has no derivative to compare with: written with its derived column and
+    # read back, it is not judged.
+    rough = np.random.default_rng(2).normal(0.0, 0.5, w.shape)
+    assert read_motion(write_motion(tmp_path / "rough.csv", HeadMotion(t, f, rough))).dt == pytest.approx(0.01)
+    # A column of zeros where the rate turns is refused too.
+    path = write_motion(tmp_path / "zero.csv", HeadMotion(t, f, w, np.zeros_like(alpha)))
+    with pytest.raises(InputError, match=r"zero\.csv: column angular_acceleration_x_rad_s2: .* got 0 times it"):
+        read_motion(path)
 
 
 @pytest.mark.parametrize("header, reader, kinds", [

@@ -1232,7 +1232,8 @@ class MPCWashout:
         ----------
         t : float
             Sample time [s] (reported back; the filter advances by ``dt`` per call). Stamps that
-            rise by under half ``dt`` a call are refused (:mod:`cueing.washout.step_clock`).
+            advance by under half ``dt`` a call over 50 calls are refused
+            (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)

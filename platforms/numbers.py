@@ -8,6 +8,7 @@ time deltas (to counts of their unit: a pandas time index in nanoseconds since 1
 
 from __future__ import annotations
 
+import datetime
 import reprlib
 
 import numpy as np
@@ -20,6 +21,10 @@ NUMBER_KINDS = "iufO"
 
 _KIND_NAMES = {"b": "booleans", "U": "text", "S": "bytes", "M": "dates", "m": "time deltas", "c": "complex numbers"}
 _KIND_NAME = {"b": "a boolean", "U": "text", "S": "bytes", "M": "a date", "m": "a time delta", "c": "a complex number"}
+#: Elements of an object array that are no numbers, though ``float`` takes some of them (a pandas
+#: text or nullable-boolean column arrives as an object array).
+_NOT_NUMBER_ELEMENTS = {str: "U", bytes: "S", bool: "b", np.bool_: "b", datetime.date: "M", np.datetime64: "M",
+                        datetime.timedelta: "m", np.timedelta64: "m", complex: "c"}
 #: What a date or a time delta is to become instead: seconds from the first sample.
 _TIME_HINT = " (times as seconds from the start: (t - t[0]) / np.timedelta64(1, 's'))"
 
@@ -47,10 +52,13 @@ def float_array(value, name: str, expected: str, copy: bool = False) -> np.ndarr
     """
     try:
         raw = np.asarray(value)
-        if raw.dtype.kind in NUMBER_KINDS:
+        kind = raw.dtype.kind
+        if kind == "O":  # the kind of its first element that is no number, if any
+            kind = next((k for v in raw.flat for cls, k in _NOT_NUMBER_ELEMENTS.items() if isinstance(v, cls)), "O")
+        if kind in NUMBER_KINDS:
             return np.array(raw, dtype=float) if copy else np.asarray(raw, dtype=float)
     except (TypeError, ValueError, OverflowError):  # OverflowError: an int no float holds
         raise InputError(f"{name}: expected {expected}, got {reprlib.repr(value)}") from None
-    kind = (_KIND_NAME if raw.ndim == 0 else _KIND_NAMES).get(raw.dtype.kind, f"an array of {raw.dtype}")
-    hint = _TIME_HINT if raw.dtype.kind in "Mm" else ""
-    raise InputError(f"{name}: expected {expected}, got {kind}{hint}: {reprlib.repr(value)}")
+    described = (_KIND_NAME if raw.ndim == 0 else _KIND_NAMES).get(kind, f"an array of {raw.dtype}")
+    hint = _TIME_HINT if kind in "Mm" else ""
+    raise InputError(f"{name}: expected {expected}, got {described}{hint}: {reprlib.repr(value)}")

@@ -131,6 +131,16 @@ def test_values_that_numpy_would_convert_but_are_no_numbers_are_refused():
         HeadMotion(t, [["0", "0", "-9.8"]] * 3, np.zeros((3, 3)))
     with pytest.raises(InputError, match=r"angular_velocity: expected numbers, got complex numbers"):
         HeadMotion(t, np.zeros((3, 3)), np.full((3, 3), 1j))
+    # A pandas text or nullable-boolean column arrives as an object array.
+    for column, got in ((np.array(["0", "0", "-9.8"] * 3, dtype=object).reshape(3, 3), "text"),
+                        (np.array([[True, 0.0, -9.8]] * 3, dtype=object), "booleans")):
+        with pytest.raises(InputError, match=rf"specific_force: expected numbers, got {got}"):
+            HeadMotion(t, column, np.zeros((3, 3)))
+    import datetime
+    with pytest.raises(InputError, match=r"t: expected an array of times \[s\], got dates \(times as seconds"):
+        HeadMotion(np.array([datetime.datetime(2026, 12, 25, 4, 0, k) for k in range(3)], dtype=object),
+                   np.zeros((3, 3)), np.zeros((3, 3)))
+    assert HeadMotion(np.array([0, 1, 2], dtype=object), np.zeros((3, 3)), np.zeros((3, 3))).dt == 1.0
     seat = SustainedForceSeat()
     for load, got in (("1.0", "text: '1.0'"), (True, "a boolean: True")):
         with pytest.raises(InputError, match=r"load_g: expected a number or a 1-D array of numbers \[g\], got " + got):

@@ -157,7 +157,8 @@ class OptimalResult:
     cost : CostReport
         The true cost: ``evaluate()`` of the trajectory (thresholded perceptions), what ratios use.
     envelope : EnvelopeReport
-        ``platform.check(trajectory)`` (``ok`` is guaranteed: otherwise SolverError).
+        ``platform.check(trajectory, from_rest=True)``, as :func:`~cueing.evaluation.evaluate`
+        checks a run (``ok`` is guaranteed: otherwise SolverError).
     status : str
         IPOPT's return status (one of ``SOLVED_STATUSES``).
     iterations : int
@@ -1336,7 +1337,8 @@ class OptimalProblem:
             seat_command = SeatCommand(t=trajectory.t, load_g=np.ones(len(motion)), lateral_g=np.zeros(len(motion)))
         seat_inputs = np.zeros((len(motion), 0)) if self.seat is None else self._seat_controls(seat_command)
         before = self.platform.check(PoseTrajectory(trajectory.t[:k + 1], trajectory.pose[:k + 1],
-                                                    trajectory.velocity[:k + 1], trajectory.acceleration[:k + 1]))
+                                                    trajectory.velocity[:k + 1], trajectory.acceleration[:k + 1]),
+                                     from_rest=True)  # the problem starts at neutral at rest
         if not before.ok:
             raise InputError(f"trajectory: expected a motion inside the platform's envelope before the onset, "
                              f"got {before.violations[0]}")
@@ -1407,7 +1409,7 @@ class OptimalProblem:
                                       f"after {stats.get('iter_count', '?')} iterations")
                 w = np.asarray(sol["x"]).ravel()
                 trajectory, seat_command = joined(w)
-                envelope = self.platform.check(trajectory)
+                envelope = self.platform.check(trajectory, from_rest=True)  # as evaluate() checks it
                 if envelope.ok:
                     break
                 x0, previous = w, sol

@@ -664,6 +664,70 @@ def test_serve_command_runs_and_prints_stats(capsys, tmp_path):
     assert f"template ranges: leg1 {stroke[0]:g} .. {stroke[1]:g}" in captured.err
 
 
+_EXTERNAL = f"external:{sys.executable} {Path(__file__).parent / 'data' / 'external_filter.py'} --stream"
+
+
+def _gone(pid: int) -> bool:
+    """The process ``pid`` has exited and been reaped: no /proc entry (a zombie still has one)."""
+    return not Path(f"/proc/{pid}").exists()
+
+
+def test_a_teams_external_filter_is_served_inside_the_envelope():
+    # DESIGN.md: a team's own filter can be served; `cueing serve --filter external:COMMAND` now
+    # runs it on the stream protocol, its program started before the session and ended with it.
+    rx = Receiver()
+    with _serving(rx, _config(rx, filter=_EXTERNAL)) as (run, tx):
+        washout = run.server.washout
+        assert washout.process is not None and washout.step_timeout_s == 0.05  # started before any command
+        pid = washout.last_pid
+        _send_motion(tx, run.address, 0.0, 2.0, 0, scale=2.0)
+    assert run.server.stats.filter_errors == 0 and run.server.filter_error is None
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    assert np.abs(legs - PLATFORM.neutral_legs).max() > 0.005  # the team's filter moved the platform
+    assert _gone(pid) and washout.process is None
+
+
+def test_an_external_filter_that_stops_answering_fades_the_session_to_neutral():
+    # The loop waits for each step: a program that takes 1 s to answer is a failed filter after
+    # 50 ms, not a 30-s stall of the commands (the wrapper's own timeout, for scoring).
+    rx = Receiver()
+    run = Running(_config(rx, filter=_EXTERNAL + " --sleep 1"))
+    pid = run.server.washout.last_pid
+    run = _fed_until_it_stops(rx, run, 1.0)
+    assert not run.thread.is_alive()
+    assert isinstance(run.error, CueingError) and "step_timeout_s = 0.05 s" in str(run.error), run.error
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    np.testing.assert_allclose(legs[-3:], np.tile(PLATFORM.neutral_legs, (3, 1)), atol=1e-9)
+    assert _gone(pid)
+
+
+def test_an_external_filter_that_cannot_start_leaves_nothing_behind(tmp_path):
+    rx = Receiver()
+    try:
+        with pytest.raises(CueingError, match=r"line 1, column 5: .* got 'roll_deg'"):  # at start-up, before any command
+            MotionServer(_config(rx, filter=_EXTERNAL + " --bad-header", log_dir=str(tmp_path / "log")))
+    finally:
+        rx.close()
+    assert not (tmp_path / "log").exists()
+
+
+def test_the_serve_commands_filter_option(capsys):
+    parser = _parser()
+    for name in ("classical", "mpc", "external:./my_filter --gain 0.5"):
+        assert parser.parse_args(["--filter", name]).filter == name
+    for bad in ("bogus", "external:", "external:  "):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["--filter", bad])
+        assert "--filter: invalid classical, mpc or external:COMMAND value" in capsys.readouterr().err
+    from cueing.cli import main
+    assert main(["serve", "--filter", "external:/nonexistent/filter", "--duration", "1"]) == 2
+    assert "--filter: expected a program that can be started" in capsys.readouterr().err
+    assert main(["serve", "--filter", _EXTERNAL, "--params", "p.toml", "--duration", "1"]) == 2
+    assert "--params: expected only with the classical or mpc filter" in capsys.readouterr().err
+
+
 def test_mpc_filter_is_lazy_with_a_clear_error():
     try:
         from cueing.washout.mpc import MPCWashout  # noqa: F401

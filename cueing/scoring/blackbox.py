@@ -599,6 +599,9 @@ class ExternalWashout(_BlackBox):
         start-up header exchange and for each step (its sample written, its answer read: a program
         that does not read its stdin times out too, once the pipe is full). The program is killed
         past it.
+    step_timeout_s : float, optional
+        Stream mode: the wait for each step instead (default ``timeout_s``), so that a real-time
+        loop (``cueing serve``) gives a slow start-up its time and a step only a few samples'.
     name : str, optional
         Name used in messages; default the command line.
     limit : bool
@@ -622,7 +625,8 @@ class ExternalWashout(_BlackBox):
     """
 
     def __init__(self, command, platform="hexapod-1.2m", dt: float = 0.01, mode: str = "batch",
-                 timeout_s: float = 30.0, name: str | None = None, limit: bool = False, cwd=None, env=None):
+                 timeout_s: float = 30.0, name: str | None = None, limit: bool = False, cwd=None, env=None,
+                 step_timeout_s: float | None = None):
         if isinstance(command, (str, os.PathLike)):
             line = os.fspath(command)
             try:
@@ -644,6 +648,9 @@ class ExternalWashout(_BlackBox):
             raise InputError(f"command: expected no {{input}} / {{output}} placeholder in stream mode "
                              f"(the stream is stdin / stdout), got {shlex.join(args)}")
         self.timeout_s = validation.positive(timeout_s, "timeout_s")
+        self.step_timeout_s = (self.timeout_s if step_timeout_s is None
+                               else validation.positive(step_timeout_s, "step_timeout_s"))
+        self._step_budget = "timeout_s" if step_timeout_s is None else "step_timeout_s"  # its name in messages
         super().__init__(platform, dt, limit)
         self.command = args
         self.mode = mode
@@ -787,8 +794,8 @@ class ExternalWashout(_BlackBox):
         os.set_blocking(process.stdin.fileno(), False)
         header = f"# cueing stream {STREAM_PROTOCOL}: dt_s={self.dt!r}\n" + ",".join(motion_io.ALL_COLUMNS) + "\n"
         deadline = time.monotonic() + self.timeout_s
-        self._send(header, "the motion header", deadline)
-        number, line = self._receive("the pose header", deadline)
+        self._send(header, "the motion header", deadline, "timeout_s")
+        number, line = self._receive("the pose header", deadline, "timeout_s")
         try:
             self._order = _pose_header(self._where(), number, line)
         except InputError as exc:
@@ -818,7 +825,7 @@ class ExternalWashout(_BlackBox):
             what += f" ({_exit_status(process.returncode)})"
         return SolverError(f"external program {self.name!r}: {what}{tail}")
 
-    def _send(self, text: str, what: str, deadline: float) -> None:
+    def _send(self, text: str, what: str, deadline: float, budget: str) -> None:
         """Write ``text`` to the program's (non-blocking) stdin by ``deadline`` (time.monotonic) [s]."""
         data = text.encode("utf-8")
         fd = self.process.stdin.fileno()  # os.write: the buffered file object would hide partial writes
@@ -833,15 +840,15 @@ class ExternalWashout(_BlackBox):
                 return
             remaining = deadline - time.monotonic()
             if remaining <= 0 or not select.select([], [fd], [], remaining)[1]:
-                raise self._fail(f"expected it to read {what} on its stdin within timeout_s = {self.timeout_s:g} s, "
+                raise self._fail(f"expected it to read {what} on its stdin within {budget} = {getattr(self, budget):g} s, "
                                  f"got none (killed it; its stdin pipe stayed full: it does not read it)") from None
 
-    def _receive(self, what: str, deadline: float) -> tuple[int, str]:
+    def _receive(self, what: str, deadline: float, budget: str) -> tuple[int, str]:
         while True:
             try:
                 line = self._reader.readline(deadline)
             except TimeoutError:
-                raise self._fail(f"expected {what} on its stdout within timeout_s = {self.timeout_s:g} s, "
+                raise self._fail(f"expected {what} on its stdout within {budget} = {getattr(self, budget):g} s, "
                                  f"got none (killed it)") from None
             if line is None:
                 raise self._fail(f"expected {what} on its stdout, got the end of its output") from None
@@ -853,9 +860,10 @@ class ExternalWashout(_BlackBox):
         if self.process is None:
             self._start_stream()
         k = self._index
-        deadline = time.monotonic() + self.timeout_s  # one for the step: its sample out, its pose in
-        self._send(",".join(map(repr, (t, *f, *w, *a))) + "\n", f"sample {k} (t = {t!r} s)", deadline)
-        number, line = self._receive(f"the pose for sample {k} (t = {t!r} s)", deadline)
+        deadline = time.monotonic() + self.step_timeout_s  # one for the step: its sample out, its pose in
+        sample = ",".join(map(repr, (t, *f, *w, *a))) + "\n"
+        self._send(sample, f"sample {k} (t = {t!r} s)", deadline, self._step_budget)
+        number, line = self._receive(f"the pose for sample {k} (t = {t!r} s)", deadline, self._step_budget)
         try:
             row = _pose_row(self._where(), number, line, self._header, self._order, k, t, not self.limit)
             _check_time(self._where(), number, row[0], t, k, self.dt)

@@ -23,10 +23,21 @@ from cueing.errors import InputError
 #: Fields of :class:`~cueing.server.server.ServerConfig` (and argument names of what it calls) -> the
 #: options of ``cueing serve`` (see :func:`cueing.cli.naming_options`).
 SERVE_OPTIONS = {"input": "--input", "output": "--output", "format": "--format", "filter": "--filter",
+                 "command": "--filter",
                  "params": "--params", "platform": "--platform", "name_or_path": "--platform",
                  "filter_rate_hz": "--filter-rate", "output_rate_hz": "--rate", "loss_timeout_s": "--loss-timeout",
                  "ramp_s": "--ramp", "fade_s": "--fade", "allow": "--allow", "log_dir": "--log",
                  "log": "--log"}
+
+
+def _filter_name(text: str) -> str:
+    """``--filter``'s value: classical, mpc or external:COMMAND (argparse reports a ValueError)."""
+    if text in ("classical", "mpc") or (text.startswith("external:") and text[len("external:"):].strip()):
+        return text
+    raise ValueError(text)
+
+
+_filter_name.__name__ = "classical, mpc or external:COMMAND"  # argparse names the type in its message
 
 
 def add_serve_arguments(parser) -> None:
@@ -37,8 +48,10 @@ def add_serve_arguments(parser) -> None:
                              "for X-Plane 10 and 11), or "
                              "native://HOST:PORT (cueing's own datagram); HOST defaults to 127.0.0.1 "
                              "(default: fg-native://127.0.0.1:5502)")
-    parser.add_argument("--filter", choices=["classical", "mpc"], default="classical",
-                        help="washout filter (default: classical)")
+    parser.add_argument("--filter", type=_filter_name, default="classical",
+                        help="washout filter: classical (the default), mpc, or external:COMMAND (a team's own "
+                             "program on the stream protocol, as cueing omct runs it; started before the session, "
+                             "and a step that takes over 50 ms fails it: the session fades to neutral)")
     parser.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
     parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     parser.add_argument("--output", default="udp://127.0.0.1:6000",

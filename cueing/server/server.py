@@ -96,6 +96,9 @@ MAX_RAMP_S = 60.0
 XPLANE_RATES = (1, 1000)
 #: Datagrams read per loop pass at most (so a flood cannot starve the output ticks).
 MAX_BATCH = 256
+#: Longest wait [s] for one step of an external filter (``filter="external:..."``): the loop waits
+#: for it, so past this a step is a failed filter; the start-up has the wrapper's own 30 s.
+EXTERNAL_STEP_TIMEOUT_S = 0.05
 #: Lowest filter and output rates [Hz]: below them a stop, a loss or the end of a duration waits
 #: for the next tick (a 0.001-Hz output ignored SIGTERM for minutes).
 MIN_RATE_HZ = 10.0
@@ -132,7 +135,9 @@ class ServerConfig:
     format : str
         ``legs``, ``pose``, ``legs-bin``, ``pose-bin`` or ``template:...`` (:mod:`.protocols`).
     filter : str
-        ``classical`` or ``mpc``.
+        ``classical``, ``mpc`` or ``external:COMMAND``: a team's own program on the stream protocol
+        (:class:`~cueing.scoring.blackbox.ExternalWashout`), started before the session, given
+        :data:`EXTERNAL_STEP_TIMEOUT_S` a step (past it, a failed filter: the session fades out).
     params : str or None
         Filter parameter TOML file.
     platform : str or StewartPlatform
@@ -225,7 +230,15 @@ def _decoder(endpoint: protocols.Endpoint):
 
 
 def build_washout(name: str, params, platform: StewartPlatform, dt: float):
-    """The washout filter named ``name`` (``classical`` or ``mpc``, the latter imported lazily)."""
+    """The washout filter named ``name`` (``classical``, ``mpc`` or ``external:COMMAND``; the latter
+    two imported lazily)."""
+    if name.startswith("external:"):
+        from cueing.scoring.blackbox import ExternalWashout
+        if params:
+            raise InputError("params: expected only with the classical or mpc filter (an external one has its own)")
+        # Not limited here: the server's own output limiter holds every command it sends.
+        return ExternalWashout(name[len("external:"):], platform, dt=dt, mode="stream",
+                               step_timeout_s=max(EXTERNAL_STEP_TIMEOUT_S, 2.0 * dt))
     if name == "classical":
         from cueing.washout.classical import ClassicalParams, ClassicalWashout
         p = ClassicalParams.from_toml(params) if params else None
@@ -254,7 +267,7 @@ def build_washout(name: str, params, platform: StewartPlatform, dt: float):
             return cls(**kwargs)
         except TypeError as exc:
             raise InputError(f"filter: could not build MPCWashout({', '.join(kwargs)}): {exc}") from None
-    raise InputError(f"filter: expected 'classical' or 'mpc', got {name!r}")
+    raise InputError(f"filter: expected 'classical', 'mpc' or 'external:COMMAND', got {name!r}")
 
 
 def _smooth(e: float) -> float:
@@ -316,7 +329,8 @@ class MotionServer:
         self.input_endpoint = protocols.parse_url(config.input, INPUT_SCHEMES, "input")
         self.output_endpoint = protocols.parse_url(config.output, OUTPUT_SCHEMES, "output")
         self.decode = _decoder(self.input_endpoint)
-        if washout is None:
+        built = washout is None
+        if built:
             platform = config.platform if isinstance(config.platform, StewartPlatform) else load_platform(config.platform)
             washout = build_washout(config.filter, config.params, platform, 1.0 / config.filter_rate_hz)
         for attr in ("reset", "step", "dt", "platform"):
@@ -337,15 +351,18 @@ class MotionServer:
         self.filter_error: str | None = None  # the first exception a washout's step raised
         self._closed = False
         self._open_sockets()  # first: a start that fails on an address leaves no session files behind
+        self._owns_washout = built  # its resources (an external program) are the server's to end
+        self.log = None
         try:
+            self._reset_state()  # an external filter's program starts here: before any command or file
             self.log = SessionLog(config.log_dir) if config.log_dir else None
         except BaseException:
             if self._xplane_target is not None:
                 self._xplane_subscribe(0)
             self.sock.close()
             self.out_sock.close()
+            self._close_washout()
             raise
-        self._reset_state()
 
     # ------------------------------------------------------------------ sockets
 
@@ -628,9 +645,16 @@ class MotionServer:
             self._xplane_subscribe(0)
         self.sock.close()
         self.out_sock.close()
+        self._close_washout()
         if self.log:
             self.log.close()
             self.log.write_summary(self.stats_summary())
+
+    def _close_washout(self) -> None:
+        """End a filter the server built that holds a resource (an external filter's program)."""
+        close = getattr(self.washout, "close", None) if getattr(self, "_owns_washout", False) else None
+        if close is not None:
+            close()
 
     @property
     def at_neutral(self) -> bool:

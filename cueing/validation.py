@@ -11,10 +11,7 @@ import math
 import numpy as np
 
 from cueing.errors import InputError
-from platforms.numbers import float_array
-
-#: What ``float`` takes but a parameter must not be: ``"0.5"`` or ``True`` in a TOML file is a typo.
-NOT_NUMBERS = (str, bytes, bool, np.bool_)
+from platforms.numbers import NOT_NUMBERS, float_array
 
 #: Relative tolerance on the spacing of a uniform time base (float round-off of t = k * dt).
 UNIFORM_TIME_RTOL = 1e-6

@@ -15,6 +15,12 @@ import numpy as np
 
 from platforms.errors import InputError
 
+#: What ``float`` takes but a number given by a user must not be: ``"0.5"`` or ``True`` (in a TOML
+#: file, a typo).
+NOT_NUMBERS = (str, bytes, bool, np.bool_)
+#: The types of a real number (a bool is an int, and is excepted: :func:`is_real`).
+_REAL_TYPES = (int, float, np.integer, np.floating)
+
 #: NumPy kinds taken as numbers: signed and unsigned integers, floats, and objects (Python
 #: integers beyond int64, Fractions: ``float`` decides).
 NUMBER_KINDS = "iufO"
@@ -27,6 +33,11 @@ _NOT_NUMBER_ELEMENTS = {str: "U", bytes: "S", bool: "b", np.bool_: "b", datetime
                         datetime.timedelta: "m", np.timedelta64: "m", complex: "c"}
 #: What a date or a time delta is to become instead: seconds from the first sample.
 _TIME_HINT = " (times as seconds from the start: (t - t[0]) / np.timedelta64(1, 's'))"
+
+
+def is_real(value) -> bool:
+    """``value`` is one real number: a Python or NumPy integer or float, not a bool."""
+    return isinstance(value, _REAL_TYPES) and not isinstance(value, bool)
 
 
 def float_array(value, name: str, expected: str, copy: bool = False) -> np.ndarray:

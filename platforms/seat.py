@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from platforms.errors import InputError
-from platforms.numbers import float_array
+from platforms.numbers import float_array, is_real
 
 __all__ = [
     "SeatParams",
@@ -281,7 +281,7 @@ class SeatParams:
                     raise InputError(f"{f.name}: expected finite values, got {value!r}")
                 object.__setattr__(self, f.name, tuple(float(v) for v in arr))
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            if not is_real(value):
                 raise InputError(f"{f.name}: expected a number, got {value!r}")
             if not _finite(value) or value <= 0:
                 raise InputError(f"{f.name}: expected a finite value > 0, got {value!r}")
@@ -998,8 +998,7 @@ def _finite(value) -> bool:
 
 
 def _operating_point(seat, load_g, name):
-    if isinstance(load_g, bool) or not isinstance(load_g, (int, float, np.floating, np.integer)) \
-            or not _finite(load_g):
+    if not is_real(load_g) or not _finite(load_g):
         raise InputError(f"{name}: expected a finite number [g], got {load_g!r}")
     rng = seat.operating_range()
     if not rng.min_load_g <= load_g <= rng.max_load_g:

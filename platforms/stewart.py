@@ -870,15 +870,14 @@ class StewartPlatform:
         if not isinstance(from_rest, bool):
             raise InputError(f"from_rest: expected True or False, got {from_rest!r}")
         dt = trajectory.dt
-        if from_rest:  # the legs of two neutral poses first, the same doubles as a neutral pose's
-            L = self.leg_lengths(np.vstack([np.zeros((2, 6)), trajectory.pose]))
-            speed = np.abs(np.diff(L[1:], axis=0) / dt)
-            accel = np.abs(np.diff(L, n=2, axis=0) / dt ** 2)
-            L = L[2:]
-        else:
-            L = self.leg_lengths(trajectory.pose)
-            speed = np.abs(np.diff(L, axis=0) / dt)
-            accel = np.abs(np.diff(L, n=2, axis=0) / dt ** 2)
+        pose = trajectory.pose
+        if from_rest:  # two neutral poses first: their legs are the same doubles as a neutral pose's
+            pose = np.vstack([np.zeros((2, 6)), pose])
+        legs = self.leg_lengths(pose)
+        first = 2 if from_rest else 0  # the trajectory's own first sample
+        speed = np.abs(np.diff(legs[max(first - 1, 0):], axis=0) / dt)
+        accel = np.abs(np.diff(legs, n=2, axis=0) / dt ** 2)
+        L = legs[first:]
         L0 = self.neutral_legs
         length_min, length_max = L.min(axis=0), L.max(axis=0)
         peak_speed = speed.max(axis=0) if speed.shape[0] else np.zeros(6)

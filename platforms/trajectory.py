@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from platforms.errors import InputError
-from platforms.numbers import float_array
+from platforms.numbers import float_array, is_real
 
 __all__ = ["PoseTrajectory", "POSE_NAMES"]
 
@@ -133,7 +133,7 @@ class PoseTrajectory:
     def from_samples(cls, pose, dt: float, t0: float = 0.0) -> "PoseTrajectory":
         """A trajectory of ``pose`` (T, 6) sampled every ``dt`` [s] from ``t0`` [s]."""
         for name, value in (("dt", dt), ("t0", t0)):  # (a str or None raised numpy's TypeError)
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            if not is_real(value):
                 raise InputError(f"{name}: expected a number [s], got {value!r}")
         try:
             step, start = float(dt), float(t0)

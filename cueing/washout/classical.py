@@ -41,10 +41,10 @@ from cueing.felt_motion import DEFAULT_HEAD_POSITION, checked_head_position, fel
 from cueing.motion import MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY, HeadMotion
 from cueing.washout import kernels, loops
 from cueing.washout.discrete import DiscreteFilter, low_pass_2, series
-from cueing.validation import NOT_NUMBERS
 from cueing.washout.limiter import SafetyLimiter
 from cueing.washout.step_clock import StepClock
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+from platforms.numbers import NOT_NUMBERS, is_real
 
 
 #: Largest break frequency [rad/s] and damping ratio [-] of a channel's filters, smallest
@@ -78,7 +78,7 @@ def _store_float(channel, field_name: str, value: float) -> None:
 
 def _real(value) -> float | None:
     """``value`` as a float if it is a real number (Python's or NumPy's, not a bool) a float holds, else None."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_real(value):
         return None
     try:
         return float(value)

@@ -62,6 +62,7 @@ from cueing.washout.classical import (DEFAULT_HEAD_POSITION, SeatCommand, Washou
 from cueing.washout.limiter import LimiterRecord, SafetyLimiter
 from cueing.washout.step_clock import StepClock
 from platforms import PoseTrajectory, StewartPlatform, SustainedForceSeat, load_platform
+from platforms.numbers import is_real
 
 __all__ = ["MPCWeights", "MPCWashout", "MPCStats"]
 
@@ -197,7 +198,7 @@ class MPCWeights(toml_io.TomlParams):
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            if not is_real(value):
                 raise InputError(f"{f.name}: expected a number >= 0, got {value!r}")
             validation.positive(value, f.name, allow_zero=True)
             if value > MAX_WEIGHT:

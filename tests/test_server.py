@@ -324,7 +324,7 @@ def test_skipped_filter_steps_keep_the_vehicle_log_uniform_and_scoreable(tmp_pat
     dt = run.server.dt_filter
     np.testing.assert_allclose(vehicle.t, dt * np.arange(1, len(vehicle) + 1), rtol=0, atol=1e-9)
     assert len(vehicle) == stats.filter_steps + stats.skipped_steps
-    assert f"(skipped {stats.skipped_steps})" in run.server.stats_text()
+    assert f", skipped {stats.skipped_steps})" in run.server.stats_text()
 
 
 def test_pose_log_holds_only_the_commands_sent(tmp_path):
@@ -701,6 +701,69 @@ def test_an_external_filter_that_stops_answering_fades_the_session_to_neutral():
     _assert_envelope(legs, run.server.dt_out)
     np.testing.assert_allclose(legs[-3:], np.tile(PLATFORM.neutral_legs, (3, 1)), atol=1e-9)
     assert _gone(pid)
+
+
+class _CountingWashout(_SlowWashout):
+    """The classical washout, its resets and steps counted (none slow)."""
+
+    def __init__(self):
+        super().__init__()
+        self.resets = 0
+
+    def reset(self):
+        self.resets += 1
+        self.inner.reset()
+
+    def step(self, t, f, w):
+        self.calls += 1
+        return self.inner.step(t, f, w)
+
+
+def test_a_faded_out_filter_is_reset_once_and_not_stepped_until_telemetry_returns():
+    # At neutral every step of the filter made it one to reset again: it was reset at each step of
+    # a wait for telemetry or of a loss (50 times in the first 0.5 s), and an external filter's
+    # program restarted at each. Now it is reset once and held at neutral without being called.
+    rx = Receiver()
+    washout = _CountingWashout()
+    with _serving(rx, _config(rx), washout=washout) as (run, tx):
+        time.sleep(0.5)
+        assert (washout.resets, washout.calls) == (1, 0)  # the constructor's reset only
+        seq = _send_motion(tx, run.address, 0.0, 1.0, 0)
+        time.sleep(1.2)  # lost, faded out (0.5 s) and reset
+        assert washout.resets == 2
+        calls = washout.calls
+        time.sleep(0.3)
+        assert washout.calls == calls  # not called while faded out
+        _send_motion(tx, run.address, 2.5, 1.0, seq)
+        assert washout.calls > calls + 50 and washout.resets == 2
+    stats = run.server.stats
+    assert stats.idle_steps > 100 and stats.filter_errors == 0
+    _, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    assert f"idle at neutral {stats.idle_steps}" in run.server.stats_text()
+
+
+def test_an_external_filters_slow_restart_after_a_loss_does_not_stall_the_commands(tmp_path):
+    # After a loss the faded-out filter is reset, which restarts an external filter's program. A
+    # start-up of 0.3 s held the loop, and with it the commands, for as long; it now finishes in a
+    # thread while the commands go on at neutral, and the return ramps in only after it.
+    starts = tmp_path / "starts"
+    rx = Receiver()
+    config = _config(rx, filter=f"{_EXTERNAL} --start-delay 0.3 --starts {starts}")
+    with _serving(rx, config) as (run, tx):
+        seq = _send_motion(tx, run.address, 0.0, 1.0, 0, scale=2.0)
+        time.sleep(1.5)  # lost, faded out (0.5 s), restarted
+        assert starts.read_text().count("started") == 2
+        returned = time.perf_counter()
+        _send_motion(tx, run.address, 2.5, 1.0, seq, scale=2.0)
+    assert run.server.filter_error is None and run.server.stats.filter_errors == 0
+    arrivals = np.array([t for t, _ in rx.packets])
+    assert np.diff(arrivals).max() < 0.15  # no 0.3-s gap in the commands
+    out, legs = _legs_sequence(rx)
+    _assert_envelope(legs, run.server.dt_out)
+    after = legs[arrivals > returned + 0.5]
+    assert np.abs(after - PLATFORM.neutral_legs).max() > 0.005  # the restarted filter moves the platform again
+    assert starts.read_text().count("started") == 2
 
 
 def test_an_external_filter_that_cannot_start_leaves_nothing_behind(tmp_path):

@@ -35,7 +35,9 @@ Safety design
   ``1 / fade_s`` towards 0 when no valid packet came for ``loss_timeout_s`` or a stop was asked
   for. With ``g = 3 e^2 - 2 e^3`` (smooth at both ends) the filter is fed ``rest + g (sample - rest)``
   and the command is ``g * pose``: start-up ramps in from neutral, a loss fades to neutral (and at
-  ``e = 0`` the filter is reset, so the return ramps in from a clean neutral state without a jump),
+  ``e = 0`` the filter is reset once, so the return ramps in from a clean neutral state without a
+  jump; until the return it is not called, and a slow reset, an external program's restart, finishes in
+  a thread while the commands stay at neutral: :data:`RESET_WAIT_S`),
   and :meth:`MotionServer.stop` fades to neutral and keeps sending until the legs are at neutral
   and at rest before it closes.
 - **Time.** The filter steps on the server's monotonic clock at its own ``dt`` (step k at session
@@ -99,6 +101,11 @@ MAX_BATCH = 256
 #: Longest wait [s] for one step of an external filter (``filter="external:..."``): the loop waits
 #: for it, so past this a step is a failed filter; the start-up has the wrapper's own 30 s.
 EXTERNAL_STEP_TIMEOUT_S = 0.05
+#: How long the loop waits for a filter's reset after a fade-out [s] before it goes on without it:
+#: the reset then finishes in a thread while the commands stay at neutral, and the engagement ramps
+#: in only after it (an external filter's reset restarts its program: about 0.1 s for a Python one,
+#: seconds for some, a gap in the commands that a platform's watchdog may take for a lost host).
+RESET_WAIT_S = 0.001
 #: Lowest filter and output rates [Hz]: below them a stop, a loss or the end of a duration waits
 #: for the next tick (a 0.001-Hz output ignored SIGTERM for minutes).
 MIN_RATE_HZ = 10.0
@@ -293,7 +300,8 @@ class ServerStats:
     send_errors: int = 0
     filter_errors: int = 0
     late_ticks: int = 0
-    filter_steps: int = 0
+    filter_steps: int = 0  #: steps of the filter's schedule taken (idle ones included)
+    idle_steps: int = 0  #: of those, at neutral with the filter faded out and reset: not called
     skipped_steps: int = 0
     resyncs: int = 0
     losses: int = 0
@@ -449,6 +457,7 @@ class MotionServer:
         self._ahead = None  # (lag, time, count) of the packets in a row ahead of real time (dropped)
         self._lost = True
         self._filter_clean = True
+        self._resetting = None  # (thread, outcome) of a reset finishing beside the loop
         self._input_seq = 0
         self._pending = []  # arrival times of packets applied since the last command
         self._applied = []  # arrival times of packets received since the last filter step
@@ -651,7 +660,11 @@ class MotionServer:
             self.log.write_summary(self.stats_summary())
 
     def _close_washout(self) -> None:
-        """End a filter the server built that holds a resource (an external filter's program)."""
+        """End a filter the server built that holds a resource (an external filter's program),
+        after a reset still running beside the loop (bounded by the filter's own start-up timeout):
+        ended before it, a restarting program would be left behind."""
+        if getattr(self, "_resetting", None) is not None:
+            self._finish_reset(wait=True)
         close = getattr(self.washout, "close", None) if getattr(self, "_owns_washout", False) else None
         if close is not None:
             close()
@@ -750,6 +763,12 @@ class MotionServer:
         else:
             f = (g * x[0], g * x[1], -G + g * (x[2] + G))
             w = (g * x[3], g * x[4], g * x[5])
+        if self._resetting is not None or (self._filter_clean and self.engagement == 0.0):
+            # Faded out, the filter reset (or resetting): neutral, without calling it. Fed rest it
+            # would stay at rest, but a step makes it one to reset again: every step of a wait for
+            # telemetry or a loss reset it, and an external filter's program was restarted at each.
+            self._hold_neutral_step(tau)
+            return
         start = time.perf_counter()
         pose = np.full(6, np.nan)  # no pose: the limiter takes it as a request for neutral and brakes
         if self.filter_error is None:  # a filter that failed is not called again
@@ -774,6 +793,19 @@ class MotionServer:
         if self.log:
             self.log.vehicle(tau, REST if self._lost else x)
 
+    def _hold_neutral_step(self, tau: float) -> None:
+        """A step of the filter's schedule at neutral, the filter not called (see :meth:`_filter_step`)."""
+        self._filter_prev = self._filter_pose = np.zeros(6)
+        self._filter_time = tau
+        self._history.append((tau, self._filter_pose))
+        self.stats.filter_steps += 1
+        self.stats.idle_steps += 1
+        if self._applied:
+            self._pending.extend(self._applied)
+            self._applied.clear()
+        if self.log:
+            self.log.vehicle(tau, REST if self._lost else self._held)
+
     def _filter_failed(self, exc: Exception, tau: float) -> None:
         """A washout's step (or reset) raised or gave no pose: count it, keep the first cause, and
         stop the session (it fades out, the limiter bringing the platform back to neutral); run()
@@ -789,7 +821,9 @@ class MotionServer:
         if not fresh and not self._lost:
             self._lost = True
             self.stats.losses += 1
-        target = 1.0 if fresh and not self._stop_requested else 0.0
+        if self._resetting is not None:
+            self._finish_reset()
+        target = 1.0 if fresh and not self._stop_requested and self._resetting is None else 0.0
         elapsed = now - self._e_time
         if elapsed > 0:
             self._e_time = now
@@ -799,24 +833,56 @@ class MotionServer:
             elif e > target:
                 e = max(target, e - elapsed / self.config.fade_s)
             self.engagement = e
-        if self.engagement == 0.0 and target == 0.0 and not self._filter_clean:
-            # faded out: restart the filter from rest, so that the return ramps in from a clean neutral;
-            # its own limiter first, if it has one (it models the filter's commands, not the platform,
-            # which the output limiter holds; an MPC's reset starts its model where that limiter is)
-            inner = getattr(self.washout, "limiter", None)
-            if isinstance(inner, SafetyLimiter):
-                inner.reset()
-            if self.filter_error is None:  # a filter that failed is not called again
-                try:
-                    self.washout.reset()
-                except Exception as exc:  # noqa: BLE001 - as a failed step: stop, then raise the cause
-                    self._filter_failed(exc, self._filter_time)
+        if self.engagement == 0.0 and target == 0.0 and not self._filter_clean and self._resetting is None:
+            # faded out: restart the filter from rest, so that the return ramps in from a clean neutral
             self._filter_pose = np.zeros(6)
             self._filter_prev = np.zeros(6)
             self._history = collections.deque([(self._filter_time, np.zeros(6))], maxlen=4)
-            self._filter_clean = True
             if self._lost:
                 self._held = REST
+            if self.filter_error is None and not self._stop_requested:  # (stopping: no return to ramp in)
+                self._start_reset()
+            else:
+                self._filter_clean = True
+
+    def _start_reset(self) -> None:
+        """The filter's reset in a thread, waited for :data:`RESET_WAIT_S`: a quick one (the
+        built-in filters') is done within the pass, a slow one (an external program's restart)
+        finishes beside the loop, which meanwhile commands neutral and does not ramp in
+        (:meth:`_finish_reset`). The filter's own limiter is reset first, if it has one (it models
+        the filter's commands, not the platform, which the output limiter holds; an MPC's reset
+        starts its model where that limiter is)."""
+        outcome = []
+
+        def reset():
+            try:
+                inner = getattr(self.washout, "limiter", None)
+                if isinstance(inner, SafetyLimiter):
+                    inner.reset()
+                self.washout.reset()
+            except BaseException as exc:  # noqa: BLE001 - as a failed step: stop, then raise the cause
+                outcome.append(exc)
+            else:
+                outcome.append(None)
+
+        thread = threading.Thread(target=reset, name="cueing-filter-reset", daemon=True)
+        thread.start()
+        self._resetting = (thread, outcome)
+        thread.join(RESET_WAIT_S)
+        self._finish_reset()
+
+    def _finish_reset(self, wait: bool = False) -> None:
+        """Take the outcome of a reset that has finished (or, with ``wait``, wait for it): the filter
+        is clean, or it failed as a step does."""
+        thread, outcome = self._resetting
+        if wait:
+            thread.join()
+        if thread.is_alive():
+            return
+        self._resetting = None
+        if outcome and outcome[0] is not None:
+            self._filter_failed(outcome[0], self._filter_time)
+        self._filter_clean = True
 
     # ------------------------------------------------------------------ output
 
@@ -900,7 +966,8 @@ class MotionServer:
         lines += [f"  dropped {k:<10} {v}" for k, v in d["dropped"].items() if v]
         lines.append(f"commands sent {d['sent']} (send errors {d['send_errors']}, late ticks {d['late_ticks']}, "
                      f"limited {d['limited']})")
-        lines.append(f"filter steps {d['filter_steps']} (skipped {d['skipped_steps']}), failed {d['filter_errors']}, "
+        lines.append(f"filter steps {d['filter_steps']} (idle at neutral {d['idle_steps']}, "
+                     f"skipped {d['skipped_steps']}), failed {d['filter_errors']}, "
                      f"telemetry losses {d['losses']}, "
                      f"time resyncs {d['resyncs']}")
         for key, label in (("step_time", "filter step"), ("packet_to_command", "packet in to command out")):

@@ -42,6 +42,8 @@ Misbehaviour, for the error tests:
 ``--sleep S``      sleep S seconds before writing (batch) or before each answer (stream)
 ``--bad-header``   write ``time_s,x_m,y_m,z_m,roll_deg,pitch_rad,yaw_rad`` as the pose header
 ``--linger S``     stream: at the end of input, sleep S seconds before exiting
+``--start-delay S`` stream: sleep S seconds before answering the motion header (a slow start-up)
+``--starts PATH``  append a line to PATH at each start (to count them)
 """
 
 import argparse
@@ -148,6 +150,8 @@ def stream(args):
             continue
         if order is None:
             order = _header(line)
+            if args.start_delay:
+                time.sleep(args.start_delay)
             sys.stdout.write((BAD_POSE_HEADER if args.bad_header else POSE_HEADER) + "\n")
             sys.stdout.flush()
             continue
@@ -176,7 +180,12 @@ def main():
     parser.add_argument("--sleep", type=float, default=0.0)
     parser.add_argument("--bad-header", action="store_true")
     parser.add_argument("--linger", type=float, default=0.0)
+    parser.add_argument("--start-delay", type=float, default=0.0)
+    parser.add_argument("--starts")
     args = parser.parse_args()
+    if args.starts:
+        with open(args.starts, "a", encoding="utf-8") as handle:
+            handle.write("started\n")
     (stream if args.stream else batch)(args)
 
 

@@ -56,7 +56,8 @@ import numpy as np
 
 from cueing import validation
 from cueing.errors import InputError
-from cueing.motion import MAX_ANGULAR_ACCELERATION, MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, HeadMotion
+from cueing.motion import (MAX_ANGULAR_ACCELERATION, MAX_ANGULAR_VELOCITY, MAX_SPECIFIC_FORCE, STANDARD_GRAVITY,
+                           HeadMotion)
 
 if TYPE_CHECKING:
     from cueing.washout.classical import SeatCommand
@@ -91,6 +92,14 @@ MAX_POSE_TRANSLATION = 10.0
 ALPHA_WINDOW_S = 1.0
 ALPHA_CHECK_MIN_CHANGE = 0.02
 ALPHA_RATIO_BAND = (0.5, 2.0)
+#: A motion log's specific force must look like a vehicle's in gravity, in m/s^2 with z down: its
+#: median magnitude at least :data:`MIN_MEDIAN_FORCE_G` g (a vehicle sits, drives and on average
+#: flies at about 1 g: 0.95-1.12 g on every built-in maneuver, the F-16's pull-up 1.00 g;
+#: a log in g reads about 0.1 "m/s^2", one of the change from rest about 0), and its median f_z at
+#: most :data:`MAX_MEDIAN_FORCE_Z_G` g (-1 g sitting still; a log with z up reads +1 g, as only
+#: flight inverted for most of the log would). The checked header names the unit, not the values.
+MIN_MEDIAN_FORCE_G = 0.25
+MAX_MEDIAN_FORCE_Z_G = 0.5
 #: Columns of a leg-length log.
 LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: Columns of a seat command log.
@@ -216,12 +225,16 @@ def read_seat_log(path) -> SeatCommand:
     return SeatCommand(t, table.column("load_g"), table.column("lateral_g"))
 
 
-def read_motion(path) -> HeadMotion:
+def read_motion(path, check_gravity: bool = True) -> HeadMotion:
     """Read a motion CSV log (layout in the module docstring).
 
     Parameters
     ----------
     path : str or os.PathLike
+    check_gravity : bool
+        Refuse a specific force that does not look like a vehicle's in gravity in m/s^2 with z
+        down (:data:`MIN_MEDIAN_FORCE_G`, :data:`MAX_MEDIAN_FORCE_Z_G`: a log in g, with z up, or
+        of the change from rest). False takes it as it is (a log of free fall, or flown inverted).
 
     Returns
     -------
@@ -237,7 +250,8 @@ def read_motion(path) -> HeadMotion:
         mm/s^2 or deg/s, say), or its sample time below :data:`cueing.validation.MIN_SAMPLE_TIME`:
         the message names the file, the line and the column. An angular acceleration that is not
         the rate of change of the angular velocity (:data:`ALPHA_RATIO_BAND`: a column in deg/s^2,
-        of the wrong sign or axis, or all zero) names the file and the column.
+        of the wrong sign or axis, or all zero) names the file and the column; so does a specific
+        force that is no vehicle's in gravity in m/s^2 with z down (``check_gravity``).
     """
     table = _read_table(path, "motion", ALL_COLUMNS, REQUIRED_COLUMNS, _motion_header_rules)
     t = table.column(TIME_COLUMN)
@@ -250,10 +264,30 @@ def read_motion(path) -> HeadMotion:
     if ANGULAR_ACCELERATION_COLUMNS[0] in table.index:
         table.check_size(ANGULAR_ACCELERATION_COLUMNS, MAX_ANGULAR_ACCELERATION, "rad/s^2")
         alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS)
+    if check_gravity:
+        _check_gravity(table.name, f)
     motion = HeadMotion(t, f, w, alpha)
     if alpha is not None:
         _check_angular_acceleration(table.name, motion)
     return motion
+
+
+def _check_gravity(name: str, f: np.ndarray) -> None:
+    """InputError when the specific force ``f`` (T, 3) [m/s^2] is not a vehicle's in gravity with z
+    down (see :data:`MIN_MEDIAN_FORCE_G`)."""
+    g = STANDARD_GRAVITY
+    size = float(np.median(np.linalg.norm(f, axis=1)))
+    columns = ", ".join(SPECIFIC_FORCE_COLUMNS)
+    if size < MIN_MEDIAN_FORCE_G * g:
+        raise InputError(f"{name}: columns {columns}: expected a vehicle's specific force f = a - g in m/s^2 (sitting "
+                         f"still f = (0, 0, -{g:g}); about 1 g in a car or an aircraft), got a median |f| of "
+                         f"{size:.3g} m/s^2 ({size / g:.2g} g): a log in g, or of the change from rest? (a log of free "
+                         f"fall: read_motion(..., check_gravity=False))")
+    up = float(np.median(f[:, 2]))
+    if up > MAX_MEDIAN_FORCE_Z_G * g:
+        raise InputError(f"{name}: column {SPECIFIC_FORCE_COLUMNS[2]}: expected z down (sitting still f_z = -{g:g} "
+                         f"m/s^2), got a median f_z of +{up:.3g} m/s^2: z up? (a log flown inverted for most of its "
+                         f"length: read_motion(..., check_gravity=False))")
 
 
 def _check_angular_acceleration(name: str, motion: HeadMotion) -> None:

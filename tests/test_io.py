@@ -191,6 +191,32 @@ def test_an_angular_acceleration_that_is_not_the_rate_of_the_angular_velocity_is
         read_motion(path)
 
 
+@pytest.mark.parametrize("mistake, message", [
+    (lambda f: f / 9.80665, r"got a median \|f\| of 1\.?\d* m/s\^2 \(0\.1\d? g\): a log in g, or of the change from rest"),
+    (lambda f: f - [0.0, 0.0, -9.80665], r"got a median \|f\| of \d\.\d+ m/s\^2 \(0\.\d+ g\): .*of the change from rest"),
+    (lambda f: f * [1.0, 1.0, -1.0], r"column specific_force_z_m_s2: expected z down .*got a median f_z of \+1\d\.?\d* "
+                                      r"m/s\^2: z up\?"),
+], ids=["in g", "change from rest", "z up"])
+def test_a_specific_force_that_is_no_vehicles_in_gravity_with_z_down_is_refused(tmp_path, mistake, message):
+    # The header names the unit, not the values: a log in g (f_z about -1 "m/s^2", read as a 0.9-g
+    # climb), one of the change from rest, or one with z up was scored as it came, at 1e4-1e5.
+    t = np.arange(0.0, 20.0, 0.01)
+    f = np.column_stack([2.0 * np.sin(0.5 * t), 1.0 * np.sin(0.3 * t), -9.80665 - 1.5 * np.sin(0.2 * t)])
+    w = np.column_stack([0.1 * np.sin(0.4 * t), 0.05 * np.sin(0.6 * t), 0.02 * np.sin(0.1 * t)])
+    assert read_motion(write_motion(tmp_path / "ok.csv", HeadMotion(t, f, w))).dt == pytest.approx(0.01)
+    path = write_motion(tmp_path / "bad.csv", HeadMotion(t, mistake(f), w))
+    with pytest.raises(InputError, match=r"bad\.csv: .*" + message):
+        read_motion(path)
+    assert read_motion(path, check_gravity=False).dt == pytest.approx(0.01)  # a log of free fall, or inverted
+
+
+def test_every_built_in_maneuver_looks_like_a_vehicle_in_gravity(tmp_path):
+    for name in maneuvers.names():
+        motion = maneuvers.load(name)
+        back = read_motion(write_motion(tmp_path / f"{name}.csv", motion))
+        np.testing.assert_array_equal(back.specific_force, motion.specific_force)
+
+
 @pytest.mark.parametrize("header, reader, kinds", [
     ("time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad", read_motion, ("platform", "motion")),
     ("time_s,leg1_m,leg2_m,leg3_m,leg4_m,leg5_m,leg6_m", read_seat_log, ("platform", "seat")),

@@ -637,6 +637,55 @@ def test_a_force_beyond_one_g_tilts_as_one_g(params):
     assert np.abs(np.degrees(poses[1][t >= 5.0, 3])).max() < 0.02
 
 
+def _switched_mid_motion(old, make_new, continue_motion):
+    """Poses of ``old`` pushed for 3 s (0.3 g of surge and 0.4 g of sway), then of the filter
+    ``make_new(old, continue_motion)`` for 3 s more on the same push, from neutral at rest."""
+    f, w = (3.0, 4.0, -STANDARD_GRAVITY), (0.0, 0.0, 0.0)
+    poses = [old.step(k * 0.01, f, w).pose for k in range(300)]
+    new = make_new(old, continue_motion)
+    poses += [new.step(k * 0.01, f, w).pose for k in range(300, 600)]
+    assert np.abs(PLATFORM.leg_lengths(poses[299]) - PLATFORM.neutral_legs).max() > 0.05  # out at the switch
+    return PLATFORM.check(PoseTrajectory(0.01 * np.arange(600), np.array(poses)), from_rest=True)
+
+
+def _mpc(**kw):
+    from cueing.washout.mpc import MPCWashout
+    return MPCWashout(platform=PLATFORM, dt=0.01, time_limit=1.0, **kw)
+
+
+def _to_mpc(old, continue_motion):
+    new = _mpc()
+    if continue_motion:
+        new.limiter.take_over(old.limiter)
+        new.reset()
+    return new
+
+
+@pytest.mark.parametrize("old, make_new", [
+    (lambda: ClassicalWashout(platform=PLATFORM), lambda w, c: w.with_params(ClassicalParams(), continue_motion=c)),
+    (lambda: _mpc(), lambda w, c: w.with_weights(w.weights, continue_motion=c)),
+    (lambda: ClassicalWashout(platform=PLATFORM), _to_mpc),
+], ids=["classical with_params", "mpc with_weights", "classical to mpc"])
+def test_a_filter_switched_to_mid_motion_continues_from_where_the_platform_is(old, make_new):
+    # A new filter's limiter is at neutral at rest: switched to while the platform is out and
+    # moving, its first command asked for a jump back (33 times the leg speed limit, 239 times the
+    # acceleration limit). Taking over the old limiter's state, its commands brake from there.
+    jumped = _switched_mid_motion(old(), make_new, continue_motion=False)
+    assert not jumped.ok and all(2.99 <= v.start <= 3.05 for v in jumped.violations)  # at the switch
+    report = _switched_mid_motion(old(), make_new, continue_motion=True)
+    assert report.ok, report.violations[:3]
+
+
+def test_take_over_needs_the_same_platform_and_dt():
+    limiter = ClassicalWashout(platform=PLATFORM).limiter
+    others = (ClassicalWashout(platform="hexapod-24in"), ClassicalWashout(platform=PLATFORM, dt=0.005))
+    for other in (w.limiter for w in others):
+        with pytest.raises(InputError, match=r"other: expected the limiter of a filter on the same platform at the same"):
+            limiter.take_over(other)
+    with pytest.raises(InputError, match=r"other: expected a SafetyLimiter, got ClassicalWashout"):
+        limiter.take_over(ClassicalWashout(platform=PLATFORM))
+
+
 @pytest.mark.parametrize("kind", ["classical", "mpc"])
 def test_a_reset_mid_motion_brakes_back_to_neutral_and_a_run_leaves_the_platform_where_it_was(kind):
     # The filter's reset is not the platform's: out at 0.16 m and moving, the commands after a

@@ -1,5 +1,6 @@
-"""A filter's ``step`` called faster than once per dt is refused, from its time stamps
-(cueing.washout.step_clock); jitter, hiccups, pauses and restarts of the stamps are not."""
+"""A filter's ``step`` called faster than once per dt is refused, from its time stamps and the real
+time of its calls (cueing.washout.step_clock); jitter, hiccups, pauses, slow motion, restarts of
+the stamps and recorded runs stepped through at full speed are not."""
 
 import sys
 from pathlib import Path
@@ -10,9 +11,9 @@ import pytest
 from cueing import InputError
 from cueing.motion import STANDARD_GRAVITY
 from cueing.scoring.blackbox import CallableWashout, ExternalWashout
-from cueing.washout import ClassicalWashout
+from cueing.washout import ClassicalWashout, step_clock
 from cueing.washout.mpc import MPCWashout
-from cueing.washout.step_clock import MIN_ADVANCE_RATIO, PAUSE_CALLS, WINDOW, StepClock
+from cueing.washout.step_clock import EARLY_CALLS, EARLY_RATIO, MIN_ADVANCE_RATIO, WINDOW, StepClock
 from platforms import PoseTrajectory, load_platform
 
 PLATFORM = load_platform("hexapod-1.2m")
@@ -20,6 +21,28 @@ DT = 0.01
 REST = ([0.0, 0.0, -STANDARD_GRAVITY], [0.0, 0.0, 0.0])
 PUSH = ([3.0, 1.0, -STANDARD_GRAVITY], [0.1, 0.0, 0.05])  # a 0.3-g surge and a roll: the legs move
 PROGRAM = Path(__file__).parent / "data" / "external_filter.py"
+
+
+class Loop:
+    """The real time of a loop's calls: ``period`` [s] apart (or at the given times)."""
+
+    def __init__(self, period=None, times=None):
+        self.times = iter(times) if times is not None else None
+        self.period, self.now = period, 1000.0
+
+    def __call__(self):
+        if self.times is not None:
+            return float(next(self.times))
+        self.now += self.period
+        return self.now
+
+
+@pytest.fixture
+def loop_at(monkeypatch):
+    """Make the filters built next see calls ``period`` [s] apart in real time."""
+    def make(period):
+        monkeypatch.setattr(step_clock, "_CLOCK", Loop(period))
+    return make
 
 
 def _refused_at(clock_or_filter, stamps, sample=PUSH) -> int | None:
@@ -36,84 +59,103 @@ def _refused_at(clock_or_filter, stamps, sample=PUSH) -> int | None:
     return None
 
 
-def test_a_loop_at_ten_times_the_filter_rate_is_refused_at_its_eleventh_call():
+def test_a_loop_at_ten_times_the_filter_rate_is_refused_at_its_eleventh_call(loop_at):
     # Without the check, this loop plays the filter's 0.01-s steps in 1 ms each: ten times its leg
-    # speed limit. The first WINDOW calls are taken, the next is refused and so is every one after.
+    # speed limit. The first EARLY_CALLS calls are taken, the next is refused and so is every one after.
+    loop_at(0.001)
     washout = ClassicalWashout(platform=PLATFORM)
-    stamps = 100.0 + 0.001 * np.arange(WINDOW + 10)
-    assert _refused_at(washout, stamps) == WINDOW
-    for t in stamps[WINDOW + 1:WINDOW + 5]:
-        with pytest.raises(InputError, match=r"advanced t by 0.001 s a call on average, under half the filter's "
-                                             r"dt = 0.01 s.*10 times faster.*dt=0.001"):
+    stamps = 100.0 + 0.001 * np.arange(EARLY_CALLS + 10)
+    assert _refused_at(washout, stamps) == EARLY_CALLS
+    for t in stamps[EARLY_CALLS + 1:EARLY_CALLS + 5]:
+        with pytest.raises(InputError, match=r"advanced t by 0.001 s a call on average, under 0.2 of the filter's "
+                                             r"dt = 0.01 s, and came 0.001 s apart in real time.*10 times faster.*"
+                                             r"dt=0.001"):
             washout.step(float(t), *PUSH)
 
 
-def test_a_refused_call_is_not_taken():
+def test_a_refused_call_is_not_taken(loop_at):
+    loop_at(0.001)
     refused, twin = ClassicalWashout(platform=PLATFORM), ClassicalWashout(platform=PLATFORM)
-    stamps = 0.001 * np.arange(WINDOW + 1)
-    assert _refused_at(refused, stamps) == WINDOW
-    for t in stamps[:WINDOW]:
+    stamps = 0.001 * np.arange(EARLY_CALLS + 1)
+    assert _refused_at(refused, stamps) == EARLY_CALLS
+    for t in stamps[:EARLY_CALLS]:
         twin.step(float(t), *PUSH)
     # A stamp a second later lifts the window's mean over the line: both take it, from the same state.
-    a, b = refused.step(float(stamps[WINDOW]) + 1.0, *PUSH), twin.step(float(stamps[WINDOW]) + 1.0, *PUSH)
+    a, b = refused.step(float(stamps[-1]) + 1.0, *PUSH), twin.step(float(stamps[-1]) + 1.0, *PUSH)
     assert np.array_equal(a.pose, b.pose) and a.seat_load_g == b.seat_load_g
     assert np.any(a.pose != 0.0)
 
 
-@pytest.mark.parametrize("ratio, refused", [(0.45, True), (0.55, False), (1.0, False), (3.0, False)])
-def test_the_line_is_half_the_filter_dt(ratio, refused):
-    assert MIN_ADVANCE_RATIO == 0.5
-    clock = StepClock(DT)
-    stamps = ratio * DT * np.arange(200)
-    assert _refused_at(clock, stamps) == (WINDOW if refused else None)
+@pytest.mark.parametrize("ratio, refused_at", [(0.15, EARLY_CALLS), (0.25, WINDOW), (0.45, WINDOW), (0.55, None),
+                                               (1.0, None), (3.0, None)])
+def test_the_lines_are_a_fifth_of_dt_over_ten_calls_and_half_over_fifty(ratio, refused_at):
+    # A loop 1 / ratio times the filter's rate, its stamps in real time.
+    assert (EARLY_RATIO, MIN_ADVANCE_RATIO) == (0.2, 0.5)
+    clock = StepClock(DT, clock=Loop(ratio * DT))
+    assert _refused_at(clock, ratio * DT * np.arange(200)) == refused_at
 
 
 def test_jitter_of_twice_dt_either_way_is_never_refused():
-    # A stamp off by e in (-2 dt, 2 dt) moves a ten-call mean by under 4 dt / 10: at least 0.6 dt.
+    # A stamp (or a call) off by e in (-2 dt, 2 dt) moves a ten-call mean by under 4 dt / 10: at least 0.6 dt.
     rng = np.random.default_rng(3)
     for jitter in (0.5, 1.0, 1.99):
         stamps = DT * (np.arange(20000) + rng.uniform(-jitter, jitter, 20000))
-        assert _refused_at(StepClock(DT), stamps) is None, jitter
+        calls = np.sort(DT * (np.arange(20000) + rng.uniform(-jitter, jitter, 20000)))
+        assert _refused_at(StepClock(DT, clock=Loop(times=calls)), stamps) is None, jitter
+        assert _refused_at(StepClock(DT), stamps) is None, jitter  # and stepped through at full speed
     # The worst case, alternately late and early, with every stamp still rising:
     stamps = DT * (np.arange(2000) + np.where(np.arange(2000) % 2 == 0, 0.45, -0.45))
     assert np.all(np.diff(stamps) > 0)
-    assert _refused_at(StepClock(DT), stamps) is None
+    assert _refused_at(StepClock(DT, clock=Loop(0.0)), stamps) is None
+
+
+def test_a_loop_that_keeps_real_time_is_not_refused_whatever_its_stamps():
+    k = np.arange(3000)
+    paused = np.concatenate([DT * k[:100], np.full(300, DT * 99), DT * (99 + k[1:101])])  # at dt, held, at dt
+    hiccups = DT * (k - np.clip(k % WINDOW - (WINDOW - 19), 0, None))  # held 19 calls of every 50
+    slow_motion = 0.25 * DT * k  # a simulator's own time at a quarter of real time (once refused)
+    coarse = np.floor(DT * k / 0.0156) * 0.0156  # held 1 or 2 calls, then 15.6 ms on
+    for stamps in (paused, hiccups, slow_motion, coarse):
+        assert _refused_at(StepClock(DT, clock=Loop(DT)), stamps) is None
 
 
 def test_stamps_that_carry_no_rate_are_not_judged():
     k = np.arange(300)
     constant = np.zeros(300)  # t = 0 on every call
-    paused = np.concatenate([DT * k[:100], np.full(300, DT * 99), DT * (99 + k[1:101])])  # at dt, held, at dt
-    hiccups = DT * (k - np.clip(k % WINDOW - (WINDOW - PAUSE_CALLS), 0, None))  # held 19 calls of every 50
-    assert np.diff(hiccups).min() == 0 and np.max(np.bincount(np.unique(hiccups, return_inverse=True)[1])) == PAUSE_CALLS
-    restarted = DT * (k % 100)  # a simulator time reset every 100 calls
+    restarted = DT * (k % 5)  # a simulator time reset every 5 calls
     backwards = -0.001 * k
-    for stamps in (constant, paused, hiccups, restarted, backwards):
-        assert _refused_at(StepClock(DT), stamps) is None
+    for stamps in (constant, restarted, backwards):
+        assert _refused_at(StepClock(DT, clock=Loop(0.0001)), stamps) is None
 
 
-@pytest.mark.parametrize("stamps", [
-    np.floor(np.arange(300) * 0.001 / 0.002) * 0.002,  # a 1-kHz loop on a 2-ms clock
-    np.floor(np.arange(300) * 0.001 / 0.0156) * 0.0156,  # ... on a 15.6-ms clock (held 15 or 16 calls)
-    0.001 * (np.arange(300) - np.arange(300) // 10),  # ... sending every tenth frame twice
-], ids=["2-ms clock", "15.6-ms clock", "repeated frames"])
-def test_a_fast_loop_with_repeated_stamps_is_refused(stamps):
-    # Each repeat once restarted the count of rising stamps, and the check never ran: the 2-ms
-    # clock's run on the classical washout asked 4.1 times the leg speed limit and 79 times its
-    # acceleration limit.
-    assert _refused_at(StepClock(DT), stamps) is not None
-
-
-def test_a_100_hz_loop_on_a_coarse_clock_is_not_refused():
-    stamps = np.floor(DT * np.arange(3000) / 0.0156) * 0.0156  # held 1 or 2 calls, then 15.6 ms on
-    assert _refused_at(StepClock(DT), stamps) is None
-
-
-def test_reset_forgets_the_stamps():
+def test_a_recorded_run_stepped_through_at_full_speed_is_not_refused():
+    # No platform moves at the speed of the loop: its stamps advance by dt a call (the real clock).
     washout = ClassicalWashout(platform=PLATFORM)
-    assert _refused_at(washout, 0.001 * np.arange(WINDOW + 1)) == WINDOW
+    assert _refused_at(washout, DT * np.arange(1000)) is None
+
+
+@pytest.mark.parametrize("stamps, period", [
+    (np.floor(np.arange(3000) * 0.001 / 0.002) * 0.002, 0.001),  # a 1-kHz loop on a 2-ms clock
+    (np.floor(np.arange(3000) * 0.001 / 0.0156) * 0.0156, 0.001),  # ... on a 15.6-ms clock (held 15 or 16 calls)
+    (np.floor(np.arange(3000) * 0.001 * 30) / 30, 0.001),  # ... stamped with a 30-Hz frame time (held 33 calls)
+    (np.floor(np.arange(3000) * 0.0005 / DT) * DT, 0.0005),  # a 2-kHz loop with a 100-Hz frame time (held 20)
+    (0.001 * (np.arange(3000) - np.arange(3000) // 10), 0.001),  # a 1-kHz loop sending every tenth frame twice
+], ids=["2-ms clock", "15.6-ms clock", "30-Hz frames", "100-Hz frames at 2 kHz", "repeated frames"])
+def test_a_fast_loop_with_repeated_stamps_is_refused(stamps, period):
+    # Each repeat once restarted the count of rising stamps, and the check never ran (the 2-ms clock
+    # on the classical washout asked 4.1 times the leg speed limit and 79 times its acceleration
+    # limit); then a stamp held 20 calls or more was a pause that restarted the window, and the
+    # frame-time stamps were never judged (the legs at 10 times their speed limit).
+    at = _refused_at(StepClock(DT, clock=Loop(period)), stamps)
+    assert at is not None and at <= WINDOW + 35
+
+
+def test_reset_forgets_the_calls(loop_at):
+    loop_at(0.001)
+    washout = ClassicalWashout(platform=PLATFORM)
+    assert _refused_at(washout, 0.001 * np.arange(EARLY_CALLS + 1)) == EARLY_CALLS
     washout.reset()
-    assert _refused_at(washout, 0.001 * WINDOW + DT * np.arange(2 * WINDOW)) is None
+    assert _refused_at(washout, 0.001 * EARLY_CALLS + DT * np.arange(2 * WINDOW)) is None
 
 
 def test_the_limits_hold_on_the_stamps_once_the_calls_come_once_per_dt():
@@ -132,17 +174,19 @@ def _callable():
 
 
 @pytest.mark.parametrize("make", [lambda: MPCWashout(PLATFORM, dt=DT), _callable], ids=["mpc", "callable"])
-def test_every_filter_refuses_the_fast_loop(make):
+def test_every_filter_refuses_the_fast_loop(make, loop_at):
+    loop_at(0.001)
     washout = make()
-    assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == WINDOW
+    assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == EARLY_CALLS
     washout.reset()
     assert _refused_at(washout, DT * np.arange(2 * WINDOW), REST) is None
 
 
-def test_an_external_program_is_not_sent_the_refused_sample():
+def test_an_external_program_is_not_sent_the_refused_sample(loop_at):
+    loop_at(0.001)
     with ExternalWashout([sys.executable, str(PROGRAM), "--stream"], PLATFORM, DT, mode="stream") as washout:
-        assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == WINDOW
+        assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == EARLY_CALLS
         # The program is still the same one, in step with the calls it was sent: it answers the
         # next call (a second later: over the line) without a protocol error.
-        command = washout.step(0.001 * WINDOW + 1.0, *REST)
+        command = washout.step(0.001 * EARLY_CALLS + 1.0, *REST)
         assert command.valid_input and np.all(np.isfinite(command.pose))

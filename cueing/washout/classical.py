@@ -550,9 +550,25 @@ class ClassicalWashout:
         self.last_desired_pose = None
         self._clock.reset()
 
-    def with_params(self, params: ClassicalParams) -> "ClassicalWashout":
-        """A fresh filter with other parameters on the same platform, seat and dt."""
-        return ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position)
+    def with_params(self, params: ClassicalParams, *, continue_motion: bool = False) -> "ClassicalWashout":
+        """A fresh filter with other parameters on the same platform, seat and dt.
+
+        Parameters
+        ----------
+        params : ClassicalParams
+        continue_motion : bool
+            Start where this filter's commands left the platform
+            (:meth:`~cueing.washout.limiter.SafetyLimiter.take_over`), for a switch while it moves:
+            the new filter's commands brake from there within the limits. Default False: at
+            neutral at rest, as a new filter (switched to mid-motion, its first commands would ask
+            the platform for a jump back to neutral: 33 times the leg speed limit after 3 s of 0.3 g of
+            surge and 0.4 g of sway).
+        """
+        washout = ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position)
+        if continue_motion:
+            washout.limiter.take_over(self.limiter)
+            washout.reset()
+        return washout
 
     # -- the per-sample nonlinear parts, shared by step and run ------------------------------
     def _tilt_step(self, axis: int, target: float) -> float:
@@ -696,9 +712,9 @@ class ClassicalWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call). Stamps that
-            advance by under half ``dt`` a call over 50 calls are refused
-            (:mod:`cueing.washout.step_clock`).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls whose
+            stamps and real time both advance by under half ``dt`` a call over 50 calls (a fifth
+            over 10) are refused (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)

@@ -408,6 +408,31 @@ class SafetyLimiter:
         finally:
             self._L, self._v, self._Ld, self._pose = saved
 
+    def take_over(self, other: "SafetyLimiter") -> None:
+        """Continue from where ``other``'s last command left the platform (legs, their speeds, the
+        last request and pose), for a switch of filters while the platform moves: the commands
+        after it brake from there within the limits, where a limiter at neutral would ask for a
+        jump. Then the new filter's ``reset()`` starts its own state there too::
+
+            new = ClassicalWashout(other_params, platform, dt)   # or an MPCWashout
+            new.limiter.take_over(old.limiter)
+            new.reset()
+
+        (``with_params(..., continue_motion=True)`` does this.) Counters and flags stay this limiter's.
+
+        Raises
+        ------
+        InputError
+            ``other`` is not a SafetyLimiter of the same platform and sample time.
+        """
+        if not isinstance(other, SafetyLimiter):
+            raise InputError(f"other: expected a SafetyLimiter, got {type(other).__name__}")
+        if other.platform != self.platform or other.dt != self.dt:
+            raise InputError(f"other: expected the limiter of a filter on the same platform at the same dt "
+                             f"({self.platform.name}, {self.dt:g} s), got one on {other.platform.name} at "
+                             f"{other.dt:g} s")
+        self._L, self._v, self._Ld, self._pose = list(other._L), list(other._v), list(other._Ld), other._pose
+
     def motion_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(pose [m, rad], pose rate [m/s, rad/s]) of the last command: where the platform is and
         how it moves, the rate from the legs' speeds through the Jacobian at that pose."""

@@ -704,13 +704,19 @@ class MPCWashout:
 
     # ------------------------------------------------------------------ construction
 
-    def with_weights(self, weights: MPCWeights) -> "MPCWashout":
-        """A fresh filter with other weights on the same platform, pilot, seat, dt and horizon."""
-        return MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
-                          self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
-                          self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
-                          self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest,
-                          self.adaptive_reference, self.chase_sustained_vertical)
+    def with_weights(self, weights: MPCWeights, *, continue_motion: bool = False) -> "MPCWashout":
+        """A fresh filter with other weights on the same platform, pilot, seat, dt and horizon;
+        ``continue_motion`` as :meth:`ClassicalWashout.with_params`: start where this filter's
+        commands left the platform, for a switch while it moves (default: at neutral at rest)."""
+        washout = MPCWashout(self.platform, self.pilot, self.dt, self.horizon, weights, self.preview, self.seat,
+                             self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
+                             self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
+                             self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest,
+                             self.adaptive_reference, self.chase_sustained_vertical)
+        if continue_motion:
+            washout.limiter.take_over(self.limiter)
+            washout.reset()
+        return washout
 
     def _build_model(self):
         w_all = self.weights.channel_weights()
@@ -1232,9 +1238,9 @@ class MPCWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call). Stamps that
-            advance by under half ``dt`` a call over 50 calls are refused
-            (:mod:`cueing.washout.step_clock`).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls whose
+            stamps and real time both advance by under half ``dt`` a call over 50 calls (a fifth
+            over 10) are refused (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)

@@ -147,7 +147,7 @@ def evaluate(washout, maneuver, platform=None, pilot: Pilot | None = None, weigh
     if platform is None:
         platform = getattr(washout, "platform", None) or "hexapod-1.2m"
     if not isinstance(platform, StewartPlatform):
-        platform = load_platform(platform)
+        platform = load_platform(platform, "platform")
     if not callable(getattr(washout, "run", None)):
         raise InputError(f"washout: expected a filter with run(motion) -> PoseTrajectory, got {type(washout).__name__}")
     if head_position is None:

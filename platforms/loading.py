@@ -212,7 +212,7 @@ def _read(path: Path | Any, source: str) -> StewartPlatform:
     return platform_from_dict(data, source)
 
 
-def load_platform(name_or_path: str | Path) -> StewartPlatform:
+def load_platform(name_or_path: str | Path, argument: str = "name_or_path") -> StewartPlatform:
     """Load a platform definition: a built-in name or the path of a TOML file.
 
     Parameters
@@ -220,6 +220,8 @@ def load_platform(name_or_path: str | Path) -> StewartPlatform:
     name_or_path : str or pathlib.Path
         A name from :func:`platform_names` (e.g. ``"hexapod-1.2m"``), or a path. A ``Path``, or a
         string containing a path separator or ending in ``.toml``, is taken as a path.
+    argument : str
+        The caller's name for it in the messages (``"platform"`` for a filter's argument).
 
     Returns
     -------
@@ -235,13 +237,14 @@ def load_platform(name_or_path: str | Path) -> StewartPlatform:
     if isinstance(name_or_path, Path):
         return _read(name_or_path, str(name_or_path))
     if not isinstance(name_or_path, str):
-        raise InputError(f"name_or_path: expected a platform name or a file path, got {type(name_or_path).__name__}")
+        raise InputError(f"{argument}: expected a StewartPlatform, a platform name or a file path, got "
+                         f"{type(name_or_path).__name__}")
     s = name_or_path
     if s.endswith(".toml") or "/" in s or "\\" in s:
         return _read(Path(s), s)
     names = platform_names()
     if s not in names:
-        raise InputError(f"name_or_path: expected a built-in platform {list(names)} or a .toml path, got {s!r}")
+        raise InputError(f"{argument}: expected a built-in platform {list(names)} or a .toml path, got {s!r}")
     return _read(_data_dir() / f"{s}.toml", f"{s} (platforms/data/{s}.toml)")
 
 

@@ -718,3 +718,17 @@ def test_a_reset_mid_motion_brakes_back_to_neutral_and_a_run_leaves_the_platform
     # Back to neutral (the classical's within 2 s, to the bit; the MPC, whose plan starts where
     # the limiter says the platform is, washes out slower: legs within 2 cm after 6.5 s).
     assert np.abs(PLATFORM.leg_lengths(poses[-1]) - PLATFORM.neutral_legs).max() < 0.03
+
+
+def test_a_filters_platform_argument_is_named_platform_in_its_errors():
+    # They named load_platform's own argument, name_or_path, which the caller never typed.
+    from cueing.evaluation import evaluate
+    from cueing.washout.mpc import MPCWashout, MPCWeights
+
+    with pytest.raises(InputError, match=r"^platform: expected a StewartPlatform, a platform name or a file path, "
+                                         r"got MPCWeights"):
+        MPCWashout(MPCWeights())
+    with pytest.raises(InputError, match=r"^platform: expected a built-in platform \[.*\] or a \.toml path, got 'nope'"):
+        ClassicalWashout(platform="nope")
+    with pytest.raises(InputError, match=r"^platform: expected a StewartPlatform"):
+        evaluate(ClassicalWashout(platform=PLATFORM), "seed-canal-impulse", platform=3)

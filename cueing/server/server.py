@@ -339,7 +339,7 @@ class MotionServer:
         self.decode = _decoder(self.input_endpoint)
         built = washout is None
         if built:
-            platform = config.platform if isinstance(config.platform, StewartPlatform) else load_platform(config.platform)
+            platform = config.platform if isinstance(config.platform, StewartPlatform) else load_platform(config.platform, "platform")
             washout = build_washout(config.filter, config.params, platform, 1.0 / config.filter_rate_hz)
         for attr in ("reset", "step", "dt", "platform"):
             if not hasattr(washout, attr):

@@ -475,7 +475,7 @@ class ClassicalWashout:
         if not isinstance(params, ClassicalParams):
             raise InputError(f"params: expected ClassicalParams, got {type(params).__name__}")
         if not isinstance(platform, StewartPlatform):
-            platform = load_platform(platform)
+            platform = load_platform(platform, "platform")
         if seat is not None and not isinstance(seat, SustainedForceSeat):
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.params = params

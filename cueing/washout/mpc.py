@@ -639,7 +639,7 @@ class MPCWashout:
                  terminal_rest: bool = True, adaptive_reference: bool = True,
                  chase_sustained_vertical: bool | None = None):
         if not isinstance(platform, StewartPlatform):
-            platform = load_platform(platform)
+            platform = load_platform(platform, "platform")
         pilot = Pilot() if pilot is None else pilot
         if not isinstance(pilot, Pilot):
             raise InputError(f"pilot: expected Pilot, got {type(pilot).__name__}")

@@ -234,7 +234,7 @@ class _Fixed:
 
 
 def _platform(platform) -> StewartPlatform:
-    return platform if isinstance(platform, StewartPlatform) else load_platform(platform)
+    return platform if isinstance(platform, StewartPlatform) else load_platform(platform, "platform")
 
 
 def _pilot_and_weights(pilot, cost) -> tuple[Pilot, CostWeights]:

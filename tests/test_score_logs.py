@@ -60,8 +60,60 @@ def test_leg_and_pose_logs_give_the_same_score(logs):
 
 def test_the_delay_estimate_recovers_an_injected_delay(logs):
     score = score_logs(logs / "vehicle.csv", logs / "delayed.csv", PLATFORM, HEAD)
-    assert abs(score.delay_s - 0.12) <= 0.01 + 1e-12   # within one sample
+    assert score.delay_s == pytest.approx(0.12, abs=1e-9)   # 12 whole samples
     assert score.total_cost > 0
+
+
+def _pulses(t, frequency_hz):
+    """Three one-period sine pulses at frequency_hz, Hann-shaped, apart from rests."""
+    s = np.zeros_like(t)
+    for start in (2.0, 2.0 + 2.5 / frequency_hz, 2.0 + 4.5 / frequency_hz):
+        u = (t - start) * frequency_hz
+        inside = (u >= 0) & (u <= 1)
+        s[inside] += np.sin(2 * np.pi * u[inside]) * np.sin(np.pi * u[inside]) ** 2
+    return s
+
+
+def _pulse_motion(t, s):
+    f = np.tile([0.0, 0.0, -9.80665], (t.size, 1))
+    f[:, 0] += 1.0 * s    # surge [m/s^2]
+    w = np.zeros((t.size, 3))
+    w[:, 1] = 0.1 * s     # pitch rate [rad/s]
+    return HeadMotion(t, f, w)
+
+
+@pytest.mark.parametrize("frequency_hz", [0.1, 1.0])
+@pytest.mark.parametrize("rate_hz", [100, 200])
+def test_an_exact_copy_delayed_by_whole_samples_is_estimated_exactly(frequency_hz, rate_hz):
+    # Dividing the cross-correlation by the overlap's length read slow motion one sample late: at
+    # 0.1 Hz an exact copy read -10 ms (-5 ms at 200 Hz) and 50/100/200 ms 60/110/210 ms, and the
+    # correlation printed reached 1.04. An exact copy has a coefficient of 1 at its delay, and no
+    # lag can have more.
+    from cueing.scoring.logs import estimate_delay
+
+    dt = 1.0 / rate_hz
+    t = np.arange(0.0, 8.0 / frequency_hz + 4.0, dt)
+    s = _pulses(t, frequency_hz)
+    for k in (0, 1, 5 * rate_hz // 100, 10 * rate_hz // 100, 20 * rate_hz // 100, 50 * rate_hz // 100):
+        delayed = np.concatenate([np.zeros(k), s[:s.size - k]])
+        estimate = estimate_delay(_pulse_motion(t, s), _pulse_motion(t, delayed))
+        assert estimate.delay_s == pytest.approx(k * dt, abs=1e-12), (k, estimate)
+        assert estimate.correlation == pytest.approx(1.0, abs=1e-9) and estimate.correlation <= 1.0
+        assert float(estimate.text().split("correlation ")[1].rstrip(")")) <= 1.0
+
+
+def test_the_delay_correlation_is_never_above_one():
+    # A correlation coefficient is within [-1, 1], for a copy with noise too (the old estimate
+    # printed 1.03 for this one).
+    from cueing.scoring.logs import estimate_delay
+
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 12.0, 0.01)
+    s = _pulses(t, 1.0)
+    noisy = np.concatenate([np.zeros(40), s[:-40]]) + 1e-5 * rng.standard_normal(t.size)
+    estimate = estimate_delay(_pulse_motion(t, s), _pulse_motion(t, noisy))
+    assert estimate.delay_s == pytest.approx(0.4, abs=1e-12)
+    assert -1.0 <= estimate.correlation <= 1.0
 
 
 @pytest.mark.parametrize("name", ["seed-lateral-aircraft", "jsbsim-737-roll-into-turn", "jsbsim-c172x-dutch-roll"])

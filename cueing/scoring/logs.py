@@ -60,8 +60,8 @@ MAX_DELAY_S = 2.0
 #: 2 deg/s; literature.md). Below it a channel is a flight model's numerical noise (3e-8 m/s^2 on
 #: the 737's untouched axes), which correlates anyhow.
 DELAY_CHANNEL_FLOOR = (5e-4, 5e-4, 5e-4, 3.5e-4, 3.5e-4, 3.5e-4)
-#: Weakest correlation at the best lag (the mean over the moving channels of the normalised
-#: cross-correlations, see :func:`estimate_delay`) reported as a delay; below it the estimate is n/a.
+#: Weakest correlation at the best lag (the mean over the moving channels of the correlation
+#: coefficients, -1 to 1, see :func:`estimate_delay`) reported as a delay; below it the estimate is n/a.
 MIN_DELAY_CORRELATION = 0.25
 #: Samples left out at each end of the logs for the delay estimate (see :func:`estimate_delay`).
 DELAY_EDGE = 4
@@ -72,7 +72,7 @@ class DelayEstimate:
     """The simulator's delay behind the vehicle, as :func:`estimate_delay` found it.
 
     ``delay_s`` [s] is None when there is no estimate to trust, and ``note`` says why;
-    ``correlation`` is the mean normalised correlation at the best lag (None with no moving channel).
+    ``correlation`` is the mean correlation coefficient at the best lag, -1 to 1 (None with no moving channel).
     """
 
     delay_s: float | None
@@ -208,7 +208,8 @@ def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = M
     """Delay of the simulator's felt motion behind the vehicle's, to one sample.
 
     The lag in [-max_delay_s, max_delay_s] (at most a quarter of the record) that maximises the mean
-    over the moving channels (:data:`DELAY_CHANNEL_FLOOR`) of their normalised cross-correlations,
+    over the moving channels (:data:`DELAY_CHANNEL_FLOOR`) of their correlation coefficients (Pearson's,
+    over the samples that overlap at the lag: 1 for an exact copy delayed by the lag, and never above),
     those of the first and of the second differences averaged. Differences, not the signals: a
     washout is a high-pass filter, which leads its input at low frequencies, and the signals'
     correlation read that lead as a negative delay (scoring ``cueing run``'s own logs gave -420 ms
@@ -220,11 +221,12 @@ def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = M
     :data:`MIN_DELAY_CORRELATION` (the simulator's motion is not a delayed washout of the
     vehicle's, or not enough of it), or when the best lag is the search's edge.
 
-    Measured (25 December 2026), the default classical washout's motion on the 16 built-in
-    maneuvers delayed by 0, 50, 100 and 250 ms: 13 maneuvers estimated exactly at every delay
-    (correlation 0.31-0.70), 3 n/a (737 speed brake, 737 throttle step, F-16 pull-up: 0.02-0.20).
-    The causal MPC's motion is no delayed high-pass of the vehicle's: 4 estimated (within 2
-    samples), 12 n/a (0.05-0.23).
+    Measured, the default classical washout's motion on the 16 built-in maneuvers delayed by 0, 50,
+    100 and 250 ms: 13 maneuvers estimated exactly at every delay (correlation 0.35-0.69), 3 n/a
+    (737 speed brake, 737 throttle step, F-16 pull-up: 0.06-0.19). Before the coefficients were
+    taken over each lag's overlap (25 December 2026, the same 13 exact): the causal MPC's motion is
+    no delayed high-pass of the vehicle's, 4 estimated (within 2 samples), 12 n/a (0.05-0.23).
+    One-period pulses at 0.1 and 1 Hz, sampled at 100 or 200 Hz, delayed by 0-500 ms: all exact.
     """
     # Without the first and last DELAY_EDGE samples: a felt motion derived from a pose log has the
     # gradient's one-sided differences there, steps in its differences that correlate at lag 0.
@@ -242,17 +244,34 @@ def estimate_delay(vehicle: HeadMotion, felt: HeadMotion, max_delay_s: float = M
     for order in (1, 2):
         dx, dy = np.diff(x, n=order, axis=0), np.diff(y, n=order, axis=0)
         m = dx.shape[0]
+        # The samples that overlap at each lag: a[a0:a1] against b[b0:b1], overlap[lag] of them.
+        a0, b0 = np.maximum(0, -lags), np.maximum(0, lags)
+        a1, b1 = m - b0, m - a0
+        overlap = m - np.abs(lags)
         for k in moving:
             a, b = dx[:, k] - dx[:, k].mean(), dy[:, k] - dy[:, k].mean()
-            sa, sb = a.std(), b.std()
-            if sa == 0.0 or sb == 0.0:  # a ramp: no difference varies
+            if a.std() == 0.0 or b.std() == 0.0:  # a ramp: no difference varies
                 continue
             # Cross-correlation by FFT: c[lag] = sum_t a[t] b[t + lag].
             c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
             c = np.concatenate([c[size - max_lag:], c[:max_lag + 1]])
-            # Unbiased: each lag averages over the samples that overlap at it, so that the peak of a
-            # broad correlation is not pulled toward zero lag.
-            total += c / ((m - np.abs(lags)) * sa * sb)
+            # Pearson's coefficient over each lag's overlap, with the overlap's own means and norms: 1 for an
+            # exact (delayed) copy, less at every other lag, never above 1. Dividing c by the overlap's length and
+            # the whole record's norms did not: a shift of one sample drops a quiet sample at the ends, which
+            # raised the mean product of a slow motion more than the shift lowered it, so an exact copy read
+            # -1 sample, a delay 1 sample more, and correlations reached 1.04.
+            pa, pa2 = np.concatenate([[0.0], np.cumsum(a)]), np.concatenate([[0.0], np.cumsum(a * a)])
+            pb, pb2 = np.concatenate([[0.0], np.cumsum(b)]), np.concatenate([[0.0], np.cumsum(b * b)])
+            sum_a, sum_b = pa[a1] - pa[a0], pb[b1] - pb[b0]
+            var_a = pa2[a1] - pa2[a0] - sum_a ** 2 / overlap
+            var_b = pb2[b1] - pb2[b0] - sum_b ** 2 / overlap
+            # An overlap where the channel hardly varies (its motion all in the samples left out) counts as no
+            # correlation, not as the ratio of two roundings.
+            floor = 1e-12 * m * np.array([a.var(), b.var()])
+            ok = (var_a > floor[0]) & (var_b > floor[1])
+            r = np.zeros(lags.size)
+            r[ok] = (c[ok] - sum_a[ok] * sum_b[ok] / overlap[ok]) / np.sqrt(var_a[ok] * var_b[ok])
+            total += np.clip(r, -1.0, 1.0)
     total /= 2 * len(moving)
     best = int(np.argmax(total))
     delay, correlation = float(lags[best] * vehicle.dt), float(total[best])
@@ -565,8 +584,8 @@ def write_report(score: LogScore, out_dir, platform) -> Path:
     text = ["# Cueing score from logs", "", "```", score.table(), "```", "",
             "![perception per channel](perception.png)", "", "![legs against their stroke](legs.png)", "",
             "Errors are in units of each channel's perception threshold (Gum 1973 models); the total is the "
-            "weighted sum of the mean squares. Delay: the lag maximising the summed normalised "
-            "cross-correlation of the six motion channels, felt against vehicle."]
+            "weighted sum of the mean squares. Delay: the lag maximising the mean correlation coefficient "
+            "of the moving motion channels' differences, felt against vehicle."]
     path = out / "report.md"
     path.write_text(plots.printable("\n".join(text) + "\n"), encoding="utf-8")
     return path

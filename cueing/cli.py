@@ -152,9 +152,10 @@ def naming_options(options: dict, args=None):
 # Library argument names -> the options of the commands (see naming_options); ``command`` is the
 # COMMAND of ``--filter external:COMMAND``. Each map is for the calls it wraps only: "name" is the
 # maneuver's in evaluate() but a platform file's own name in load_platform().
-_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter", "time_limit": "--time-limit"}
+_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter", "time_limit": "--time-limit",
+                  "timeout_s": "--timeout"}
 _SCORE_OPTIONS = {"name_or_path": "--platform", "head_position": "--head", "seat": "--seat",
-                  "max_gap_s": "--max-gap"}
+                  "max_gap_s": "--max-gap", "max_step_ratio": "--max-step-ratio"}
 _OMCT_OPTIONS = {**_SETUP_OPTIONS, "head_position": "--head"}
 _RUN_OPTIONS = {**_OMCT_OPTIONS, "maneuver": "--maneuver", "name": "--maneuver", "motion": "--maneuver"}
 
@@ -257,6 +258,8 @@ def _filter(spec: str):
     raise argparse.ArgumentTypeError(f"expected 'classical', 'mpc' or 'external:COMMAND', got {spec!r}")
 
 
+TIMEOUT_HELP = ("with --filter external:COMMAND: the longest wait for the program to answer a whole run [s] (default "
+                "30; the longest OMCT run is 18,000 samples); past it the program is killed")
 TIME_LIMIT_HELP = ("with --filter mpc: the QP's time budget per sample (default 0.003, the real-time one, so that "
                    "the result depends on the machine's load; a large one, e.g. 1, gives the same run on any machine)")
 
@@ -276,12 +279,17 @@ def _washout(args, platform, dt: float = 0.01):
     if time_limit is not None and args.filter != "mpc":
         raise InputError(f"--time-limit: expected only with --filter mpc (the QP's budget per sample), got --filter "
                          f"{args.filter}")
+    timeout = getattr(args, "timeout", None)
+    if timeout is not None and not args.filter.startswith("external:"):
+        raise InputError(f"--timeout: expected only with --filter external:COMMAND (the wait for its program), got "
+                         f"--filter {args.filter}")
     if args.filter.startswith("external:"):
         from cueing.scoring.blackbox import ExternalWashout
 
         if args.params:
             raise InputError("--params: expected only with --filter classical (an external filter has its own)")
-        return ExternalWashout(args.filter[len("external:"):], platform, dt=dt, mode="batch")
+        wait = {} if timeout is None else {"timeout_s": timeout}
+        return ExternalWashout(args.filter[len("external:"):], platform, dt=dt, mode="batch", **wait)
     if args.filter == "mpc":
         from cueing.washout import MPCWashout, MPCWeights
 
@@ -442,7 +450,8 @@ def _score(args) -> int:
     _output_directory("--out", args.out)
     with naming_options(_SCORE_OPTIONS, args):
         score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
-                           platform_at_rest=args.platform_at_rest, seat=args.seat, max_gap_s=args.max_gap)
+                           platform_at_rest=args.platform_at_rest, seat=args.seat, max_gap_s=args.max_gap,
+                           **({} if args.max_step_ratio is None else {"max_step_ratio": args.max_step_ratio}))
     report = write_report(score, args.out, args.platform)
     if args.json:
         Path(args.json).write_text(json.dumps(score.to_json_dict(), indent=2))
@@ -505,6 +514,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --filter mpc: the MPC knows the maneuver's future over its horizon (a recorded run, "
                           "a look-ahead study; not a live filter)")
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
+    run.add_argument("--timeout", type=float, metavar="SECONDS", help=TIMEOUT_HELP)
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
@@ -527,6 +537,9 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--max-gap", type=float, metavar="SECONDS",
                        help="longest gap in the simulator log that is interpolated over (default: 5 of its steps; "
                             "a longer one is refused, since the motion across it would be invented)")
+    score.add_argument("--max-step-ratio", type=float, metavar="RATIO",
+                       help="coarsest simulator (and seat) log scored, its median step over the vehicle's (default 2: "
+                            "between coarser samples the spline invents the motion)")
     score.add_argument("--out", default="cueing-score", help="report directory (default: cueing-score)")
     score.add_argument("--json", help="also write every figure as JSON to this file")
     score.set_defaults(run=_score)
@@ -535,6 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
     omct.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
+    omct.add_argument("--timeout", type=float, metavar="SECONDS", help=TIMEOUT_HELP)
     omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                       help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")

@@ -720,3 +720,49 @@ def test_a_run_whose_seat_command_no_log_holds_writes_nothing(tmp_path, capsys):
     assert "--maneuver: expected motion whose seat command a seat log can hold (at most 9 g)" in err
     assert "lateral command reaches 40.6 g at t = 1 s" in err and "nothing was written" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_coarse_simulator_log_names_the_option_that_scores_it(tmp_path, capsys):
+    # A 10-Hz log against a 100-Hz vehicle pointed the user of cueing score to max_step_ratio=, an
+    # argument of the library the command did not have.
+    import numpy as np
+
+    from cueing import io
+    from cueing.felt_motion import felt_motion
+    from platforms import PoseTrajectory
+
+    t = np.arange(0.0, 20.0, 0.01)
+    pose = np.zeros((t.size, 6))
+    pose[:, 0] = 0.05 * np.sin(0.5 * t)
+    io.write_motion(tmp_path / "vehicle.csv", felt_motion(PoseTrajectory(t, pose), (0.0, 0.0, -1.0)))
+    io.write_trajectory(tmp_path / "sim10.csv", t[::10], pose[::10])
+    argv = ["score", "--vehicle", str(tmp_path / "vehicle.csv"), "--simulator", str(tmp_path / "sim10.csv"),
+            "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cueing score's --max-step-ratio" in err and "Traceback" not in err
+    assert main([*argv, "--max-step-ratio", "10"]) == 0  # the option it names exists and scores the log
+    assert "Resampled" in capsys.readouterr().out
+    assert main([*argv, "--max-step-ratio", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("cueing: error: --max-step-ratio: expected a finite value > 0")
+
+
+def test_a_hanging_external_filter_names_the_timeout_option(tmp_path, capsys):
+    # "within timeout_s = 30 s" named a library argument; run and omct had no option to give a slow
+    # program longer (or a hung one less).
+    import time
+
+    program = tmp_path / "hang.py"
+    program.write_text("import sys, time\nsys.stdin.read()\ntime.sleep(60)\n")
+    argv = ["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+            "--out", str(tmp_path / "o")]
+    start = time.monotonic()
+    assert main([*argv, "--timeout", "0.5"]) == 2
+    assert time.monotonic() - start < 20  # killed after the given 0.5 s, not the default 30
+    err = capsys.readouterr().err
+    assert "within timeout_s = 0.5 s" in err and "cueing run's and omct's --timeout" in err
+    assert main([*argv, "--timeout", "0"]) == 2
+    assert capsys.readouterr().err.startswith("cueing: error: --timeout: expected a finite value > 0")
+    for command in (["run", "--maneuver", "seed-otolith-impulse"], ["omct"]):
+        assert main([*command, "--timeout", "5", "--out", str(tmp_path / "c")]) == 2
+        assert capsys.readouterr().err.startswith("cueing: error: --timeout: expected only with --filter external:")

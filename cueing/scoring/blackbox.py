@@ -726,7 +726,8 @@ class ExternalWashout(_BlackBox):
                 code = process.returncode if exited else None
                 if code is None:
                     raise SolverError(self._failure(f"expected an answer within timeout_s = {self.timeout_s:g} s, "
-                                                    f"got none (killed it)", stderr))
+                                                    f"got none (killed it): a slower program needs a larger "
+                                                    f"timeout_s (cueing run's and omct's --timeout)", stderr))
                 if code != 0:
                     raise SolverError(self._failure(f"expected exit status 0, got {_exit_status(code)}", stderr))
                 if uses_output:

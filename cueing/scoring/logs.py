@@ -372,7 +372,7 @@ def align(vehicle: HeadMotion, log: io.PlatformLog, platform: StewartPlatform, v
         raise InputError(f"{log.name}: expected a simulator log sampled about as often as {vehicle_name}, a median "
                          f"step at most {max_step_ratio:g} x the vehicle's ({max_step_ratio * vehicle.dt:g} s), got a "
                          f"median step of {median:.6g} s: a spline would invent the motion between its samples "
-                         "(max_step_ratio= to score it all the same)")
+                         "(max_step_ratio=, cueing score's --max-step-ratio, to score it all the same)")
     k = int(np.argmax(steps))
     longest = float(steps[k])
     limit = MAX_GAP_STEPS * median if max_gap_s is None else max_gap_s
@@ -447,7 +447,8 @@ def _seat_onto(seat, t: np.ndarray, eps: float, dt: float, max_step_ratio: float
     if step > max_step_ratio * dt + eps:
         raise InputError(f"{name}: expected a seat log sampled about as often as the vehicle's, a step at most "
                          f"{max_step_ratio:g} x the vehicle's ({max_step_ratio * dt:g} s), got {step:.6g} s: a spline "
-                         "would invent the command between its samples (max_step_ratio= to score it all the same)")
+                         "would invent the command between its samples (max_step_ratio=, cueing score's --max-step-ratio, "
+                         "to score it all the same)")
     values, resampled = _onto(t, eps, t_seat, np.column_stack([load, lateral]))
     how = (f"resampled from {1 / step:.4g} Hz onto the vehicle's {1 / dt:g}-Hz grid by cubic spline" if resampled
            else "on the vehicle's grid")

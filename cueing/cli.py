@@ -15,6 +15,9 @@ import threading
 from cueing.errors import InputError, ToolkitError
 
 SIGPIPE_STATUS = 128 + 13
+#: Exit status of ``cueing omct`` when some of its runs failed (the others written): not 0, nor the 2 of
+#: an error that stopped a command before its results.
+OMCT_FAILED_STATUS = 1
 #: Write errors of the machine, not of the command: a full disk or quota, a file too large, a
 #: read-only file system.
 _FULL_OR_READ_ONLY = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
@@ -89,6 +92,8 @@ def _stop_signals_as_interrupts():
 # The library argument names a message starts with: one name or several, before a colon or a space
 # (``name_or_path: ...``, ``output_rate_hz, filter_rate_hz: ...``, ``bounds surge.gain: ...``).
 _ARGUMENT_NAMES = re.compile(r"[a-z][a-z_]*(?:, [a-z][a-z_]*)*(?=[: ?]|$)")
+# Where a message says it happened, before the names: "OMCT surge, surge->pitch at 0.1 rad/s: " (run_omct).
+_CONTEXT = re.compile(r"OMCT [^:]* rad/s: ")
 
 
 def with_options(message: str, options: dict, typed=frozenset()) -> str:
@@ -110,12 +115,17 @@ def with_options(message: str, options: dict, typed=frozenset()) -> str:
     -------
     str
         The message naming the options; ``message`` itself if it starts with no name of ``options``
-        (a file's path, a parameter's key).
+        (a file's path, a parameter's key). A leading ``"OMCT ... rad/s: "`` (where an OMCT run
+        failed) is kept, and the names after it replaced.
     """
     def leading(text):  # the names ``text`` starts with, if every one is in ``options``
         match = _ARGUMENT_NAMES.match(text)
         return match if match and all(n in options and n not in typed for n in match[0].split(", ")) else None
 
+    context = _CONTEXT.match(message)
+    if context:  # kept in front of the options
+        named = with_options(message[context.end():], options, typed)
+        return message if named == message[context.end():] else context[0] + named
     named, rest, match = [], message, leading(message)
     while match:
         option = ", ".join(options[n] for n in match[0].split(", ") if options[n] is not None)
@@ -484,7 +494,7 @@ def _omct(args) -> int:
         platform = load_platform(args.platform)
         washout = _washout(args, platform)
         print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
-        result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
+        result = run_omct(washout, platform=platform, head_position=args.head, progress=True, keep_going=True)
     out.mkdir(parents=True, exist_ok=True)
     table = result.table()
     (out / "omct.txt").write_text(plots.printable(table + "\n"), encoding="utf-8")
@@ -495,6 +505,13 @@ def _omct(args) -> int:
     print(f"\nwrote omct.txt and omct.png to {out}/")
     if args.json:
         print(f"wrote {args.json}")
+    runs = result.failed_runs()
+    if runs:  # the rest is measured and written, but this is no complete OMCT: not status 0
+        points = sum(int(result.failed(t).sum()) for t in result.tests)
+        print(f"cueing: error: the filter failed {len(runs)} of the OMCT's runs ({points} of "
+              f"{len(result.tests) * result.frequencies.size} points, FAILED in the table, why below it); the other "
+              f"points are measured and written", file=sys.stderr)
+        return OMCT_FAILED_STATUS
     return 0
 
 
@@ -544,7 +561,11 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--json", help="also write every figure as JSON to this file")
     score.set_defaults(run=_score)
 
-    omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
+    omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform",
+                          description="The Objective Motion Cueing Test of a filter on a platform: 10 tests x 12 "
+                                      "frequencies. A run the filter fails (a pose beyond the plausible, a time-out) "
+                                      "is FAILED in the table, with its error below it, and the rest measured and "
+                                      "written; the exit status is then 1 (2: an error before any result).")
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
     omct.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)

@@ -766,3 +766,44 @@ def test_a_hanging_external_filter_names_the_timeout_option(tmp_path, capsys):
     for command in (["run", "--maneuver", "seed-otolith-impulse"], ["omct"]):
         assert main([*command, "--timeout", "5", "--out", str(tmp_path / "c")]) == 2
         assert capsys.readouterr().err.startswith("cueing: error: --timeout: expected only with --filter external:")
+
+
+def test_omct_writes_what_it_measured_when_some_runs_fail(tmp_path, capsys, monkeypatch):
+    # One run past the pose bound lost the whole OMCT: exit 2, nothing written, the message naming a
+    # sample and not the test. Now that run's points are FAILED, the rest written, the status 1.
+    import json
+
+    import numpy as np
+
+    import cueing.cli as cli
+    from cueing.errors import InputError
+    from cueing.washout import ClassicalWashout
+
+    class FailsSlowSurge(ClassicalWashout):
+        def run(self, motion):
+            surge = np.ptp(motion.specific_force[:, 0]) > 0 and not motion.angular_velocity.any()
+            if surge and len(motion) > 15_000:  # at 0.1 rad/s
+                raise InputError("a filter: sample 6658 (t = 66.58 s): expected x at most 10 m, got 10.1 m")
+            return super().run(motion)
+
+    monkeypatch.setattr(cli, "_washout", lambda args, platform, dt=0.01: FailsSlowSurge(platform=platform, dt=dt))
+    out = tmp_path / "o"
+    assert main(["omct", "--out", str(out), "--json", str(tmp_path / "omct.json")]) == cli.OMCT_FAILED_STATUS != 0
+    captured = capsys.readouterr()
+    assert "the filter failed 1 of the OMCT's runs (2 of 120 points" in captured.err and "Traceback" not in captured.err
+    assert "surge, surge->pitch at 0.1 rad/s: a filter: sample 6658" in captured.out
+    table = (out / "omct.txt").read_text()
+    surge = next(line for line in table.splitlines() if line.startswith("surge "))
+    assert surge.split()[1:3] == ["gain", "FAILED"] and "FAILED" not in surge.split()[3:]
+    assert (out / "omct.png").exists()
+    data = json.loads((tmp_path / "omct.json").read_text())
+    assert data["tests"]["surge"]["failed"][0].startswith("a filter: sample 6658")
+    assert data["tests"]["surge"]["gain"][0] is None and data["tests"]["surge"]["gain"][1] is not None
+
+
+def test_an_omct_run_that_fails_first_is_an_error_naming_the_test_and_the_option(tmp_path, capsys):
+    assert main(["omct", "--filter", "external:/nonexistent/filter", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].startswith("cueing: error: OMCT pitch, pitch->surge at 0.1 rad/s: --filter: expected a "
+                                           "program that can be started"), err
+    assert not (tmp_path / "o").exists()

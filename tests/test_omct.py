@@ -12,8 +12,9 @@ from scipy.signal import freqz
 from cueing.errors import InputError
 from cueing.motion import STANDARD_GRAVITY
 from cueing.scoring import omct
-from cueing.scoring.omct import (OMCT_FREQUENCIES, TESTS, FidelityBoundaries, OMCTLog, OMCTResult, default_amplitude,
-                                 fidelity, measurement_window, omct_from_logs, plot_omct, run_omct, sinusoid_phasor)
+from cueing.scoring.omct import (OMCT_FREQUENCIES, TEST_INPUT_DOF, TESTS, FidelityBoundaries, OMCTLog, OMCTResult,
+                                 default_amplitude, fidelity, measurement_window, omct_from_logs, plot_omct, run_omct,
+                                 sinusoid_phasor)
 from cueing.washout import (ClassicalParams, ClassicalWashout, MPCWashout, RotationalChannel, TiltChannel,
                             TranslationalChannel)
 from platforms import PoseTrajectory, load_platform
@@ -228,6 +229,86 @@ def test_perfect_tilt_gives_unit_gain_and_sign_convention():
     for test in ("surge->pitch", "sway->roll"):
         np.testing.assert_allclose(result.gain[test], 1.0, rtol=1e-9)
         np.testing.assert_allclose(result.phase_deg[test], 0.0, atol=1e-6)
+
+
+class _OneToOne(_PerfectRotation):
+    """Test filter: a 1:1 copy of the aircraft's motion, its rotation and its translation (the double
+    integral of f minus gravity in head axes), refusing a pose beyond 10 m as a pose log's bound does.
+    ``refused`` records (input DOF, samples, the error) of each run it refused."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.refused = []
+
+    def run(self, motion):
+        pose = np.array(super().run(motion).pose)
+        phi, theta = pose[:, 3], pose[:, 4]
+        gravity = G * np.column_stack([np.sin(theta), -np.sin(phi) * np.cos(theta), -np.cos(phi) * np.cos(theta)])
+        acceleration = motion.specific_force - gravity
+        velocity = np.cumsum(acceleration, axis=0) * self.dt
+        pose[:, :3] = np.cumsum(velocity, axis=0) * self.dt
+        beyond = np.argwhere(np.abs(pose[:, :3]) > 10.0)
+        if beyond.size:
+            k, i = beyond[0]
+            dof = "surge sway heave".split()[int(np.argmax(np.ptp(motion.specific_force, axis=0)))]
+            error = InputError(f"1:1 copy, sample {k} (t = {motion.t[k]:g} s): expected {'xyz'[i]} at most 10 m, "
+                               f"got {pose[k, i]:.4g} m")
+            self.refused.append((dof, len(motion), str(error)))
+            raise error
+        return PoseTrajectory(motion.t, pose)
+
+
+def test_a_one_to_one_copy_has_no_tilt():
+    # What the module docstring says of a simulator that copies the aircraft's motion 1:1: gain 1 in
+    # the direct tests, 0 in the tilt coordinations (it translates, it does not tilt), and in the cross
+    # couplings 1 at the centre of its rotation.
+    small = {t: 0.01 for t in TESTS if TEST_INPUT_DOF[t] in ("surge", "sway", "heave")}  # [m/s^2]: within 10 m
+    result = run_omct(_OneToOne(), head_position=(0.0, 0.0, 0.0), amplitudes=small)
+    for test in ("pitch", "roll", "yaw", "pitch->surge", "roll->sway", "surge", "sway", "heave"):
+        np.testing.assert_allclose(result.gain[test], 1.0, atol=3e-3, err_msg=test)
+    for test in ("surge->pitch", "sway->roll"):
+        np.testing.assert_array_equal(result.gain[test], 0.0)
+
+
+def test_a_run_that_fails_is_marked_failed_and_the_others_are_measured():
+    # A 1:1 copy goes past a pose log's 10-m bound at the slow translational runs: the whole OMCT
+    # (20 s of an external program's work) ended there, the message naming a sample only.
+    washout = _OneToOne()
+    result = run_omct(washout, keep_going=True)
+    assert washout.refused, "the test needs runs that fail"
+    served = {"surge": ("surge", "surge->pitch"), "sway": ("sway", "sway->roll"), "heave": ("heave",)}
+    expected = {test: np.zeros(W.size, dtype=bool) for test in TESTS}
+    for dof, n, error in washout.refused:
+        k = [sum(measurement_window(float(w), 0.01)[:2]) + omct._PAD for w in W].index(n)
+        for test in served[dof]:
+            expected[test][k] = True
+            assert result.failures[test][k] == error
+    for test in TESTS:
+        np.testing.assert_array_equal(result.failed(test), expected[test], err_msg=test)
+        assert np.isnan(result.gain[test][expected[test]]).all() and np.isfinite(result.gain[test][~expected[test]]).all()
+    np.testing.assert_allclose(result.gain["pitch"], 1.0, atol=1e-3)
+    # The table and the JSON say which points failed and why.
+    text = result.table()
+    surge = next(line for line in text.splitlines() if line.startswith("surge "))
+    assert surge.split()[1:].count("FAILED") == int(expected["surge"].sum())
+    points = sum(int(e.sum()) for e in expected.values())
+    assert f"FAILED: {points} of 120 points, {len(washout.refused)} run(s):" in text
+    assert f"  surge, surge->pitch at 0.1 rad/s: {washout.refused[0][2]}" in text
+    data = json.loads(json.dumps(result.to_json_dict()))
+    assert data["tests"]["surge"]["failed"][0] == washout.refused[0][2] and data["tests"]["pitch"]["failed"][0] is None
+
+
+def test_a_run_that_fails_names_its_test_and_frequency():
+    # Without keep_going the first failure ends the OMCT, as before, now saying where.
+    with pytest.raises(InputError, match=r"^OMCT surge, surge->pitch at 0\.1 rad/s: 1:1 copy, sample \d+ "):
+        run_omct(_OneToOne())
+
+    class Broken(_PerfectRotation):  # fails every run: nothing to keep going with
+        def run(self, motion):
+            raise InputError("broken: expected nothing")
+
+    with pytest.raises(InputError, match=r"^OMCT pitch, pitch->surge at 0\.1 rad/s: broken: expected nothing$"):
+        run_omct(Broken(), keep_going=True)
 
 
 # --------------------------------------------------------------------------- amplitudes and limits

@@ -149,7 +149,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from cueing import validation
-from cueing.errors import InputError
+from cueing.errors import CueingError, InputError
 from cueing.evaluation import DEFAULT_HEAD_POSITION
 from cueing.felt_motion import felt_motion
 from cueing.motion import STANDARD_GRAVITY, HeadMotion
@@ -599,6 +599,9 @@ class OMCTResult:
         Filter, platform, ``dt``, head position, settle time (for reports).
     signals : dict str -> list of OMCTLog, or None
         The measured signals per test and frequency (``run_omct(..., keep_signals=True)``).
+    failures : dict str -> list of (str or None)
+        Per test that has one, the error of each frequency's run that failed (``run_omct(...,
+        keep_going=True)``), None where it ran; a failed point's gain and phase are NaN.
     """
 
     frequencies: np.ndarray
@@ -611,6 +614,7 @@ class OMCTResult:
     units: dict = field(default_factory=lambda: {t: _unit(t) for t in TESTS})
     info: dict = field(default_factory=dict)
     signals: dict | None = None
+    failures: dict = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "frequencies", _frequency_grid(self.frequencies))
@@ -620,6 +624,21 @@ class OMCTResult:
         """Per test (F,) bool: no limit touched and ``distortion <= DISTORTION_TOL``."""
         return {t: ~self.touched_limit[t] & (np.nan_to_num(self.distortion[t], nan=np.inf) <= DISTORTION_TOL)
                 for t in self.tests}
+
+    def failed(self, test: str) -> np.ndarray:
+        """(F,) bool: where ``test``'s run failed (see :attr:`failures`)."""
+        reasons = self.failures.get(test)
+        return np.zeros(self.frequencies.size, dtype=bool) if reasons is None else np.array(
+            [r is not None for r in reasons], dtype=bool)
+
+    def failed_runs(self) -> list[tuple[str, float, str]]:
+        """The failed runs, in test order: (the tests it served, joined by ', '; frequency [rad/s]; the error)."""
+        runs: dict[tuple[int, str], list[str]] = {}
+        for test in self.tests:
+            for k, reason in enumerate(self.failures.get(test) or ()):
+                if reason is not None:
+                    runs.setdefault((k, reason), []).append(test)
+        return [(", ".join(tests), float(self.frequencies[k]), reason) for (k, reason), tests in runs.items()]
 
     def unwrapped_phase_deg(self, test: str) -> np.ndarray:
         """Phase of ``test`` [deg] unwrapped along frequency, anchored (wrapped) at the highest frequency.
@@ -653,30 +672,38 @@ class OMCTResult:
 
         A ``!`` after a gain marks a point that touched a limit, a ``~`` one that is distorted
         (``distortion > DISTORTION_TOL``) without touching a platform limit. ``n/a`` is a point not
-        measured (a test not recorded is one line of them) or a phase of no output; the fidelity line
-        rates the direct tests measured at 1 rad/s and names the others n/a.
+        measured (a test not recorded is one line of them) or a phase of no output; ``FAILED`` a point
+        whose run failed, each such run listed below the table with its error (its first line); the
+        fidelity line rates the direct tests measured at 1 rad/s and names the others n/a.
         """
         head = f"{'test':<13}{'':<6}" + "".join(f"{w:>9.3g}" for w in self.frequencies)
         source = _source(self.info)
         lines = ["OMCT gain [-] and phase [deg] against frequency [rad/s]" + (f" ({source})" if source else ""), head]
-        na = f"{'n/a':>8} "
+        na, failed_cell = f"{'n/a':>8} ", f"{'FAILED':>8} "
         for test in self.tests:
-            gain, phase = self.gain[test], self.phase_deg[test]
-            if not np.isfinite(gain).any():
+            gain, phase, failed = self.gain[test], self.phase_deg[test], self.failed(test)
+            if not np.isfinite(gain).any() and not failed.any():
                 lines.append(f"{test:<13}{'':<6}" + na * gain.size)
                 continue
             cells = []
             for k, g in enumerate(gain):
-                if not np.isfinite(g):
-                    cells.append(na)
+                if failed[k] or not np.isfinite(g):
+                    cells.append(failed_cell if failed[k] else na)
                     continue
                 mark = "!" if self.touched_limit[test][k] else " " if self.distortion[test][k] <= DISTORTION_TOL else "~"
                 cells.append(f"{g:>8.3f}{mark}")
-            phases = "".join(f"{p:>8.1f} " if np.isfinite(p) else na for p in phase)
+            phases = "".join(failed_cell if failed[k] else f"{p:>8.1f} " if np.isfinite(p) else na
+                             for k, p in enumerate(phase))
             lines.append(f"{test:<13}{'gain':<6}{''.join(cells)}")
             lines.append(f"{'':<13}{'phase':<6}{phases}")
         lines.append("! touched a limit (not linear)   ~ distorted output (filter nonlinearity)   "
-                     "n/a not measured (a phase: no output)")
+                     "n/a not measured (a phase: no output)" + ("   FAILED the filter's run failed (below)"
+                                                                 if self.failures else ""))
+        runs = self.failed_runs()
+        if runs:
+            points = sum(int(self.failed(t).sum()) for t in self.tests)
+            lines.append(f"FAILED: {points} of {len(self.tests) * self.frequencies.size} points, {len(runs)} run(s):")
+            lines.extend(f"  {tests} at {omega:.3g} rad/s: {reason.splitlines()[0]}" for tests, omega, reason in runs)
         lines.append(self._fidelity_line())
         return "\n".join(lines)
 
@@ -691,10 +718,22 @@ class OMCTResult:
                           + (f"{round(p.phase_deg) + 0.0:+.0f} deg)" if np.isfinite(p.phase_deg) else "no phase)")
                           for p in fid.values())
         missing = [t for t in FIDELITY_TESTS if t in self.gain and t not in fid]
+        failed = [t for t in missing if self._failed_at(t, b.frequency)]
         parts = [rated] if rated else []
-        if missing:
-            parts.append("n/a (not measured): " + ", ".join(missing))
+        if failed:
+            parts.append("n/a (FAILED): " + ", ".join(failed))
+        if len(failed) < len(missing):
+            parts.append("n/a (not measured): " + ", ".join(t for t in missing if t not in failed))
         return start + "; ".join(parts)
+
+    def _failed_at(self, test: str, omega: float) -> bool:
+        """A failed run at ``omega`` [rad/s], or at a grid point either side of it (what :meth:`at` reads)."""
+        failed = self.failed(test)
+        on = np.isclose(self.frequencies, omega, rtol=1e-9, atol=0.0)
+        if on.any():
+            return bool(failed[on].any())
+        k = int(np.searchsorted(self.frequencies, omega))
+        return bool(failed[max(k - 1, 0):k + 1].any())
 
     def to_json_dict(self) -> dict:
         """Plain JSON-ready dict (NaN as None); frequencies [rad/s], phases [deg].
@@ -715,7 +754,8 @@ class OMCTResult:
                           "amplitude": clean(self.amplitude[t]), "amplitude_unit": self.units[t],
                           "touched_limit": [bool(v) for v in self.touched_limit[t]],
                           "distortion": clean(self.distortion[t]),
-                          "linear": [bool(v) for v in self.linear[t]]}
+                          "linear": [bool(v) for v in self.linear[t]],
+                          "failed": list(self.failures.get(t) or [None] * self.frequencies.size)}
                       for t in self.tests},
             "fidelity": self._fidelity_json(clean),
         }
@@ -735,7 +775,7 @@ class OMCTResult:
             entry = {"frequency_rad_s": float(b.frequency), "gain": None, "phase_deg": None, "region": None,
                      "boundaries": "U (unverified)"}
             if p is None:
-                entry["not_available"] = reason
+                entry["not_available"] = "the run failed" if self._failed_at(test, b.frequency) else reason
             else:
                 entry.update(gain=clean([p.gain])[0], phase_deg=clean([p.phase_deg])[0], region=p.region)
             out[test] = entry
@@ -864,7 +904,7 @@ def _progress_fn(progress):
 
 def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEFAULT_HEAD_POSITION,
              amplitudes=None, progress=None, *, settle_time: float = SETTLE_TIME,
-             keep_signals: bool = False) -> OMCTResult:
+             keep_signals: bool = False, keep_going: bool = False) -> OMCTResult:
     """The ten OMCT tests at the twelve frequencies for a filter with the washout protocol.
 
     Parameters
@@ -890,6 +930,13 @@ def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEF
     keep_signals : bool
         Keep the input/output signal of every test and frequency (:attr:`OMCTResult.signals`, as
         :class:`OMCTLog`, up to the end of the window) e.g. to check :func:`omct_from_logs`.
+    keep_going : bool
+        False (default): a run whose filter raises (an :class:`InputError` or :class:`SolverError`:
+        an external program's pose beyond the plausible, a time-out, a crash) ends the OMCT with that
+        error. True: that run's points are marked failed (:attr:`OMCTResult.failures`, NaN gain and
+        phase) and the other runs go on; only a failure of the very first run still ends it (a filter
+        that fails before anything is measured, one that does not start or speaks another protocol,
+        would fail every run).
 
     Returns
     -------
@@ -897,9 +944,11 @@ def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEF
 
     Raises
     ------
-    InputError
+    InputError, SolverError
         A filter without ``run``/``dt`` or with a ``dt`` that is not a positive time, no platform, bad
-        amplitudes, head position or settle time.
+        amplitudes, head position or settle time; a run whose filter failed (see ``keep_going``), the
+        message starting with the OMCT tests and the frequency of that run (``"OMCT surge,
+        surge->pitch at 0.1 rad/s: ..."``).
     """
     if not hasattr(washout, "run") or not hasattr(washout, "dt"):
         raise InputError(f"washout: expected a filter with run(motion) and dt, got {type(washout).__name__}")
@@ -921,7 +970,8 @@ def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEF
     touched = {t: np.zeros(nf, dtype=bool) for t in TESTS}
     distortion = {t: np.full(nf, np.nan) for t in TESTS}
     signals = {t: [None] * nf for t in TESTS} if keep_signals else None
-    cache: dict[tuple, tuple] = {}
+    failures: dict[str, list] = {}
+    cache: dict[tuple, tuple | str] = {}
     limiter = getattr(washout, "limiter", None)
     start_all = time.perf_counter()
     for test in TESTS:
@@ -931,7 +981,22 @@ def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEF
             amp = float(amps[test][k])
             key = (dof, k, amp)
             if key not in cache:
-                cache[key] = _one_run(washout, platform, limiter, head, dof, float(omega), amp, dt, settle_time)
+                try:
+                    cache[key] = _one_run(washout, platform, limiter, head, dof, float(omega), amp, dt, settle_time)
+                except CueingError as error:
+                    # Which tests and frequency: the error itself names only a sample of the run.
+                    served = ", ".join(t for t in TESTS if TEST_INPUT_DOF[t] == dof and float(amps[t][k]) == amp)
+                    where = f"OMCT {served} at {omega:.3g} rad/s"
+                    if not keep_going or not cache:  # (an empty cache: this is the first run)
+                        try:
+                            again = type(error)(f"{where}: {error}")
+                        except TypeError:  # an error class with another signature: as it came
+                            raise error from None
+                        raise again from error
+                    cache[key] = str(error)
+            if isinstance(cache[key], str):  # a failed run
+                failures.setdefault(test, [None] * nf)[k] = cache[key]
+                continue
             n_settle, n_win, air_angles, air_dev, sim_angles, sim_dev, hit = cache[key]
             u, y = _test_signals(test, air_angles, air_dev, sim_angles, sim_dev)
             t_all = dt * np.arange(u.size)
@@ -942,13 +1007,15 @@ def run_omct(washout, platform: StewartPlatform | None = None, head_position=DEF
                 end = n_settle + n_win
                 signals[test][k] = OMCTLog(t_all[:end], u[:end], y[:end])
         if report is not None:
+            failed = sum(r is not None for r in failures.get(test, ()))
             report(f"omct: {test:<13} {nf} frequencies, {time.perf_counter() - start:.2f} s"
-                   + (f", {int(touched[test].sum())} touched a limit" if touched[test].any() else ""))
+                   + (f", {int(touched[test].sum())} touched a limit" if touched[test].any() else "")
+                   + (f", {failed} FAILED" if failed else ""))
     info = {"filter": type(washout).__name__, "platform": getattr(platform, "name", ""), "dt": dt,
             "head_position_m": [float(v) for v in head], "settle_time_s": float(settle_time),
             "elapsed_s": round(time.perf_counter() - start_all, 3)}
     return OMCTResult(frequencies=freqs, tests=TESTS, gain=gain, phase_deg=phase, amplitude=amps,
-                      touched_limit=touched, distortion=distortion, info=info, signals=signals)
+                      touched_limit=touched, distortion=distortion, info=info, signals=signals, failures=failures)
 
 
 def _one_run(washout, platform, limiter, head, dof, omega, amp, dt, settle_time):

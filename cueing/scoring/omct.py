@@ -51,10 +51,15 @@ surge->pitch            aircraft f_x (surge run)              g * platform pitch
 sway->roll              aircraft f_y (sway run)               -g * platform roll [m/s^2]
 ======================  ====================================  =====================================
 
-So every gain is dimensionless and a perfect simulator has gain 1, phase 0 in every test: in the
-cross couplings because it reproduces the aircraft's gravity-tilt force, in the tilt-coordination
-tests because a nose-up pitch theta gives ``f_x = g sin theta ~ g theta`` and a right roll phi gives
-``f_y = -g sin phi ~ -g phi`` (the signs of :func:`~cueing.felt_motion.felt_motion`). For the
+So every gain is dimensionless. A simulator that copies the aircraft's motion 1:1 (its rotation and
+its translation, with room for both) has gain 1, phase 0 in the six direct tests and in the cross
+couplings, since it reproduces the aircraft's gravity-tilt force (at the centre of its rotation;
+with the head 1 m above it the lever arm makes the cross couplings' gain ``1 + omega^2 / g``), and
+gain 0 in the tilt-coordination tests, since it renders a specific force by translation, not by
+tilt. Those measure how much of a translational input is rendered by tilt: gain 1, phase 0 for a
+simulator that renders it all so, because a nose-up pitch theta gives ``f_x = g sin theta ~ g theta``
+and a right roll phi gives ``f_y = -g sin phi ~ -g phi`` (the signs of
+:func:`~cueing.felt_motion.felt_motion`). For the
 rotational tests the ratio of angles equals the ratio of rates (identical sinusoids). The phase is
 ``arg(Y / U)`` in degrees, positive when the simulator leads, wrapped into (-180, 180]: what the
 DFT measures, without guessing 360-degree turns between grid points 0.2 decades apart

@@ -446,3 +446,18 @@ def test_a_finer_simulator_log_is_decimated_and_the_coverage_reported(logs, tmp_
     assert a.rate_ratio == pytest.approx(4.0) and a.vehicle_coverage == pytest.approx(0.5, abs=0.001)
     assert "decimated 4x" in a.note and "50 % of the vehicle log" in a.note
     assert score.to_json_dict()["alignment"]["vehicle_coverage"] == a.vehicle_coverage
+
+
+def test_the_printed_cost_table_says_its_units_and_its_column_adds_up_to_the_total(logs):
+    # stdout had no units (only report.md's footnote) and headed the contributions "share", though
+    # they are not shares but the terms of the total.
+    score = score_logs(logs / "vehicle.csv", logs / "delayed.csv", PLATFORM, HEAD)
+    lines = score.table().splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith("channel "))
+    assert "units of its perception threshold" in lines[k - 1] and "adding up to the total" in lines[k - 1]
+    assert lines[k].split()[-2:] == ["of", "total"] and "share" not in lines[k]
+    rows = [line.split() for line in lines[k + 2:] if line.split() and line.split()[0] in score.evaluation.cost.channels]
+    terms = [float(row[-1]) for row in rows]
+    assert len(terms) == len(score.evaluation.cost.channels)
+    total = float(next(line for line in lines if line.startswith("total ")).split()[-1])
+    assert sum(terms) == pytest.approx(total, rel=1e-3) and total == pytest.approx(score.total_cost, rel=1e-3)

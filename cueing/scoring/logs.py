@@ -175,7 +175,7 @@ class LogScore:
         lines = [f"vehicle   {self.vehicle_file}", f"simulator {self.simulator_file} ({self.simulator_kind} log)",
                  self.alignment.note, f"seat: {self.seat_note}", f"simulator's pilot starts from {start}",
                  f"estimated simulator delay: {self.delay.text()}", "",
-                 self.evaluation.cost.table(), ""]
+                 *self._cost_table(), ""]
         use = self.envelope_use()
         lines.append(f"envelope on {self.platform_name}: peak stroke {use['stroke_pct']:.0f} %, speed "
                      f"{use['speed_pct']:.0f} %, acceleration {use['acceleration_pct']:.0f} % of the limits, "
@@ -185,6 +185,14 @@ class LogScore:
         for g in self.gain_phase:
             lines.append(f"{g.channel:<20} {g.frequency_hz:8.3f} {g.gain:8.3f} {g.phase_deg:10.1f}")
         return "\n".join(lines)
+
+    def _cost_table(self) -> list[str]:
+        """The cost table with its units: its last column is no share (it was headed so) but each channel's weight x
+        mean square, which add up to the total."""
+        lines = self.evaluation.cost.table().splitlines()
+        lines[0] = lines[0][:-10] + f"{'of total':>10}"
+        return ["perceived error per channel in units of its perception threshold (rms, peak); false %, missing %: of "
+                "the time; of total: weight x mean square, adding up to the total", *lines]
 
     def to_json_dict(self) -> dict:
         return {

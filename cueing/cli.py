@@ -258,8 +258,11 @@ def _head_values_joined(argv: list[str]) -> list[str]:
     return joined
 
 
-FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program reading a "
-               "motion CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox); default: classical")
+FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program on the batch "
+               "protocol: run once per maneuver, it reads the whole motion CSV on stdin (starting '# cueing motion "
+               "log') and writes a pose CSV for every sample on stdout, then exits 0 (documented in "
+               "cueing.scoring.blackbox; 'cueing serve' uses the stream protocol instead, '# cueing stream 1: dt_s=', "
+               "which fails here); default: classical")
 
 
 def _filter(spec: str):

@@ -807,3 +807,21 @@ def test_an_omct_run_that_fails_first_is_an_error_naming_the_test_and_the_option
     assert err.splitlines()[-1].startswith("cueing: error: OMCT pitch, pitch->surge at 0.1 rad/s: --filter: expected a "
                                            "program that can be started"), err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_filter_help_and_a_failing_program_say_which_protocol(tmp_path, capsys):
+    # A program written for the stream header failed in omct/run with only "exit status 1".
+    from cueing.cli import build_parser
+
+    for command in ("run", "omct"):
+        sub = build_parser()._subparsers._group_actions[0].choices[command]
+        text = " ".join(sub.format_help().split())
+        assert "batch protocol" in text and "# cueing motion log" in text and "cueing.scoring.blackbox" in text
+    program = tmp_path / "stream_only.py"
+    program.write_text("import sys\nif not sys.stdin.readline().startswith('# cueing stream 1'):\n"
+                       "    sys.exit('stream header expected')\n")
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "expected exit status 0 (batch protocol: the whole motion CSV in, starting '# cueing motion log'" in err
+    assert "got exit status 1" in err and "stream header expected" in err

@@ -729,7 +729,10 @@ class ExternalWashout(_BlackBox):
                                                     f"got none (killed it): a slower program needs a larger "
                                                     f"timeout_s (cueing run's and omct's --timeout)", stderr))
                 if code != 0:
-                    raise SolverError(self._failure(f"expected exit status 0, got {_exit_status(code)}", stderr))
+                    raise SolverError(self._failure(f"expected exit status 0 (batch protocol: the whole motion CSV in, "
+                                                    f"starting '# cueing motion log', a pose CSV out; a program for "
+                                                    f"the stream protocol fails here), got {_exit_status(code)}",
+                                                    stderr))
                 if uses_output:
                     where = f"external program {self.name!r}, output file {{output}}"
                     try:

@@ -620,7 +620,14 @@ def main(argv: list[str] | None = None) -> int:
         # \udcNN, as stderr prints it, not a UnicodeEncodeError after the files were written.
         sys.stdout.reconfigure(errors="backslashreplace")
     argv = _head_values_joined(sys.argv[1:] if argv is None else list(argv))
-    args = _parse(build_parser(), argv)
+    try:  # build_parser imports the serve and tune commands' modules: seconds on a loaded machine
+        args = _parse(build_parser(), argv)
+    except KeyboardInterrupt as stop:
+        return _interrupt_status(stop)
+    except Exception as error:
+        if interrupted(error):  # a Ctrl-C that an import turned into an ImportError
+            return _interrupt_status(error)
+        raise
     try:
         with _stop_signals_as_interrupts():
             status = args.run(args)

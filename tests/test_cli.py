@@ -825,3 +825,23 @@ def test_the_filter_help_and_a_failing_program_say_which_protocol(tmp_path, caps
     err = capsys.readouterr().err
     assert "expected exit status 0 (batch protocol: the whole motion CSV in, starting '# cueing motion log'" in err
     assert "got exit status 1" in err and "stream header expected" in err
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt(), ImportError("initialization failed")])
+def test_a_ctrl_c_while_the_commands_are_imported_is_one_line_and_status_130(monkeypatch, capsys, stop):
+    # build_parser imports the serve and tune modules (seconds on a loaded machine): a Ctrl-C there
+    # printed a traceback.
+    import cueing.cli as cli
+
+    def interrupted_import():
+        if isinstance(stop, ImportError):
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt:
+                raise stop
+        raise stop
+
+    monkeypatch.setattr(cli, "build_parser", interrupted_import)
+    assert main(["omct"]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("cueing: interrupted;") and len(err.splitlines()) == 1

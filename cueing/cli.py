@@ -15,6 +15,9 @@ import threading
 from cueing.errors import InputError, ToolkitError
 
 SIGPIPE_STATUS = 128 + 13
+#: Exit status of ``cueing omct`` when some of its runs failed (the others written): not 0, nor the 2 of
+#: an error that stopped a command before its results.
+OMCT_FAILED_STATUS = 1
 #: Write errors of the machine, not of the command: a full disk or quota, a file too large, a
 #: read-only file system.
 _FULL_OR_READ_ONLY = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
@@ -89,6 +92,8 @@ def _stop_signals_as_interrupts():
 # The library argument names a message starts with: one name or several, before a colon or a space
 # (``name_or_path: ...``, ``output_rate_hz, filter_rate_hz: ...``, ``bounds surge.gain: ...``).
 _ARGUMENT_NAMES = re.compile(r"[a-z][a-z_]*(?:, [a-z][a-z_]*)*(?=[: ?]|$)")
+# Where a message says it happened, before the names: "OMCT surge, surge->pitch at 0.1 rad/s: " (run_omct).
+_CONTEXT = re.compile(r"OMCT [^:]* rad/s: ")
 
 
 def with_options(message: str, options: dict, typed=frozenset()) -> str:
@@ -110,12 +115,17 @@ def with_options(message: str, options: dict, typed=frozenset()) -> str:
     -------
     str
         The message naming the options; ``message`` itself if it starts with no name of ``options``
-        (a file's path, a parameter's key).
+        (a file's path, a parameter's key). A leading ``"OMCT ... rad/s: "`` (where an OMCT run
+        failed) is kept, and the names after it replaced.
     """
     def leading(text):  # the names ``text`` starts with, if every one is in ``options``
         match = _ARGUMENT_NAMES.match(text)
         return match if match and all(n in options and n not in typed for n in match[0].split(", ")) else None
 
+    context = _CONTEXT.match(message)
+    if context:  # kept in front of the options
+        named = with_options(message[context.end():], options, typed)
+        return message if named == message[context.end():] else context[0] + named
     named, rest, match = [], message, leading(message)
     while match:
         option = ", ".join(options[n] for n in match[0].split(", ") if options[n] is not None)
@@ -152,9 +162,10 @@ def naming_options(options: dict, args=None):
 # Library argument names -> the options of the commands (see naming_options); ``command`` is the
 # COMMAND of ``--filter external:COMMAND``. Each map is for the calls it wraps only: "name" is the
 # maneuver's in evaluate() but a platform file's own name in load_platform().
-_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter", "time_limit": "--time-limit"}
+_SETUP_OPTIONS = {"name_or_path": "--platform", "command": "--filter", "time_limit": "--time-limit",
+                  "timeout_s": "--timeout"}
 _SCORE_OPTIONS = {"name_or_path": "--platform", "head_position": "--head", "seat": "--seat",
-                  "max_gap_s": "--max-gap"}
+                  "max_gap_s": "--max-gap", "max_step_ratio": "--max-step-ratio"}
 _OMCT_OPTIONS = {**_SETUP_OPTIONS, "head_position": "--head"}
 _RUN_OPTIONS = {**_OMCT_OPTIONS, "maneuver": "--maneuver", "name": "--maneuver", "motion": "--maneuver"}
 
@@ -247,8 +258,11 @@ def _head_values_joined(argv: list[str]) -> list[str]:
     return joined
 
 
-FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program reading a "
-               "motion CSV on stdin and writing a pose CSV on stdout (see cueing.scoring.blackbox); default: classical")
+FILTER_HELP = ("washout filter: 'classical', 'mpc', or 'external:COMMAND' for a team's own program on the batch "
+               "protocol: run once per maneuver, it reads the whole motion CSV on stdin (starting '# cueing motion "
+               "log') and writes a pose CSV for every sample on stdout, then exits 0 (documented in "
+               "cueing.scoring.blackbox; 'cueing serve' uses the stream protocol instead, '# cueing stream 1: dt_s=', "
+               "which fails here); default: classical")
 
 
 def _filter(spec: str):
@@ -257,6 +271,8 @@ def _filter(spec: str):
     raise argparse.ArgumentTypeError(f"expected 'classical', 'mpc' or 'external:COMMAND', got {spec!r}")
 
 
+TIMEOUT_HELP = ("with --filter external:COMMAND: the longest wait for the program to answer a whole run [s] (default "
+                "30; the longest OMCT run is 18,000 samples); past it the program is killed")
 TIME_LIMIT_HELP = ("with --filter mpc: the QP's time budget per sample (default 0.003, the real-time one, so that "
                    "the result depends on the machine's load; a large one, e.g. 1, gives the same run on any machine)")
 
@@ -276,12 +292,17 @@ def _washout(args, platform, dt: float = 0.01):
     if time_limit is not None and args.filter != "mpc":
         raise InputError(f"--time-limit: expected only with --filter mpc (the QP's budget per sample), got --filter "
                          f"{args.filter}")
+    timeout = getattr(args, "timeout", None)
+    if timeout is not None and not args.filter.startswith("external:"):
+        raise InputError(f"--timeout: expected only with --filter external:COMMAND (the wait for its program), got "
+                         f"--filter {args.filter}")
     if args.filter.startswith("external:"):
         from cueing.scoring.blackbox import ExternalWashout
 
         if args.params:
             raise InputError("--params: expected only with --filter classical (an external filter has its own)")
-        return ExternalWashout(args.filter[len("external:"):], platform, dt=dt, mode="batch")
+        wait = {} if timeout is None else {"timeout_s": timeout}
+        return ExternalWashout(args.filter[len("external:"):], platform, dt=dt, mode="batch", **wait)
     if args.filter == "mpc":
         from cueing.washout import MPCWashout, MPCWeights
 
@@ -442,7 +463,8 @@ def _score(args) -> int:
     _output_directory("--out", args.out)
     with naming_options(_SCORE_OPTIONS, args):
         score = score_logs(args.vehicle, args.simulator, args.platform, args.head,
-                           platform_at_rest=args.platform_at_rest, seat=args.seat, max_gap_s=args.max_gap)
+                           platform_at_rest=args.platform_at_rest, seat=args.seat, max_gap_s=args.max_gap,
+                           **({} if args.max_step_ratio is None else {"max_step_ratio": args.max_step_ratio}))
     report = write_report(score, args.out, args.platform)
     if args.json:
         Path(args.json).write_text(json.dumps(score.to_json_dict(), indent=2))
@@ -475,7 +497,7 @@ def _omct(args) -> int:
         platform = load_platform(args.platform)
         washout = _washout(args, platform)
         print(f"OMCT of {args.filter} on {platform.name}: 10 tests x 12 frequencies", file=sys.stderr)
-        result = run_omct(washout, platform=platform, head_position=args.head, progress=True)
+        result = run_omct(washout, platform=platform, head_position=args.head, progress=True, keep_going=True)
     out.mkdir(parents=True, exist_ok=True)
     table = result.table()
     (out / "omct.txt").write_text(plots.printable(table + "\n"), encoding="utf-8")
@@ -486,6 +508,13 @@ def _omct(args) -> int:
     print(f"\nwrote omct.txt and omct.png to {out}/")
     if args.json:
         print(f"wrote {args.json}")
+    runs = result.failed_runs()
+    if runs:  # the rest is measured and written, but this is no complete OMCT: not status 0
+        points = sum(int(result.failed(t).sum()) for t in result.tests)
+        print(f"cueing: error: the filter failed {len(runs)} of the OMCT's runs ({points} of "
+              f"{len(result.tests) * result.frequencies.size} points, FAILED in the table, why below it); the other "
+              f"points are measured and written", file=sys.stderr)
+        return OMCT_FAILED_STATUS
     return 0
 
 
@@ -505,6 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --filter mpc: the MPC knows the maneuver's future over its horizon (a recorded run, "
                           "a look-ahead study; not a live filter)")
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
+    run.add_argument("--timeout", type=float, metavar="SECONDS", help=TIMEOUT_HELP)
     run.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     run.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                      help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
@@ -527,14 +557,22 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--max-gap", type=float, metavar="SECONDS",
                        help="longest gap in the simulator log that is interpolated over (default: 5 of its steps; "
                             "a longer one is refused, since the motion across it would be invented)")
+    score.add_argument("--max-step-ratio", type=float, metavar="RATIO",
+                       help="coarsest simulator (and seat) log scored, its median step over the vehicle's (default 2: "
+                            "between coarser samples the spline invents the motion)")
     score.add_argument("--out", default="cueing-score", help="report directory (default: cueing-score)")
     score.add_argument("--json", help="also write every figure as JSON to this file")
     score.set_defaults(run=_score)
 
-    omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform")
+    omct = sub.add_parser("omct", help="the Objective Motion Cueing Test of a filter on a platform",
+                          description="The Objective Motion Cueing Test of a filter on a platform: 10 tests x 12 "
+                                      "frequencies. A run the filter fails (a pose beyond the plausible, a time-out) "
+                                      "is FAILED in the table, with its error below it, and the rest measured and "
+                                      "written; the exit status is then 1 (2: an error before any result).")
     omct.add_argument("--filter", type=_filter, default="classical", help=FILTER_HELP)
     omct.add_argument("--params", help="filter parameter TOML file: ClassicalParams, or MPCWeights with --filter mpc")
     omct.add_argument("--time-limit", type=float, metavar="SECONDS", help=TIME_LIMIT_HELP)
+    omct.add_argument("--timeout", type=float, metavar="SECONDS", help=TIMEOUT_HELP)
     omct.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     omct.add_argument("--head", type=_head, default=(0.0, 0.0, -1.0),
                       help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1)")
@@ -582,7 +620,14 @@ def main(argv: list[str] | None = None) -> int:
         # \udcNN, as stderr prints it, not a UnicodeEncodeError after the files were written.
         sys.stdout.reconfigure(errors="backslashreplace")
     argv = _head_values_joined(sys.argv[1:] if argv is None else list(argv))
-    args = _parse(build_parser(), argv)
+    try:  # build_parser imports the serve and tune commands' modules: seconds on a loaded machine
+        args = _parse(build_parser(), argv)
+    except KeyboardInterrupt as stop:
+        return _interrupt_status(stop)
+    except Exception as error:
+        if interrupted(error):  # a Ctrl-C that an import turned into an ImportError
+            return _interrupt_status(error)
+        raise
     try:
         with _stop_signals_as_interrupts():
             status = args.run(args)

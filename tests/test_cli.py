@@ -720,3 +720,128 @@ def test_a_run_whose_seat_command_no_log_holds_writes_nothing(tmp_path, capsys):
     assert "--maneuver: expected motion whose seat command a seat log can hold (at most 9 g)" in err
     assert "lateral command reaches 40.6 g at t = 1 s" in err and "nothing was written" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_coarse_simulator_log_names_the_option_that_scores_it(tmp_path, capsys):
+    # A 10-Hz log against a 100-Hz vehicle pointed the user of cueing score to max_step_ratio=, an
+    # argument of the library the command did not have.
+    import numpy as np
+
+    from cueing import io
+    from cueing.felt_motion import felt_motion
+    from platforms import PoseTrajectory
+
+    t = np.arange(0.0, 20.0, 0.01)
+    pose = np.zeros((t.size, 6))
+    pose[:, 0] = 0.05 * np.sin(0.5 * t)
+    io.write_motion(tmp_path / "vehicle.csv", felt_motion(PoseTrajectory(t, pose), (0.0, 0.0, -1.0)))
+    io.write_trajectory(tmp_path / "sim10.csv", t[::10], pose[::10])
+    argv = ["score", "--vehicle", str(tmp_path / "vehicle.csv"), "--simulator", str(tmp_path / "sim10.csv"),
+            "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cueing score's --max-step-ratio" in err and "Traceback" not in err
+    assert main([*argv, "--max-step-ratio", "10"]) == 0  # the option it names exists and scores the log
+    assert "Resampled" in capsys.readouterr().out
+    assert main([*argv, "--max-step-ratio", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("cueing: error: --max-step-ratio: expected a finite value > 0")
+
+
+def test_a_hanging_external_filter_names_the_timeout_option(tmp_path, capsys):
+    # "within timeout_s = 30 s" named a library argument; run and omct had no option to give a slow
+    # program longer (or a hung one less).
+    import time
+
+    program = tmp_path / "hang.py"
+    program.write_text("import sys, time\nsys.stdin.read()\ntime.sleep(60)\n")
+    argv = ["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+            "--out", str(tmp_path / "o")]
+    start = time.monotonic()
+    assert main([*argv, "--timeout", "0.5"]) == 2
+    assert time.monotonic() - start < 20  # killed after the given 0.5 s, not the default 30
+    err = capsys.readouterr().err
+    assert "within timeout_s = 0.5 s" in err and "cueing run's and omct's --timeout" in err
+    assert main([*argv, "--timeout", "0"]) == 2
+    assert capsys.readouterr().err.startswith("cueing: error: --timeout: expected a finite value > 0")
+    for command in (["run", "--maneuver", "seed-otolith-impulse"], ["omct"]):
+        assert main([*command, "--timeout", "5", "--out", str(tmp_path / "c")]) == 2
+        assert capsys.readouterr().err.startswith("cueing: error: --timeout: expected only with --filter external:")
+
+
+def test_omct_writes_what_it_measured_when_some_runs_fail(tmp_path, capsys, monkeypatch):
+    # One run past the pose bound lost the whole OMCT: exit 2, nothing written, the message naming a
+    # sample and not the test. Now that run's points are FAILED, the rest written, the status 1.
+    import json
+
+    import numpy as np
+
+    import cueing.cli as cli
+    from cueing.errors import InputError
+    from cueing.washout import ClassicalWashout
+
+    class FailsSlowSurge(ClassicalWashout):
+        def run(self, motion):
+            surge = np.ptp(motion.specific_force[:, 0]) > 0 and not motion.angular_velocity.any()
+            if surge and len(motion) > 15_000:  # at 0.1 rad/s
+                raise InputError("a filter: sample 6658 (t = 66.58 s): expected x at most 10 m, got 10.1 m")
+            return super().run(motion)
+
+    monkeypatch.setattr(cli, "_washout", lambda args, platform, dt=0.01: FailsSlowSurge(platform=platform, dt=dt))
+    out = tmp_path / "o"
+    assert main(["omct", "--out", str(out), "--json", str(tmp_path / "omct.json")]) == cli.OMCT_FAILED_STATUS != 0
+    captured = capsys.readouterr()
+    assert "the filter failed 1 of the OMCT's runs (2 of 120 points" in captured.err and "Traceback" not in captured.err
+    assert "surge, surge->pitch at 0.1 rad/s: a filter: sample 6658" in captured.out
+    table = (out / "omct.txt").read_text()
+    surge = next(line for line in table.splitlines() if line.startswith("surge "))
+    assert surge.split()[1:3] == ["gain", "FAILED"] and "FAILED" not in surge.split()[3:]
+    assert (out / "omct.png").exists()
+    data = json.loads((tmp_path / "omct.json").read_text())
+    assert data["tests"]["surge"]["failed"][0].startswith("a filter: sample 6658")
+    assert data["tests"]["surge"]["gain"][0] is None and data["tests"]["surge"]["gain"][1] is not None
+
+
+def test_an_omct_run_that_fails_first_is_an_error_naming_the_test_and_the_option(tmp_path, capsys):
+    assert main(["omct", "--filter", "external:/nonexistent/filter", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].startswith("cueing: error: OMCT pitch, pitch->surge at 0.1 rad/s: --filter: expected a "
+                                           "program that can be started"), err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_filter_help_and_a_failing_program_say_which_protocol(tmp_path, capsys):
+    # A program written for the stream header failed in omct/run with only "exit status 1".
+    from cueing.cli import build_parser
+
+    for command in ("run", "omct"):
+        sub = build_parser()._subparsers._group_actions[0].choices[command]
+        text = " ".join(sub.format_help().split())
+        assert "batch protocol" in text and "# cueing motion log" in text and "cueing.scoring.blackbox" in text
+    program = tmp_path / "stream_only.py"
+    program.write_text("import sys\nif not sys.stdin.readline().startswith('# cueing stream 1'):\n"
+                       "    sys.exit('stream header expected')\n")
+    assert main(["run", "--maneuver", "seed-otolith-impulse", "--filter", f"external:{sys.executable} {program}",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "expected exit status 0 (batch protocol: the whole motion CSV in, starting '# cueing motion log'" in err
+    assert "got exit status 1" in err and "stream header expected" in err
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt(), ImportError("initialization failed")])
+def test_a_ctrl_c_while_the_commands_are_imported_is_one_line_and_status_130(monkeypatch, capsys, stop):
+    # build_parser imports the serve and tune modules (seconds on a loaded machine): a Ctrl-C there
+    # printed a traceback.
+    import cueing.cli as cli
+
+    def interrupted_import():
+        if isinstance(stop, ImportError):
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt:
+                raise stop
+        raise stop
+
+    monkeypatch.setattr(cli, "build_parser", interrupted_import)
+    assert main(["omct"]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("cueing: interrupted;") and len(err.splitlines()) == 1

@@ -52,7 +52,7 @@ class ChannelCost:
     missing_cue_fraction : float
         Fraction of the time the vehicle cue is above threshold and the simulator's is not.
     weight, contribution : float
-        The weight and weight * mean square error, this channel's share of the total.
+        The weight and weight * mean square error, this channel's term of the total (the terms add up to it).
     """
 
     name: str
@@ -74,8 +74,9 @@ class CostReport:
     channels: dict
 
     def table(self) -> str:
-        """A fixed-width table, one channel a line."""
-        lines = [f"{'channel':<11} {'rms':>8} {'peak':>8} {'false %':>8} {'missing %':>9} {'share':>10}",
+        """A fixed-width table, one channel a line; its last column, ``of total``, is each channel's term
+        of the total (weight x mean square; not a fraction: the terms add up to the total)."""
+        lines = [f"{'channel':<11} {'rms':>8} {'peak':>8} {'false %':>8} {'missing %':>9} {'of total':>10}",
                  "-" * 59]
         for c in self.channels.values():
             lines.append(f"{c.name:<11} {c.rms:8.3f} {c.peak:8.2f} {100 * c.false_cue_fraction:8.1f} "

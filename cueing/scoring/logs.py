@@ -187,12 +187,10 @@ class LogScore:
         return "\n".join(lines)
 
     def _cost_table(self) -> list[str]:
-        """The cost table with its units: its last column is no share (it was headed so) but each channel's weight x
-        mean square, which add up to the total."""
-        lines = self.evaluation.cost.table().splitlines()
-        lines[0] = lines[0][:-10] + f"{'of total':>10}"
+        """The cost table (:meth:`~cueing.cost.CostReport.table`) under a line that gives its units."""
         return ["perceived error per channel in units of its perception threshold (rms, peak); false %, missing %: of "
-                "the time; of total: weight x mean square, adding up to the total", *lines]
+                "the time; of total: weight x mean square, adding up to the total",
+                *self.evaluation.cost.table().splitlines()]
 
     def to_json_dict(self) -> dict:
         return {

@@ -606,6 +606,45 @@ def test_the_table_names_the_channel_whose_reversal_helps_the_held_out_most(smal
         "sway": {"parameters": FREE, "costs": same, "outside_envelope": []}}).table()
 
 
+def test_a_channel_is_put_back_only_to_values_the_tune_allows(tmp_path):
+    # The built-in tilt rate limit (3 deg/s) is above the 2-deg/s canal threshold the tune holds
+    # it below: "tilt channel put back to its start values" scored a set the tune refuses, and
+    # advertised its gain (6.9 -> 13.5 %), which --fix tilt.rate_limit=0.05236 could not give.
+    import dataclasses
+
+    from cueing.evaluation import evaluate
+    from cueing.tuning.report import write_report
+
+    result = tune(SMALL, free=["sway.gain", "tilt.rate_limit"], budget=12, popsize=6, seed=1, **QUIET)
+    bound = result.space["free"]["tilt.rate_limit"][1]
+    assert bound == pytest.approx(math.radians(2.0)) and ClassicalParams().tilt.rate_limit > bound
+    entry = result.attribution["tilt"]
+    assert entry["values"] == {"tilt.rate_limit": bound}
+    assert entry["clipped"] == {"tilt.rate_limit": [ClassicalParams().tilt.rate_limit, bound]}
+
+    def cost(rate, name):
+        params = dataclasses.replace(result.params, tilt=dataclasses.replace(result.params.tilt, rate_limit=rate))
+        return evaluate(ClassicalWashout(params, PLATFORM, DT), SMALL[name], PLATFORM).cost.total
+
+    for name in SMALL:
+        assert entry["costs"][name] == pytest.approx(cost(bound, name), rel=1e-9)
+        assert entry["costs"][name] != pytest.approx(cost(ClassicalParams().tilt.rate_limit, name), rel=1e-6)
+    # Said wherever the gain is shown: the table's line and the report's section.
+    split = dataclasses.replace(result, tuning=["surge-hold"], held_out=["sway-doublet"])
+    costs = dict(entry["costs"], **{"sway-doublet": 0.5 * min(split.before["sway-doublet"]["total"],
+                                                               split.after["sway-doublet"]["total"])})
+    helps = dataclasses.replace(split, attribution={"tilt": dict(entry, costs=costs, outside_envelope=[])})
+    assert (f"tilt channel put back to its start values, with tilt.rate_limit at its bound {bound:.4g} (start "
+            f"{ClassicalParams().tilt.rate_limit:.4g}), the start outside the tune's bounds") in helps.table()
+    text = write_report(helps, tmp_path, motions=SMALL).read_text()
+    assert f"| tilt.rate_limit {bound:.4g} (start 0.05236) |" in text and "0.05236 (outside the bounds)" in text
+    # A result saved before the clip scored the start itself: never advertised, marked in the report.
+    old = {"parameters": entry["parameters"], "costs": costs, "outside_envelope": []}
+    unclipped = dataclasses.replace(split, attribution={"tilt": old})
+    assert unclipped.attribution_figures()[0]["allowed"] is False and "put back" not in unclipped.table()
+    assert "a set the tune refuses" in write_report(unclipped, tmp_path, motions=SMALL).read_text()
+
+
 def test_process_pool_and_dask_give_the_serial_result(small_tune):
     distributed = pytest.importorskip("distributed")
     pooled = tune(SMALL, free=FREE, budget=48, popsize=8, seed=3, start=START, workers=2, progress=False)

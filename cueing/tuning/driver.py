@@ -237,28 +237,39 @@ def _evaluate_all(ctx: Context, params) -> dict:
     return out
 
 
-def _attribution(ctx: Context, start, tuned, free) -> dict:
+def _attribution(ctx: Context, start, tuned, space: ParameterSpace) -> dict:
     """What each channel's tuning does: every maneuver's cost with that channel's free parameters
-    put back to their start values and the rest as tuned.
+    put back to their start values, clipped into the tune's bounds, and the rest as tuned.
 
-    ``{channel: {"parameters": [names], "costs": {maneuver: total}, "outside_envelope": [maneuvers
-    whose request leaves the margin or needs the limiter]}}``, over the classical washout's
-    channels (surge ... yaw, tilt). A channel whose reversal raises the held-out cut is one where
+    ``{channel: {"parameters": [names], "values": {name: value put back}, "clipped": {name: [start
+    value, value put back]}, "costs": {maneuver: total}, "outside_envelope": [maneuvers whose request
+    leaves the margin or needs the limiter]}}``, over the classical washout's channels (surge ...
+    yaw, tilt). The clip keeps every set scored one the tune allows: the built-in tilt rate limit
+    (3 deg/s) is above the pilot's canal threshold the tune holds it below, and a gain measured with
+    it could not be had with ``--fix``. A channel whose reversal raises the held-out cut is one where
     the tune trades the held-out maneuvers for the tuning ones. Empty for the MPC: a weight's
     reversal costs an MPC run per maneuver, minutes on the default maneuvers.
     """
     if family_of(tuned) is not CLASSICAL:
         return {}
+    bounds = dict(zip(space.free, zip(space.lower.tolist(), space.upper.tolist())))
     channels: dict = {}
-    for name in free:
+    for name in space.free:
         channels.setdefault(name.split(".")[0], []).append(name)
     out = {}
     for channel, names in channels.items():
-        record = score_params(ctx, with_values(tuned, {n: get(start, n) for n in names}), need_costs=True)
+        values, clipped = {}, {}
+        for n in names:
+            value = get(start, n)
+            lo, hi = bounds[n]
+            values[n] = min(max(value, lo), hi)
+            if values[n] != value:
+                clipped[n] = [value, values[n]]
+        record = score_params(ctx, with_values(tuned, values), need_costs=True)
         outside = [m for m, use, limited in zip(ctx.names, record.use, record.limited)
                    if use > 1.0 - ctx.margin or limited]
-        out[channel] = {"parameters": names, "costs": dict(zip(ctx.names, map(float, record.costs))),
-                        "outside_envelope": outside}
+        out[channel] = {"parameters": names, "values": values, "clipped": clipped,
+                        "costs": dict(zip(ctx.names, map(float, record.costs))), "outside_envelope": outside}
     return out
 
 
@@ -482,7 +493,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     try:  # seconds more, after a search of minutes that is finished and saved
         before = _evaluate_all(all_ctx, start)
         after = _evaluate_all(all_ctx, tuned)
-        attribution = _attribution(all_ctx, start, tuned, space.free)
+        attribution = _attribution(all_ctx, start, tuned, space)
     except KeyboardInterrupt:
         where = (f"the finished search is in the checkpoint {checkpoint}; run again with resume=True "
                  "(cueing tune --resume) to evaluate its result without searching again" if checkpoint is not None

@@ -136,12 +136,24 @@ class TuneResult:
         return out
 
     def attribution_figures(self) -> list[dict]:
-        """Per channel put back to its start values: the mean cut on the tuning and the held-out
-        maneuvers (against the start, as :meth:`figures`) and the maneuvers then outside the envelope."""
+        """Per channel put back to its start values (clipped into the tune's bounds): the mean cut on
+        the tuning and the held-out maneuvers (against the start, as :meth:`figures`), the maneuvers
+        then outside the envelope, ``clipped`` (``{name: [start value, value put back]}``) and
+        ``allowed``: False for a result saved before the clip whose channel was scored with a start
+        value outside the bounds (a set the tune refuses)."""
+        from cueing.tuning.space import get
+
         rows = []
+        free = self.space.get("free", {})
         for channel, entry in self.attribution.items():
             costs = entry["costs"]
-            row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"])}
+            if "values" in entry:
+                clipped, allowed = dict(entry.get("clipped", {})), True
+            else:  # written before the clip: the start values as they were
+                clipped = {}
+                allowed = all(free[n][0] <= get(self.start, n) <= free[n][1] for n in entry["parameters"] if n in free)
+            row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"]), "clipped": clipped,
+                   "allowed": allowed}
             for label, names in (("tuning", self.tuning), ("held_out", self.held_out)):
                 ratios = [costs[n] / self.before[n]["total"] if self.before[n]["total"] > 0 else 1.0
                           for n in names if n in costs]
@@ -163,11 +175,13 @@ class TuneResult:
             lines.append(f"{label:<9} mean cut {100 * f['mean_cut']:5.1f} %   raw total {f['raw_total_before']:.4g} -> "
                          f"{f['raw_total_after']:.4g} ({100 * f['raw_total_cut']:.1f} %)   envelope violations "
                          f"{f['violations_before']} -> {f['violations_after']}")
-        rows = [r for r in self.attribution_figures() if self.held_out and not r["outside_envelope"]]
+        rows = [r for r in self.attribution_figures()
+                if self.held_out and not r["outside_envelope"] and r["allowed"]]
         best = max(rows, key=lambda r: r["held_out"], default=None)
         figures = self.figures()
         if best is not None and best["held_out"] > figures["held_out"]["mean_cut"] + 0.01:
-            lines.append(f"{best['channel']} channel put back to its start values (the largest held-out gain): "
+            lines.append(f"{best['channel']} channel put back to its start values{clip_note(best['clipped'])} "
+                         f"(the largest held-out gain): "
                          f"held-out {100 * figures['held_out']['mean_cut']:.1f} % -> {100 * best['held_out']:.1f} %, "
                          f"tuning {100 * figures['tuning']['mean_cut']:.1f} % -> {100 * best['tuning']:.1f} %; "
                          "see the report")
@@ -226,6 +240,15 @@ class TuneResult:
                        filter=d.get("filter", "classical"), attribution=d.get("attribution", {}))
         except KeyError as error:
             raise InputError(f"{path}: tune result without {error}") from None
+
+
+def clip_note(clipped: dict) -> str:
+    """", with tilt.rate_limit at its bound 0.0349 (start 0.0524; outside the tune's bounds)" for
+    ``{name: [start value, value put back]}``; "" when nothing was clipped."""
+    if not clipped:
+        return ""
+    parts = ", ".join(f"{n} at its bound {used:.4g} (start {value:.4g})" for n, (value, used) in clipped.items())
+    return f", with {parts}, the start outside the tune's bounds"
 
 
 def _short(name: str, width: int = 30) -> str:

@@ -240,9 +240,9 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, resume=True, **QUIET)
     assert ck.read_text() == before
     tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, **QUIET)
-    with pytest.raises(InputError, match=r"other options: the seed \(--seed\); resume with the same"):
+    with pytest.raises(InputError, match=r"other options: the seed \(--seed\) \(recorded 1, now 2\); resume with the"):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
-    with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\); the seed \(--seed\);"):
+    with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\) \(.*\); the seed \("):
         tune(SMALL, free=FREE[:-1], budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
     saved = json.loads(ck.read_text())
     # Hand damage that restore() would have met as a TypeError or a KeyError, past the checks.
@@ -257,6 +257,57 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         ck.write_text(json.dumps({**saved, key: value}))
         with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}"):
             read_checkpoint(ck, saved["fingerprint"])
+
+
+def test_resume_takes_the_same_motion_files_however_their_paths_are_spelt(tmp_path, monkeypatch):
+    # The options were compared literally: ./man/sway.csv, man/sway.csv and the absolute path were
+    # "other options", and the refusal showed no recorded value, only that the maneuvers differed.
+    from cueing.io import write_motion
+
+    (tmp_path / "man").mkdir()
+    write_motion(tmp_path / "man" / "sway.csv", SWAY)
+    write_motion(tmp_path / "man" / "surge.csv", SURGE)
+    monkeypatch.chdir(tmp_path)
+    ck = tmp_path / "ck.json"
+    kw = dict(free=FREE, budget=40, popsize=5, seed=5, workers=1)
+    whole = tune(["man/sway.csv"], progress=False, **kw)
+    with pytest.raises(TuningInterrupted):
+        tune(["man/sway.csv"], progress=_interrupt_at(2), checkpoint=ck, **kw)
+    saved = ck.read_text()
+    for spelt in ("./man/sway.csv", str(tmp_path / "man" / "sway.csv")):
+        ck.write_text(saved)
+        resumed = tune([spelt], progress=False, checkpoint=ck, resume=True, **kw)
+        assert resumed.params == whole.params and resumed.evaluations == whole.evaluations
+        assert resumed.tuning == [spelt]
+    # Another motion, and another seed: refused, naming what was recorded and what is asked now.
+    ck.write_text(saved)
+    with pytest.raises(InputError, match=r"other options: the tuning maneuvers \(--maneuvers, --held-out\) "
+                                         r'\(recorded \["man/sway.csv"\], now \["man/surge.csv"\]\); '
+                                         r"the seed \(--seed\) \(recorded 5, now 6\); resume with the same"):
+        tune(["man/surge.csv"], progress=False, checkpoint=ck, resume=True, **dict(kw, seed=6))
+    with pytest.raises(InputError, match=r"the parameters searched.*\(fixed.sway.hp_omega: recorded absent, now 0.4; "
+                                         r"free.sway.hp_omega: recorded \[.*\], now absent; "):
+        tune(["man/sway.csv"], progress=False, checkpoint=ck, resume=True, **dict(kw, free=FREE[:1],
+                                                                                   fixed={"sway.hp_omega": 0.4}))
+    assert ck.read_text() == saved
+
+
+def test_an_interrupted_cli_tune_says_how_to_resume_on_the_command_line(tmp_path, monkeypatch, capsys):
+    # "run again with resume=True (cueing tune --resume)": the library's argument, to a user of the command.
+    from cueing.tuning import driver
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(driver, "_evaluate_all", interrupt)
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(tmp_path / "tune"), "--quiet"]
+    assert tune_command(_args(*argv)) == 130
+    err = capsys.readouterr().err
+    assert "run the same command again with --resume to evaluate its result" in err and "resume=True" not in err
+    with pytest.raises(TuningInterrupted, match=r"run again with resume=True to evaluate") as stop:
+        tune(SMALL, free=FREE, budget=10, popsize=5, checkpoint=tmp_path / "ck.json", **QUIET)
+    assert "--resume" not in str(stop.value)
 
 
 # ---------------------------------------------------------------------- bad input

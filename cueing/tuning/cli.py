@@ -211,7 +211,7 @@ def tune_command(args) -> int:
                           checkpoint=checkpoint, resume=args.resume, margin=args.margin,
                           drop_infeasible=args.drop_infeasible, progress=not args.quiet, time_limit=args.time_limit)
     except TuningInterrupted as stop:  # during the search or the evaluation of its result
-        print(f"cueing tune: {stop}", file=sys.stderr)
+        print(f"cueing tune: {stop.command_line}", file=sys.stderr)
         return 130
     except KeyboardInterrupt:  # the search never began (it and what follows raise TuningInterrupted)
         kept = f"{checkpoint} is as it was" if checkpoint.exists() else "nothing had been computed"

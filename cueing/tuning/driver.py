@@ -21,7 +21,7 @@ from cueing.tuning import backends
 from cueing.tuning.objective import (DEFAULT_MARGIN, MPC_MARGIN, Context, envelope_use, evaluation,
                                      limited_samples, make_washout, score_params)
 from cueing.tuning.result import TuneResult, summarise
-from cueing.tuning.search import Progress, Search, TuningInterrupted, read_checkpoint
+from cueing.tuning.search import Progress, Search, interrupted, read_checkpoint
 from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
 
@@ -495,11 +495,11 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
         after = _evaluate_all(all_ctx, tuned)
         attribution = _attribution(all_ctx, start, tuned, space)
     except KeyboardInterrupt:
-        where = (f"the finished search is in the checkpoint {checkpoint}; run again with resume=True "
-                 "(cueing tune --resume) to evaluate its result without searching again" if checkpoint is not None
+        where = (f"the finished search is in the checkpoint {checkpoint}; {{resume}} to evaluate its result "
+                 "without searching again" if checkpoint is not None
                  else "no checkpoint was asked for, so the search is lost")
-        raise TuningInterrupted(f"interrupted after the search, while evaluating its result; {where}", checkpoint,
-                                search.generation, search.evaluations) from None
+        raise interrupted(f"interrupted after the search, while evaluating its result; {where}", checkpoint,
+                          search.generation, search.evaluations) from None
     objective_before = float(np.mean([before[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
                                       for k, n in enumerate(names)]))
     objective_after = float(np.mean([after[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0

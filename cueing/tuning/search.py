@@ -73,11 +73,22 @@ class TuningInterrupted(CueingError):
     evaluations : int
     """
 
-    def __init__(self, message, checkpoint=None, generation=0, evaluations=0):
+    def __init__(self, message, checkpoint=None, generation=0, evaluations=0, command_line=None):
         super().__init__(message)
         self.checkpoint = checkpoint
         self.generation = generation
         self.evaluations = evaluations
+        #: The message for a user of ``cueing tune`` (``--resume``, not ``resume=True``).
+        self.command_line = message if command_line is None else command_line
+
+
+def interrupted(template: str, *args, **kwargs) -> TuningInterrupted:
+    """A :class:`TuningInterrupted` whose ``template`` says how to resume at ``{resume}``: ``resume=True``
+    for the library's caller, ``--resume`` for the command line's (see ``command_line``)."""
+    # replace(), not format(): the template holds the checkpoint's path, which may hold braces
+    return TuningInterrupted(template.replace("{resume}", "run again with resume=True"), *args,
+                             command_line=template.replace("{resume}", "run the same command again with --resume"),
+                             **kwargs)
 
 
 # ---------------------------------------------------------------------- checkpoint files
@@ -162,11 +173,18 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
                          "afresh") from None
     if state.get("fingerprint") != expected_fingerprint:
         saved = state.get("option_fingerprints")
+        recorded = state.get("options") if isinstance(state.get("options"), dict) else None
         differ = []
         if options is not None and isinstance(saved, dict):
             differ = [key for key, value in option_fingerprints(options).items() if saved.get(key) != value]
+            if recorded is not None and "maneuvers" in differ and _same_motions(recorded.get("maneuvers"),
+                                                                                options["maneuvers"]):
+                differ.remove("maneuvers")  # the same motions spelt otherwise (./man/a.csv, an absolute path)
+                if not differ:
+                    return state
         if differ:
-            which = "; ".join(_OPTION_NAMES.get(key, key) for key in differ)
+            which = "; ".join(_OPTION_NAMES.get(key, key) + _recorded_against(recorded, options, key)
+                              for key in differ)
             what = f"other options: {which}"
         else:
             what = ("other options (maneuvers, platform, bounds, fixed parameters, seed, population, pilot or "
@@ -174,6 +192,56 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
         raise InputError(f"{path}: the checkpoint was written by a tune with {what}; resume with the same "
                          "options, or remove the file to start afresh")
     return state
+
+
+def _same_motions(recorded, now) -> bool:
+    """Whether two ``[[name, motion hash], ...]`` lists hold the same motions in the same order,
+    however their names are spelt (a path relative to another directory, or absolute)."""
+    try:
+        return [h for _, h in recorded] == [h for _, h in now]
+    except (TypeError, ValueError):
+        return False
+
+
+#: What :func:`_recorded_against` shows for an entry one side does not have.
+_ABSENT = object()
+
+
+def _show(value, width: int = 60) -> str:
+    if value is _ABSENT:
+        return "absent"
+    text = json.dumps(value, sort_keys=True, default=str)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _leaves(value, prefix: str = "") -> dict:
+    """``{"a.b": leaf}`` of nested dicts (lists are leaves)."""
+    if isinstance(value, dict) and value:
+        out = {}
+        for key, item in value.items():
+            out.update(_leaves(item, f"{prefix}.{key}" if prefix else str(key)))
+        return out
+    return {prefix: value}
+
+
+def _recorded_against(recorded, options, key: str, most: int = 3) -> str:
+    """" (recorded X, now Y)" for one differing part of the options, its first few differing entries
+    named; "" when the checkpoint did not record its options (written before they were)."""
+    if recorded is None or options is None or key not in options:
+        return ""
+    then, now = recorded.get(key), json.loads(json.dumps(options[key], default=str))
+    if key == "maneuvers" and isinstance(then, list):
+        then, now = [m[0] if isinstance(m, list) and m else m for m in then], [m[0] for m in now]
+        return f" (recorded {_show(then)}, now {_show(now)})" if then != now else \
+            " (the same names, other motion data)"
+    a, b = _leaves(then), _leaves(now)
+    changed = [k for k in sorted(set(a) | set(b)) if a.get(k, _ABSENT) != b.get(k, _ABSENT)]
+    if changed == [""]:
+        return f" (recorded {_show(then)}, now {_show(now)})"
+    parts = [f"{k}: recorded {_show(a.get(k, _ABSENT), 30)}, now {_show(b.get(k, _ABSENT), 30)}"
+             for k in changed[:most]]
+    more = f"; {len(changed) - most} more" if len(changed) > most else ""
+    return f" ({'; '.join(parts)}{more})"
 
 
 # ---------------------------------------------------------------------- progress
@@ -243,6 +311,8 @@ class Search:
         self.checkpoint = Path(checkpoint) if checkpoint is not None else None
         self.fingerprint = fingerprint(options)
         self.option_fingerprints = option_fingerprints(options)
+        # as JSON reads them back: what a refused resume shows as recorded
+        self.options = json.loads(json.dumps(options, default=str))
         self.progress = progress
         self.time_limit = time_limit
         self.t0 = time.perf_counter()
@@ -260,7 +330,7 @@ class Search:
     # -- state -----------------------------------------------------------------------------
     def state(self) -> dict:
         return {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "fingerprint": self.fingerprint,
-                "option_fingerprints": self.option_fingerprints,
+                "option_fingerprints": self.option_fingerprints, "options": self.options,
                 "seed": self.seed, "generation": self.generation, "evaluations": self.evaluations,
                 "phase": self.phase, "population": self.population.tolist(),
                 "records": [r.as_dict() for r in self.records], "rng": self.rng.bit_generator.state,
@@ -442,8 +512,7 @@ class Search:
             self.backend.close(cancel=True)
             generation, evaluations, phase = self.saved
             where = (f"the checkpoint {self.checkpoint} holds {evaluations} evaluations ({phase} generation "
-                     f"{generation}); run again with resume=True (cueing tune --resume) to continue"
-                     if self.checkpoint is not None
+                     f"{generation}); {{resume}} to continue" if self.checkpoint is not None
                      else "no checkpoint was asked for, so the run is lost")
-            raise TuningInterrupted(f"interrupted; {where}", self.checkpoint, generation, evaluations) from None
+            raise interrupted(f"interrupted; {where}", self.checkpoint, generation, evaluations) from None
         return self.best

@@ -257,6 +257,25 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         ck.write_text(json.dumps({**saved, key: value}))
         with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}"):
             read_checkpoint(ck, saved["fingerprint"])
+    # Counts the checkpoint itself contradicts: 10**6 evaluations ended the search at once and were
+    # reported as spent. DE generation k follows 5 (k + 1) evaluations; the history's last entry is the count.
+    spent, de = saved["history"][-1]["evaluations"], [h for h in saved["history"] if h["phase"] == "de"]
+    assert saved["phase"] == "done" and len(de) >= 2 and de[1]["evaluations"] == 10
+    history = json.loads(json.dumps(saved["history"]))
+    history[1]["evaluations"] = 11
+    for damage, why in (({"evaluations": 10**6}, f"'evaluations' is 1000000, but the history ends at {spent} "),
+                        ({"evaluations": 10**6, "history": saved["history"] + [dict(saved["history"][-1],
+                                                                                      evaluations=10**6)]},
+                         f"history entry {len(saved['history'])} (polish iteration"),
+                        ({"generation": len(de) + 5}, f"'generation' is {len(de) + 5}, but the history holds "
+                                                      f"{len(de) - 1} DE generations"),
+                        ({"history": history}, "history entry 1 (DE generation 1) records 11 evaluations; generation "
+                                               "1 of a population of 5 makes 10")):
+        ck.write_text(json.dumps({**saved, **damage}))
+        text = ck.read_text()
+        with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}.*left untouched"):
+            tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, resume=True, **QUIET)
+        assert ck.read_text() == text
 
 
 def test_resume_takes_the_same_motion_files_however_their_paths_are_spelt(tmp_path, monkeypatch):

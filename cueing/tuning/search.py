@@ -161,6 +161,7 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
             raise ValueError(f"unknown phase {state['phase']!r}")
         if not (isinstance(state["history"], list) and all(isinstance(h, dict) for h in state["history"])):
             raise ValueError("'history' is not a list of entries")
+        _check_counts(state, *population.shape)
         polish = state.get("polish")
         if polish is not None:
             if not isinstance(polish, dict):
@@ -192,6 +193,47 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
         raise InputError(f"{path}: the checkpoint was written by a tune with {what}; resume with the same "
                          "options, or remove the file to start afresh")
     return state
+
+
+def _count(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _check_counts(state: dict, popsize: int, dimension: int) -> None:
+    """ValueError unless the generations and evaluations are what the history implies.
+
+    A search appends one history entry a generation (DE step k after ``popsize (k + 1)``
+    evaluations, the initial population's included) and one a polish iteration (1 to
+    ``2 dimension + 2`` evaluations: the compass points and the two combined moves), and its
+    evaluations are those of its last entry. A hand-set ``evaluations: 1000000`` ended the search
+    at once and was reported as spent.
+    """
+    history = state["history"]
+    phases = [h.get("phase") for h in history]
+    de = [h for h in history if h.get("phase") == "de"]
+    polish = [h for h in history if h.get("phase") == "polish"]
+    if phases != ["de"] * len(de) + ["polish"] * len(polish):
+        raise ValueError("the history is not DE generations followed by polish iterations")
+    for k, h in enumerate(de):
+        if h.get("step") != k or h.get("evaluations") != popsize * (k + 1):
+            raise ValueError(f"history entry {k} (DE generation {h.get('step')!r}) records {h.get('evaluations')!r} "
+                             f"evaluations; generation {k} of a population of {popsize} makes {popsize * (k + 1)}")
+    last = de[-1]["evaluations"] if de else 0
+    for k, h in enumerate(polish, start=1):
+        spent = h.get("evaluations")
+        if h.get("step") != k or not (_count(spent) and 1 <= spent - last <= 2 * dimension + 2):
+            raise ValueError(f"history entry {len(de) + k - 1} (polish iteration {h.get('step')!r}) records "
+                             f"{spent!r} evaluations after {last}; an iteration makes 1 to {2 * dimension + 2}")
+        last = spent
+    generation = len(de) - 1 if de else 0
+    if state["generation"] != generation:
+        raise ValueError(f"'generation' is {state['generation']}, but the history holds {generation} DE generations")
+    if state["evaluations"] != last:
+        raise ValueError(f"'evaluations' is {state['evaluations']}, but the history ends at {last} evaluations")
+    if state["phase"] != "init" and not de:
+        raise ValueError(f"phase {state['phase']!r} with no generation in the history")
+    if state["phase"] == "init" and history:
+        raise ValueError("phase 'init' with a history")
 
 
 def _same_motions(recorded, now) -> bool:

@@ -209,6 +209,62 @@ def test_resume_continues_the_interrupted_run_exactly(tmp_path):
     assert resumed.objective_after <= best_saved + 1e-12
 
 
+def test_a_resumed_tune_reports_the_time_of_every_session(tmp_path):
+    # The elapsed time after a resume was the last session's alone.
+    ck = tmp_path / "ck.json"
+    kw = dict(free=FREE, budget=40, popsize=5, seed=5, workers=1)
+
+    def slow_then_interrupt(phase, step, **_):
+        if phase == "de" and step == 1:
+            time.sleep(1.0)  # a first session whose search took a second or more
+        if phase == "de" and step == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(TuningInterrupted):
+        tune(SMALL, progress=slow_then_interrupt, checkpoint=ck, **kw)
+    saved = json.loads(ck.read_text())
+    assert saved["elapsed_s"] >= 1.0 and saved["sessions"] == 1
+    resumed = tune(SMALL, progress=False, checkpoint=ck, resume=True, **kw)
+    this = resumed.options["elapsed_this_session_s"]
+    assert resumed.options["sessions"] == 2 and resumed.options["earlier_sessions_s"] == saved["elapsed_s"]
+    assert resumed.elapsed_s == pytest.approx(saved["elapsed_s"] + this, abs=1e-3) and resumed.elapsed_s >= 1.0 + this
+    assert resumed.time_text() == f"{resumed.elapsed_s:.0f} s over 2 sessions ({this:.0f} s this one)"
+    # The history's times run on over the sessions.
+    assert [h["elapsed_s"] for h in resumed.history] == sorted(h["elapsed_s"] for h in resumed.history)
+    # A checkpoint written before the time was recorded: this session's, said to be.
+    ck.write_text(json.dumps({k: v for k, v in saved.items() if k not in ("elapsed_s", "sessions")}))
+    old = tune(SMALL, progress=False, checkpoint=ck, resume=True, **kw)
+    assert old.options["earlier_sessions_s"] is None and old.elapsed_s == old.options["elapsed_this_session_s"]
+    assert "s this session (session 2; the earlier sessions' time was not recorded)" in old.time_text()
+
+
+def test_the_summary_says_what_the_search_did_and_that_the_time_limit_stopped_it(small_tune, tmp_path, capsys):
+    # "13 DE generations and a polish" when no polish had run, and the terminal never said that the
+    # time limit had stopped the search (report.md only: "Status: time limit").
+    from cueing.tuning.report import write_report
+
+    iterations = sum(h["phase"] == "polish" for h in small_tune.history)
+    assert iterations > 0 and small_tune.status == "finished" and small_tune.stop_text() == ""
+    assert small_tune.search_text() == (f"{small_tune.evaluations} evaluations in {small_tune.generations} DE "
+                                        f"generations and a polish of {iterations} iterations")
+    out = tmp_path / "tune"
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "2000", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet", "--time-limit", "0.001"]
+    assert tune_command(_args(*argv)) == 0
+    printed = capsys.readouterr().out
+    result = TuneResult.load(out)
+    assert result.status == "time limit" and result.evaluations < 2000
+    assert not any(h["phase"] == "polish" for h in result.history)
+    assert (f"The time limit of 0.001 s stopped the search after {result.evaluations} of the budget's 2000 "
+            "evaluations: the result depends on the machine.") in printed
+    assert "and no polish (the time limit stopped the search before it)" in printed
+    text = (out / "report.md").read_text()
+    assert "and a polish" not in text and "no polish (the time limit stopped the search before it)" in text
+    assert "Status: time limit (the time limit of 0.001 s stopped the search after" in text
+    # Its report from the result saved: the same words.
+    assert "no polish (the time limit" in write_report(result, tmp_path / "again").read_text()
+
+
 def test_ctrl_c_after_the_search_keeps_it_and_resume_only_evaluates_it(tmp_path, monkeypatch):
     # Ctrl-C while the finished search's result was evaluated (seconds after minutes of search) was
     # a raw KeyboardInterrupt: the checkpoint held the search, but nothing said so.

@@ -254,8 +254,10 @@ def tune_command(args) -> int:
         if not interrupted(error):
             raise
         return _results_interrupted(out, checkpoint, result)
-    print(f"{result.title} tuned for {result.options['platform']}: {result.evaluations} evaluations, "
-          f"{result.elapsed_s:.0f} s, seed {result.seed}")
+    print(f"{result.title} tuned for {result.options['platform']}: {result.search_text()}, {result.time_text()}, "
+          f"seed {result.seed}")
+    if result.stop_text():
+        print(f"{result.stop_text()[0].upper()}{result.stop_text()[1:]}.")
     print(result.table())
     if result.optimum:
         from cueing.tuning.optimum import text

@@ -504,6 +504,7 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                                       for k, n in enumerate(names)]))
     objective_after = float(np.mean([after[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
                                      for k, n in enumerate(names)]))
+    session_s = time.perf_counter() - t_start
     backend_name = backend.name + ("" if backend.name == "serial" else f" ({backend.workers} workers)")
     return TuneResult(
         params=tuned, start=start, tuning=names, held_out=h_names, before=before, after=after,
@@ -519,7 +520,11 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                  "head_position": [float(v) for v in common["head_position"]],
                  "pilot": _settings(pilot.params), "weights": _settings(weights),
                  "seat": None if seat is None else _settings(seat.params),
-                 "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
-        elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished",
+                 "resumed_from_generation": None if resume_state is None else int(resume_state["generation"]),
+                 "time_limit": time_limit, "sessions": search.sessions,
+                 # the sessions before a resume: their search, as their checkpoints recorded (None: not recorded)
+                 "earlier_sessions_s": None if search.earlier_s is None else round(search.earlier_s, 3),
+                 "elapsed_this_session_s": round(session_s, 3)},
+        elapsed_s=round(session_s + (search.earlier_s or 0.0), 3), status=search.stopped or "finished",
         attribution=attribution)
 

@@ -148,10 +148,11 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
 
     f = result.figures()
     lines = [f"# Washout tune for {platform.name}", ""]
+    stop = f" ({result.stop_text()})" if result.stop_text() else ""  # "time limit (the time limit of 6 s ...)"
     lines += [f"{result.title} tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
-              f"{result.evaluations} evaluations in {result.generations} DE generations and a polish, "
-              f"seed {result.seed}, {result.elapsed_s:.0f} s ({result.options.get('backend', '')}). "
-              f"Status: {result.status}; tuned parameters {'feasible' if result.feasible else 'NOT feasible'}.", ""]
+              f"{result.search_text()}, seed {result.seed}, {result.time_text()} "
+              f"({result.options.get('backend', '')}). Status: {result.status}{stop}; tuned parameters "
+              f"{'feasible' if result.feasible else 'NOT feasible'}.", ""]
     lines += ["## Figures", "",
               "| set | maneuvers | mean cut of the perception error | raw total before | raw total after | "
               "raw cut | envelope violations before / after |", "|---|---|---|---|---|---|---|"]

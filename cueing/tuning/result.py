@@ -66,6 +66,8 @@ class TuneResult:
     options : dict
         Platform, budget, population, margin, workers/backend, dropped maneuvers.
     elapsed_s : float
+        Seconds the tune took, over every session of a resumed one (the earlier sessions' search as
+        their checkpoints recorded; ``options["elapsed_this_session_s"]`` the last session's).
     status : str
         ``"finished"``, ``"time limit"``.
     optimum : dict or None
@@ -160,6 +162,43 @@ class TuneResult:
                 row[label] = 1.0 - float(np.mean(ratios)) if ratios else math.nan
             rows.append(row)
         return rows
+
+    def search_text(self) -> str:
+        """"840 evaluations in 44 DE generations and a polish of 9 iterations", and why there was
+        no polish when there was none."""
+        polish = sum(h.get("phase") == "polish" for h in self.history)
+        if polish:
+            cut = ", cut short by the time limit" if self.status == "time limit" else ""
+            how = f"a polish of {polish} iteration{'s' if polish > 1 else ''}{cut}"
+        elif self.status == "time limit":
+            how = "no polish (the time limit stopped the search before it)"
+        elif not self.feasible:
+            how = "no polish (no feasible point to polish)"
+        elif self.options.get("polish") == 0:
+            how = "no polish (none asked for)"
+        else:
+            how = "no polish"
+        return f"{self.evaluations} evaluations in {self.generations} DE generations and {how}"
+
+    def time_text(self) -> str:
+        """"95 s", or for a resumed tune "130 s over 2 sessions (35 s this one)"."""
+        sessions = self.options.get("sessions", 1)
+        if sessions <= 1:
+            return f"{self.elapsed_s:.0f} s"
+        this = self.options.get("elapsed_this_session_s", self.elapsed_s)
+        if self.options.get("earlier_sessions_s") is None:
+            return f"{this:.0f} s this session (session {sessions}; the earlier sessions' time was not recorded)"
+        return f"{self.elapsed_s:.0f} s over {sessions} sessions ({this:.0f} s this one)"
+
+    def stop_text(self) -> str:
+        """Why the search stopped short of its budget ("" when it did not)."""
+        if self.status != "time limit":
+            return ""
+        limit = self.options.get("time_limit")
+        limit = f" of {limit:g} s" + (" (this session's)" if self.options.get("sessions", 1) > 1 else "") \
+            if limit is not None else ""
+        return (f"the time limit{limit} stopped the search after {self.evaluations} of the budget's "
+                f"{self.options.get('budget', '?')} evaluations: the result depends on the machine")
 
     def table(self) -> str:
         """Before/after per maneuver, fixed width."""

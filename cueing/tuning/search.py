@@ -162,6 +162,12 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
         if not (isinstance(state["history"], list) and all(isinstance(h, dict) for h in state["history"])):
             raise ValueError("'history' is not a list of entries")
         _check_counts(state, *population.shape)
+        elapsed, sessions = state.get("elapsed_s"), state.get("sessions", 1)
+        if elapsed is not None and not (isinstance(elapsed, (int, float)) and not isinstance(elapsed, bool)
+                                        and math.isfinite(elapsed) and elapsed >= 0):
+            raise ValueError("'elapsed_s' is not a number of seconds")
+        if not (_count(sessions) and sessions >= 1):
+            raise ValueError("'sessions' is not a count")
         polish = state.get("polish")
         if polish is not None:
             if not isinstance(polish, dict):
@@ -367,6 +373,10 @@ class Search:
         self.history: list[dict] = []
         self.polish_state = None
         self.stopped = None
+        # Search seconds of the sessions before a resume, as their checkpoints recorded (None:
+        # written before it was recorded), and the sessions so far, this one included.
+        self.earlier_s = 0.0
+        self.sessions = 1
         self.saved = (0, 0, "init")  # (generation, evaluations, phase) of the last checkpoint written
 
     # -- state -----------------------------------------------------------------------------
@@ -376,7 +386,8 @@ class Search:
                 "seed": self.seed, "generation": self.generation, "evaluations": self.evaluations,
                 "phase": self.phase, "population": self.population.tolist(),
                 "records": [r.as_dict() for r in self.records], "rng": self.rng.bit_generator.state,
-                "history": self.history, "polish": self.polish_state, "popsize": self.popsize}
+                "history": self.history, "polish": self.polish_state, "popsize": self.popsize,
+                "elapsed_s": None if self.earlier_s is None else round(self.elapsed(), 3), "sessions": self.sessions}
 
     def restore(self, state: dict) -> None:
         self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
@@ -386,6 +397,12 @@ class Search:
         self.rng.bit_generator.state = state["rng"]
         self.history = list(state["history"])
         self.polish_state = state.get("polish")
+        self.earlier_s = state.get("elapsed_s", None)
+        self.sessions = state.get("sessions", 1) + 1
+
+    def elapsed(self) -> float:
+        """Search seconds so far, over every session (this one's alone when the earlier ones' are unknown)."""
+        return (self.earlier_s or 0.0) + time.perf_counter() - self.t0
 
     def save(self) -> None:
         if self.checkpoint is not None:
@@ -413,7 +430,7 @@ class Search:
         best = self.best
         feasible = sum(r.feasible for r in self.records)
         self.history.append({"phase": phase, "step": step, "evaluations": self.evaluations,
-                             "elapsed_s": round(time.perf_counter() - self.t0, 3),
+                             "elapsed_s": round(self.elapsed(), 3),
                              "best_objective": best.objective if best.feasible else None,
                              "best_violation": best.violation, "feasible": feasible,
                              "population": len(self.records)})

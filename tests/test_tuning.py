@@ -586,6 +586,43 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
     assert (out / "checkpoint.json").read_text() == "{not json"
 
 
+def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
+    # cueing tune had no --head: its parameters held for the default head only (with another,
+    # cueing run --head=... made the limiter act).
+    from cueing import maneuvers
+    from cueing.cli import main
+    from cueing.evaluation import evaluate
+    from platforms import SustainedForceSeat
+
+    out = tmp_path / "tune"
+    argv = ["tune", "--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet"]
+    assert main(argv + ["--head", "-0.3,0.1,-0.8"]) == 0  # a negative first value, as cueing run takes it
+    printed = capsys.readouterr().out
+    result = TuneResult.load(out)
+    assert result.options["head_position"] == [-0.3, 0.1, -0.8]
+    motion = maneuvers.load("seed-lateral-aircraft")
+
+    def cost(params, head):
+        washout = ClassicalWashout(params, PLATFORM, motion.dt, SustainedForceSeat(), head_position=head)
+        return evaluate(washout, motion, PLATFORM, head_position=head).cost.total
+
+    name = "seed-lateral-aircraft"
+    assert result.after[name]["total"] == pytest.approx(cost(result.params, (-0.3, 0.1, -0.8)), rel=1e-9)
+    assert result.after[name]["total"] != pytest.approx(cost(result.params, (0.0, 0.0, -1.0)), rel=1e-6)
+    assert f"cueing run --params {out}/params.toml --head=-0.3,0.1,-0.8" in printed
+    assert "run them with `--head=-0.3,0.1,-0.8`" in (out / "report.md").read_text()
+    # The default head is the library's; a bad one is cueing run's error, before any work.
+    assert _args().head == (0.0, 0.0, -1.0)
+    for bad, why in (("1,2", "expected three finite numbers X,Y,Z in metres, got '1,2'"),
+                     ("0,0,-1000", "not millimetres")):
+        with pytest.raises(SystemExit):
+            main(argv + ["--out", str(tmp_path / "bad"), "--head", bad])
+        err = capsys.readouterr().err
+        assert "argument --head: expected" in err and why in err and "Traceback" not in err
+    assert not (tmp_path / "bad").exists()
+
+
 def test_ctrl_c_just_after_the_results_are_saved_says_they_are(tmp_path, monkeypatch, capsys):
     # The Ctrl-C of the test below once came after result.json was in place but before the CLI had
     # noted it: "its files were not written", about files that were.

@@ -43,7 +43,8 @@ def _bound(text: str):
 TUNE_OPTIONS = {"maneuvers": "--maneuvers", "held_out": "--held-out", "name": None, "name_or_path": "--platform",
                 "filter": "--filter", "budget": "--budget", "popsize": "--popsize", "seed": "--seed",
                 "margin": "--margin", "time_limit": "--time-limit", "free": "--free", "fixed": "--fix",
-                "bounds": "--bound", "workers": "--workers", "scheduler": "--scheduler", "resume": "--resume"}
+                "bounds": "--bound", "workers": "--workers", "scheduler": "--scheduler", "resume": "--resume",
+                "head_position": "--head"}
 
 
 def _once(pairs, option: str, what: str, show) -> dict:
@@ -100,12 +101,17 @@ def _keep_earlier_tune(out: Path, result) -> None:
 
 def add_tune_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``cueing tune``."""
+    from cueing.cli import _head  # cueing run's --head, parsed alike (cueing.cli imports this module lazily)
+    from cueing.felt_motion import DEFAULT_HEAD_POSITION
     from cueing.tuning.driver import DEFAULT_BUDGET, DEFAULT_POPSIZE, MPC_DEFAULT_BUDGET, MPC_DEFAULT_POPSIZE
 
     parser.add_argument("--filter", choices=("classical", "mpc"), default="classical",
                         help="washout to tune: the classical washout's parameters (default) or the MPC's "
                              "weights (about 200 times slower per candidate: a small default budget)")
     parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
+    parser.add_argument("--head", type=_head, default=DEFAULT_HEAD_POSITION, metavar="X,Y,Z",
+                        help="pilot's head in the platform frame, X,Y,Z [m] (default 0,0,-1): the tuned parameters "
+                             "hold for this head; run them with the same --head")
     parser.add_argument("--maneuvers", nargs="+", metavar="NAME_OR_CSV",
                         help="tuning maneuvers: built-in names or motion CSV files (default: the built-in library "
                              "less the held-out maneuvers)")
@@ -170,6 +176,17 @@ def _results_interrupted(out: Path, checkpoint: Path, result) -> int:
     return 130
 
 
+def head_option(result) -> str:
+    """" --head=X,Y,Z" for a tune with another head than the default ("" otherwise): the parameters
+    hold for the head they were tuned for (with another, the limiter may act)."""
+    from cueing.felt_motion import DEFAULT_HEAD_POSITION
+
+    head = result.options.get("head_position", list(DEFAULT_HEAD_POSITION))
+    if [float(v) for v in head] == [float(v) for v in DEFAULT_HEAD_POSITION]:
+        return ""
+    return " --head=" + ",".join(f"{v:.10g}" for v in head)
+
+
 def tune_command(args) -> int:
     """Run ``cueing tune`` from parsed arguments; writes params.toml, result.json, report.md and plots."""
     from cueing.cli import interrupted, naming_options
@@ -208,7 +225,7 @@ def tune_command(args) -> int:
             result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
                           bounds=bounds or None, fixed=fixed or None, budget=args.budget,
                           popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                          checkpoint=checkpoint, resume=args.resume, margin=args.margin,
+                          checkpoint=checkpoint, resume=args.resume, margin=args.margin, head_position=args.head,
                           drop_infeasible=args.drop_infeasible, progress=not args.quiet, time_limit=args.time_limit)
     except TuningInterrupted as stop:  # during the search or the evaluation of its result
         print(f"cueing tune: {stop.command_line}", file=sys.stderr)
@@ -269,6 +286,7 @@ def tune_command(args) -> int:
         print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
     run = f"cueing run --filter mpc --params {out}/params.toml" if result.filter == "mpc" else \
         f"cueing run --params {out}/params.toml"
+    run += head_option(result)
     print(f"\nwrote {out}/params.toml ({run}), {out}/result.json, {report}")
     return 0
 

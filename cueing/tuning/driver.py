@@ -292,7 +292,7 @@ def _unreachable(ctx: Context) -> dict:
     params = ctx.space.params(ctx.space.conservative())
     out = {}
     for name, motion in zip(ctx.names, ctx.motions):
-        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat)
+        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat, head_position=ctx.head_position)
         washout.run_with_seat(motion)
         use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
         if use > 1.0 - ctx.margin:

@@ -623,6 +623,22 @@ def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
     assert not (tmp_path / "bad").exists()
 
 
+def test_cli_says_a_dropped_maneuver_plainly(tmp_path, capsys):
+    # It was Python's UserWarning, with "cli.py:208" and the source line of the call.
+    from cueing.io import write_motion
+
+    write_motion(tmp_path / "surge.csv", SURGE)
+    write_motion(tmp_path / "sway.csv", SWAY)
+    argv = ["--maneuvers", str(tmp_path / "surge.csv"), str(tmp_path / "sway.csv"), "--budget", "10", "--popsize",
+            "5", "--workers", "1", "--free", "sway.gain", "--bound", "surge.hp_omega=0.2:0.3", "--fix", "surge.gain=1",
+            "--fix", "surge.hp_omega_b=0", "--out", str(tmp_path / "tune"), "--quiet", "--drop-infeasible"]
+    assert tune_command(_args(*argv)) == 0
+    err = capsys.readouterr().err
+    assert f"cueing tune: warning: dropping {tmp_path / 'surge.csv'} from the tuning maneuvers: even the most" in err
+    assert "UserWarning" not in err and ".py:" not in err and "warnings.warn" not in err
+    assert TuneResult.load(tmp_path / "tune").tuning == [str(tmp_path / "sway.csv")]
+
+
 def test_ctrl_c_just_after_the_results_are_saved_says_they_are(tmp_path, monkeypatch, capsys):
     # The Ctrl-C of the test below once came after result.json was in place but before the CLI had
     # noted it: "its files were not written", about files that were.

@@ -9,9 +9,11 @@ returns 0 on success, 130 after Ctrl-C (checkpoint saved) and raises the toolkit
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 
 from cueing.errors import InputError
@@ -176,6 +178,19 @@ def _results_interrupted(out: Path, checkpoint: Path, result) -> int:
     return 130
 
 
+@contextlib.contextmanager
+def _plain_warnings():
+    """Warnings (``--drop-infeasible``'s above all) printed as "cueing tune: warning: ...", not as
+    Python prints them (its file, line number and source line, meaningless to a user of the command)."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        kind = "" if issubclass(category, UserWarning) else f" ({category.__name__})"
+        print(f"cueing tune: warning{kind}: {message}", file=sys.stderr if file is None else file)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
 def head_option(result) -> str:
     """" --head=X,Y,Z" for a tune with another head than the default ("" otherwise): the parameters
     hold for the head they were tuned for (with another, the limiter may act)."""
@@ -221,7 +236,7 @@ def tune_command(args) -> int:
     if args.free:
         free = "all" if args.free == ["all"] else args.free
     try:
-        with naming_options(TUNE_OPTIONS, args):
+        with naming_options(TUNE_OPTIONS, args), _plain_warnings():
             result = tune(args.maneuvers, args.held_out, args.platform, filter=args.filter, start=start, free=free,
                           bounds=bounds or None, fixed=fixed or None, budget=args.budget,
                           popsize=args.popsize, seed=args.seed, workers=args.workers, scheduler=args.scheduler,

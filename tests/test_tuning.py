@@ -794,7 +794,11 @@ def test_a_channel_is_put_back_only_to_values_the_tune_allows(tmp_path):
     from cueing.evaluation import evaluate
     from cueing.tuning.report import write_report
 
-    result = tune(SMALL, free=["sway.gain", "tilt.rate_limit"], budget=12, popsize=6, seed=1, **QUIET)
+    result = tune(SMALL, free=["sway.gain", "sway.stiffening_excursion", "tilt.rate_limit"], budget=12, popsize=6,
+                  seed=1, **QUIET)
+    # No stiffening (inf) is outside the search's bounds but a value the tune takes fixed: put back as it is.
+    assert result.attribution["sway"]["values"]["sway.stiffening_excursion"] == math.inf
+    assert result.attribution["sway"]["clipped"] == {}
     bound = result.space["free"]["tilt.rate_limit"][1]
     assert bound == pytest.approx(math.radians(2.0)) and ClassicalParams().tilt.rate_limit > bound
     entry = result.attribution["tilt"]
@@ -814,14 +818,14 @@ def test_a_channel_is_put_back_only_to_values_the_tune_allows(tmp_path):
                                                                split.after["sway-doublet"]["total"])})
     helps = dataclasses.replace(split, attribution={"tilt": dict(entry, costs=costs, outside_envelope=[])})
     assert (f"tilt channel put back to its start values, with tilt.rate_limit at its bound {bound:.4g} (start "
-            f"{ClassicalParams().tilt.rate_limit:.4g}), the start outside the tune's bounds") in helps.table()
+            f"{ClassicalParams().tilt.rate_limit:.4g}, which the tune refuses) (the largest held-out") in helps.table()
     text = write_report(helps, tmp_path, motions=SMALL).read_text()
-    assert f"| tilt.rate_limit {bound:.4g} (start 0.05236) |" in text and "0.05236 (outside the bounds)" in text
+    assert f"| tilt.rate_limit {bound:.4g} (start 0.05236) |" in text and "0.05236 (refused by the tune)" in text
     # A result saved before the clip scored the start itself: never advertised, marked in the report.
     old = {"parameters": entry["parameters"], "costs": costs, "outside_envelope": []}
     unclipped = dataclasses.replace(split, attribution={"tilt": old})
     assert unclipped.attribution_figures()[0]["allowed"] is False and "put back" not in unclipped.table()
-    assert "a set the tune refuses" in write_report(unclipped, tmp_path, motions=SMALL).read_text()
+    assert "scored with a start value the tune refuses" in write_report(unclipped, tmp_path, motions=SMALL).read_text()
 
 
 def test_process_pool_and_dask_give_the_serial_result(small_tune):

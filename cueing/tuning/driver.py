@@ -22,7 +22,8 @@ from cueing.tuning.objective import (DEFAULT_MARGIN, MPC_MARGIN, Context, envelo
                                      limited_samples, make_washout, score_params)
 from cueing.tuning.result import TuneResult, summarise
 from cueing.tuning.search import Progress, Search, interrupted, read_checkpoint
-from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
+from cueing.tuning.space import (CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, fixable, get,
+                                 with_values)
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
@@ -239,16 +240,18 @@ def _evaluate_all(ctx: Context, params) -> dict:
 
 def _attribution(ctx: Context, start, tuned, space: ParameterSpace) -> dict:
     """What each channel's tuning does: every maneuver's cost with that channel's free parameters
-    put back to their start values, clipped into the tune's bounds, and the rest as tuned.
+    put back to their start values and the rest as tuned; a start value the tune refuses is put
+    back clipped into the tune's bounds instead.
 
     ``{channel: {"parameters": [names], "values": {name: value put back}, "clipped": {name: [start
     value, value put back]}, "costs": {maneuver: total}, "outside_envelope": [maneuvers whose request
     leaves the margin or needs the limiter]}}``, over the classical washout's channels (surge ...
-    yaw, tilt). The clip keeps every set scored one the tune allows: the built-in tilt rate limit
-    (3 deg/s) is above the pilot's canal threshold the tune holds it below, and a gain measured with
-    it could not be had with ``--fix``. A channel whose reversal raises the held-out cut is one where
-    the tune trades the held-out maneuvers for the tuning ones. Empty for the MPC: a weight's
-    reversal costs an MPC run per maneuver, minutes on the default maneuvers.
+    yaw, tilt). The clip keeps every set scored one the tune allows (:func:`fixable`): the built-in
+    tilt rate limit (3 deg/s) is above the pilot's canal threshold the tune holds it below, and a
+    gain measured with it could not be had with ``--fix``. (An unlimited ``inf`` start may be fixed:
+    kept.) A channel whose reversal raises the held-out cut is one where the tune trades the
+    held-out maneuvers for the tuning ones. Empty for the MPC: a weight's reversal costs an MPC run
+    per maneuver, minutes on the default maneuvers.
     """
     if family_of(tuned) is not CLASSICAL:
         return {}
@@ -260,10 +263,10 @@ def _attribution(ctx: Context, start, tuned, space: ParameterSpace) -> dict:
     for channel, names in channels.items():
         values, clipped = {}, {}
         for n in names:
-            value = get(start, n)
-            lo, hi = bounds[n]
-            values[n] = min(max(value, lo), hi)
-            if values[n] != value:
+            values[n] = value = get(start, n)
+            if not fixable(n, value, space.tilt_rate_max):
+                lo, hi = bounds[n]
+                values[n] = min(max(value, lo), hi)
                 clipped[n] = [value, values[n]]
         record = score_params(ctx, with_values(tuned, values), need_costs=True)
         outside = [m for m, use, limited in zip(ctx.names, record.use, record.limited)

@@ -195,31 +195,32 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
         f_all = result.figures()
         lines += ["", "## What each channel's tuning does", "",
                   "The mean cut with one channel's free parameters put back to their start values and the rest "
-                  "as tuned; a start value outside the tune's bounds is put back to the bound instead (the "
-                  "tune allows no other), as the last column says. A channel whose reversal lowers the tuning "
-                  "cut but raises the held-out one is where the tune trades the held-out maneuvers for the "
-                  "tuning ones; fixing it (`--fix`, at the values put back) or adding maneuvers like the "
+                  "as tuned; a start value the tune refuses (the built-in tilt rate limit, above the pilot's "
+                  "canal threshold) is put back to its bound instead, as the last column says. A channel whose "
+                  "reversal lowers the tuning cut but raises the held-out one is where the tune trades the "
+                  "held-out maneuvers for the tuning ones; fixing it (`--fix`, at the values put back) or adding maneuvers like the "
                   "held-out ones to the tuning set are the remedies.", "",
-                  "| channel put back | tuning mean cut | held-out mean cut | outside the envelope | clipped into "
-                  "the bounds |", "|---|---|---|---|---|",
+                  "| channel put back | tuning mean cut | held-out mean cut | outside the envelope | refused start "
+                  "values put back at the bound |", "|---|---|---|---|---|",
                   f"| none (as tuned) | {100 * f_all['tuning']['mean_cut']:.1f} % | "
                   + (f"{100 * f_all['held_out']['mean_cut']:.1f} %" if "held_out" in f_all else "-") + " | none | - |"]
         for row in result.attribution_figures():
             held = f"{100 * row['held_out']:.1f} %" if result.held_out else "-"
             outside = ", ".join(_short(n, 30) for n in row["outside_envelope"]) or "none"
             if not row["allowed"]:  # a result saved before the clip
-                clipped = "not clipped: a start value outside the bounds, a set the tune refuses"
+                clipped = "not clipped: scored with a start value the tune refuses"
             else:
                 clipped = ", ".join(f"{n} {used:.4g} (start {value:.4g})"
                                     for n, (value, used) in row["clipped"].items()) or "none"
             lines.append(f"| {row['channel']} | {100 * row['tuning']:.1f} % | {held} | {outside} | {clipped} |")
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
-    from cueing.tuning.space import get
+    from cueing.tuning.space import fixable, get
 
     for name, (lo, hi) in result.space["free"].items():
         flag = result.options.get("at_bounds", {}).get(name)
         value = get(result.start, name)
-        outside = "" if lo <= value <= hi else " (outside the bounds)"
+        outside = "" if fixable(name, value, result.space.get("tilt_rate_max", math.radians(2.0))) else \
+            " (refused by the tune)"
         lines.append(f"| {name} | {value:.4g}{outside} | {get(result.params, name):.4g}"
                      f"{' (at ' + flag + ' bound)' if flag else ''} | {lo:.4g} .. {hi:.4g} |")
     fixed = ", ".join(f"{n} = {v:.4g}" for n, v in result.space["fixed"].items())

@@ -138,22 +138,22 @@ class TuneResult:
         return out
 
     def attribution_figures(self) -> list[dict]:
-        """Per channel put back to its start values (clipped into the tune's bounds): the mean cut on
-        the tuning and the held-out maneuvers (against the start, as :meth:`figures`), the maneuvers
-        then outside the envelope, ``clipped`` (``{name: [start value, value put back]}``) and
-        ``allowed``: False for a result saved before the clip whose channel was scored with a start
-        value outside the bounds (a set the tune refuses)."""
-        from cueing.tuning.space import get
+        """Per channel put back to its start values (one the tune refuses clipped into its bounds):
+        the mean cut on the tuning and the held-out maneuvers (against the start, as :meth:`figures`),
+        the maneuvers then outside the envelope, ``clipped`` (``{name: [start value, value put
+        back]}``) and ``allowed``: False for a result saved before the clip whose channel was scored
+        with a start value the tune refuses."""
+        from cueing.tuning.space import fixable, get
 
         rows = []
-        free = self.space.get("free", {})
+        rate_max = self.space.get("tilt_rate_max", math.radians(2.0))
         for channel, entry in self.attribution.items():
             costs = entry["costs"]
             if "values" in entry:
                 clipped, allowed = dict(entry.get("clipped", {})), True
             else:  # written before the clip: the start values as they were
                 clipped = {}
-                allowed = all(free[n][0] <= get(self.start, n) <= free[n][1] for n in entry["parameters"] if n in free)
+                allowed = all(fixable(n, get(self.start, n), rate_max) for n in entry["parameters"])
             row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"]), "clipped": clipped,
                    "allowed": allowed}
             for label, names in (("tuning", self.tuning), ("held_out", self.held_out)):
@@ -282,12 +282,12 @@ class TuneResult:
 
 
 def clip_note(clipped: dict) -> str:
-    """", with tilt.rate_limit at its bound 0.0349 (start 0.0524; outside the tune's bounds)" for
+    """", with tilt.rate_limit at its bound 0.03491 (start 0.05236, which the tune refuses)" for
     ``{name: [start value, value put back]}``; "" when nothing was clipped."""
     if not clipped:
         return ""
-    parts = ", ".join(f"{n} at its bound {used:.4g} (start {value:.4g})" for n, (value, used) in clipped.items())
-    return f", with {parts}, the start outside the tune's bounds"
+    parts = ", ".join(f"{n} at its bound {used:.4g} (start {value:.4g}" for n, (value, used) in clipped.items())
+    return f", with {parts}, which the tune refuses)"
 
 
 def _short(name: str, width: int = 30) -> str:

@@ -207,6 +207,17 @@ def _physical(name: str, value, what: str, family: Family = CLASSICAL, unlimited
     return v
 
 
+def fixable(name: str, value, tilt_rate_max: float, family: Family = CLASSICAL) -> bool:
+    """Whether a tune takes ``value`` for ``name`` as a fixed one (``fixed=``, ``--fix``): inside
+    its physical range (``inf`` where it means no limit) and, for the tilt rate limit, at most
+    ``tilt_rate_max`` (the pilot's canal threshold), as :class:`ParameterSpace` checks them."""
+    try:
+        v = _physical(name, value, "fixed", family, unlimited=True)
+    except InputError:
+        return False
+    return not (family is CLASSICAL and name == "tilt.rate_limit" and v > tilt_rate_max * (1 + 1e-12))
+
+
 def get(params, name: str) -> float:
     """The value of parameter ``name`` in ``params`` (ClassicalParams or MPCWeights)."""
     if isinstance(params, MPCWeights):

@@ -198,8 +198,8 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
                   "as tuned; a start value the tune refuses (the built-in tilt rate limit, above the pilot's "
                   "canal threshold) is put back to its bound instead, as the last column says. A channel whose "
                   "reversal lowers the tuning cut but raises the held-out one is where the tune trades the "
-                  "held-out maneuvers for the tuning ones; fixing it (`--fix`, at the values put back) or adding maneuvers like the "
-                  "held-out ones to the tuning set are the remedies.", "",
+                  "held-out maneuvers for the tuning ones; fixing it (`--fix`, at the values put back) or adding "
+                  "maneuvers like the held-out ones to the tuning set are the remedies.", "",
                   "| channel put back | tuning mean cut | held-out mean cut | outside the envelope | refused start "
                   "values put back at the bound |", "|---|---|---|---|---|",
                   f"| none (as tuned) | {100 * f_all['tuning']['mean_cut']:.1f} % | "

@@ -214,13 +214,13 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
                                     for n, (value, used) in row["clipped"].items()) or "none"
             lines.append(f"| {row['channel']} | {100 * row['tuning']:.1f} % | {held} | {outside} | {clipped} |")
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
-    from cueing.tuning.space import fixable, get
+    from cueing.tuning.space import family_of, fixable, get
 
     for name, (lo, hi) in result.space["free"].items():
         flag = result.options.get("at_bounds", {}).get(name)
         value = get(result.start, name)
-        outside = "" if fixable(name, value, result.space.get("tilt_rate_max", math.radians(2.0))) else \
-            " (refused by the tune)"
+        outside = "" if fixable(name, value, result.space.get("tilt_rate_max", math.radians(2.0)),
+                                family_of(result.start)) else " (refused by the tune)"
         lines.append(f"| {name} | {value:.4g}{outside} | {get(result.params, name):.4g}"
                      f"{' (at ' + flag + ' bound)' if flag else ''} | {lo:.4g} .. {hi:.4g} |")
     fixed = ", ".join(f"{n} = {v:.4g}" for n, v in result.space["fixed"].items())

@@ -209,6 +209,62 @@ def test_resume_continues_the_interrupted_run_exactly(tmp_path):
     assert resumed.objective_after <= best_saved + 1e-12
 
 
+def test_a_resumed_tune_reports_the_time_of_every_session(tmp_path):
+    # The elapsed time after a resume was the last session's alone.
+    ck = tmp_path / "ck.json"
+    kw = dict(free=FREE, budget=40, popsize=5, seed=5, workers=1)
+
+    def slow_then_interrupt(phase, step, **_):
+        if phase == "de" and step == 1:
+            time.sleep(1.0)  # a first session whose search took a second or more
+        if phase == "de" and step == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(TuningInterrupted):
+        tune(SMALL, progress=slow_then_interrupt, checkpoint=ck, **kw)
+    saved = json.loads(ck.read_text())
+    assert saved["elapsed_s"] >= 1.0 and saved["sessions"] == 1
+    resumed = tune(SMALL, progress=False, checkpoint=ck, resume=True, **kw)
+    this = resumed.options["elapsed_this_session_s"]
+    assert resumed.options["sessions"] == 2 and resumed.options["earlier_sessions_s"] == saved["elapsed_s"]
+    assert resumed.elapsed_s == pytest.approx(saved["elapsed_s"] + this, abs=1e-3) and resumed.elapsed_s >= 1.0 + this
+    assert resumed.time_text() == f"{resumed.elapsed_s:.0f} s over 2 sessions ({this:.0f} s this one)"
+    # The history's times run on over the sessions.
+    assert [h["elapsed_s"] for h in resumed.history] == sorted(h["elapsed_s"] for h in resumed.history)
+    # A checkpoint written before the time was recorded: this session's, said to be.
+    ck.write_text(json.dumps({k: v for k, v in saved.items() if k not in ("elapsed_s", "sessions")}))
+    old = tune(SMALL, progress=False, checkpoint=ck, resume=True, **kw)
+    assert old.options["earlier_sessions_s"] is None and old.elapsed_s == old.options["elapsed_this_session_s"]
+    assert "s this session (session 2; the earlier sessions' time was not recorded)" in old.time_text()
+
+
+def test_the_summary_says_what_the_search_did_and_that_the_time_limit_stopped_it(small_tune, tmp_path, capsys):
+    # "13 DE generations and a polish" when no polish had run, and the terminal never said that the
+    # time limit had stopped the search (report.md only: "Status: time limit").
+    from cueing.tuning.report import write_report
+
+    iterations = sum(h["phase"] == "polish" for h in small_tune.history)
+    assert iterations > 0 and small_tune.status == "finished" and small_tune.stop_text() == ""
+    assert small_tune.search_text() == (f"{small_tune.evaluations} evaluations in {small_tune.generations} DE "
+                                        f"generations and a polish of {iterations} iterations")
+    out = tmp_path / "tune"
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "2000", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet", "--time-limit", "0.001"]
+    assert tune_command(_args(*argv)) == 0
+    printed = capsys.readouterr().out
+    result = TuneResult.load(out)
+    assert result.status == "time limit" and result.evaluations < 2000
+    assert not any(h["phase"] == "polish" for h in result.history)
+    assert (f"The time limit of 0.001 s stopped the search after {result.evaluations} of the budget's 2000 "
+            "evaluations: the result depends on the machine.") in printed
+    assert "and no polish (the time limit stopped the search before it)" in printed
+    text = (out / "report.md").read_text()
+    assert "and a polish" not in text and "no polish (the time limit stopped the search before it)" in text
+    assert "Status: time limit (the time limit of 0.001 s stopped the search after" in text
+    # Its report from the result saved: the same words.
+    assert "no polish (the time limit" in write_report(result, tmp_path / "again").read_text()
+
+
 def test_ctrl_c_after_the_search_keeps_it_and_resume_only_evaluates_it(tmp_path, monkeypatch):
     # Ctrl-C while the finished search's result was evaluated (seconds after minutes of search) was
     # a raw KeyboardInterrupt: the checkpoint held the search, but nothing said so.
@@ -240,9 +296,9 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, resume=True, **QUIET)
     assert ck.read_text() == before
     tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, **QUIET)
-    with pytest.raises(InputError, match=r"other options: the seed \(--seed\); resume with the same"):
+    with pytest.raises(InputError, match=r"other options: the seed \(--seed\) \(recorded 1, now 2\); resume with the"):
         tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
-    with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\); the seed \(--seed\);"):
+    with pytest.raises(InputError, match=r"other options: the parameters searched.*--params\) \(.*\); the seed \("):
         tune(SMALL, free=FREE[:-1], budget=20, popsize=5, checkpoint=ck, seed=2, resume=True, **QUIET)
     saved = json.loads(ck.read_text())
     # Hand damage that restore() would have met as a TypeError or a KeyError, past the checks.
@@ -257,6 +313,76 @@ def test_corrupt_or_foreign_checkpoint_is_named_and_left_alone(tmp_path):
         ck.write_text(json.dumps({**saved, key: value}))
         with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}"):
             read_checkpoint(ck, saved["fingerprint"])
+    # Counts the checkpoint itself contradicts: 10**6 evaluations ended the search at once and were
+    # reported as spent. DE generation k follows 5 (k + 1) evaluations; the history's last entry is the count.
+    spent, de = saved["history"][-1]["evaluations"], [h for h in saved["history"] if h["phase"] == "de"]
+    assert saved["phase"] == "done" and len(de) >= 2 and de[1]["evaluations"] == 10
+    history = json.loads(json.dumps(saved["history"]))
+    history[1]["evaluations"] = 11
+    for damage, why in (({"evaluations": 10**6}, f"'evaluations' is 1000000, but the history ends at {spent} "),
+                        ({"evaluations": 10**6, "history": saved["history"] + [dict(saved["history"][-1],
+                                                                                      evaluations=10**6)]},
+                         f"history entry {len(saved['history'])} (polish iteration"),
+                        ({"generation": len(de) + 5}, f"'generation' is {len(de) + 5}, but the history holds "
+                                                      f"{len(de) - 1} DE generations"),
+                        ({"history": history}, "history entry 1 (DE generation 1) records 11 evaluations; generation "
+                                               "1 of a population of 5 makes 10")):
+        ck.write_text(json.dumps({**saved, **damage}))
+        text = ck.read_text()
+        with pytest.raises(InputError, match=rf"ck.json: corrupt checkpoint \({re.escape(why)}.*left untouched"):
+            tune(SMALL, free=FREE, budget=20, popsize=5, checkpoint=ck, seed=1, resume=True, **QUIET)
+        assert ck.read_text() == text
+
+
+def test_resume_takes_the_same_motion_files_however_their_paths_are_spelt(tmp_path, monkeypatch):
+    # The options were compared literally: ./man/sway.csv, man/sway.csv and the absolute path were
+    # "other options", and the refusal showed no recorded value, only that the maneuvers differed.
+    from cueing.io import write_motion
+
+    (tmp_path / "man").mkdir()
+    write_motion(tmp_path / "man" / "sway.csv", SWAY)
+    write_motion(tmp_path / "man" / "surge.csv", SURGE)
+    monkeypatch.chdir(tmp_path)
+    ck = tmp_path / "ck.json"
+    kw = dict(free=FREE, budget=40, popsize=5, seed=5, workers=1)
+    whole = tune(["man/sway.csv"], progress=False, **kw)
+    with pytest.raises(TuningInterrupted):
+        tune(["man/sway.csv"], progress=_interrupt_at(2), checkpoint=ck, **kw)
+    saved = ck.read_text()
+    for spelt in ("./man/sway.csv", str(tmp_path / "man" / "sway.csv")):
+        ck.write_text(saved)
+        resumed = tune([spelt], progress=False, checkpoint=ck, resume=True, **kw)
+        assert resumed.params == whole.params and resumed.evaluations == whole.evaluations
+        assert resumed.tuning == [spelt]
+    # Another motion, and another seed: refused, naming what was recorded and what is asked now.
+    ck.write_text(saved)
+    with pytest.raises(InputError, match=r"other options: the tuning maneuvers \(--maneuvers, --held-out\) "
+                                         r'\(recorded \["man/sway.csv"\], now \["man/surge.csv"\]\); '
+                                         r"the seed \(--seed\) \(recorded 5, now 6\); resume with the same"):
+        tune(["man/surge.csv"], progress=False, checkpoint=ck, resume=True, **dict(kw, seed=6))
+    with pytest.raises(InputError, match=r"the parameters searched.*\(fixed.sway.hp_omega: recorded absent, now 0.4; "
+                                         r"free.sway.hp_omega: recorded \[.*\], now absent; "):
+        tune(["man/sway.csv"], progress=False, checkpoint=ck, resume=True, **dict(kw, free=FREE[:1],
+                                                                                   fixed={"sway.hp_omega": 0.4}))
+    assert ck.read_text() == saved
+
+
+def test_an_interrupted_cli_tune_says_how_to_resume_on_the_command_line(tmp_path, monkeypatch, capsys):
+    # "run again with resume=True (cueing tune --resume)": the library's argument, to a user of the command.
+    from cueing.tuning import driver
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(driver, "_evaluate_all", interrupt)
+    argv = ["--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(tmp_path / "tune"), "--quiet"]
+    assert tune_command(_args(*argv)) == 130
+    err = capsys.readouterr().err
+    assert "run the same command again with --resume to evaluate its result" in err and "resume=True" not in err
+    with pytest.raises(TuningInterrupted, match=r"run again with resume=True to evaluate") as stop:
+        tune(SMALL, free=FREE, budget=10, popsize=5, checkpoint=tmp_path / "ck.json", **QUIET)
+    assert "--resume" not in str(stop.value)
 
 
 # ---------------------------------------------------------------------- bad input
@@ -460,6 +586,59 @@ def test_cli_writes_params_result_and_report(tmp_path, capsys):
     assert (out / "checkpoint.json").read_text() == "{not json"
 
 
+def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
+    # cueing tune had no --head: its parameters held for the default head only (with another,
+    # cueing run --head=... made the limiter act).
+    from cueing import maneuvers
+    from cueing.cli import main
+    from cueing.evaluation import evaluate
+    from platforms import SustainedForceSeat
+
+    out = tmp_path / "tune"
+    argv = ["tune", "--maneuvers", "seed-lateral-aircraft", "--budget", "10", "--popsize", "5", "--workers", "1",
+            "--free", "sway.gain", "--out", str(out), "--quiet"]
+    assert main(argv + ["--head", "-0.3,0.1,-0.8"]) == 0  # a negative first value, as cueing run takes it
+    printed = capsys.readouterr().out
+    result = TuneResult.load(out)
+    assert result.options["head_position"] == [-0.3, 0.1, -0.8]
+    motion = maneuvers.load("seed-lateral-aircraft")
+
+    def cost(params, head):
+        washout = ClassicalWashout(params, PLATFORM, motion.dt, SustainedForceSeat(), head_position=head)
+        return evaluate(washout, motion, PLATFORM, head_position=head).cost.total
+
+    name = "seed-lateral-aircraft"
+    assert result.after[name]["total"] == pytest.approx(cost(result.params, (-0.3, 0.1, -0.8)), rel=1e-9)
+    assert result.after[name]["total"] != pytest.approx(cost(result.params, (0.0, 0.0, -1.0)), rel=1e-6)
+    assert f"cueing run --params {out}/params.toml --head=-0.3,0.1,-0.8" in printed
+    assert "run them with `--head=-0.3,0.1,-0.8`" in (out / "report.md").read_text()
+    # The default head is the library's; a bad one is cueing run's error, before any work.
+    assert _args().head == (0.0, 0.0, -1.0)
+    for bad, why in (("1,2", "expected three finite numbers X,Y,Z in metres, got '1,2'"),
+                     ("0,0,-1000", "not millimetres")):
+        with pytest.raises(SystemExit):
+            main(argv + ["--out", str(tmp_path / "bad"), "--head", bad])
+        err = capsys.readouterr().err
+        assert "argument --head: expected" in err and why in err and "Traceback" not in err
+    assert not (tmp_path / "bad").exists()
+
+
+def test_cli_says_a_dropped_maneuver_plainly(tmp_path, capsys):
+    # It was Python's UserWarning, with "cli.py:208" and the source line of the call.
+    from cueing.io import write_motion
+
+    write_motion(tmp_path / "surge.csv", SURGE)
+    write_motion(tmp_path / "sway.csv", SWAY)
+    argv = ["--maneuvers", str(tmp_path / "surge.csv"), str(tmp_path / "sway.csv"), "--budget", "10", "--popsize",
+            "5", "--workers", "1", "--free", "sway.gain", "--bound", "surge.hp_omega=0.2:0.3", "--fix", "surge.gain=1",
+            "--fix", "surge.hp_omega_b=0", "--out", str(tmp_path / "tune"), "--quiet", "--drop-infeasible"]
+    assert tune_command(_args(*argv)) == 0
+    err = capsys.readouterr().err
+    assert f"cueing tune: warning: dropping {tmp_path / 'surge.csv'} from the tuning maneuvers: even the most" in err
+    assert "UserWarning" not in err and ".py:" not in err and "warnings.warn" not in err
+    assert TuneResult.load(tmp_path / "tune").tuning == [str(tmp_path / "sway.csv")]
+
+
 def test_ctrl_c_just_after_the_results_are_saved_says_they_are(tmp_path, monkeypatch, capsys):
     # The Ctrl-C of the test below once came after result.json was in place but before the CLI had
     # noted it: "its files were not written", about files that were.
@@ -604,6 +783,49 @@ def test_the_table_names_the_channel_whose_reversal_helps_the_held_out_most(smal
     same = dict(costs, **{"sway-doublet": after})
     assert "put back" not in dataclasses.replace(split, attribution={
         "sway": {"parameters": FREE, "costs": same, "outside_envelope": []}}).table()
+
+
+def test_a_channel_is_put_back_only_to_values_the_tune_allows(tmp_path):
+    # The built-in tilt rate limit (3 deg/s) is above the 2-deg/s canal threshold the tune holds
+    # it below: "tilt channel put back to its start values" scored a set the tune refuses, and
+    # advertised its gain (6.9 -> 13.5 %), which --fix tilt.rate_limit=0.05236 could not give.
+    import dataclasses
+
+    from cueing.evaluation import evaluate
+    from cueing.tuning.report import write_report
+
+    result = tune(SMALL, free=["sway.gain", "sway.stiffening_excursion", "tilt.rate_limit"], budget=12, popsize=6,
+                  seed=1, **QUIET)
+    # No stiffening (inf) is outside the search's bounds but a value the tune takes fixed: put back as it is.
+    assert result.attribution["sway"]["values"]["sway.stiffening_excursion"] == math.inf
+    assert result.attribution["sway"]["clipped"] == {}
+    bound = result.space["free"]["tilt.rate_limit"][1]
+    assert bound == pytest.approx(math.radians(2.0)) and ClassicalParams().tilt.rate_limit > bound
+    entry = result.attribution["tilt"]
+    assert entry["values"] == {"tilt.rate_limit": bound}
+    assert entry["clipped"] == {"tilt.rate_limit": [ClassicalParams().tilt.rate_limit, bound]}
+
+    def cost(rate, name):
+        params = dataclasses.replace(result.params, tilt=dataclasses.replace(result.params.tilt, rate_limit=rate))
+        return evaluate(ClassicalWashout(params, PLATFORM, DT), SMALL[name], PLATFORM).cost.total
+
+    for name in SMALL:
+        assert entry["costs"][name] == pytest.approx(cost(bound, name), rel=1e-9)
+        assert entry["costs"][name] != pytest.approx(cost(ClassicalParams().tilt.rate_limit, name), rel=1e-6)
+    # Said wherever the gain is shown: the table's line and the report's section.
+    split = dataclasses.replace(result, tuning=["surge-hold"], held_out=["sway-doublet"])
+    costs = dict(entry["costs"], **{"sway-doublet": 0.5 * min(split.before["sway-doublet"]["total"],
+                                                               split.after["sway-doublet"]["total"])})
+    helps = dataclasses.replace(split, attribution={"tilt": dict(entry, costs=costs, outside_envelope=[])})
+    assert (f"tilt channel put back to its start values, with tilt.rate_limit at its bound {bound:.4g} (start "
+            f"{ClassicalParams().tilt.rate_limit:.4g}, which the tune refuses) (the largest held-out") in helps.table()
+    text = write_report(helps, tmp_path, motions=SMALL).read_text()
+    assert f"| tilt.rate_limit {bound:.4g} (start 0.05236) |" in text and "0.05236 (refused by the tune)" in text
+    # A result saved before the clip scored the start itself: never advertised, marked in the report.
+    old = {"parameters": entry["parameters"], "costs": costs, "outside_envelope": []}
+    unclipped = dataclasses.replace(split, attribution={"tilt": old})
+    assert unclipped.attribution_figures()[0]["allowed"] is False and "put back" not in unclipped.table()
+    assert "scored with a start value the tune refuses" in write_report(unclipped, tmp_path, motions=SMALL).read_text()
 
 
 def test_process_pool_and_dask_give_the_serial_result(small_tune):

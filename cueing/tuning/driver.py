@@ -21,8 +21,9 @@ from cueing.tuning import backends
 from cueing.tuning.objective import (DEFAULT_MARGIN, MPC_MARGIN, Context, envelope_use, evaluation,
                                      limited_samples, make_washout, score_params)
 from cueing.tuning.result import TuneResult, summarise
-from cueing.tuning.search import Progress, Search, TuningInterrupted, read_checkpoint
-from cueing.tuning.space import CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, get, with_values
+from cueing.tuning.search import Progress, Search, interrupted, read_checkpoint
+from cueing.tuning.space import (CATALOGUE, CLASSICAL, MPC, ParameterSpace, family_named, family_of, fixable, get,
+                                 with_values)
 from platforms import StewartPlatform, SustainedForceSeat, load_platform
 
 #: Maneuvers ``cueing tune`` fits to by default: every built-in maneuver but the held-out ones.
@@ -237,28 +238,41 @@ def _evaluate_all(ctx: Context, params) -> dict:
     return out
 
 
-def _attribution(ctx: Context, start, tuned, free) -> dict:
+def _attribution(ctx: Context, start, tuned, space: ParameterSpace) -> dict:
     """What each channel's tuning does: every maneuver's cost with that channel's free parameters
-    put back to their start values and the rest as tuned.
+    put back to their start values and the rest as tuned; a start value the tune refuses is put
+    back clipped into the tune's bounds instead.
 
-    ``{channel: {"parameters": [names], "costs": {maneuver: total}, "outside_envelope": [maneuvers
-    whose request leaves the margin or needs the limiter]}}``, over the classical washout's
-    channels (surge ... yaw, tilt). A channel whose reversal raises the held-out cut is one where
-    the tune trades the held-out maneuvers for the tuning ones. Empty for the MPC: a weight's
-    reversal costs an MPC run per maneuver, minutes on the default maneuvers.
+    ``{channel: {"parameters": [names], "values": {name: value put back}, "clipped": {name: [start
+    value, value put back]}, "costs": {maneuver: total}, "outside_envelope": [maneuvers whose request
+    leaves the margin or needs the limiter]}}``, over the classical washout's channels (surge ...
+    yaw, tilt). The clip keeps every set scored one the tune allows (:func:`fixable`): the built-in
+    tilt rate limit (3 deg/s) is above the pilot's canal threshold the tune holds it below, and a
+    gain measured with it could not be had with ``--fix``. (An unlimited ``inf`` start may be fixed:
+    kept.) A channel whose reversal raises the held-out cut is one where the tune trades the
+    held-out maneuvers for the tuning ones. Empty for the MPC: a weight's reversal costs an MPC run
+    per maneuver, minutes on the default maneuvers.
     """
     if family_of(tuned) is not CLASSICAL:
         return {}
+    bounds = dict(zip(space.free, zip(space.lower.tolist(), space.upper.tolist())))
     channels: dict = {}
-    for name in free:
+    for name in space.free:
         channels.setdefault(name.split(".")[0], []).append(name)
     out = {}
     for channel, names in channels.items():
-        record = score_params(ctx, with_values(tuned, {n: get(start, n) for n in names}), need_costs=True)
+        values, clipped = {}, {}
+        for n in names:
+            values[n] = value = get(start, n)
+            if not fixable(n, value, space.tilt_rate_max):
+                lo, hi = bounds[n]
+                values[n] = min(max(value, lo), hi)
+                clipped[n] = [value, values[n]]
+        record = score_params(ctx, with_values(tuned, values), need_costs=True)
         outside = [m for m, use, limited in zip(ctx.names, record.use, record.limited)
                    if use > 1.0 - ctx.margin or limited]
-        out[channel] = {"parameters": names, "costs": dict(zip(ctx.names, map(float, record.costs))),
-                        "outside_envelope": outside}
+        out[channel] = {"parameters": names, "values": values, "clipped": clipped,
+                        "costs": dict(zip(ctx.names, map(float, record.costs))), "outside_envelope": outside}
     return out
 
 
@@ -281,7 +295,7 @@ def _unreachable(ctx: Context) -> dict:
     params = ctx.space.params(ctx.space.conservative())
     out = {}
     for name, motion in zip(ctx.names, ctx.motions):
-        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat)
+        washout = make_washout(params, ctx.platform, motion.dt, ctx.seat, head_position=ctx.head_position)
         washout.run_with_seat(motion)
         use, kind, report = envelope_use(ctx.platform, motion.t, washout.last_desired_pose)
         if use > 1.0 - ctx.margin:
@@ -482,17 +496,18 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
     try:  # seconds more, after a search of minutes that is finished and saved
         before = _evaluate_all(all_ctx, start)
         after = _evaluate_all(all_ctx, tuned)
-        attribution = _attribution(all_ctx, start, tuned, space.free)
+        attribution = _attribution(all_ctx, start, tuned, space)
     except KeyboardInterrupt:
-        where = (f"the finished search is in the checkpoint {checkpoint}; run again with resume=True "
-                 "(cueing tune --resume) to evaluate its result without searching again" if checkpoint is not None
+        where = (f"the finished search is in the checkpoint {checkpoint}; {{resume}} to evaluate its result "
+                 "without searching again" if checkpoint is not None
                  else "no checkpoint was asked for, so the search is lost")
-        raise TuningInterrupted(f"interrupted after the search, while evaluating its result; {where}", checkpoint,
-                                search.generation, search.evaluations) from None
+        raise interrupted(f"interrupted after the search, while evaluating its result; {where}", checkpoint,
+                          search.generation, search.evaluations) from None
     objective_before = float(np.mean([before[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
                                       for k, n in enumerate(names)]))
     objective_after = float(np.mean([after[n]["total"] / ctx.reference[k] if ctx.reference[k] > 0 else 1.0
                                      for k, n in enumerate(names)]))
+    session_s = time.perf_counter() - t_start
     backend_name = backend.name + ("" if backend.name == "serial" else f" ({backend.workers} workers)")
     return TuneResult(
         params=tuned, start=start, tuning=names, held_out=h_names, before=before, after=after,
@@ -508,7 +523,11 @@ def tune(maneuvers=None, held_out=None, platform="hexapod-1.2m", *, filter: str 
                  "head_position": [float(v) for v in common["head_position"]],
                  "pilot": _settings(pilot.params), "weights": _settings(weights),
                  "seat": None if seat is None else _settings(seat.params),
-                 "resumed_from_generation": None if resume_state is None else int(resume_state["generation"])},
-        elapsed_s=round(time.perf_counter() - t_start, 3), status=search.stopped or "finished",
+                 "resumed_from_generation": None if resume_state is None else int(resume_state["generation"]),
+                 "time_limit": time_limit, "sessions": search.sessions,
+                 # the sessions before a resume: their search, as their checkpoints recorded (None: not recorded)
+                 "earlier_sessions_s": None if search.earlier_s is None else round(search.earlier_s, 3),
+                 "elapsed_this_session_s": round(session_s, 3)},
+        elapsed_s=round(session_s + (search.earlier_s or 0.0), 3), status=search.stopped or "finished",
         attribution=attribution)
 

@@ -148,10 +148,19 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
 
     f = result.figures()
     lines = [f"# Washout tune for {platform.name}", ""]
+    stop = f" ({result.stop_text()})" if result.stop_text() else ""  # "time limit (the time limit of 6 s ...)"
     lines += [f"{result.title} tuned over {len(result.tuning)} maneuvers ({len(result.held_out)} held out), "
-              f"{result.evaluations} evaluations in {result.generations} DE generations and a polish, "
-              f"seed {result.seed}, {result.elapsed_s:.0f} s ({result.options.get('backend', '')}). "
-              f"Status: {result.status}; tuned parameters {'feasible' if result.feasible else 'NOT feasible'}.", ""]
+              f"{result.search_text()}, seed {result.seed}, {result.time_text()} "
+              f"({result.options.get('backend', '')}). Status: {result.status}{stop}; tuned parameters "
+              f"{'feasible' if result.feasible else 'NOT feasible'}.", ""]
+    from cueing.felt_motion import DEFAULT_HEAD_POSITION
+    from cueing.tuning.cli import head_option
+
+    head = result.options.get("head_position", list(DEFAULT_HEAD_POSITION))
+    lines += [f"Pilot's head at {', '.join(f'{v:.4g}' for v in head)} m in the platform frame"
+              + (" (the default)" if not head_option(result) else
+                 f"; the parameters hold for this head: run them with `{head_option(result).strip()}`")
+              + ". With another head the tilt and the felt motion differ, and the limiter may act.", ""]
     lines += ["## Figures", "",
               "| set | maneuvers | mean cut of the perception error | raw total before | raw total after | "
               "raw cut | envelope violations before / after |", "|---|---|---|---|---|---|---|"]
@@ -186,22 +195,33 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
         f_all = result.figures()
         lines += ["", "## What each channel's tuning does", "",
                   "The mean cut with one channel's free parameters put back to their start values and the rest "
-                  "as tuned. A channel whose reversal lowers the tuning cut but raises the held-out one is where "
-                  "the tune trades the held-out maneuvers for the tuning ones; fixing it (`--fix`) or adding "
+                  "as tuned; a start value the tune refuses (the built-in tilt rate limit, above the pilot's "
+                  "canal threshold) is put back to its bound instead, as the last column says. A channel whose "
+                  "reversal lowers the tuning cut but raises the held-out one is where the tune trades the "
+                  "held-out maneuvers for the tuning ones; fixing it (`--fix`, at the values put back) or adding "
                   "maneuvers like the held-out ones to the tuning set are the remedies.", "",
-                  "| channel put back | tuning mean cut | held-out mean cut | outside the envelope |", "|---|---|---|---|",
+                  "| channel put back | tuning mean cut | held-out mean cut | outside the envelope | refused start "
+                  "values put back at the bound |", "|---|---|---|---|---|",
                   f"| none (as tuned) | {100 * f_all['tuning']['mean_cut']:.1f} % | "
-                  + (f"{100 * f_all['held_out']['mean_cut']:.1f} %" if "held_out" in f_all else "-") + " | none |"]
+                  + (f"{100 * f_all['held_out']['mean_cut']:.1f} %" if "held_out" in f_all else "-") + " | none | - |"]
         for row in result.attribution_figures():
             held = f"{100 * row['held_out']:.1f} %" if result.held_out else "-"
             outside = ", ".join(_short(n, 30) for n in row["outside_envelope"]) or "none"
-            lines.append(f"| {row['channel']} | {100 * row['tuning']:.1f} % | {held} | {outside} |")
+            if not row["allowed"]:  # a result saved before the clip
+                clipped = "not clipped: scored with a start value the tune refuses"
+            else:
+                clipped = ", ".join(f"{n} {used:.4g} (start {value:.4g})"
+                                    for n, (value, used) in row["clipped"].items()) or "none"
+            lines.append(f"| {row['channel']} | {100 * row['tuning']:.1f} % | {held} | {outside} | {clipped} |")
     lines += ["", "## Parameters", "", "| parameter | start | tuned | bounds |", "|---|---|---|---|"]
-    from cueing.tuning.space import get
+    from cueing.tuning.space import family_of, fixable, get
 
     for name, (lo, hi) in result.space["free"].items():
         flag = result.options.get("at_bounds", {}).get(name)
-        lines.append(f"| {name} | {get(result.start, name):.4g} | {get(result.params, name):.4g}"
+        value = get(result.start, name)
+        outside = "" if fixable(name, value, result.space.get("tilt_rate_max", math.radians(2.0)),
+                                family_of(result.start)) else " (refused by the tune)"
+        lines.append(f"| {name} | {value:.4g}{outside} | {get(result.params, name):.4g}"
                      f"{' (at ' + flag + ' bound)' if flag else ''} | {lo:.4g} .. {hi:.4g} |")
     fixed = ", ".join(f"{n} = {v:.4g}" for n, v in result.space["fixed"].items())
     lines += ["", f"Fixed: {fixed or 'none'}.", ""]

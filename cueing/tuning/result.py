@@ -66,6 +66,8 @@ class TuneResult:
     options : dict
         Platform, budget, population, margin, workers/backend, dropped maneuvers.
     elapsed_s : float
+        Seconds the tune took, over every session of a resumed one (the earlier sessions' search as
+        their checkpoints recorded; ``options["elapsed_this_session_s"]`` the last session's).
     status : str
         ``"finished"``, ``"time limit"``.
     optimum : dict or None
@@ -136,18 +138,67 @@ class TuneResult:
         return out
 
     def attribution_figures(self) -> list[dict]:
-        """Per channel put back to its start values: the mean cut on the tuning and the held-out
-        maneuvers (against the start, as :meth:`figures`) and the maneuvers then outside the envelope."""
+        """Per channel put back to its start values (one the tune refuses clipped into its bounds):
+        the mean cut on the tuning and the held-out maneuvers (against the start, as :meth:`figures`),
+        the maneuvers then outside the envelope, ``clipped`` (``{name: [start value, value put
+        back]}``) and ``allowed``: False for a result saved before the clip whose channel was scored
+        with a start value the tune refuses."""
+        from cueing.tuning.space import fixable, get
+
         rows = []
+        rate_max = self.space.get("tilt_rate_max", math.radians(2.0))
         for channel, entry in self.attribution.items():
             costs = entry["costs"]
-            row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"])}
+            if "values" in entry:
+                clipped, allowed = dict(entry.get("clipped", {})), True
+            else:  # written before the clip: the start values as they were
+                clipped = {}
+                allowed = all(fixable(n, get(self.start, n), rate_max) for n in entry["parameters"])
+            row = {"channel": channel, "outside_envelope": list(entry["outside_envelope"]), "clipped": clipped,
+                   "allowed": allowed}
             for label, names in (("tuning", self.tuning), ("held_out", self.held_out)):
                 ratios = [costs[n] / self.before[n]["total"] if self.before[n]["total"] > 0 else 1.0
                           for n in names if n in costs]
                 row[label] = 1.0 - float(np.mean(ratios)) if ratios else math.nan
             rows.append(row)
         return rows
+
+    def search_text(self) -> str:
+        """"840 evaluations in 44 DE generations and a polish of 9 iterations", and why there was
+        no polish when there was none."""
+        polish = sum(h.get("phase") == "polish" for h in self.history)
+        if polish:
+            cut = ", cut short by the time limit" if self.status == "time limit" else ""
+            how = f"a polish of {polish} iteration{'s' if polish > 1 else ''}{cut}"
+        elif self.status == "time limit":
+            how = "no polish (the time limit stopped the search before it)"
+        elif not self.feasible:
+            how = "no polish (no feasible point to polish)"
+        elif self.options.get("polish") == 0:
+            how = "no polish (none asked for)"
+        else:
+            how = "no polish"
+        return f"{self.evaluations} evaluations in {self.generations} DE generations and {how}"
+
+    def time_text(self) -> str:
+        """"95 s", or for a resumed tune "130 s over 2 sessions (35 s this one)"."""
+        sessions = self.options.get("sessions", 1)
+        if sessions <= 1:
+            return f"{self.elapsed_s:.0f} s"
+        this = self.options.get("elapsed_this_session_s", self.elapsed_s)
+        if self.options.get("earlier_sessions_s") is None:
+            return f"{this:.0f} s this session (session {sessions}; the earlier sessions' time was not recorded)"
+        return f"{self.elapsed_s:.0f} s over {sessions} sessions ({this:.0f} s this one)"
+
+    def stop_text(self) -> str:
+        """Why the search stopped short of its budget ("" when it did not)."""
+        if self.status != "time limit":
+            return ""
+        limit = self.options.get("time_limit")
+        limit = f" of {limit:g} s" + (" (this session's)" if self.options.get("sessions", 1) > 1 else "") \
+            if limit is not None else ""
+        return (f"the time limit{limit} stopped the search after {self.evaluations} of the budget's "
+                f"{self.options.get('budget', '?')} evaluations: the result depends on the machine")
 
     def table(self) -> str:
         """Before/after per maneuver, fixed width."""
@@ -163,11 +214,13 @@ class TuneResult:
             lines.append(f"{label:<9} mean cut {100 * f['mean_cut']:5.1f} %   raw total {f['raw_total_before']:.4g} -> "
                          f"{f['raw_total_after']:.4g} ({100 * f['raw_total_cut']:.1f} %)   envelope violations "
                          f"{f['violations_before']} -> {f['violations_after']}")
-        rows = [r for r in self.attribution_figures() if self.held_out and not r["outside_envelope"]]
+        rows = [r for r in self.attribution_figures()
+                if self.held_out and not r["outside_envelope"] and r["allowed"]]
         best = max(rows, key=lambda r: r["held_out"], default=None)
         figures = self.figures()
         if best is not None and best["held_out"] > figures["held_out"]["mean_cut"] + 0.01:
-            lines.append(f"{best['channel']} channel put back to its start values (the largest held-out gain): "
+            lines.append(f"{best['channel']} channel put back to its start values{clip_note(best['clipped'])} "
+                         f"(the largest held-out gain): "
                          f"held-out {100 * figures['held_out']['mean_cut']:.1f} % -> {100 * best['held_out']:.1f} %, "
                          f"tuning {100 * figures['tuning']['mean_cut']:.1f} % -> {100 * best['tuning']:.1f} %; "
                          "see the report")
@@ -226,6 +279,15 @@ class TuneResult:
                        filter=d.get("filter", "classical"), attribution=d.get("attribution", {}))
         except KeyError as error:
             raise InputError(f"{path}: tune result without {error}") from None
+
+
+def clip_note(clipped: dict) -> str:
+    """", with tilt.rate_limit at its bound 0.03491 (start 0.05236, which the tune refuses)" for
+    ``{name: [start value, value put back]}``; "" when nothing was clipped."""
+    if not clipped:
+        return ""
+    parts = ", ".join(f"{n} at its bound {used:.4g} (start {value:.4g}" for n, (value, used) in clipped.items())
+    return f", with {parts}, which the tune refuses)"
 
 
 def _short(name: str, width: int = 30) -> str:

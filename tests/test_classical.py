@@ -476,6 +476,9 @@ def test_numpy_numbers_are_taken_as_floats_and_saved(tmp_path):
     ("[surge]\nbreak = 1.0\n", r"surge.break: unknown key"),
     ("[wobble]\ngain = 1.0\n", r"wobble: unknown key"),
     ("[tilt]\nangle_limit = 2.0\n", r"tilt.angle_limit: expected below pi/2"),
+    # 3 meant as deg/s (user trial): 172 deg/s, no tilt rate limit at all.
+    ("[tilt]\nrate_limit = 3\n", r"tilt.rate_limit: expected at most 0.5 rad/s \(28.6 deg/s; .*a value in deg/s\?\), "
+                                  r"got 3"),
     ("[tilt\n", r"not valid TOML"),
     # A quoted number or a bool is a typo, not a number (it once built, and step() then raised).
     ('[surge]\ngain = "0.5"\n', r"surge.gain: expected a number, got '0.5'"),

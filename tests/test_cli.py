@@ -81,6 +81,16 @@ def test_a_reader_that_leaves_early_loses_nothing_and_sees_no_traceback(tmp_path
         assert [p.stat().st_size > 0 for p in out.glob(f"{name}*")] == [True], name
 
 
+def test_python_dash_m_cueing_is_the_cueing_command():
+    # It had no __main__: "No module named cueing.__main__", status 1.
+    listed = subprocess.run([sys.executable, "-m", "cueing", "maneuvers", "list"], capture_output=True, text=True,
+                            timeout=300)
+    assert listed.returncode == 0 and "jsbsim-737-dutch-roll" in listed.stdout, listed.stderr
+    bad = subprocess.run([sys.executable, "-m", "cueing", "run", "--maneuver", "nope"], capture_output=True, text=True,
+                         timeout=300)
+    assert bad.returncode == 2 and bad.stderr.startswith("cueing: error: --maneuver"), bad.stderr
+
+
 def test_the_tunes_own_module_entry_is_cueing_tune(tmp_path):
     # `python -m cueing.tuning.cli` (what bench_tuning runs) handles a user's mistake and a reader
     # that leaves early as `cueing tune` does: before it had its own handler, the closed pipe

@@ -57,6 +57,9 @@ MAX_BREAK_FREQUENCY = 1000.0
 MAX_DAMPING = 100.0
 MIN_EXCURSION = 1e-4
 MIN_TILT_ACCELERATION = 1e-4
+#: Largest tilt rate limit [rad/s] (28.6 deg/s): tilt coordination is kept near the 2-3 deg/s
+#: rotation threshold, so a limit of 3 is one in deg/s (172 deg/s read as rad/s, no limit at all).
+MAX_TILT_RATE = 0.5
 _MAXIMA = {"hp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_omega_b": (MAX_BREAK_FREQUENCY, "rad/s"),
            "lp_omega": (MAX_BREAK_FREQUENCY, "rad/s"), "hp_zeta": (MAX_DAMPING, "-"), "lp_zeta": (MAX_DAMPING, "-")}
 
@@ -252,6 +255,10 @@ class TiltChannel:
         _store_float(self, "acceleration_limit", a)
         if self.angle_limit >= math.pi / 2:
             raise InputError(f"{name}.angle_limit: expected below pi/2 rad, got {self.angle_limit!r}")
+        if self.rate_limit > MAX_TILT_RATE:
+            raise InputError(f"{name}.rate_limit: expected at most {MAX_TILT_RATE:g} rad/s "
+                             f"({math.degrees(MAX_TILT_RATE):.1f} deg/s; tilt coordination stays near the 2-3 deg/s "
+                             f"rotation threshold: a value in deg/s?), got {self.rate_limit!r}")
 
 
 #: What the sustained-force seat can be driven by (``ClassicalWashout(seat_drive=...)``).

@@ -309,7 +309,12 @@ class MPCWashout:
     pilot : Pilot, optional
         The perception model of the prediction and of the reference (default ``Pilot()``).
     dt : float
-        Sample time [s] of ``step`` and of the maneuvers given to ``run``, 1e-5 to 0.1 s.
+        Sample time [s] of ``step`` and of the maneuvers given to ``run``, 1e-5 to 0.1 s. A step
+        takes about as long at any dt (measured on the 2-core machine, idle: median 1.6 / 1.4 /
+        1.5 / 1.4 ms and p99 3.4 / 3.4 / 2.9 / 2.5 ms at 0.01 / 0.005 / 0.002 / 0.001 s; 9-16 ms
+        with the machine loaded), so the MPC is a real-time filter at 100-200 Hz, not at 1 kHz:
+        past its ``time_limit`` a sample falls back (``stats``), with no mark on the command.
+        Step it at 100 Hz and interpolate (``cueing serve --filter-rate``).
     horizon : float, optional
         Prediction horizon [s] (rounded to whole samples); at least 2 s is the intended use.
         Default :data:`CAUSAL_HORIZON` (2 s), with preview :data:`PREVIEW_HORIZON` (3 s). The
@@ -334,8 +339,11 @@ class MPCWashout:
         OSQP gets what is left once the step has built the QP, for its update (the
         refactorisation after a Jacobian refresh counts) and its iterations; past it, or with less
         than ``MIN_SOLVE_TIME`` left, the sample falls back. So a step takes about ``time_limit``
-        plus what follows the solve (a few tenths of a millisecond), however slow the part before
-        it was. (Until December 2026 the budget was OSQP's alone, and the step's own work came on
+        plus what follows the solve (a few tenths of a millisecond), or the part before the solve
+        and a fallback when that part alone is slower. The budget is wall-clock: the commands
+        depend on the machine's load (on the same input, 8.6 mm apart between two runs); a large
+        one (``time_limit=1.0``, as the tuner and the ratio table use) makes them repeatable.
+        (Until December 2026 the budget was OSQP's alone, and the step's own work came on
         top: the slowest steps of the 737 turbulence took 4.5-5.4 ms of CPU with 3 ms.)
     max_iter : int
         OSQP's iteration cap per sample.

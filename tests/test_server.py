@@ -778,6 +778,9 @@ def test_an_external_filter_that_cannot_start_leaves_nothing_behind(tmp_path):
 
 def test_the_serve_commands_filter_option(capsys):
     parser = _parser()
+    # Its help said "on the stream protocol, as cueing omct runs it": omct runs the batch protocol.
+    text = " ".join(parser.format_help().split())
+    assert "stream protocol: a '# cueing stream 1: dt_s=...' line" in text and "omct use the batch protocol" in text
     for name in ("classical", "mpc", "external:./my_filter --gain 0.5"):
         assert parser.parse_args(["--filter", name]).filter == name
     for bad in ("bogus", "external:", "external:  "):

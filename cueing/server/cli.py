@@ -50,8 +50,11 @@ def add_serve_arguments(parser) -> None:
                              "(default: fg-native://127.0.0.1:5502)")
     parser.add_argument("--filter", type=_filter_name, default="classical",
                         help="washout filter: classical (the default), mpc, or external:COMMAND (a team's own "
-                             "program on the stream protocol, as cueing omct runs it; started before the session, "
-                             "and a step that takes over 50 ms fails it: the session fades to neutral)")
+                             "program on the stream protocol: a '# cueing stream 1: dt_s=...' line and the motion "
+                             "header in, the pose header out, then a pose line for each sample line, see "
+                             "cueing.scoring.blackbox; cueing run and omct use the batch protocol instead; started "
+                             "before the session, and a step that takes over 50 ms fails it: the session fades to "
+                             "neutral)")
     parser.add_argument("--params", help="filter parameter TOML file (default: the built-in defaults)")
     parser.add_argument("--platform", default="hexapod-1.2m", help="platform name or TOML file (default: hexapod-1.2m)")
     parser.add_argument("--output", default="udp://127.0.0.1:6000",

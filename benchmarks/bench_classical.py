@@ -38,12 +38,13 @@ def _step_detail(step_times) -> str:
 
 
 def run() -> list[Result]:
-    washout = ClassicalWashout()
+    # Stepped as fast as it goes, with no platform: real_time=False (the rate check, 0.7 us a call, is not timed).
+    washout = ClassicalWashout(real_time=False)
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s at 100 Hz, every channel moving
     step_times = _step_times(washout, motion)
     results = [Result("ClassicalWashout.step, 737 turbulence (p99)", float(np.percentile(step_times, 99) * 1e6),
                       "us", 50.0, _step_detail(step_times))]
-    tuned = ClassicalWashout(TUNED_KIND)
+    tuned = ClassicalWashout(TUNED_KIND, real_time=False)
     step_times = _step_times(tuned, motion)
     results.append(Result("ClassicalWashout.step, tuned kind (stiffening, pivot, accel. limit; p99)",
                           float(np.percentile(step_times, 99) * 1e6), "us", 50.0, _step_detail(step_times)))

@@ -35,7 +35,7 @@ def _step_times(washout, motion):
 
 def run() -> list[Result]:
     results = []
-    washout = MPCWashout(horizon=2.0, dt=0.01)
+    washout = MPCWashout(horizon=2.0, dt=0.01, real_time=False)  # stepped as fast as it goes: no platform
     motion = maneuvers.load("jsbsim-737-turbulence")  # 60 s, every channel moving
     wall, cpu = _step_times(washout, motion)
     s = washout.stats
@@ -49,7 +49,7 @@ def run() -> list[Result]:
     results.append(Result("MPCWashout.step real-time factor, worst sample", float(washout.dt / wall.max()), "x", None,
                           f"target >= 2 (p99: {washout.dt / np.percentile(wall, 99):.3g}x)"))
     # With preview (look-ahead studies; its default horizon is longer), no target of its own.
-    washout = MPCWashout(dt=0.01, preview=True)
+    washout = MPCWashout(dt=0.01, preview=True, real_time=False)
     wall, cpu = _step_times(washout, motion)
     s = washout.stats
     results.append(Result(f"MPCWashout.step with preview, {washout.horizon:g} s horizon, 737 turbulence (median)",

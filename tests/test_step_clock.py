@@ -1,6 +1,6 @@
-"""A filter's ``step`` called faster than once per dt is refused, from its time stamps and the real
-time of its calls (cueing.washout.step_clock); jitter, hiccups, pauses, slow motion, restarts of
-the stamps and recorded runs stepped through at full speed are not."""
+"""A filter's ``step`` called faster than once per dt of real time is refused, whatever its time
+stamps (cueing.washout.step_clock); jitter, hiccups, pauses and slow motion are not, nor a filter
+made for offline use (real_time=False) or its run."""
 
 import sys
 from pathlib import Path
@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cueing import InputError
+from cueing import HeadMotion, InputError
 from cueing.motion import STANDARD_GRAVITY
 from cueing.scoring.blackbox import CallableWashout, ExternalWashout
-from cueing.washout import ClassicalWashout, step_clock
+from cueing.washout import ClassicalParams, ClassicalWashout, step_clock
 from cueing.washout.mpc import MPCWashout
 from cueing.washout.step_clock import EARLY_CALLS, EARLY_RATIO, MIN_ADVANCE_RATIO, WINDOW, StepClock
 from platforms import PoseTrajectory, load_platform
@@ -64,24 +64,25 @@ def test_a_loop_at_ten_times_the_filter_rate_is_refused_at_its_eleventh_call(loo
     # speed limit. The first EARLY_CALLS calls are taken, the next is refused and so is every one after.
     loop_at(0.001)
     washout = ClassicalWashout(platform=PLATFORM)
-    stamps = 100.0 + 0.001 * np.arange(EARLY_CALLS + 10)
+    stamps = 100.0 + DT * np.arange(EARLY_CALLS + 10)  # it counts its own stamps, t += dt
     assert _refused_at(washout, stamps) == EARLY_CALLS
     for t in stamps[EARLY_CALLS + 1:EARLY_CALLS + 5]:
-        with pytest.raises(InputError, match=r"advanced t by 0.001 s a call on average, under 0.2 of the filter's "
-                                             r"dt = 0.01 s, and came 0.001 s apart in real time.*10 times faster.*"
-                                             r"dt=0.001"):
+        with pytest.raises(InputError, match=r"^t: the last 10 calls came 0.001 s apart on average in real time, "
+                                             r"under 0.2 of the filter's dt = 0.01 s.*10 times faster.*"
+                                             r"real_time=False"):
             washout.step(float(t), *PUSH)
 
 
 def test_a_refused_call_is_not_taken(loop_at):
     loop_at(0.001)
-    refused, twin = ClassicalWashout(platform=PLATFORM), ClassicalWashout(platform=PLATFORM)
-    stamps = 0.001 * np.arange(EARLY_CALLS + 1)
+    refused, twin = ClassicalWashout(platform=PLATFORM), ClassicalWashout(platform=PLATFORM, real_time=False)
+    stamps = DT * np.arange(EARLY_CALLS + 1)
     assert _refused_at(refused, stamps) == EARLY_CALLS
     for t in stamps[:EARLY_CALLS]:
         twin.step(float(t), *PUSH)
-    # A stamp a second later lifts the window's mean over the line: both take it, from the same state.
-    a, b = refused.step(float(stamps[-1]) + 1.0, *PUSH), twin.step(float(stamps[-1]) + 1.0, *PUSH)
+    # A call a second later lifts the window's mean over the line: both take it, from the same state.
+    step_clock._CLOCK.now += 1.0
+    a, b = refused.step(float(stamps[-1]), *PUSH), twin.step(float(stamps[-1]), *PUSH)
     assert np.array_equal(a.pose, b.pose) and a.seat_load_g == b.seat_load_g
     assert np.any(a.pose != 0.0)
 
@@ -89,24 +90,21 @@ def test_a_refused_call_is_not_taken(loop_at):
 @pytest.mark.parametrize("ratio, refused_at", [(0.15, EARLY_CALLS), (0.25, WINDOW), (0.45, WINDOW), (0.55, None),
                                                (1.0, None), (3.0, None)])
 def test_the_lines_are_a_fifth_of_dt_over_ten_calls_and_half_over_fifty(ratio, refused_at):
-    # A loop 1 / ratio times the filter's rate, its stamps in real time.
+    # A loop 1 / ratio times the filter's rate; its stamps say nothing (they count dt a call).
     assert (EARLY_RATIO, MIN_ADVANCE_RATIO) == (0.2, 0.5)
     clock = StepClock(DT, clock=Loop(ratio * DT))
-    assert _refused_at(clock, ratio * DT * np.arange(200)) == refused_at
+    assert _refused_at(clock, DT * np.arange(200)) == refused_at
 
 
 def test_jitter_of_twice_dt_either_way_is_never_refused():
-    # A stamp (or a call) off by e in (-2 dt, 2 dt) moves a ten-call mean by under 4 dt / 10: at least 0.6 dt.
+    # A call off by e in (-2 dt, 2 dt) moves a ten-call mean by under 4 dt / 10: at least 0.6 dt.
     rng = np.random.default_rng(3)
     for jitter in (0.5, 1.0, 1.99):
-        stamps = DT * (np.arange(20000) + rng.uniform(-jitter, jitter, 20000))
         calls = np.sort(DT * (np.arange(20000) + rng.uniform(-jitter, jitter, 20000)))
-        assert _refused_at(StepClock(DT, clock=Loop(times=calls)), stamps) is None, jitter
-        assert _refused_at(StepClock(DT), stamps) is None, jitter  # and stepped through at full speed
-    # The worst case, alternately late and early, with every stamp still rising:
-    stamps = DT * (np.arange(2000) + np.where(np.arange(2000) % 2 == 0, 0.45, -0.45))
-    assert np.all(np.diff(stamps) > 0)
-    assert _refused_at(StepClock(DT, clock=Loop(0.0)), stamps) is None
+        assert _refused_at(StepClock(DT, clock=Loop(times=calls)), DT * np.arange(20000)) is None, jitter
+    # The worst case, alternately late and early:
+    calls = DT * (np.arange(2000) + np.where(np.arange(2000) % 2 == 0, 0.45, -0.45))
+    assert _refused_at(StepClock(DT, clock=Loop(times=calls)), DT * np.arange(2000)) is None
 
 
 def test_a_loop_that_keeps_real_time_is_not_refused_whatever_its_stamps():
@@ -115,47 +113,70 @@ def test_a_loop_that_keeps_real_time_is_not_refused_whatever_its_stamps():
     hiccups = DT * (k - np.clip(k % WINDOW - (WINDOW - 19), 0, None))  # held 19 calls of every 50
     slow_motion = 0.25 * DT * k  # a simulator's own time at a quarter of real time (once refused)
     coarse = np.floor(DT * k / 0.0156) * 0.0156  # held 1 or 2 calls, then 15.6 ms on
-    for stamps in (paused, hiccups, slow_motion, coarse):
+    constant, restarted, backwards = np.zeros(300), DT * (k % 5), -0.001 * k
+    for stamps in (paused, hiccups, slow_motion, coarse, constant, restarted, backwards):
         assert _refused_at(StepClock(DT, clock=Loop(DT)), stamps) is None
 
 
-def test_stamps_that_carry_no_rate_are_not_judged():
-    k = np.arange(300)
-    constant = np.zeros(300)  # t = 0 on every call
-    restarted = DT * (k % 5)  # a simulator time reset every 5 calls
-    backwards = -0.001 * k
-    for stamps in (constant, restarted, backwards):
-        assert _refused_at(StepClock(DT, clock=Loop(0.0001)), stamps) is None
+@pytest.mark.parametrize("stamps", [
+    DT * np.arange(3000),  # it counts its own stamps (t += dt): passed at any speed when the stamps were judged
+    np.floor(np.arange(3000) * 0.001 / 0.002) * 0.002,  # on a 2-ms clock
+    np.floor(np.arange(3000) * 0.001 * 30) / 30,  # stamped with a 30-Hz frame time (held 33 calls: a "pause")
+    np.zeros(3000),  # t = 0 on every call
+    np.floor(np.arange(3000) * 0.001),  # whole seconds
+    0.001 * (np.arange(3000) - np.arange(3000) // 10),  # sending every tenth frame twice
+], ids=["t += dt", "2-ms clock", "30-Hz frames", "t = 0", "whole seconds", "repeated frames"])
+def test_a_1_khz_loop_is_refused_at_its_eleventh_call_whatever_its_stamps(stamps):
+    # The stamps once decided: the first three passed (the legs at 10 times their speed limit), and so
+    # did stamps that stand still or jump.
+    assert _refused_at(StepClock(DT, clock=Loop(0.001)), stamps) == EARLY_CALLS
 
 
-def test_a_recorded_run_stepped_through_at_full_speed_is_not_refused():
-    # No platform moves at the speed of the loop: its stamps advance by dt a call (the real clock).
-    washout = ClassicalWashout(platform=PLATFORM)
-    assert _refused_at(washout, DT * np.arange(1000)) is None
+def test_offline_a_filter_made_with_real_time_false_and_run_are_not_checked(loop_at):
+    loop_at(0.001)  # a loop ten times faster than real time, with no platform
+    motion = HeadMotion(DT * np.arange(300), np.tile(PUSH[0], (300, 1)), np.tile(PUSH[1], (300, 1)))
+    offline = ClassicalWashout(platform=PLATFORM, real_time=False)
+    assert _refused_at(offline, motion.t) is None
+    assert _refused_at(offline.with_params(ClassicalParams()), motion.t) is None  # kept by with_params
+    checked = ClassicalWashout(platform=PLATFORM)
+    assert _refused_at(checked, motion.t) == EARLY_CALLS
+    run = checked.run(motion)
+    fresh = ClassicalWashout(platform=PLATFORM, real_time=False)
+    np.testing.assert_array_equal(run.pose, [fresh.step(float(t), *PUSH).pose for t in motion.t])
+    mpc = MPCWashout(PLATFORM, dt=DT, time_limit=1.0)
+    mpc.run(motion)  # steps itself, unchecked
+    assert _refused_at(mpc, motion.t, REST) == EARLY_CALLS  # and its step is checked again after
+    with pytest.raises(InputError, match=r"real_time: expected True or False, got 1"):
+        ClassicalWashout(platform=PLATFORM, real_time=1)
 
 
-@pytest.mark.parametrize("stamps, period", [
-    (np.floor(np.arange(3000) * 0.001 / 0.002) * 0.002, 0.001),  # a 1-kHz loop on a 2-ms clock
-    (np.floor(np.arange(3000) * 0.001 / 0.0156) * 0.0156, 0.001),  # ... on a 15.6-ms clock (held 15 or 16 calls)
-    (np.floor(np.arange(3000) * 0.001 * 30) / 30, 0.001),  # ... stamped with a 30-Hz frame time (held 33 calls)
-    (np.floor(np.arange(3000) * 0.0005 / DT) * DT, 0.0005),  # a 2-kHz loop with a 100-Hz frame time (held 20)
-    (0.001 * (np.arange(3000) - np.arange(3000) // 10), 0.001),  # a 1-kHz loop sending every tenth frame twice
-], ids=["2-ms clock", "15.6-ms clock", "30-Hz frames", "100-Hz frames at 2 kHz", "repeated frames"])
-def test_a_fast_loop_with_repeated_stamps_is_refused(stamps, period):
-    # Each repeat once restarted the count of rising stamps, and the check never ran (the 2-ms clock
-    # on the classical washout asked 4.1 times the leg speed limit and 79 times its acceleration
-    # limit); then a stamp held 20 calls or more was a pause that restarted the window, and the
-    # frame-time stamps were never judged (the legs at 10 times their speed limit).
-    at = _refused_at(StepClock(DT, clock=Loop(period)), stamps)
-    assert at is not None and at <= WINDOW + 35
+def test_the_server_steps_its_filter_on_the_real_clock_unrefused(monkeypatch):
+    # The rest of the suite runs the step clock on a slow fake (conftest.py); the server, on the real one.
+    import socket
+    import time
+
+    from test_server import Receiver, Running, _config, _send_motion
+
+    monkeypatch.setattr(step_clock, "_CLOCK", time.perf_counter)
+    rx = Receiver()
+    run = Running(_config(rx, filter_rate_hz=100.0))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        _send_motion(tx, run.address, 0.0, 1.5, 0, scale=2.0)
+        run.stop()
+    finally:
+        tx.close()
+        rx.close()
+    assert run.server.filter_error is None and run.server.stats.filter_errors == 0
+    assert run.server.stats.filter_steps - run.server.stats.idle_steps > 100
 
 
 def test_reset_forgets_the_calls(loop_at):
     loop_at(0.001)
     washout = ClassicalWashout(platform=PLATFORM)
-    assert _refused_at(washout, 0.001 * np.arange(EARLY_CALLS + 1)) == EARLY_CALLS
+    assert _refused_at(washout, DT * np.arange(EARLY_CALLS + 1)) == EARLY_CALLS
     washout.reset()
-    assert _refused_at(washout, 0.001 * EARLY_CALLS + DT * np.arange(2 * WINDOW)) is None
+    assert _refused_at(washout, DT * np.arange(EARLY_CALLS)) is None
 
 
 def test_the_limits_hold_on_the_stamps_once_the_calls_come_once_per_dt():
@@ -177,16 +198,18 @@ def _callable():
 def test_every_filter_refuses_the_fast_loop(make, loop_at):
     loop_at(0.001)
     washout = make()
-    assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == EARLY_CALLS
+    assert _refused_at(washout, DT * np.arange(2 * WINDOW), REST) == EARLY_CALLS
     washout.reset()
+    step_clock._CLOCK.period = DT  # once per dt of real time
     assert _refused_at(washout, DT * np.arange(2 * WINDOW), REST) is None
 
 
 def test_an_external_program_is_not_sent_the_refused_sample(loop_at):
     loop_at(0.001)
     with ExternalWashout([sys.executable, str(PROGRAM), "--stream"], PLATFORM, DT, mode="stream") as washout:
-        assert _refused_at(washout, 0.001 * np.arange(2 * WINDOW), REST) == EARLY_CALLS
+        assert _refused_at(washout, DT * np.arange(2 * WINDOW), REST) == EARLY_CALLS
         # The program is still the same one, in step with the calls it was sent: it answers the
         # next call (a second later: over the line) without a protocol error.
-        command = washout.step(0.001 * EARLY_CALLS + 1.0, *REST)
+        step_clock._CLOCK.now += 1.0
+        command = washout.step(DT * EARLY_CALLS, *REST)
         assert command.valid_input and np.all(np.isfinite(command.pose))

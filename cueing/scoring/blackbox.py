@@ -206,16 +206,19 @@ class _BlackBox:
 
     seat = None
 
-    def __init__(self, platform, dt, limit):
+    def __init__(self, platform, dt, limit, real_time=True):
         if not isinstance(platform, StewartPlatform):
-            platform = load_platform(platform)
+            platform = load_platform(platform, "platform")
         if not isinstance(limit, bool):
             raise InputError(f"limit: expected True or False, got {limit!r}")
+        if not isinstance(real_time, bool):
+            raise InputError(f"real_time: expected True or False, got {real_time!r}")
         self.platform = platform
         self.dt = validation.command_sample_time(dt)
         self.limit = limit
         self.limiter = SafetyLimiter(platform, self.dt)
-        self._clock = StepClock(self.dt)
+        self.real_time = real_time
+        self._clock = StepClock(self.dt, enabled=real_time)
         self.invalid_samples = 0
         self._w_prev = (0.0, 0.0, 0.0)
 
@@ -294,6 +297,9 @@ class CallableWashout(_BlackBox):
     limit : bool
         False (default, for scoring): the raw poses; True: through the safety limiter (module
         docstring, Limiting).
+    real_time : bool
+        True (default): :meth:`step` refuses calls that come faster than once per ``dt`` of real
+        time (:mod:`cueing.washout.step_clock`); False: stepped offline. :meth:`run` is never checked.
 
     Raises
     ------
@@ -315,7 +321,7 @@ class CallableWashout(_BlackBox):
     """
 
     def __init__(self, function, platform="hexapod-1.2m", dt: float = 0.01, name: str | None = None,
-                 reset=None, limit: bool = False):
+                 reset=None, limit: bool = False, *, real_time: bool = True):
         if not callable(function):
             raise InputError(f"function: expected a callable function(t, sample) -> pose, got "
                              f"{type(function).__name__}")
@@ -327,7 +333,7 @@ class CallableWashout(_BlackBox):
         elif not callable(reset):
             raise InputError(f"reset: expected a callable or an object with reset(), got "
                              f"{type(reset).__name__}")
-        super().__init__(platform, dt, limit)
+        super().__init__(platform, dt, limit, real_time)
         self.function = function
         self.name = name if name is not None else str(
             getattr(function, "__name__", None) or type(function).__name__)
@@ -606,6 +612,8 @@ class ExternalWashout(_BlackBox):
         Name used in messages; default the command line.
     limit : bool
         False (default, for scoring): the raw poses; True: through the safety limiter.
+    real_time : bool
+        As :class:`CallableWashout`'s.
     cwd, env : optional
         Working directory and environment of the program (default: this process's).
 
@@ -626,7 +634,7 @@ class ExternalWashout(_BlackBox):
 
     def __init__(self, command, platform="hexapod-1.2m", dt: float = 0.01, mode: str = "batch",
                  timeout_s: float = 30.0, name: str | None = None, limit: bool = False, cwd=None, env=None,
-                 step_timeout_s: float | None = None):
+                 step_timeout_s: float | None = None, *, real_time: bool = True):
         if isinstance(command, (str, os.PathLike)):
             line = os.fspath(command)
             try:
@@ -651,7 +659,7 @@ class ExternalWashout(_BlackBox):
         self.step_timeout_s = (self.timeout_s if step_timeout_s is None
                                else validation.positive(step_timeout_s, "step_timeout_s"))
         self._step_budget = "timeout_s" if step_timeout_s is None else "step_timeout_s"  # its name in messages
-        super().__init__(platform, dt, limit)
+        super().__init__(platform, dt, limit, real_time)
         self.command = args
         self.mode = mode
         self.name = name if name is not None else shlex.join(args)

@@ -459,6 +459,11 @@ class ClassicalWashout:
     head_position : array_like, shape (3,)
         Pilot's head in the platform frame [m], where ``"residual"`` takes the platform's felt
         force (default 1 m above the joint plane, as :func:`cueing.evaluation.evaluate`).
+    real_time : bool
+        True (default): :meth:`step` refuses calls that come faster than once per ``dt`` of real
+        time (:mod:`cueing.washout.step_clock`: they would move a platform faster than its
+        limits). False: for a filter stepped offline, with no platform (a recorded run, a batch
+        study). :meth:`run` is never checked.
 
     Notes
     -----
@@ -471,8 +476,10 @@ class ClassicalWashout:
 
     def __init__(self, params: ClassicalParams | None = None, platform="hexapod-1.2m", dt: float = 0.01,
                  seat: SustainedForceSeat | None = SustainedForceSeat(), seat_drive: str = "residual",
-                 head_position=DEFAULT_HEAD_POSITION):
+                 head_position=DEFAULT_HEAD_POSITION, *, real_time: bool = True):
         params = ClassicalParams() if params is None else params
+        if not isinstance(real_time, bool):
+            raise InputError(f"real_time: expected True or False, got {real_time!r}")
         if seat_drive not in _SEAT_DRIVES:
             raise InputError(f"seat_drive: expected one of {', '.join(map(repr, _SEAT_DRIVES))}, got {seat_drive!r}")
         self.seat_drive = seat_drive
@@ -527,7 +534,8 @@ class ClassicalWashout:
             span = seat.operating_range()
             self._seat_range = (span.min_load_g, span.max_load_g)
         self.limiter = SafetyLimiter(platform, self.dt)
-        self._clock = StepClock(self.dt)
+        self._clock = StepClock(self.dt, enabled=real_time)
+        self.real_time = real_time
         self.reset()
 
     def __getstate__(self):
@@ -571,7 +579,8 @@ class ClassicalWashout:
             the platform for a jump back to neutral: 33 times the leg speed limit after 3 s of 0.3 g of
             surge and 0.4 g of sway).
         """
-        washout = ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position)
+        washout = ClassicalWashout(params, self.platform, self.dt, self.seat, self.seat_drive, self.head_position,
+                                   real_time=self.real_time)
         if continue_motion:
             washout.limiter.take_over(self.limiter)
             washout.reset()
@@ -719,9 +728,10 @@ class ClassicalWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls whose
-            stamps and real time both advance by under half ``dt`` a call over 50 calls (a fifth
-            over 10) are refused (:mod:`cueing.washout.step_clock`).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls that
+            come under half ``dt`` apart in real time on average over 50 calls (a fifth over 10)
+            are refused, unless the filter was made with ``real_time=False``
+            (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)

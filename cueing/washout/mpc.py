@@ -457,6 +457,10 @@ class MPCWashout:
         the 16 maneuvers' mean cut 53.8 % either way): the known future can give some of the slow
         vertical content.
 
+    real_time : bool
+        True (default): :meth:`step` refuses calls that come faster than once per ``dt`` of real
+        time (:mod:`cueing.washout.step_clock`). False: for a filter stepped offline, with no
+        platform. :meth:`run` is never checked.
     Attributes
     ----------
     platform, pilot, dt, seat, weights, preview, limiter
@@ -645,7 +649,7 @@ class MPCWashout:
                  jacobian_tol: float = 0.01, reference_decay: float = 0.5, deadzone_reference: bool = True,
                  reference_split: float | None = 0.5, cost_interval: float | None = None,
                  terminal_rest: bool = True, adaptive_reference: bool = True,
-                 chase_sustained_vertical: bool | None = None):
+                 chase_sustained_vertical: bool | None = None, *, real_time: bool = True):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform, "platform")
         pilot = Pilot() if pilot is None else pilot
@@ -703,7 +707,10 @@ class MPCWashout:
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
         self.limiter = SafetyLimiter(platform, self.dt)
-        self._clock = StepClock(self.dt)
+        if not isinstance(real_time, bool):
+            raise InputError(f"real_time: expected True or False, got {real_time!r}")
+        self.real_time = real_time
+        self._clock = StepClock(self.dt, enabled=real_time)
         self._build_model()
         self._build_qp()
         self._build_seat()
@@ -720,7 +727,7 @@ class MPCWashout:
                              self.head_position, self.n_blocks, self.time_limit, self.max_iter, self.osqp_settings,
                              self.stroke_margin, self.limit_fraction, self.jacobian_tol, self.reference_decay,
                              self.deadzone_reference, self.reference_split, self.cost_interval, self.terminal_rest,
-                             self.adaptive_reference, self.chase_sustained_vertical)
+                             self.adaptive_reference, self.chase_sustained_vertical, real_time=self.real_time)
         if continue_motion:
             washout.limiter.take_over(self.limiter)
             washout.reset()
@@ -1246,9 +1253,10 @@ class MPCWashout:
         Parameters
         ----------
         t : float
-            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls whose
-            stamps and real time both advance by under half ``dt`` a call over 50 calls (a fifth
-            over 10) are refused (:mod:`cueing.washout.step_clock`).
+            Sample time [s] (reported back; the filter advances by ``dt`` per call). Calls that
+            come under half ``dt`` apart in real time on average over 50 calls (a fifth over 10)
+            are refused, unless the filter was made with ``real_time=False``
+            (:mod:`cueing.washout.step_clock`).
         specific_force : array_like, shape (3,)
             Vehicle specific force at the pilot's head [m/s^2], head axes.
         angular_velocity : array_like, shape (3,)
@@ -1738,16 +1746,20 @@ class MPCWashout:
         flags = np.zeros((3, n), dtype=bool)  # the limiter's limited, invalid, fallback
         f, w = motion.specific_force, motion.angular_velocity
         limiter = self.limiter
-        with limiter.from_neutral():
-            self.reset()
-            if self.preview:
-                self.set_preview(motion)
-            for k in range(n):
-                c = self.step(motion.t[k], f[k], w[k])
-                poses[k] = c.pose
-                desired[k] = self._requested
-                load[k], lateral[k] = c.seat_load_g, c.seat_lateral_g
-                flags[:, k] = limiter.last_limited, limiter.last_invalid, limiter.last_fallback
+        checked, self._clock.enabled = self._clock.enabled, False  # offline: run is never checked
+        try:
+            with limiter.from_neutral():
+                self.reset()
+                if self.preview:
+                    self.set_preview(motion)
+                for k in range(n):
+                    c = self.step(motion.t[k], f[k], w[k])
+                    poses[k] = c.pose
+                    desired[k] = self._requested
+                    load[k], lateral[k] = c.seat_load_g, c.seat_lateral_g
+                    flags[:, k] = limiter.last_limited, limiter.last_invalid, limiter.last_fallback
+        finally:
+            self._clock.enabled = checked
         self.last_desired_pose = desired
         # Stepped, not run, through the limiter: its per-sample record is made here (the OMCT reads
         # which samples of its window it changed).

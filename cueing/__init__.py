@@ -10,6 +10,7 @@ own handling began.
 """
 
 import importlib
+import importlib.util
 
 from cueing.errors import CueingError, InputError, SolverError
 
@@ -26,6 +27,9 @@ __all__ = ["STANDARD_GRAVITY", "CueingError", "HeadMotion", "InputError", "Perce
 def __getattr__(name: str):
     module = _LAZY.get(name)
     if module is None:
+        # A submodule (``cueing.motion`` after ``import cueing``), as the eager imports made them.
+        if not name.startswith("_") and importlib.util.find_spec(f"cueing.{name}") is not None:
+            return importlib.import_module(f"cueing.{name}")
         raise AttributeError(f"module 'cueing' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # once: later uses find it without this function

@@ -95,11 +95,18 @@ ALPHA_RATIO_BAND = (0.5, 2.0)
 #: A motion log's specific force must look like a vehicle's in gravity, in m/s^2 with z down: its
 #: median magnitude at least :data:`MIN_MEDIAN_FORCE_G` g (a vehicle sits, drives and on average
 #: flies at about 1 g: 0.95-1.12 g on every built-in maneuver, the F-16's pull-up 1.00 g;
-#: a log in g reads about 0.1 "m/s^2", one of the change from rest about 0), and its median f_z at
+#: a log in g reads about 0.1 "m/s^2", one of the change from rest about 0; see also
+#: :data:`MAX_MEDIAN_FORCE_G`), and its median f_z at
 #: most :data:`MAX_MEDIAN_FORCE_Z_G` g (-1 g sitting still; a log with z up reads +1 g, as only
 #: flight inverted for most of the log would). The checked header names the unit, not the values.
 MIN_MEDIAN_FORCE_G = 0.25
 MAX_MEDIAN_FORCE_Z_G = 0.5
+#: And its median magnitude at most this [g]: a log in ft/s^2 (FlightGear's pilot accelerations) reads
+#: 3.3 g sitting still. A log that holds more g for most of its length is a sustained turn.
+MAX_MEDIAN_FORCE_G = 2.5
+#: The comment line that takes a motion log's specific force as it is (a log of free fall, of
+#: flight inverted or at sustained high g for most of its length), for every command that reads it.
+GRAVITY_CHECK_OFF = "# cueing: no gravity check"
 #: Columns of a leg-length log.
 LEG_COLUMNS = ("time_s",) + tuple(f"leg{k}_m" for k in range(1, 7))
 #: Columns of a seat command log.
@@ -233,8 +240,9 @@ def read_motion(path, check_gravity: bool = True) -> HeadMotion:
     path : str or os.PathLike
     check_gravity : bool
         Refuse a specific force that does not look like a vehicle's in gravity in m/s^2 with z
-        down (:data:`MIN_MEDIAN_FORCE_G`, :data:`MAX_MEDIAN_FORCE_Z_G`: a log in g, with z up, or
-        of the change from rest). False takes it as it is (a log of free fall, or flown inverted).
+        down (:data:`MIN_MEDIAN_FORCE_G`, :data:`MAX_MEDIAN_FORCE_G`, :data:`MAX_MEDIAN_FORCE_Z_G`:
+        a log in g or ft/s^2, with z up, or of the change from rest). False, or the comment line
+        :data:`GRAVITY_CHECK_OFF` in the file (which every command reads), takes it as it is.
 
     Returns
     -------
@@ -264,7 +272,7 @@ def read_motion(path, check_gravity: bool = True) -> HeadMotion:
     if ANGULAR_ACCELERATION_COLUMNS[0] in table.index:
         table.check_size(ANGULAR_ACCELERATION_COLUMNS, MAX_ANGULAR_ACCELERATION, "rad/s^2")
         alpha = table.columns(ANGULAR_ACCELERATION_COLUMNS)
-    if check_gravity:
+    if check_gravity and GRAVITY_CHECK_OFF not in table.comments:
         _check_gravity(table.name, f)
     motion = HeadMotion(t, f, w, alpha)
     if alpha is not None:
@@ -278,16 +286,21 @@ def _check_gravity(name: str, f: np.ndarray) -> None:
     g = STANDARD_GRAVITY
     size = float(np.median(np.linalg.norm(f, axis=1)))
     columns = ", ".join(SPECIFIC_FORCE_COLUMNS)
+    escape = f"if it is a log of {{}}, add the line {GRAVITY_CHECK_OFF!r} to the file"
     if size < MIN_MEDIAN_FORCE_G * g:
         raise InputError(f"{name}: columns {columns}: expected a vehicle's specific force f = a - g in m/s^2 (sitting "
                          f"still f = (0, 0, -{g:g}); about 1 g in a car or an aircraft), got a median |f| of "
-                         f"{size:.3g} m/s^2 ({size / g:.2g} g): a log in g, or of the change from rest? (a log of free "
-                         f"fall: read_motion(..., check_gravity=False))")
+                         f"{size:.3g} m/s^2 ({size / g:.2g} g): a log in g, or of the change from rest? "
+                         f"({escape.format('free fall')})")
+    if size > MAX_MEDIAN_FORCE_G * g:
+        raise InputError(f"{name}: columns {columns}: expected a vehicle's specific force in m/s^2 (sitting still "
+                         f"{g:g}), got a median |f| of {size:.3g} m/s^2 ({size / g:.2g} g): a log in ft/s^2 (32.2 "
+                         f"sitting still)? ({escape.format('sustained high g')})")
     up = float(np.median(f[:, 2]))
     if up > MAX_MEDIAN_FORCE_Z_G * g:
         raise InputError(f"{name}: column {SPECIFIC_FORCE_COLUMNS[2]}: expected z down (sitting still f_z = -{g:g} "
-                         f"m/s^2), got a median f_z of +{up:.3g} m/s^2: z up? (a log flown inverted for most of its "
-                         f"length: read_motion(..., check_gravity=False))")
+                         f"m/s^2), got a median f_z of +{up:.3g} m/s^2: z up? "
+                         f"({escape.format('flight inverted for most of its length')})")
 
 
 def _check_angular_acceleration(name: str, motion: HeadMotion) -> None:
@@ -350,8 +363,9 @@ def read_platform_log(path) -> PlatformLog:
 
 
 class _Table:
-    def __init__(self, name, header, data, line_numbers):
+    def __init__(self, name, header, data, line_numbers, comments=()):
         self.name, self.header, self.data, self.line_numbers = name, header, data, line_numbers
+        self.comments = tuple(comments)  # the comment lines, stripped
         self.index = {label: k for k, label in enumerate(header)}
 
     def column(self, label):
@@ -388,8 +402,11 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
     header_line = 0
     rows: list[list[float]] = []
     line_numbers: list[int] = []
+    comments: list[str] = []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
+        if line.startswith("#"):
+            comments.append(line)
         if not line or line.startswith("#"):
             continue
         cells = [c.strip() for c in line.split(",")]
@@ -424,7 +441,7 @@ def _read_table(path, what: str, known, required, header_rules) -> _Table:
                          f"got an empty file")
     if len(rows) < 2:
         raise InputError(f"{name}: expected at least 2 samples after the header, got {len(rows)}")
-    return _Table(name, header, np.array(rows), line_numbers)
+    return _Table(name, header, np.array(rows), line_numbers, comments)
 
 
 def _kind_of(cells: list[str]) -> str | None:

@@ -687,6 +687,9 @@ def test_take_over_needs_the_same_platform_and_dt():
             limiter.take_over(other)
     with pytest.raises(InputError, match=r"other: expected a SafetyLimiter, got ClassicalWashout"):
         limiter.take_over(ClassicalWashout(platform=PLATFORM))
+    from cueing.washout.limiter import SafetyLimiter
+    with pytest.raises(InputError, match=r"the same dt and margin .*got one on hexapod-1.2m at 0.01 s, 0.01 m"):
+        limiter.take_over(SafetyLimiter(PLATFORM, 0.01, margin=0.01))
 
 
 @pytest.mark.parametrize("kind", ["classical", "mpc"])

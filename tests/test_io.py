@@ -196,7 +196,8 @@ def test_an_angular_acceleration_that_is_not_the_rate_of_the_angular_velocity_is
     (lambda f: f - [0.0, 0.0, -9.80665], r"got a median \|f\| of \d\.\d+ m/s\^2 \(0\.\d+ g\): .*of the change from rest"),
     (lambda f: f * [1.0, 1.0, -1.0], r"column specific_force_z_m_s2: expected z down .*got a median f_z of \+1\d\.?\d* "
                                       r"m/s\^2: z up\?"),
-], ids=["in g", "change from rest", "z up"])
+    (lambda f: f / 0.3048, r"got a median \|f\| of 3\d\.?\d* m/s\^2 \(3\.\d g\): a log in ft/s\^2"),
+], ids=["in g", "change from rest", "z up", "in ft/s^2"])
 def test_a_specific_force_that_is_no_vehicles_in_gravity_with_z_down_is_refused(tmp_path, mistake, message):
     # The header names the unit, not the values: a log in g (f_z about -1 "m/s^2", read as a 0.9-g
     # climb), one of the change from rest, or one with z up was scored as it came, at 1e4-1e5.
@@ -205,9 +206,13 @@ def test_a_specific_force_that_is_no_vehicles_in_gravity_with_z_down_is_refused(
     w = np.column_stack([0.1 * np.sin(0.4 * t), 0.05 * np.sin(0.6 * t), 0.02 * np.sin(0.1 * t)])
     assert read_motion(write_motion(tmp_path / "ok.csv", HeadMotion(t, f, w))).dt == pytest.approx(0.01)
     path = write_motion(tmp_path / "bad.csv", HeadMotion(t, mistake(f), w))
-    with pytest.raises(InputError, match=r"bad\.csv: .*" + message):
+    with pytest.raises(InputError, match=r"bad\.csv: .*" + message + r".*add the line '# cueing: no gravity check'"):
         read_motion(path)
     assert read_motion(path, check_gravity=False).dt == pytest.approx(0.01)  # a log of free fall, or inverted
+    # The file's own comment line takes it too, for every command that reads it.
+    marked = tmp_path / "marked.csv"
+    marked.write_text("# cueing: no gravity check\n" + path.read_text())
+    assert read_motion(marked).dt == pytest.approx(0.01)
 
 
 def test_every_built_in_maneuver_looks_like_a_vehicle_in_gravity(tmp_path):

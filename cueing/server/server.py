@@ -106,6 +106,8 @@ EXTERNAL_STEP_TIMEOUT_S = 0.05
 #: in only after it (an external filter's reset restarts its program: about 0.1 s for a Python one,
 #: seconds for some, a gap in the commands that a platform's watchdog may take for a lost host).
 RESET_WAIT_S = 0.001
+#: How long closing the server waits for a reset still running in a filter the caller gave [s].
+RESET_CLOSE_WAIT_S = 5.0
 #: Lowest filter and output rates [Hz]: below them a stop, a loss or the end of a duration waits
 #: for the next tick (a 0.001-Hz output ignored SIGTERM for minutes).
 MIN_RATE_HZ = 10.0
@@ -661,10 +663,14 @@ class MotionServer:
 
     def _close_washout(self) -> None:
         """End a filter the server built that holds a resource (an external filter's program),
-        after a reset still running beside the loop (bounded by the filter's own start-up timeout):
-        ended before it, a restarting program would be left behind."""
+        after a reset still running beside the loop (bounded by the external filter's own start-up
+        timeout): ended before it, a restarting program would be left behind. A filter the caller
+        gave is the caller's to end: its reset is waited for :data:`RESET_CLOSE_WAIT_S` at most."""
         if getattr(self, "_resetting", None) is not None:
-            self._finish_reset(wait=True)
+            if getattr(self, "_owns_washout", False):
+                self._finish_reset(wait=True)
+            else:
+                self._resetting[0].join(RESET_CLOSE_WAIT_S)
         close = getattr(self.washout, "close", None) if getattr(self, "_owns_washout", False) else None
         if close is not None:
             close()

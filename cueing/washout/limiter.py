@@ -423,14 +423,15 @@ class SafetyLimiter:
         Raises
         ------
         InputError
-            ``other`` is not a SafetyLimiter of the same platform and sample time.
+            ``other`` is not a SafetyLimiter of the same platform, sample time and margin (the
+            legs it left may be outside another margin's stroke).
         """
         if not isinstance(other, SafetyLimiter):
             raise InputError(f"other: expected a SafetyLimiter, got {type(other).__name__}")
-        if other.platform != self.platform or other.dt != self.dt:
-            raise InputError(f"other: expected the limiter of a filter on the same platform at the same dt "
-                             f"({self.platform.name}, {self.dt:g} s), got one on {other.platform.name} at "
-                             f"{other.dt:g} s")
+        if other.platform != self.platform or other.dt != self.dt or other.margin != self.margin:
+            raise InputError(f"other: expected the limiter of a filter on the same platform at the same dt and "
+                             f"margin ({self.platform.name}, {self.dt:g} s, {self.margin:g} m), got one on "
+                             f"{other.platform.name} at {other.dt:g} s, {other.margin:g} m")
         self._L, self._v, self._Ld, self._pose = list(other._L), list(other._v), list(other._Ld), other._pose
 
     def motion_state(self) -> tuple[np.ndarray, np.ndarray]:

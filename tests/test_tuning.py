@@ -620,6 +620,10 @@ def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
             main(argv + ["--out", str(tmp_path / "bad"), "--head", bad])
         err = capsys.readouterr().err
         assert "argument --head: expected" in err and why in err and "Traceback" not in err
+    # The ratio table is at the default head: with another, --optimum is refused before any work.
+    assert main(argv + ["--out", str(tmp_path / "bad"), "--head", "0,0,-0.8", "--optimum"]) == 2
+    assert "--optimum: expected the default --head (0,0,-1), which the ratio table is computed at, got 0,0,-0.8" \
+        in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
 
 

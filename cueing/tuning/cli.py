@@ -214,6 +214,13 @@ def tune_command(args) -> int:
     if args.optimum and not (math.isfinite(args.optimum_interval) and args.optimum_interval > 0):
         # checked first: a bad one was found only after the whole tune, in the optimum's table
         raise InputError(f"--optimum-interval: expected a positive number of seconds, got {args.optimum_interval!r}")
+    from cueing.felt_motion import DEFAULT_HEAD_POSITION
+
+    if args.optimum and tuple(args.head) != tuple(DEFAULT_HEAD_POSITION):
+        # The ratio table's optimum and filters are at the default head: its ratios would be another problem's.
+        head = ",".join(f"{v:g}" for v in DEFAULT_HEAD_POSITION)
+        raise InputError(f"--optimum: expected the default --head ({head}), which the ratio table is computed at, got "
+                         f"{','.join(f'{v:g}' for v in args.head)}: tune with --head without --optimum")
     bounds = _once(args.bound, "--bound", "LOWER:UPPER", lambda pair: f"{pair[0]:g}:{pair[1]:g}")
     fixed = _once(args.fix, "--fix", "VALUE", lambda value: f"{value:g}")
     out = Path(args.out)

@@ -125,6 +125,13 @@ def finite(value, name: str, unit: str) -> float:
     raise InputError(f"{name}: expected a finite number [{unit}], got {value!r}")
 
 
+def flag(value, name: str) -> bool:
+    """``value`` if it is True or False (not 1, "yes" or a NumPy bool), else InputError."""
+    if not isinstance(value, bool):
+        raise InputError(f"{name}: expected True or False, got {value!r}")
+    return value
+
+
 def whole(value, name: str, minimum: int) -> int:
     """A whole number (a Python or NumPy integer, not a bool) of at least ``minimum``, else InputError."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:

@@ -209,15 +209,11 @@ class _BlackBox:
     def __init__(self, platform, dt, limit, real_time=True):
         if not isinstance(platform, StewartPlatform):
             platform = load_platform(platform, "platform")
-        if not isinstance(limit, bool):
-            raise InputError(f"limit: expected True or False, got {limit!r}")
-        if not isinstance(real_time, bool):
-            raise InputError(f"real_time: expected True or False, got {real_time!r}")
         self.platform = platform
+        self.limit = validation.flag(limit, "limit")
+        self.real_time = validation.flag(real_time, "real_time")
         self.dt = validation.command_sample_time(dt)
-        self.limit = limit
         self.limiter = SafetyLimiter(platform, self.dt)
-        self.real_time = real_time
         self._clock = StepClock(self.dt, enabled=real_time)
         self.invalid_samples = 0
         self._w_prev = (0.0, 0.0, 0.0)

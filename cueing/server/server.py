@@ -666,12 +666,13 @@ class MotionServer:
         after a reset still running beside the loop (bounded by the external filter's own start-up
         timeout): ended before it, a restarting program would be left behind. A filter the caller
         gave is the caller's to end: its reset is waited for :data:`RESET_CLOSE_WAIT_S` at most."""
+        owned = getattr(self, "_owns_washout", False)
         if getattr(self, "_resetting", None) is not None:
-            if getattr(self, "_owns_washout", False):
+            if owned:
                 self._finish_reset(wait=True)
             else:
                 self._resetting[0].join(RESET_CLOSE_WAIT_S)
-        close = getattr(self.washout, "close", None) if getattr(self, "_owns_washout", False) else None
+        close = getattr(self.washout, "close", None) if owned else None
         if close is not None:
             close()
 
@@ -763,18 +764,35 @@ class MotionServer:
         self._k += 1
         tau = self._k * self.dt_filter
         x = self._held
+        if self._resetting is not None or (self._filter_clean and self.engagement == 0.0):
+            # Faded out, the filter reset (or resetting): neutral, without calling it. Fed rest it
+            # would stay at rest, but a step makes it one to reset again: every step of a wait for
+            # telemetry or a loss reset it, and an external filter's program was restarted at each.
+            pose = self._filter_pose = np.zeros(6)
+            self.stats.idle_steps += 1
+        else:
+            pose = self._call_filter(tau, x)
+            self._filter_clean = False
+        self._filter_prev = self._filter_pose
+        self._filter_pose = pose
+        self._filter_time = tau
+        self._history.append((tau, self._filter_pose))
+        self.stats.filter_steps += 1
+        if self._applied:
+            self._pending.extend(self._applied)
+            self._applied.clear()
+        if self.log:
+            self.log.vehicle(tau, REST if self._lost else x)
+
+    def _call_filter(self, tau: float, x) -> np.ndarray:
+        """The filter's pose for the sample ``x`` through the engagement, timed; NaN (a request for
+        neutral, which the limiter brakes to) once the filter has failed."""
         g = _smooth(self.engagement)
         if g >= 1.0:
             f, w = x[:3], x[3:]
         else:
             f = (g * x[0], g * x[1], -G + g * (x[2] + G))
             w = (g * x[3], g * x[4], g * x[5])
-        if self._resetting is not None or (self._filter_clean and self.engagement == 0.0):
-            # Faded out, the filter reset (or resetting): neutral, without calling it. Fed rest it
-            # would stay at rest, but a step makes it one to reset again: every step of a wait for
-            # telemetry or a loss reset it, and an external filter's program was restarted at each.
-            self._hold_neutral_step(tau)
-            return
         start = time.perf_counter()
         pose = np.full(6, np.nan)  # no pose: the limiter takes it as a request for neutral and brakes
         if self.filter_error is None:  # a filter that failed is not called again
@@ -787,30 +805,7 @@ class MotionServer:
                 self._filter_failed(exc, tau)
                 pose = np.full(6, np.nan)
         self.step_times.append(time.perf_counter() - start)
-        self._filter_prev = self._filter_pose
-        self._filter_pose = pose
-        self._filter_time = tau
-        self._history.append((tau, self._filter_pose))
-        self._filter_clean = False
-        self.stats.filter_steps += 1
-        if self._applied:
-            self._pending.extend(self._applied)
-            self._applied.clear()
-        if self.log:
-            self.log.vehicle(tau, REST if self._lost else x)
-
-    def _hold_neutral_step(self, tau: float) -> None:
-        """A step of the filter's schedule at neutral, the filter not called (see :meth:`_filter_step`)."""
-        self._filter_prev = self._filter_pose = np.zeros(6)
-        self._filter_time = tau
-        self._history.append((tau, self._filter_pose))
-        self.stats.filter_steps += 1
-        self.stats.idle_steps += 1
-        if self._applied:
-            self._pending.extend(self._applied)
-            self._applied.clear()
-        if self.log:
-            self.log.vehicle(tau, REST if self._lost else self._held)
+        return pose
 
     def _filter_failed(self, exc: Exception, tau: float) -> None:
         """A washout's step (or reset) raised or gave no pose: count it, keep the first cause, and

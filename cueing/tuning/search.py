@@ -51,6 +51,7 @@ import numpy as np
 
 from cueing.errors import CueingError, InputError
 from cueing.tuning.objective import Record, rank_key
+from platforms.numbers import is_real
 
 CHECKPOINT_FORMAT = "cueing-tune-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -163,8 +164,7 @@ def read_checkpoint(path: Path, expected_fingerprint: str, options: dict | None 
             raise ValueError("'history' is not a list of entries")
         _check_counts(state, *population.shape)
         elapsed, sessions = state.get("elapsed_s"), state.get("sessions", 1)
-        if elapsed is not None and not (isinstance(elapsed, (int, float)) and not isinstance(elapsed, bool)
-                                        and math.isfinite(elapsed) and elapsed >= 0):
+        if elapsed is not None and not (is_real(elapsed) and math.isfinite(elapsed) and elapsed >= 0):
             raise ValueError("'elapsed_s' is not a number of seconds")
         if not (_count(sessions) and sessions >= 1):
             raise ValueError("'sessions' is not a count")

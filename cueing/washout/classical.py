@@ -478,8 +478,7 @@ class ClassicalWashout:
                  seat: SustainedForceSeat | None = SustainedForceSeat(), seat_drive: str = "residual",
                  head_position=DEFAULT_HEAD_POSITION, *, real_time: bool = True):
         params = ClassicalParams() if params is None else params
-        if not isinstance(real_time, bool):
-            raise InputError(f"real_time: expected True or False, got {real_time!r}")
+        real_time = validation.flag(real_time, "real_time")
         if seat_drive not in _SEAT_DRIVES:
             raise InputError(f"seat_drive: expected one of {', '.join(map(repr, _SEAT_DRIVES))}, got {seat_drive!r}")
         self.seat_drive = seat_drive

@@ -707,9 +707,7 @@ class MPCWashout:
         self.blocks = _block_lengths(horizon_samples, validation.whole(n_blocks, "n_blocks", 2))
         self.n_blocks = len(self.blocks)
         self.limiter = SafetyLimiter(platform, self.dt)
-        if not isinstance(real_time, bool):
-            raise InputError(f"real_time: expected True or False, got {real_time!r}")
-        self.real_time = real_time
+        self.real_time = validation.flag(real_time, "real_time")
         self._clock = StepClock(self.dt, enabled=real_time)
         self._build_model()
         self._build_qp()

@@ -315,6 +315,19 @@ def test_seat_force_region_is_inside_the_seats_range_and_close_to_its_corners():
     np.testing.assert_allclose(allocation.block_forces, np.column_stack([left, right]), rtol=1e-12)
 
 
+def test_seat_force_region_follows_the_seats_parameters_not_a_cached_seat():
+    # The region is kept per seat model (its search takes 0.3 s of a build): a heavier pilot's
+    # seat, asked after the default one, has its own, larger region.
+    import dataclasses
+    default = seat_force_region(SustainedForceSeat())
+    params = SustainedForceSeat().params
+    heavier = SustainedForceSeat(dataclasses.replace(params, body_seat_weight=1.5 * params.body_seat_weight,
+                                                     tuberosity_force_1g=1.5 * params.tuberosity_force_1g))
+    region = seat_force_region(heavier)
+    assert region[1] > default[1] + 50.0   # 599.5 N against 505 N
+    assert seat_force_region(SustainedForceSeat()) == default
+
+
 def test_optimum_with_a_seat_drives_it_in_range_and_scores_as_evaluate_does():
     # The seed's seat doublet (Fig. 37, 50 N per tuberosity) with lobes of 2 s instead of 4: on
     # the seed's 14-s maneuver the seatless optimum takes 331 Fatrop iterations and 80 s on the

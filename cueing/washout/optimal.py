@@ -134,6 +134,8 @@ _SEAT_FORCE_UNIT = 100.0
 #: at least this (near zero force the seat's stroke and pressures bind before the block's own
 #: limit), and their sum this below the largest the compartments allow.
 _SEAT_FORCE_MARGIN = 5.0
+# seat_force_region's results by (seat type, SeatParams).
+_SEAT_REGIONS: dict = {}
 
 
 class NotCausalError(CueingError, NotImplementedError):
@@ -267,6 +269,15 @@ def _head(head_position) -> np.ndarray:
     return np.array(validation.signal(head_position, 3, None, "head_position"), dtype=float)
 
 
+def _dm(ca, matrix):
+    """A CasADi DM of a SciPy sparse matrix, from its compressed columns (``ca.DM(matrix)`` takes
+    0.4 s for the 60-s problem's gradient map)."""
+    matrix = matrix.tocsc()
+    matrix.sort_indices()
+    sparsity = ca.Sparsity(matrix.shape[0], matrix.shape[1], matrix.indptr.tolist(), matrix.indices.tolist())
+    return ca.DM(sparsity, matrix.data.tolist())
+
+
 def _cubic(p, v, a0, a1, h, tau):
     """Pose, rate and acceleration at ``tau`` (..., n) into an interval of length ``h``, with the
     acceleration linear from ``a0`` to ``a1`` (works on numpy arrays and CasADi symbols)."""
@@ -308,6 +319,21 @@ def seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
     (float, float)
         The lowest block force and the highest sum of the two [N].
     """
+    try:   # the same seat model: the same region (its search takes 0.3 s of a problem's build)
+        key = (type(seat), seat.params)
+        hash(key)
+    except TypeError:
+        key = None
+    if key is not None and key in _SEAT_REGIONS:
+        return _SEAT_REGIONS[key]
+    region = _seat_force_region(seat)
+    if key is not None:
+        _SEAT_REGIONS[key] = region
+    return region
+
+
+def _seat_force_region(seat: SustainedForceSeat) -> tuple[float, float]:
+    """:func:`seat_force_region`, searched."""
     step = _SEAT_FORCE_MARGIN
     low = step
     high = seat.operating_range().max_load_g * seat.params.tuberosity_force_1g - low
@@ -934,11 +960,13 @@ class OptimalProblem:
                 order = np.empty_like(inverse)
                 order[inverse] = np.arange(lin.size)
                 values_ = source[order.tolist()]
-            else:
+            else:   # blocks that overlap add up
                 A = sp.csc_matrix((np.ones(lin.size), (inverse, np.arange(lin.size))), shape=(unique.size, lin.size))
-                values_ = ca.mtimes(ca.DM(A), source)
-            sparsity = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
-                                           (unique // shape[0]).tolist())
+                values_ = ca.mtimes(_dm(ca, A), source)
+            # Column-major and sorted (np.unique): the compressed columns directly (Sparsity.triplet
+            # sorts again: 0.2 s of a 60-s problem's build).
+            colind = np.searchsorted(unique // shape[0], np.arange(shape[1] + 1))
+            sparsity = ca.Sparsity(shape[0], shape[1], colind.tolist(), (unique % shape[0]).tolist())
             return ca.MX(sparsity, values_)
 
         zero = lambda part: np.zeros(part.count, dtype=int)
@@ -998,7 +1026,11 @@ class OptimalProblem:
                     # Monotone barrier from mu = 1e-2 (the start, neutral at rest, is feasible and
                     # near the bounds only where the maneuver drives the legs): 86 iterations on the
                     # 60-s 737 turbulence against 94 with the adaptive strategy, 35 against 50 on 15 s.
-                    "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2, **functions, "cache": evaluations}
+                    "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
+                    # The constraints' first multipliers 0, not IPOPT's least-squares estimate (a
+                    # factorisation of its own: 1 s of the 60-s 737 turbulence, the same 20
+                    # iterations; the same iterations and costs on 7 other maneuvers).
+                    "ipopt.constr_mult_init_max": 0.0, **functions, "cache": evaluations}
             self._solver = ca.nlpsol("optimal_motion", "ipopt", nlp, opts)
             # The retry after a 100-Hz violation starts from the previous solution and its multipliers
             # (the margins only move a little): an interior-point warm start with a small barrier.

@@ -193,6 +193,64 @@ def _maneuvers_list(args) -> int:
     return 0
 
 
+def _platforms_list(args) -> int:
+    from platforms import load_platform, platform_names
+
+    entries = [load_platform(name) for name in platform_names()]
+    width = max(len(p.name) for p in entries)
+    print(f"{'name':<{width}}  {'stroke':>7}  description")
+    for p in entries:
+        print(f"{p.name:<{width}}  {p.stroke:6.3f}m  {p.description}")
+    return 0
+
+
+#: ``cueing platform check`` flags a neutral pose nearer a stroke end than this share of the stroke,
+#: and a Jacobian at neutral with a condition number above NEAR_SINGULAR_CONDITION.
+NEAR_STROKE_END = 0.1
+NEAR_SINGULAR_CONDITION = 100.0
+
+
+def _platform_check(args) -> int:
+    """What a platform file gives the filters: its legs, its reach, and whether the safety limiter
+    takes its stroke (the check every filter makes when it is built)."""
+    import numpy as np
+
+    from cueing.washout.limiter import conditioned_margin, pose_reach
+    from platforms import load_platform
+
+    p = load_platform(args.platform, argument="platform")
+    print(f"{p.name}" + (f": {p.description}" if p.description else ""))
+    print(f"legs: stroke {p.leg_min:.4g} to {p.leg_max:.4g} m ({p.stroke:.4g} m), speed {p.leg_speed_max:.4g} m/s, "
+          f"acceleration {p.leg_accel_max:.4g} m/s^2")
+    down, up = p.neutral_legs - p.leg_min, p.leg_max - p.neutral_legs
+    print(f"neutral legs: {p.neutral_legs.min():.4g} to {p.neutral_legs.max():.4g} m; nearest stroke end "
+          f"{1000 * min(down.min(), up.min()):.1f} mm (leg {int(np.argmin(np.minimum(down, up))) + 1})")
+    condition = float(np.linalg.cond(p.jacobian(np.zeros(6))))
+    print(f"leg Jacobian at neutral: condition number {condition:.3g}")
+    warnings = []
+    if min(down.min(), up.min()) < NEAR_STROKE_END * p.stroke:
+        warnings.append(f"the neutral pose is within {NEAR_STROKE_END:.0%} of the stroke of a stroke end: the "
+                        "platform can hardly move one way (is neutral_position the middle of the stroke?)")
+    if condition > NEAR_SINGULAR_CONDITION:
+        warnings.append(f"the geometry is near singular at neutral (condition number over "
+                        f"{NEAR_SINGULAR_CONDITION:g}): small leg errors make large pose errors")
+    print("\nsingle-axis excursions from neutral (legs only):")
+    print(str(p.excursion_limits()))
+    for warning in warnings:
+        print(f"warning: {warning}")
+    sys.stdout.flush()   # before the limiter's refusal, if it comes (stderr)
+    margin = conditioned_margin(p)   # raises the filters' own error if the limiter cannot take the stroke
+    low, high = pose_reach(p)
+    print(f"\nsafety limiter: legs kept {1000 * margin:.0f} mm in from each stroke end"
+          + (" (the whole stroke)" if margin == 0 else " (the box of the whole stroke reaches singular poses)"))
+    print("commands reach at most (each axis, the others free): "
+          + ", ".join(f"{name} {lo * scale:+.3g}/{hi * scale:+.3g} {unit}" for name, lo, hi, scale, unit in
+                      zip(("surge", "sway", "heave", "roll", "pitch", "yaw"), low, high,
+                          (1, 1, 1, 180 / math.pi, 180 / math.pi, 180 / math.pi), ("m", "m", "m", "deg", "deg", "deg"))))
+    print("\nthe platform is usable by every filter" + (" (see the warnings)" if warnings else ""))
+    return 0
+
+
 def _maneuvers_export(args) -> int:
     from pathlib import Path
 
@@ -590,6 +648,14 @@ def build_parser() -> argparse.ArgumentParser:
     serve = sub.add_parser("serve", help="real-time motion server: simulator telemetry in, platform commands out (UDP)")
     add_serve_arguments(serve)
     serve.set_defaults(run=serve_command)
+
+    plat = sub.add_parser("platform", help="the built-in platforms, and a check of a platform file")
+    plat_sub = plat.add_subparsers(dest="action", required=True)
+    plat_sub.add_parser("list", help="list the built-in platforms").set_defaults(run=_platforms_list)
+    check = plat_sub.add_parser("check", help="load a platform (name or TOML file) and show what the filters get: "
+                                              "its legs, its reach, and whether the safety limiter takes its stroke")
+    check.add_argument("platform", help="platform name or TOML file")
+    check.set_defaults(run=_platform_check)
 
     man = sub.add_parser("maneuvers", help="the built-in maneuver library")
     man_sub = man.add_subparsers(dest="action", required=True)

@@ -66,6 +66,10 @@ PLAUSIBLE_LEG_ACCEL = 100.0  # [m/s^2]
 PLAUSIBLE_LEAST_LEG_SPEED = 1e-3  # [m/s]
 PLAUSIBLE_LEAST_LEG_ACCEL = 1e-3  # [m/s^2]
 PLAUSIBLE_EXTENSION = 3.0    # leg_max / leg_min
+#: The longest leg and the farthest joint from the frames' origins [m] a file may give: the largest
+#: hexapods have legs of a few metres; a file in millimetres reads 1000 times that (its legs
+#: would be hundreds of metres, and every figure of a run on it absurd).
+PLAUSIBLE_SIZE = 20.0
 
 
 def _data_dir():
@@ -169,8 +173,12 @@ def platform_from_dict(data: dict[str, Any], source: str = "<dict>") -> StewartP
     try:
         return StewartPlatform(**kwargs)
     except InputError as exc:
-        # The platform names the argument; the argument is the key's last component.
-        raise InputError(f"{source}: {exc}") from exc
+        # The platform names the argument, the key's last component: named as the file has it.
+        message = str(exc)
+        key = message.split(":", 1)[0]
+        section = "geometry" if key in _GEOMETRY else "limits" if key in _LIMITS else None
+        message = message if section is None else f"{section}.{message}"
+        raise InputError(f"{source}: {message}") from exc
 
 
 def _not_a_number(value):
@@ -185,7 +193,7 @@ def _not_a_number(value):
 
 
 def _implausible_limit(limits: dict) -> tuple[str, str] | None:
-    """(key, what is wrong) of the first limit beyond the PLAUSIBLE_ bounds, None if none is."""
+    """(key, what is wrong) of the first limit or geometry beyond the PLAUSIBLE_ bounds, None if none is."""
     for key, bound, least, unit in (("leg_speed_max", PLAUSIBLE_LEG_SPEED, PLAUSIBLE_LEAST_LEG_SPEED, "m/s"),
                                     ("leg_accel_max", PLAUSIBLE_LEG_ACCEL, PLAUSIBLE_LEAST_LEG_ACCEL, "m/s^2")):
         if limits[key] > bound:
@@ -195,6 +203,13 @@ def _implausible_limit(limits: dict) -> tuple[str, str] | None:
     if limits["leg_min"] > 0 and limits["leg_max"] > PLAUSIBLE_EXTENSION * limits["leg_min"]:
         return "limits.leg_max", (f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {limits['leg_min']:g} m "
                                   f"(in metres, not millimetres), got {limits['leg_max']:g} m")
+    if limits["leg_max"] > PLAUSIBLE_SIZE:
+        return "limits.leg_max", f"expected at most {PLAUSIBLE_SIZE:g} m (in metres, not millimetres), got {limits['leg_max']:g}"
+    for key in _GEOMETRY:
+        far = float(np.abs(limits[key]).max())
+        if far > PLAUSIBLE_SIZE:
+            return f"geometry.{key}", (f"expected coordinates within {PLAUSIBLE_SIZE:g} m (in metres, not millimetres), "
+                                       f"got {far:g}")
     return None
 
 
@@ -253,7 +268,7 @@ def platform_to_dict(platform: StewartPlatform) -> dict[str, Any]:
     if not isinstance(platform, StewartPlatform):
         raise InputError(f"platform: expected a StewartPlatform, got {type(platform).__name__}")
     limits = {key: float(getattr(platform, key)) for key in _LIMITS}
-    implausible = _implausible_limit(limits)
+    implausible = _implausible_limit({**limits, **{key: getattr(platform, key) for key in _GEOMETRY}})
     if implausible:  # a file load_platform would refuse (say a limit switched off with a large one)
         raise InputError(f"platform: {implausible[0]}: {implausible[1]}; a platform file takes no such limit")
     return {

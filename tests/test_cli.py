@@ -855,3 +855,67 @@ def test_a_ctrl_c_while_the_commands_are_imported_is_one_line_and_status_130(mon
     assert main(["omct"]) == 130
     err = capsys.readouterr().err
     assert err.startswith("cueing: interrupted;") and len(err.splitlines()) == 1
+
+
+# -- cueing platform ----------------------------------------------------------------------------------
+
+def _platform_file(tmp_path, name, edit):
+    """hexapod-1.2m's file with ``edit(data)`` applied, saved as ``name``.toml."""
+    import tomli_w
+
+    from platforms import load_platform, platform_to_dict
+
+    data = platform_to_dict(load_platform("hexapod-1.2m"))
+    data["name"] = name
+    edit(data)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def test_platform_list_and_check_of_the_built_in_platforms(capsys):
+    assert main(["platform", "list"]) == 0
+    listed = capsys.readouterr().out
+    assert "hexapod-1.2m" in listed and "hexapod-24in" in listed
+    # The limiter's box: the whole stroke on hexapod-1.2m, 10 mm in from each end on hexapod-24in,
+    # whose whole stroke box reaches past a singular surface (conditioned_margin's docstring).
+    assert main(["platform", "check", "hexapod-1.2m"]) == 0
+    out = capsys.readouterr().out
+    assert "legs: stroke 1.045 to 1.375 m (0.33 m), speed 0.5 m/s, acceleration 6.9 m/s^2" in out
+    assert "legs kept 0 mm in from each stroke end (the whole stroke)" in out
+    assert "warning" not in out and "usable by every filter" in out
+    assert main(["platform", "check", "hexapod-24in"]) == 0
+    assert "legs kept 10 mm in from each stroke end" in capsys.readouterr().out
+
+
+def test_platform_check_refuses_a_stroke_the_limiter_cannot_take_and_says_what_to_change(tmp_path, capsys):
+    # Each platform joint on the line of its base joint (0.6 of its radius): the legs point at the
+    # centre and cannot resist a yaw. The file loads (the Jacobian at neutral is not singular to
+    # 1e10), but every filter refused it later, naming neither a cause nor a remedy.
+    # A user's file (the trial's, its coordinates to 0.1 mm: condition number 4.6e5 at neutral).
+    path = tmp_path / "radial.toml"
+    path.write_text(
+        'name = "radial"\n[geometry]\n'
+        "base_joints = [[0.8912, -0.1253, 0], [0.8912, 0.1253, 0], [-0.3371, 0.8345, 0], [-0.5541, 0.7092, 0], "
+        "[-0.5541, -0.7092, 0], [-0.3371, -0.8345, 0]]\n"
+        "platform_joints = [[0.5347, -0.0752, 0], [0.5347, 0.0752, 0], [-0.2023, 0.5007, 0], [-0.3325, 0.4255, 0], "
+        "[-0.3325, -0.4255, 0], [-0.2023, -0.5007, 0]]\n"
+        "neutral_position = [0, 0, -0.75]\n"
+        "[limits]\nleg_min = 0.7119\nleg_max = 0.9519\nleg_speed_max = 0.35\nleg_accel_max = 5.0\n")
+    assert main(["platform", "check", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert "warning: the geometry is near singular at neutral" in captured.out
+    assert "singular or unsolvable even" in captured.err and "spread its joints" in captured.err
+
+
+def test_platform_check_warns_of_a_neutral_pose_at_a_stroke_end(tmp_path, capsys):
+    # leg_min a tenth of a millimetre below the neutral legs: it loads, and the platform can hardly
+    # move down (the limiter changed 699 of 801 samples of a run).
+    from platforms import load_platform
+
+    shortest = float(load_platform("hexapod-1.2m").neutral_legs.min())
+    path = _platform_file(tmp_path, "bottom", lambda data: data["limits"].update(leg_min=shortest - 1e-4))
+    assert main(["platform", "check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "nearest stroke end 0.1 mm" in out
+    assert "warning: the neutral pose is within 10% of the stroke of a stroke end" in out

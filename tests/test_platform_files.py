@@ -97,6 +97,23 @@ def test_a_platform_no_file_takes_is_not_saved(tmp_path):
     assert not (tmp_path / "fast.toml").exists()
 
 
+def test_a_file_in_millimetres_is_refused_as_one(tmp_path):
+    # Every length of hexapod-1.2m in millimetres (the speed and acceleration in metres) loaded,
+    # and cueing run on it said "envelope ok" with stroke margins of 116 m.
+    data = platform_to_dict(load_platform("hexapod-1.2m"))
+    for key in ("base_joints", "platform_joints", "neutral_position"):
+        data["geometry"][key] = (1000.0 * np.asarray(data["geometry"][key])).tolist()
+    mm = dict(data, limits=dict(data["limits"], leg_min=1045.0, leg_max=1375.0))
+    with pytest.raises(InputError, match=r"mm\.toml: limits\.leg_max: expected at most 20 m \(in metres, not "
+                                         r"millimetres\), got 1375"):
+        platform_from_dict(mm, "mm.toml")
+    # The joints alone in millimetres: named, not as a neutral leg outside the stroke.
+    joints = dict(data, limits=platform_to_dict(load_platform("hexapod-1.2m"))["limits"])
+    with pytest.raises(InputError, match=r"geometry\.base_joints: expected coordinates within 20 m \(in metres, "
+                                         r"not millimetres\), got 11"):
+        platform_from_dict(joints, "mm.toml")
+
+
 def test_user_file_in_project_axes(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text(GOOD)
@@ -124,7 +141,8 @@ def test_user_file_in_project_axes(tmp_path):
     (lambda s: 'axes = "z-up"\n' + s, r"axes: expected one of"),
     (lambda s: s.replace("[-0.6798, -0.9275, 0.0]", "[-0.4633, -1.0525, 0.0]", 1), r"base_joints: expected six distinct"),
     (lambda s: s.replace("leg_max = 1.4", "leg_max = 1.2"), r"neutral_position: expected every neutral leg"),
-    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = -0.4"), r"leg_speed_max: expected a positive"),
+    # The platform's own checks named the key without its table ("leg_speed_max:").
+    (lambda s: s.replace("leg_speed_max = 0.4", "leg_speed_max = -0.4"), r"limits\.leg_speed_max: expected a positive"),
     # Millimetres for metres: one limit in mm hung cueing run for hours (the limiter's conditioned
     # box searched a stroke of 2 km in 1-mm steps); a speed in mm/s was taken.
     (lambda s: s.replace("leg_max = 1.4", "leg_max = 1400.0"), r"limits\.leg_max: expected at most 3 times leg_min"),

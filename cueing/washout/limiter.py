@@ -161,7 +161,10 @@ def _conditioned_box(platform: StewartPlatform) -> tuple[float, np.ndarray]:
         return margin, good[1]
     raise InputError(f"platform: expected a stroke whose legs can take every combination of lengths away from a "
                      f"singular pose, got {platform.name!r}, singular or unsolvable even {quarter:.3g} m in from "
-                     f"each stroke end")
+                     f"each stroke end (leg Jacobian at neutral: condition number "
+                     f"{np.linalg.cond(platform.jacobian(np.zeros(6))):.3g}); spread its joints (each pair's two "
+                     f"joints farther apart, the base's and the platform's circles of different radii) or shorten "
+                     f"its stroke. 'cueing platform check' shows its geometry")
 
 
 @dataclass(frozen=True, eq=False)

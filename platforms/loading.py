@@ -204,7 +204,8 @@ def _implausible_limit(limits: dict) -> tuple[str, str] | None:
         return "limits.leg_max", (f"expected at most {PLAUSIBLE_EXTENSION:g} times leg_min = {limits['leg_min']:g} m "
                                   f"(in metres, not millimetres), got {limits['leg_max']:g} m")
     if limits["leg_max"] > PLAUSIBLE_SIZE:
-        return "limits.leg_max", f"expected at most {PLAUSIBLE_SIZE:g} m (in metres, not millimetres), got {limits['leg_max']:g}"
+        return "limits.leg_max", (f"expected at most {PLAUSIBLE_SIZE:g} m (in metres, not millimetres), "
+                                  f"got {limits['leg_max']:g}")
     for key in _GEOMETRY:
         far = float(np.abs(limits[key]).max())
         if far > PLAUSIBLE_SIZE:

@@ -284,13 +284,57 @@ def test_a_compiler_that_fails_warns_and_keeps_the_virtual_machine(monkeypatch, 
     (dict(stage_intervals=0), "stage_intervals: expected a whole number >= 1"),
     (dict(stage_intervals=3, compile=True), "stage_intervals: expected at most 2 with compile=True"),
     (dict(seat="seed"), "seat: expected SustainedForceSeat or None, got str"),
+    (dict(end="home"), "end: expected 'neutral' or 'rest', got 'home'"),
+    # A user's trial: interval=2 named speed_margin, an option never passed; 1.5 failed on
+    # stroke_margin after a 16-s build; tol=0 was IPOPT's own error, its option help on stdout.
+    (dict(interval=2.0), r"interval: expected less than 0\.873 s with the default margins"),
+    (dict(interval=1.5), r"interval: expected less than 0\.873 s"),
+    (dict(tol=0.0), "tol: expected a finite value > 0, got 0"),
 ])
 def test_bad_solver_options_are_input_errors(kwargs, match):
     from cueing.errors import InputError
     from cueing.washout.optimal import OptimalProblem
 
     with pytest.raises(InputError, match=match):
-        OptimalProblem(101, 0.01, PLATFORM, **kwargs)
+        OptimalProblem(401, 0.01, PLATFORM, **kwargs)
+
+
+def test_a_maneuver_within_one_grid_interval_is_refused():
+    # 3-11 samples solved to a platform that never moves, with CasADi's "NLP is overconstrained".
+    from cueing.errors import InputError
+    from cueing.washout.optimal import OptimalProblem
+
+    with pytest.raises(InputError, match=r"n_samples: expected a maneuver of at least two grid intervals \(12 "
+                                         r"samples of 0\.01 s with interval 0\.1 s\), got 11"):
+        OptimalProblem(11, 0.01, PLATFORM)
+
+
+def test_an_optimum_free_to_end_at_rest_bounds_a_filter_that_ends_away_from_neutral():
+    # A user's trial: on a 12-s yaw-rate step the MPC ends holding 0.32 rad of yaw, and its linear
+    # cost (the optimum's objective) came below the optimum's, which must end at neutral.
+    from cueing import signals
+    from cueing.washout.mpc import MPCWashout
+
+    t = np.arange(0.0, 12.0, 0.01)
+    force = np.tile([0.0, 0.0, -STANDARD_GRAVITY], (t.size, 1))
+    rate = np.zeros((t.size, 3))
+    rate[:, 2] = signals.step(t, 0.2, 1.0)
+    motion = HeadMotion(t, force, rate)
+    mpc = evaluate(MPCWashout(PLATFORM, real_time=False, time_limit=1.0), motion, PLATFORM)
+    th = np.array([Pilot().thresholds[name][0] for name in CHANNELS])
+    mpc_linear = float((((mpc.simulator.linear - mpc.vehicle.linear) / th) ** 2).mean(axis=0).sum())
+    assert abs(mpc.trajectory.pose[-1, 5]) > 0.3
+    neutral = optimal_motion(motion, PLATFORM)
+    rest = optimal_motion(motion, PLATFORM, end="rest")
+    assert neutral.perception_objective > mpc_linear            # 10.03 against 9.58: no bound
+    assert rest.perception_objective < 0.8 * mpc_linear         # 6.99: the bound again
+    assert rest.perception_objective < neutral.perception_objective
+    np.testing.assert_array_equal(neutral.trajectory.pose[-1], 0.0)
+    assert abs(rest.trajectory.pose[-1, 5]) > 0.2                # it ends yawed ...
+    for end in (neutral, rest):                                  # ... at rest, inside the envelope
+        np.testing.assert_array_equal(end.trajectory.velocity[-1], 0.0)
+        np.testing.assert_array_equal(end.trajectory.acceleration[-1], 0.0)
+        assert end.envelope.ok and PLATFORM.check(end.trajectory, from_rest=True).ok
 
 
 # -- the optimum driving a sustained-force seat -----------------------------------------------------

@@ -3,8 +3,12 @@
 Knowing the whole maneuver in advance, the best platform motion is the one that minimises the
 perception error over the maneuver while every leg stays inside its stroke, speed and acceleration
 limits, starting and ending at neutral at rest. No causal filter (classical, MPC) on the same
-platform can do better on the same cost, so the optimum is the bound the filters are compared with:
-``cost(filter) / cost(optimum)``.
+platform that also ends at neutral at rest can do better on the same (linear) cost, so the optimum
+is the bound the filters are compared with: ``cost(filter) / cost(optimum)``. A filter that ends
+elsewhere (still holding a yaw or a tilt when the maneuver stops) can: ``end="rest"`` frees the
+last pose (:class:`OptimalProblem`). The thresholded cost that :func:`~cueing.evaluation.evaluate`
+reports is at most the linear one (see the end of this docstring), so a filter's can come below
+the optimum's where the linear costs are close.
 
 Usage::
 
@@ -67,6 +71,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import subprocess
 import tempfile
@@ -459,6 +464,15 @@ class OptimalProblem:
         the threshold). Default False: the bound of *any* filter, which may rotate the platform
         as the perception cost sees fit (on the 737 Dutch roll the optimum pitches at up to
         0.5 rad/s, the vehicle not at all). True: the bound of the filters that keep that rule.
+    end : {"neutral", "rest"}
+        The last node: at neutral at rest (default, the problem from neutral to neutral), or at
+        rest anywhere in the envelope (``"rest"``, as :meth:`solve_after` always ends). A filter
+        need not end at neutral: one still holding a yaw or a tilt when the maneuver stops can
+        cost less than the neutral-ended optimum, which spends part of the maneuver on its way
+        back. On a 12-s yaw-rate step of 0.2 rad/s from 1 s (hexapod-1.2m, 0.1-s grid) the MPC ends
+        at 0.32 rad of yaw and costs 4.21 (linear 9.58), the optimum ending at neutral 6.98
+        (10.03), at rest 5.6 (7.0); on 20 s the neutral-ended one is below the MPC's linear cost
+        again. The built-in maneuvers end back at their trim, and the ratio table uses the default.
     seat : SustainedForceSeat or None
         The sustained-force seat the optimum drives as well (default one with the seed's
         parameters, the seat the MPC and the classical washout drive by default); None: the
@@ -514,7 +528,7 @@ class OptimalProblem:
                  regularisation=(1e-6, 1e-8), tol: float = 1e-3, max_iter: int = 1000,
                  max_cpu_time: float = 300.0, hessian: str = "exact", threads: int = 1, solver: str = "ipopt",
                  compile: bool = False, stage_intervals: int | None = None, tilt_rate_rule: bool = False,
-                 seat: SustainedForceSeat | None = SustainedForceSeat()):
+                 seat: SustainedForceSeat | None = SustainedForceSeat(), end: str = "neutral"):
         start = time.perf_counter()
         self.n_samples = int(n_samples)
         if self.n_samples < 3:
@@ -526,6 +540,21 @@ class OptimalProblem:
         validation.positive(interval, "interval")
         self.M = max(1, int(round(interval / self.dt)))
         self.interval = self.M * self.dt
+        if self.n_samples < self.M + 2:   # one interval: fixed at both ends, nothing left to choose
+            raise InputError(f"n_samples: expected a maneuver of at least two grid intervals ({self.M + 2} samples "
+                             f"of {self.dt:g} s with interval {self.interval:g} s), got {self.n_samples}")
+        # The default margins grow with the interval (what a leg may do between constraint points):
+        # the relative speed and acceleration margins reach 1 at 2 s, the stroke margin half the
+        # stroke sooner.
+        widest = math.inf
+        if speed_margin is None or accel_margin is None:
+            widest = 2.0
+        if stroke_margin is None:
+            widest = min(widest, 2.0 * math.sqrt(8.0 * (self.platform.stroke / 2 - 5e-4) / self.platform.leg_accel_max))
+        if self.interval >= widest:
+            raise InputError(f"interval: expected less than {widest:.3g} s with the default margins (they grow with "
+                             f"the interval until no stroke, speed or acceleration is left), got {interval!r}")
+        validation.positive(tol, "tol")
         if stroke_margin is None:
             stroke_margin = self.platform.leg_accel_max * (self.interval / 2) ** 2 / 8 + 5e-4
         validation.positive(stroke_margin, "stroke_margin", allow_zero=True)
@@ -553,6 +582,9 @@ class OptimalProblem:
                              f"over 10 minutes for a stage of 5 intervals), got {stage_intervals!r}")
         self.stage_intervals = stage_intervals
         self.tilt_rate_rule = bool(tilt_rate_rule)
+        if end not in ("neutral", "rest"):
+            raise InputError(f"end: expected 'neutral' or 'rest', got {end!r}")
+        self.end = end
         if seat is not None and not isinstance(seat, SustainedForceSeat):
             raise InputError(f"seat: expected SustainedForceSeat or None, got {type(seat).__name__}")
         self.seat = seat
@@ -1078,11 +1110,13 @@ class OptimalProblem:
         P, nw = self.platform, self._nw
         lbx = np.full(self.n_variables, -np.inf)
         ubx = np.full(self.n_variables, np.inf)
-        # Neutral at rest at both ends (and the pilot at rest at the start); after a filter, from
-        # its state, and at rest at the end but not at neutral (a filter need not end there: it
-        # may hold a tilt); the last node has no rows, the margins cover it as between nodes.
+        # Neutral at rest at both ends (and the pilot at rest at the start); after a filter (or
+        # with end="rest"), from its state, and at rest at the end but not at neutral (a filter
+        # need not end there: it may hold a tilt); the last node has no rows, the margins cover it
+        # as between nodes.
         lbx[:nw] = ubx[:nw] = 0.0 if self._first_node is None else self._first_node
-        end = self._last_node + (0 if self._first_node is None else 6)
+        at_neutral = self._first_node is None and self.end == "neutral"
+        end = self._last_node + (0 if at_neutral else 6)
         lbx[end:self._last_node + 18] = ubx[end:self._last_node + 18] = 0.0
         lo = np.concatenate([np.full(6, P.leg_min + stroke_margin), np.full(6, -P.leg_speed_max * (1 - speed_margin)),
                              np.full(6, -P.leg_accel_max * (1 - accel_margin))])
@@ -1521,7 +1555,8 @@ def optimal_motion(maneuver, platform="hexapod-1.2m", pilot: Pilot | None = None
     **options
         Passed to :class:`OptimalProblem` (margins, regularisation, ``tol``, ``max_iter``,
         ``max_cpu_time``, ``hessian``, ``threads``, ``solver``, ``compile``, ``tilt_rate_rule``,
-        ``seat``: the seed's seat by default, None for the platform alone).
+        ``seat``: the seed's seat by default, None for the platform alone; ``end``: "rest" for an
+        optimum that need not end at neutral).
 
     Returns
     -------

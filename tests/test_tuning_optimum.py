@@ -223,3 +223,12 @@ def test_the_mean_cuts_are_the_tunes_figure_for_every_filter_and_the_optimum():
     assert cuts["held-out"] == pytest.approx({"tuned classical": 0.5, "optimum": 0.9})
     assert "tuning: tuned classical 15.0 %, optimum 75.0 %" in text(table, sets)
     assert "- held-out: tuned classical 50.0 %, optimum 90.0 %" in markdown(table, sets)
+
+
+def test_a_ratio_just_above_one_is_not_printed_as_one():
+    # A trial's seat doublet: the MPC with preview at 1.0047 of the optimum read "1" (.3g).
+    from cueing.tuning.optimum import _ratio_cell
+
+    assert _ratio_cell({"mpc": {"ratio": 1.0047, "envelope_ok": True}}, "mpc") == "1.005"
+    assert _ratio_cell({"mpc": {"ratio": 0.9991, "envelope_ok": False}}, "mpc") == "0.999 (<1) (envelope!)"
+    assert _ratio_cell({"mpc": {"ratio": 1712.4, "envelope_ok": True}}, "mpc") == "1.71e+03"

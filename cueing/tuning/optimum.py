@@ -337,7 +337,7 @@ def ratio_table(maneuvers, platform, start, tuned=None, *, interval: float = DEF
             tmp.write_text(json.dumps(stored, indent=1))
             tmp.replace(cache_path)
         if progress:
-            ratios = ", ".join(f"{f} {entry[f]['ratio']:.3g}" for f in FILTERS if f in entry)
+            ratios = ", ".join(f"{f} {_ratio(entry[f]['ratio'])}" for f in FILTERS if f in entry)
             what = f"optimum {opt['cost']:.4g}: {ratios}" if "cost" in opt else opt["error"]
             print(f"optimum [{len(out)}/{len(tasks)}] {entry['maneuver']}: {what}  "
                   f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
@@ -394,7 +394,13 @@ def _ratio_cell(entry: dict, label: str) -> str:
         return "-"
     flag = "" if e["envelope_ok"] else " (envelope!)"
     below = " (<1)" if e["ratio"] < 1.0 else ""
-    return f"{e['ratio']:.3g}{below}{flag}"
+    return f"{_ratio(e['ratio'])}{below}{flag}"
+
+
+def _ratio(ratio: float) -> str:
+    """A ratio to the optimum, with three decimals below 10 (1.0047 printed as "1", as ``.3g`` has
+    it, read as an exact match)."""
+    return f"{ratio:.3f}" if ratio < 10 else f"{ratio:.3g}"
 
 
 def markdown(table: dict, sets: dict | None = None) -> list[str]:

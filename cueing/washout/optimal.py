@@ -1587,8 +1587,9 @@ def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = No
     is fixed by the input so far; with that motion before the onset, no filter that keeps the MPC's
     tilt-rate rule does better after it (:meth:`OptimalProblem.solve_after`). Measured on the
     737 speed brake (0.1-s grid, onset 2 s, ``benchmarks/bench_causal_bound.py``): the optimum
-    92.9, with the rule 100.5, the causal bound after the MPC's motion 185.5 (its linear cost
-    194.1) — the causal MPC 228.0 (236.3).
+    92.9, with the rule 100.5, the causal bound after the MPC's motion 209.7 (its linear cost
+    229.5) — the causal MPC (no time budget) 240.4 (249.8). (Before the MPC's changes of late
+    December 2026: 185.5 (194.1) and 228.0 (236.3).)
 
     Like the optimum, it minimises the linear perception error: a filter's thresholded cost can
     come below the bound's; its linear cost cannot, up to the grid and the solver's local optimum.

@@ -78,11 +78,12 @@ def from_dict(cls, data, where: str = ""):
         raise InputError(f"{where}{error}") from None
 
 
-def write(path, params) -> Path:
-    """Write ``params`` as TOML to ``path``; returns the path."""
+def write(path, params, comment: str = "") -> Path:
+    """Write ``params`` as TOML to ``path``, after ``comment``'s lines as TOML comments; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(tomli_w.dumps(to_dict(params)))
+    header = "".join(f"# {line}\n" for line in comment.splitlines())
+    path.write_text(header + tomli_w.dumps(to_dict(params)))
     return path
 
 

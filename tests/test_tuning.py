@@ -611,6 +611,11 @@ def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
     assert result.after[name]["total"] == pytest.approx(cost(result.params, (-0.3, 0.1, -0.8)), rel=1e-9)
     assert result.after[name]["total"] != pytest.approx(cost(result.params, (0.0, 0.0, -1.0)), rel=1e-6)
     assert f"cueing run --params {out}/params.toml --head=-0.3,0.1,-0.8" in printed
+    # params.toml says what it was tuned for (it held the parameters alone; a trial ran one on
+    # another platform with no way to tell).
+    assert (out / "params.toml").read_text().startswith(
+        "# Classical washout tuned by cueing tune for hexapod-1.2m, the pilot's head at -0.3, 0.1, -0.8 m\n"
+        "# Run it: cueing run --params <this file>\n[")
     assert "run them with `--head=-0.3,0.1,-0.8`" in (out / "report.md").read_text()
     # The default head is the library's; a bad one is cueing run's error, before any work.
     assert _args().head == (0.0, 0.0, -1.0)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cueing import toml_io
 from cueing.errors import InputError
 from cueing.washout import ClassicalParams
 from cueing.washout.mpc import MPCWeights
@@ -246,11 +247,20 @@ class TuneResult:
         ``cueing run --params``) and ``result.json`` (every figure) to ``directory``; returns the directory."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        self.params.to_toml(directory / "params.toml")
+        toml_io.write(directory / "params.toml", self.params, comment=self._provenance())
         tmp = directory / ".result.json.tmp"
         tmp.write_text(json.dumps(self.as_dict(), indent=1, allow_nan=True))
         tmp.replace(directory / "result.json")
         return directory
+
+    def _provenance(self) -> str:
+        """What params.toml was tuned for, as its comment (the file itself holds only the parameters)."""
+        platform, head = self.options.get("platform"), self.options.get("head_position")
+        where = f"for {platform}" if platform else ""
+        if head is not None:
+            where += f", the pilot's head at {', '.join(f'{float(x):g}' for x in head)} m"
+        run = "cueing run --filter mpc --params" if self.filter == "mpc" else "cueing run --params"
+        return f"{self.title} tuned by cueing tune {where}".rstrip() + f"\nRun it: {run} <this file>"
 
     @classmethod
     def load(cls, directory) -> "TuneResult":

@@ -82,7 +82,9 @@ def write(path, params, comment: str = "") -> Path:
     """Write ``params`` as TOML to ``path``, after ``comment``'s lines as TOML comments; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    header = "".join(f"# {line}\n" for line in comment.splitlines())
+    # TOML's comments take no control character but the tab (a platform's name may hold one).
+    printable = "".join(c if c == "\t" or c == "\n" or (c >= " " and c != "\x7f") else "?" for c in comment)
+    header = "".join(f"# {line}\n" for line in printable.splitlines())
     path.write_text(header + tomli_w.dumps(to_dict(params)))
     return path
 

@@ -271,7 +271,7 @@ def platform_to_dict(platform: StewartPlatform) -> dict[str, Any]:
     limits = {key: float(getattr(platform, key)) for key in _LIMITS}
     implausible = _implausible_limit({**limits, **{key: getattr(platform, key) for key in _GEOMETRY}})
     if implausible:  # a file load_platform would refuse (say a limit switched off with a large one)
-        raise InputError(f"platform: {implausible[0]}: {implausible[1]}; a platform file takes no such limit")
+        raise InputError(f"platform: {implausible[0]}: {implausible[1]}; a platform file takes no such value")
     return {
         "format": _FORMAT,
         "name": platform.name,

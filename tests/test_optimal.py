@@ -500,6 +500,10 @@ def test_after_a_filters_motion_until_the_onset_the_optimum_is_its_causal_bound(
     (dict(onset=0.0), "onset: expected"),
     (dict(onset=2.005), r"onset: expected a sample time \(a multiple of dt = 0.01 s\)"),
     (dict(onset=8.99), "onset: expected a time inside the maneuver's 9 s"),
+    # One interval from the filter's state to rest fixes every control: refused as n_samples, an
+    # argument never passed (the review).
+    (dict(onset=8.95), r"onset: expected a time inside the maneuver's 9 s, two grid intervals and a sample before "
+                       r"its end at the latest \(8\.89 s\), got 8\.95"),
     (dict(onset=2.0, trajectory="mpc"), "trajectory: expected a PoseTrajectory, got str"),
     (dict(onset=2.0, seat_command=np.ones(901)), "seat_command: expected a SeatCommand, got ndarray"),
 ])

@@ -615,7 +615,7 @@ def test_cli_tunes_for_the_head_given_as_cueing_run_takes_it(tmp_path, capsys):
     # another platform with no way to tell).
     assert (out / "params.toml").read_text().startswith(
         "# Classical washout tuned by cueing tune for hexapod-1.2m, the pilot's head at -0.3, 0.1, -0.8 m\n"
-        "# Run it: cueing run --params <this file>\n[")
+        "# Run it: cueing run --params <this file> --head=-0.3,0.1,-0.8\n[")
     assert "run them with `--head=-0.3,0.1,-0.8`" in (out / "report.md").read_text()
     # The default head is the library's; a bad one is cueing run's error, before any work.
     assert _args().head == (0.0, 0.0, -1.0)
@@ -969,3 +969,13 @@ def test_a_pool_worker_ends_when_its_parent_is_killed(tmp_path):
         parent.stdout.close()
         if worker is not None and not _process_gone(worker):  # a failure leaves no sleeper behind
             os.kill(worker, signal.SIGKILL)
+
+
+def test_a_params_comment_with_control_characters_still_reads_back(tmp_path):
+    # A platform's name may hold one; TOML's comments take none but the tab (the review: the file
+    # was unreadable, and the next tune took it for another tune's).
+    from cueing import toml_io
+
+    path = toml_io.write(tmp_path / "params.toml", ClassicalParams(), comment="tuned for my\x1bhexapod\x7f\nline two\t!")
+    assert path.read_text().startswith("# tuned for my?hexapod?\n# line two\t!\n")
+    assert ClassicalParams.from_toml(path) == ClassicalParams()

@@ -259,8 +259,10 @@ class TuneResult:
         where = f"for {platform}" if platform else ""
         if head is not None:
             where += f", the pilot's head at {', '.join(f'{float(x):g}' for x in head)} m"
+        from cueing.tuning.cli import head_option
+
         run = "cueing run --filter mpc --params" if self.filter == "mpc" else "cueing run --params"
-        return f"{self.title} tuned by cueing tune {where}".rstrip() + f"\nRun it: {run} <this file>"
+        return f"{self.title} tuned by cueing tune {where}".rstrip() + f"\nRun it: {run} <this file>{head_option(self)}"
 
     @classmethod
     def load(cls, directory) -> "TuneResult":

@@ -278,7 +278,7 @@ def _dm(ca, matrix):
     """A CasADi DM of a SciPy sparse matrix, from its compressed columns (``ca.DM(matrix)`` takes
     0.4 s for the 60-s problem's gradient map)."""
     matrix = matrix.tocsc()
-    matrix.sort_indices()
+    matrix.sum_duplicates()   # sorted, each entry once: CasADi's check of the compressed columns
     sparsity = ca.Sparsity(matrix.shape[0], matrix.shape[1], matrix.indptr.tolist(), matrix.indices.tolist())
     return ca.DM(sparsity, matrix.data.tolist())
 
@@ -473,6 +473,8 @@ class OptimalProblem:
         at 0.32 rad of yaw and costs 4.21 (linear 9.58), the optimum ending at neutral 6.98
         (10.03), at rest 5.6 (7.0); on 20 s the neutral-ended one is below the MPC's linear cost
         again. The built-in maneuvers end back at their trim, and the ratio table uses the default.
+        As after a filter (:meth:`solve_after`), the last sample's perception is still taken at
+        neutral: one sample of the objective.
     seat : SustainedForceSeat or None
         The sustained-force seat the optimum drives as well (default one with the seed's
         parameters, the seat the MPC and the classical washout drive by default); None: the
@@ -540,20 +542,21 @@ class OptimalProblem:
         validation.positive(interval, "interval")
         self.M = max(1, int(round(interval / self.dt)))
         self.interval = self.M * self.dt
-        if self.n_samples < self.M + 2:   # one interval: fixed at both ends, nothing left to choose
-            raise InputError(f"n_samples: expected a maneuver of at least two grid intervals ({self.M + 2} samples "
-                             f"of {self.dt:g} s with interval {self.interval:g} s), got {self.n_samples}")
         # The default margins grow with the interval (what a leg may do between constraint points):
         # the relative speed and acceleration margins reach 1 at 2 s, the stroke margin half the
-        # stroke sooner.
+        # stroke sooner (a stroke of a millimetre or less has no room at all: stroke_margin's error).
         widest = math.inf
         if speed_margin is None or accel_margin is None:
             widest = 2.0
-        if stroke_margin is None:
-            widest = min(widest, 2.0 * math.sqrt(8.0 * (self.platform.stroke / 2 - 5e-4) / self.platform.leg_accel_max))
+        room = self.platform.stroke / 2 - 5e-4
+        if stroke_margin is None and room > 0:
+            widest = min(widest, 2.0 * math.sqrt(8.0 * room / self.platform.leg_accel_max))
         if self.interval >= widest:
             raise InputError(f"interval: expected less than {widest:.3g} s with the default margins (they grow with "
                              f"the interval until no stroke, speed or acceleration is left), got {interval!r}")
+        if self.n_samples < self.M + 2:   # one interval: fixed at both ends, nothing left to choose
+            raise InputError(f"n_samples: expected a maneuver of at least two grid intervals ({self.M + 2} samples "
+                             f"of {self.dt:g} s with interval {self.interval:g} s), got {self.n_samples}")
         validation.positive(tol, "tol")
         if stroke_margin is None:
             stroke_margin = self.platform.leg_accel_max * (self.interval / 2) ** 2 / 8 + 5e-4
@@ -1601,7 +1604,8 @@ def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = No
         The vehicle motion at the pilot's head, or a built-in maneuver name.
     onset : float
         When the optimum takes over [s after the first sample]: a sample time, from the second
-        sample to the third from the end.
+        sample on, two grid intervals and a sample before the end at the latest (one interval
+        from the filter's state to rest would fix every control).
     trajectory : PoseTrajectory, optional
         The filter's motion over the whole maneuver (default: neutral at rest, a filter that does
         not answer the trim).
@@ -1628,8 +1632,10 @@ def optimal_after(maneuver, onset: float, trajectory: PoseTrajectory | None = No
     k = int(round(onset / motion.dt))
     if abs(k * motion.dt - onset) > 1e-6 * motion.dt:
         raise InputError(f"onset: expected a sample time (a multiple of dt = {motion.dt} s), got {onset!r}")
-    if not 1 <= k <= len(motion) - 3:
-        raise InputError(f"onset: expected a time inside the maneuver's {motion.duration:g} s, got {onset!r}")
+    last = len(motion) - (max(1, int(round(validation.positive(interval, "interval") / motion.dt))) + 2)
+    if not 1 <= k <= last:
+        raise InputError(f"onset: expected a time inside the maneuver's {motion.duration:g} s, two grid intervals "
+                         f"and a sample before its end at the latest ({last * motion.dt:g} s), got {onset!r}")
     if trajectory is None:
         zeros = np.zeros((len(motion), 6))
         trajectory = PoseTrajectory(motion.t, zeros, zeros, zeros)

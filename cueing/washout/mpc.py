@@ -525,6 +525,20 @@ class MPCWashout:
     perception at the node times, from the known future. Causal by default, the otolith_z
     reference leaves out the vertical load's sustained part (``chase_sustained_vertical``).
 
+    **A step's onset, causally: a cue the wrong way first.** Measured (25 December 2026,
+    hexapod-1.2m, defaults, no time budget) on a 2 m/s^2 surge step at 1 s from rest: at the onset
+    the causal MPC accelerates the platform *back* (-1.17 m/s^2 after 40 ms; -100 mm after 1 s)
+    while it pitches up at its tilt band, so the pilot feels -1.37 m/s^2 after 40 ms, at worst
+    -1.79 and on average -0.23 over the first 0.5 s, against the vehicle's +2 (the classical
+    washout: +0.26 on average, never below +0.08). It is the stroke the offline optimum wins
+    *before* the onset (back to -200 mm, pre-tilted, then +2 felt from the onset on; cost 28.4),
+    which a causal filter can only win after it; the cost, the squared error in threshold units,
+    prefers that short false cue to the classical's lag (MPC 1307, classical 1647). On a 0.3-s
+    pulse of the same size: -27 mm, -0.35 m/s^2 felt on average during the pulse (cost 39.3,
+    classical 53.4). With preview the MPC moves back before the onset instead (-0.4 to -0.5
+    m/s^2 felt for 0.6 s before it; cost 618). A rule against cues the wrong way (an asymmetric
+    penalty, with slack variables in the QP) is not part of the cost.
+
     **Reference shaping.** Each reference channel passes through a soft dead zone
     (:meth:`_shape_reference`): cues the vehicle's pilot would not perceive are not chased.
 

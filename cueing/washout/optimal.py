@@ -1662,7 +1662,13 @@ class OptimalMotion:
     ----------
     platform : StewartPlatform or str
     pilot : Pilot, optional
+        The pilot model the optimum is optimal for (default ``Pilot()``). ``evaluate()`` takes the
+        platform and the head from its washout, but scores with its own ``pilot`` argument
+        (default ``Pilot()``): give it this pilot too, or the optimum of one model is scored by
+        another (a trial's Reid-Nahon optimum of the seed's lateral force: 0.2465 under its own
+        pilot, 0.280 under the default).
     cost : CostWeights or PerceptionError, optional
+        Likewise: ``evaluate()``'s ``weights`` are its own.
     head_position : array_like, optional
     interval : float
     seat : SustainedForceSeat or None

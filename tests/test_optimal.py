@@ -299,6 +299,14 @@ def test_bad_solver_options_are_input_errors(kwargs, match):
         OptimalProblem(401, 0.01, PLATFORM, **kwargs)
 
 
+def test_a_fatrop_failure_names_its_return_flag():
+    # A trial's max_iter=0 read "Fatrop did not solve the problem: status 1", a code with no name.
+    from cueing.errors import SolverError
+
+    with pytest.raises(SolverError, match=r"Fatrop did not solve the problem: status 1 \(MaxIterExceeded\)"):
+        optimal_motion(_head("seed-otolith-impulse", 2.0), PLATFORM, solver="fatrop", max_iter=0)
+
+
 def test_a_maneuver_within_one_grid_interval_is_refused():
     # 3-11 samples solved to a platform that never moves, with CasADi's "NLP is overconstrained".
     from cueing.errors import InputError

@@ -104,6 +104,9 @@ __all__ = ["OptimalMotion", "OptimalProblem", "OptimalResult", "NotCausalError",
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: The solvers' names in messages.
 _SOLVER_NAMES = {"ipopt": "IPOPT", "fatrop": "Fatrop"}
+#: Fatrop's return codes (its ``IpSolverReturnFlag``, in order), named in a failure's message.
+_FATROP_RETURN_FLAGS = {0: "Success", 1: "MaxIterExceeded", 2: "StopAtAcceptablePoint", 3: "LocalInfeasibility",
+                        4: "LineSearchFailed", 5: "ErrorInStepComputation", 6: "Unknown"}
 
 _REST = np.array([REST[name] for name in CHANNELS])
 #: Grid intervals per Fatrop stage by default. Measured through the OCP interface (build + solve,
@@ -1470,6 +1473,9 @@ class OptimalProblem:
                     status = str(stats.get("return_status", "unknown"))
                     if self.solver == "fatrop" and stats.get("success"):
                         status = "Solve_Succeeded"
+                    elif self.solver == "fatrop" and isinstance(stats.get("return_status"), int):
+                        code = stats["return_status"]   # its OCP interface's bare return code
+                        status = f"{code} ({_FATROP_RETURN_FLAGS.get(code, 'unknown')})"
                     iterations += int(stats.get("iter_count", 0))
                     if status in SOLVED_STATUSES:
                         break

@@ -216,19 +216,19 @@ def _platform_check(args) -> int:
     import numpy as np
 
     from cueing.washout.limiter import conditioned_margin, pose_reach
-    from platforms import load_platform
+    from platforms import DOF_NAMES, load_platform
 
     p = load_platform(args.platform, argument="platform")
     print(f"{p.name}" + (f": {p.description}" if p.description else ""))
     print(f"legs: stroke {p.leg_min:.4g} to {p.leg_max:.4g} m ({p.stroke:.4g} m), speed {p.leg_speed_max:.4g} m/s, "
           f"acceleration {p.leg_accel_max:.4g} m/s^2")
-    down, up = p.neutral_legs - p.leg_min, p.leg_max - p.neutral_legs
+    to_end = np.minimum(p.neutral_legs - p.leg_min, p.leg_max - p.neutral_legs)   # each leg's nearest end [m]
     print(f"neutral legs: {p.neutral_legs.min():.4g} to {p.neutral_legs.max():.4g} m; nearest stroke end "
-          f"{1000 * min(down.min(), up.min()):.1f} mm (leg {int(np.argmin(np.minimum(down, up))) + 1})")
+          f"{1000 * to_end.min():.1f} mm (leg {int(np.argmin(to_end)) + 1})")
     condition = float(np.linalg.cond(p.jacobian(np.zeros(6))))
     print(f"leg Jacobian at neutral: condition number {condition:.3g}")
     warnings = []
-    if min(down.min(), up.min()) < NEAR_STROKE_END * p.stroke:
+    if to_end.min() < NEAR_STROKE_END * p.stroke:
         warnings.append(f"the neutral pose is within {NEAR_STROKE_END:.0%} of the stroke of a stroke end: the "
                         "platform can hardly move one way (is neutral_position the middle of the stroke?)")
     if condition > NEAR_SINGULAR_CONDITION:
@@ -244,9 +244,9 @@ def _platform_check(args) -> int:
     print(f"\nsafety limiter: legs kept {1000 * margin:.0f} mm in from each stroke end"
           + (" (the whole stroke)" if margin == 0 else " (the box of the whole stroke reaches singular poses)"))
     print("commands reach at most (each axis, the others free): "
-          + ", ".join(f"{name} {lo * scale:+.3g}/{hi * scale:+.3g} {unit}" for name, lo, hi, scale, unit in
-                      zip(("surge", "sway", "heave", "roll", "pitch", "yaw"), low, high,
-                          (1, 1, 1, 180 / math.pi, 180 / math.pi, 180 / math.pi), ("m", "m", "m", "deg", "deg", "deg"))))
+          + ", ".join(f"{name} {lo * scale:+.3g}/{hi * scale:+.3g} {unit}" for k, (name, lo, hi) in
+                      enumerate(zip(DOF_NAMES, low, high))
+                      for scale, unit in [(1.0, "m") if k < 3 else (180 / math.pi, "deg")]))
     print("\nthe platform is usable by every filter" + (" (see the warnings)" if warnings else ""))
     return 0
 

@@ -191,17 +191,6 @@ def _plain_warnings():
         yield
 
 
-def head_option(result) -> str:
-    """" --head=X,Y,Z" for a tune with another head than the default ("" otherwise): the parameters
-    hold for the head they were tuned for (with another, the limiter may act)."""
-    from cueing.felt_motion import DEFAULT_HEAD_POSITION
-
-    head = result.options.get("head_position", list(DEFAULT_HEAD_POSITION))
-    if [float(v) for v in head] == [float(v) for v in DEFAULT_HEAD_POSITION]:
-        return ""
-    return " --head=" + ",".join(f"{v:.10g}" for v in head)
-
-
 def tune_command(args) -> int:
     """Run ``cueing tune`` from parsed arguments; writes params.toml, result.json, report.md and plots."""
     from cueing.cli import interrupted, naming_options
@@ -306,10 +295,7 @@ def tune_command(args) -> int:
         print(text(result.optimum, sets))
     if not result.feasible:
         print("\nWARNING: no feasible parameter set was found; the parameters written are the least violating.")
-    run = f"cueing run --filter mpc --params {out}/params.toml" if result.filter == "mpc" else \
-        f"cueing run --params {out}/params.toml"
-    run += head_option(result)
-    print(f"\nwrote {out}/params.toml ({run}), {out}/result.json, {report}")
+    print(f"\nwrote {out}/params.toml ({result.run_command(f'{out}/params.toml')}), {out}/result.json, {report}")
     return 0
 
 

@@ -154,12 +154,11 @@ def write_report(result: TuneResult, directory, platform=None, maneuver: str | N
               f"({result.options.get('backend', '')}). Status: {result.status}{stop}; tuned parameters "
               f"{'feasible' if result.feasible else 'NOT feasible'}.", ""]
     from cueing.felt_motion import DEFAULT_HEAD_POSITION
-    from cueing.tuning.cli import head_option
 
     head = result.options.get("head_position", list(DEFAULT_HEAD_POSITION))
     lines += [f"Pilot's head at {', '.join(f'{v:.4g}' for v in head)} m in the platform frame"
-              + (" (the default)" if not head_option(result) else
-                 f"; the parameters hold for this head: run them with `{head_option(result).strip()}`")
+              + (" (the default)" if not result.head_option() else
+                 f"; the parameters hold for this head: run them with `{result.head_option().strip()}`")
               + ". With another head the tilt and the felt motion differ, and the limiter may act.", ""]
     lines += ["## Figures", "",
               "| set | maneuvers | mean cut of the perception error | raw total before | raw total after | "

@@ -253,16 +253,28 @@ class TuneResult:
         tmp.replace(directory / "result.json")
         return directory
 
+    def head_option(self) -> str:
+        """" --head=X,Y,Z" for a tune with another head than the default ("" otherwise): the parameters
+        hold for the head they were tuned for (with another, the limiter may act)."""
+        from cueing.felt_motion import DEFAULT_HEAD_POSITION
+
+        head = self.options.get("head_position", list(DEFAULT_HEAD_POSITION))
+        if [float(v) for v in head] == [float(v) for v in DEFAULT_HEAD_POSITION]:
+            return ""
+        return " --head=" + ",".join(f"{v:.10g}" for v in head)
+
+    def run_command(self, params_path: str) -> str:
+        """The ``cueing run`` command of the tuned parameters in ``params_path``."""
+        run = "cueing run --filter mpc --params" if self.filter == "mpc" else "cueing run --params"
+        return f"{run} {params_path}{self.head_option()}"
+
     def _provenance(self) -> str:
         """What params.toml was tuned for, as its comment (the file itself holds only the parameters)."""
         platform, head = self.options.get("platform"), self.options.get("head_position")
         where = f"for {platform}" if platform else ""
         if head is not None:
             where += f", the pilot's head at {', '.join(f'{float(x):g}' for x in head)} m"
-        from cueing.tuning.cli import head_option
-
-        run = "cueing run --filter mpc --params" if self.filter == "mpc" else "cueing run --params"
-        return f"{self.title} tuned by cueing tune {where}".rstrip() + f"\nRun it: {run} <this file>{head_option(self)}"
+        return f"{self.title} tuned by cueing tune {where}".rstrip() + f"\nRun it: {self.run_command('<this file>')}"
 
     @classmethod
     def load(cls, directory) -> "TuneResult":
